@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.22)
+project(dtracer LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+add_compile_options(-Wall -Wextra)
+
+find_package(embree 3 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(PkgConfig REQUIRED)
+# Debian 12's OpenImageIOConfig.cmake names OpenCV and PyImath paths that its
+# package does not depend on; its pkg-config file is correct.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(Boost 1.74 REQUIRED COMPONENTS thread)
+find_package(glm REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# core: everything but the processes. Unit tests live beside the code as *_test.cpp.
+file(GLOB core_sources CONFIGURE_DEPENDS core/*.cpp)
+list(FILTER core_sources EXCLUDE REGEX "_test\\.cpp$")
+add_library(core STATIC ${core_sources})
+target_include_directories(core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(core PUBLIC embree assimp::assimp PkgConfig::OIIO Boost::thread
+                                  glm::glm Threads::Threads)
+
+file(GLOB server_sources CONFIGURE_DEPENDS server/*.cpp)
+list(FILTER server_sources EXCLUDE REGEX "(_test|main)\\.cpp$")
+file(GLOB client_sources CONFIGURE_DEPENDS client/*.cpp)
+list(FILTER client_sources EXCLUDE REGEX "(_test|main)\\.cpp$")
+add_library(farm STATIC ${server_sources} ${client_sources})
+target_link_libraries(farm PUBLIC core CLI11::CLI11)
+
+add_executable(dtracer_server server/main.cpp)
+target_link_libraries(dtracer_server PRIVATE farm)
+add_executable(dtracer_client client/main.cpp)
+target_link_libraries(dtracer_client PRIVATE farm)
+
+option(DTRACER_TESTS "Build the test suite" ON)
+if(DTRACER_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  file(GLOB test_sources CONFIGURE_DEPENDS core/*_test.cpp server/*_test.cpp client/*_test.cpp
+       tests/*_test.cpp)
+  add_executable(dtracer_tests ${test_sources})
+  target_link_libraries(dtracer_tests PRIVATE farm GTest::gtest GTest::gtest_main)
+  target_compile_definitions(dtracer_tests PRIVATE
+    DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    DTRACER_CLIENT_EXE="$<TARGET_FILE:dtracer_client>"
+    DTRACER_SERVER_EXE="$<TARGET_FILE:dtracer_server>")
+  add_dependencies(dtracer_tests dtracer_server dtracer_client)
+  include(GoogleTest)
+  gtest_discover_tests(dtracer_tests WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                       DISCOVERY_TIMEOUT 60)
+endif()

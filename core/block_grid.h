@@ -1,0 +1,49 @@
+// Image blocks: BW x BH pixels, the last row/column clipped, numbered
+// row-major from the top-left. Block b belongs to the client of rank b mod N.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+
+namespace dtracer {
+
+struct Block {
+  uint32_t index = 0;
+  uint32_t x = 0, y = 0;          // top-left pixel
+  uint32_t width = 0, height = 0;  // clipped size
+  uint32_t pixel_count() const { return width * height; }
+};
+
+class BlockGrid {
+ public:
+  BlockGrid(uint32_t image_width, uint32_t image_height, uint32_t block_width,
+            uint32_t block_height)
+      : image_width_(image_width),
+        image_height_(image_height),
+        block_width_(block_width),
+        block_height_(block_height),
+        columns_((image_width + block_width - 1) / block_width),
+        rows_((image_height + block_height - 1) / block_height) {}
+
+  uint32_t block_count() const { return columns_ * rows_; }
+
+  Block block(uint32_t index) const {
+    Block b;
+    b.index = index;
+    b.x = (index % columns_) * block_width_;
+    b.y = (index / columns_) * block_height_;
+    b.width = std::min(block_width_, image_width_ - b.x);
+    b.height = std::min(block_height_, image_height_ - b.y);
+    return b;
+  }
+
+  static bool belongs_to(uint32_t block_index, uint32_t client_count, uint32_t rank) {
+    return block_index % client_count == rank;
+  }
+
+ private:
+  uint32_t image_width_, image_height_, block_width_, block_height_;
+  uint32_t columns_, rows_;
+};
+
+}  // namespace dtracer

@@ -1,0 +1,1 @@
+// placeholder so core links; replaced as modules land
