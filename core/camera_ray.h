@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
 #include <glm/vec3.hpp>
 
 namespace dtracer {

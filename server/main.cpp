@@ -1,1 +1,88 @@
-int main() { return 0; }
+// dtracer_server: loads the scene, serves it to clients, and (headless)
+// renders one frame to the -o files.
+#include <chrono>
+#include <iostream>
+#include <optional>
+
+#include "core/error.h"
+#include "core/image_io.h"
+#include "core/scene_loader.h"
+#include "server/local_clients.h"
+#include "server/render_server.h"
+#include "server/server_cli.h"
+
+namespace dtracer {
+namespace {
+
+// Waits for the clients the command asked for; gives up (false) when local
+// clients have exited before getting the scene, so a broken client never
+// leaves the server hanging.
+bool wait_for_clients(RenderServer& server, const ServerCommand& command,
+                      std::optional<LocalClients>& local) {
+  const size_t wanted = std::max<size_t>(1, size_t{command.local_clients} + command.remote_clients);
+  std::cerr << "dtracer_server: listening on " << command.listen_address << ":" << server.port()
+            << ", waiting for " << wanted << " client(s)\n";
+  while (!server.wait_for_ready_clients(wanted, std::chrono::milliseconds(200))) {
+    if (local && command.remote_clients == 0 && local->exited() > 0) {
+      std::cerr << "dtracer_server: a local client exited before it received the scene\n";
+      return false;
+    }
+  }
+  return true;
+}
+
+int run(const ServerCommand& command) {
+  LoadReport report;
+  const std::filesystem::path* config = command.config ? &*command.config : nullptr;
+  const Scene scene = load_scene(command.scene, config, report);
+  for (const std::string& warning : report.warnings) std::cerr << "warning: " << warning << "\n";
+  if (!command.headless) {
+    std::cerr << "dtracer_server: the interactive display is not part of this build yet; "
+                 "use --headless -o FILE\n";
+    return 2;
+  }
+  for (const auto& output : command.outputs) image_format_for(output);  // fail before rendering
+
+  RenderParams params = command.params;
+  params.camera = initial_camera(scene, params.width, params.height);
+  ServerOptions options;
+  options.listen_address = command.listen_address;
+  options.port = command.port.value_or(0);
+  options.token = command.token;
+  options.init = params;
+
+  std::optional<LocalClients> local;  // declared first: reaped after the server says QUIT
+  RenderServer server(scene, options, std::cerr);
+  if (command.local_clients > 0) {
+    local.emplace(LocalClients::default_client_exe(), server.port(), command.local_clients,
+                  command.token);
+  }
+  if (!wait_for_clients(server, command, local)) return 1;
+
+  const auto start = std::chrono::steady_clock::now();
+  const FrameImage frame = server.render_frame(params);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cerr << "dtracer_server: frame " << params.width << "x" << params.height << " rendered in "
+            << seconds << " s by " << server.clients().size() << " client(s)\n";
+  for (const auto& output : command.outputs) {
+    write_image(output, frame, command.range);
+    std::cerr << "dtracer_server: wrote " << output.string() << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace dtracer
+
+int main(int argc, char** argv) {
+  int exit_code = 0;
+  const auto command = dtracer::parse_server_command(argc, argv, exit_code);
+  if (!command) return exit_code;
+  try {
+    return dtracer::run(*command);
+  } catch (const std::exception& error) {
+    std::cerr << "dtracer_server: " << error.what() << "\n";
+    return 1;
+  }
+}

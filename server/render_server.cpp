@@ -1,1 +1,491 @@
+#include "server/render_server.h"
 
+#include <array>
+#include <atomic>
+#include <charconv>
+#include <deque>
+#include <map>
+#include <optional>
+#include <set>
+
+#include <boost/asio.hpp>
+#include <boost/thread/condition_variable.hpp>
+#include <boost/thread/mutex.hpp>
+#include <boost/thread/thread.hpp>
+
+#include "core/scene_codec.h"
+
+namespace dtracer {
+namespace {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using protocol::Code;
+using protocol::Message;
+using protocol::ProtocolError;
+using MessagePtr = std::shared_ptr<const Message>;
+
+// Compares without an early exit, so the time taken does not reveal how many
+// leading bytes of a guessed token were right.
+bool constant_time_equal(std::string_view a, std::string_view b) {
+  unsigned diff = a.size() == b.size() ? 0u : 1u;
+  const size_t n = std::max(a.size(), b.size());
+  for (size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? a[i] : 0;
+    const unsigned char y = i < b.size() ? b[i] : 0;
+    diff |= x ^ y;
+  }
+  return diff == 0;
+}
+
+// The frame a BLOCK line names, read before the full check (which needs that
+// frame's block grid).
+uint32_t frame_of_block(const Message& message) {
+  uint32_t frame = 0;
+  const std::string& text = message.args.empty() ? std::string() : message.args[0];
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), frame);
+  if (error != std::errc() || end != text.data() + text.size() || text.empty()) {
+    throw ProtocolError(Code::kBadLine, "BLOCK: frame '" + text + "' is not a number");
+  }
+  return frame;
+}
+
+class Logger {
+ public:
+  explicit Logger(std::ostream& out) : out_(out) {}
+  void line(const std::string& text) {
+    boost::lock_guard<boost::mutex> lock(mutex_);
+    out_ << "dtracer_server: " << text << std::endl;
+  }
+
+ private:
+  std::ostream& out_;
+  boost::mutex mutex_;
+};
+
+}  // namespace
+
+class Connection;
+
+class RenderServer::Impl {
+ public:
+  Impl(const Scene& scene, const ServerOptions& options, std::ostream& log);
+  ~Impl();
+
+  uint16_t port() const { return port_; }
+  std::vector<ClientStatus> clients() const;
+  bool wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout);
+  FrameImage render_frame(const RenderParams& params,
+                          const std::function<void(const Block&)>& on_block);
+
+  // Called by connections, on the network thread.
+  const ServerOptions& options() const { return options_; }
+  const std::vector<MessagePtr>& scene_messages() const { return scene_messages_; }
+  Logger& log() { return log_; }
+  void on_ready(Connection& connection);
+  void on_block(Connection& connection, const Message& message);
+  void on_lost(Connection& connection);
+
+ private:
+  struct Peer {
+    std::shared_ptr<Connection> connection;
+    std::string address;
+    bool ready = false;
+  };
+  struct Frame {
+    uint32_t id = 0;
+    RenderParams params;
+    BlockGrid grid{1, 1, 1, 1};
+    std::optional<FrameImage> image;
+    std::vector<uint8_t> received;
+    uint32_t remaining = 0;
+    std::map<uint64_t, std::set<uint32_t>> ranks_of;  // connection id -> ranks it renders
+    std::vector<uint32_t> orphan_ranks;               // lost with their client, not yet reassigned
+    uint32_t client_count = 1;                        // N of b mod N
+    std::function<void(const Block&)> on_block;
+  };
+
+  void accept_next();
+  void assign_rank(uint64_t connection_id, uint32_t rank);  // mutex held
+  size_t ready_count() const;                               // mutex held
+
+  ServerOptions options_;
+  Logger log_;
+  std::vector<MessagePtr> scene_messages_;  // encoded once, shared by every connection
+  asio::io_context io_;
+  asio::executor_work_guard<asio::io_context::executor_type> work_;
+  tcp::acceptor acceptor_;
+  uint16_t port_ = 0;
+  std::atomic<uint64_t> next_connection_id_{1};
+  boost::thread network_thread_;
+
+  mutable boost::mutex mutex_;
+  boost::condition_variable changed_;
+  std::map<uint64_t, Peer> peers_;
+  std::optional<Frame> frame_;
+  uint32_t last_frame_id_ = 0;
+};
+
+// One client: reads and validates its messages, walks it through HELLO and
+// the scene transfer, and keeps one write in flight. Network thread only.
+class Connection : public std::enable_shared_from_this<Connection> {
+ public:
+  Connection(RenderServer::Impl& server, tcp::socket socket, uint64_t id)
+      : server_(server),
+        socket_(std::move(socket)),
+        parser_(server.options().limits),
+        id_(id),
+        peer_(describe_peer()) {}
+
+  uint64_t id() const { return id_; }
+  const std::string& peer() const { return peer_; }
+
+  void start() {
+    socket_.set_option(tcp::no_delay(true));
+    read_more();
+  }
+
+  void send(MessagePtr message) {
+    if (state_ == State::kClosed) return;
+    writes_.push_back(std::move(message));
+    if (writes_.size() == 1) write_next();
+  }
+
+  // Sends the error line, then closes once it is written.
+  void fail(const ProtocolError& error) {
+    server_.log().line(peer_ + ": " + error.what());
+    send(std::make_shared<const Message>(protocol::make_error(error)));
+    close_after_writes_ = true;
+    stop_reading_ = true;
+  }
+
+  void quit() {
+    send(std::make_shared<const Message>(protocol::make_quit("server shutting down")));
+    close_after_writes_ = true;
+  }
+
+ private:
+  enum class State { kHello, kScene, kInit, kReady, kClosed };
+
+  std::string describe_peer() const {
+    boost::system::error_code error;
+    const tcp::endpoint endpoint = socket_.remote_endpoint(error);
+    if (error) return "client " + std::to_string(id_);
+    return endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
+  }
+
+  void read_more() {
+    if (stop_reading_ || state_ == State::kClosed) return;
+    socket_.async_read_some(asio::buffer(buffer_),
+                            [self = shared_from_this()](boost::system::error_code error, size_t n) {
+                              self->on_read(error, n);
+                            });
+  }
+
+  void on_read(boost::system::error_code error, size_t n) {
+    if (state_ == State::kClosed) return;
+    if (error) {
+      if (error != asio::error::operation_aborted) {
+        server_.log().line(peer_ + ": " + (error == asio::error::eof ? std::string("disconnected")
+                                                                      : error.message()));
+      }
+      return close();
+    }
+    try {
+      parser_.feed(std::string_view(buffer_.data(), n));
+      while (!stop_reading_) {
+        std::optional<Message> message = parser_.next();
+        if (!message) break;
+        handle(*message);
+      }
+    } catch (const ProtocolError& bad_input) {
+      return fail(bad_input);
+    }
+    read_more();
+  }
+
+  void handle(const Message& message) {
+    if (protocol::is_error(message.code)) {
+      server_.log().line(peer_ + " reported: " + std::string(protocol::free_text(message)));
+      stop_reading_ = true;
+      return close();
+    }
+    switch (state_) {
+      case State::kHello:
+        return on_hello(message);
+      case State::kScene:
+        protocol::expect_ok(message);
+        return send_scene_step();
+      case State::kInit:
+        protocol::expect_ok(message);
+        state_ = State::kReady;
+        server_.log().line(peer_ + ": has the scene");
+        return server_.on_ready(*this);
+      case State::kReady:
+        if (message.code == Code::kBlock) return server_.on_block(*this, message);
+        if (message.code == Code::kDone) return (void)protocol::parse_done(message);
+        throw ProtocolError(Code::kBadSequence, "unexpected " +
+                                                    std::string(protocol::word(message.code)) +
+                                                    " while rendering");
+      case State::kClosed:
+        return;
+    }
+  }
+
+  void on_hello(const Message& message) {
+    const protocol::Hello hello = protocol::parse_hello(message);
+    if (hello.version != protocol::kVersion) {
+      throw ProtocolError(Code::kVersion, "protocol version " + std::to_string(hello.version) +
+                                              " not supported (this server speaks " +
+                                              std::to_string(protocol::kVersion) + ")");
+    }
+    const std::string& token = server_.options().token;
+    if (!token.empty() && !constant_time_equal(hello.token, token)) {
+      throw ProtocolError(Code::kAuth, "wrong or missing token");
+    }
+    server_.log().line(peer_ + ": connected");
+    send(std::make_shared<const Message>(protocol::make_ok()));
+    state_ = State::kScene;
+    send_scene_step();
+  }
+
+  void send_scene_step() {
+    const auto& scene = server_.scene_messages();
+    if (scene_step_ < scene.size()) {
+      send(scene[scene_step_++]);
+      return;
+    }
+    state_ = State::kInit;
+    send(std::make_shared<const Message>(protocol::make_init(server_.options().init)));
+  }
+
+  void write_next() {
+    current_header_ = protocol::format_header(*writes_.front());
+    const std::array<asio::const_buffer, 2> buffers = {asio::buffer(current_header_),
+                                                       asio::buffer(writes_.front()->payload)};
+    asio::async_write(socket_, buffers,
+                      [self = shared_from_this()](boost::system::error_code error, size_t) {
+                        self->on_written(error);
+                      });
+  }
+
+  void on_written(boost::system::error_code error) {
+    if (state_ == State::kClosed) return;
+    if (error) {
+      server_.log().line(peer_ + ": write failed: " + error.message());
+      return close();
+    }
+    writes_.pop_front();
+    if (!writes_.empty()) return write_next();
+    if (close_after_writes_) close();
+  }
+
+  void close() {
+    if (state_ == State::kClosed) return;
+    state_ = State::kClosed;
+    boost::system::error_code ignored;
+    socket_.shutdown(tcp::socket::shutdown_both, ignored);
+    socket_.close(ignored);
+    server_.on_lost(*this);
+  }
+
+  RenderServer::Impl& server_;
+  tcp::socket socket_;
+  protocol::MessageParser parser_;
+  const uint64_t id_;
+  const std::string peer_;
+  State state_ = State::kHello;
+  size_t scene_step_ = 0;
+  std::array<char, 1 << 16> buffer_;
+  std::deque<MessagePtr> writes_;
+  std::string current_header_;
+  bool close_after_writes_ = false;
+  bool stop_reading_ = false;
+};
+
+RenderServer::Impl::Impl(const Scene& scene, const ServerOptions& options, std::ostream& log)
+    : options_(options),
+      log_(log),
+      work_(asio::make_work_guard(io_)),
+      acceptor_(io_) {
+  for (Message& message : encode_scene(scene)) {
+    scene_messages_.push_back(std::make_shared<const Message>(std::move(message)));
+  }
+  const tcp::endpoint endpoint(asio::ip::make_address(options.listen_address), options.port);
+  acceptor_.open(endpoint.protocol());
+  acceptor_.set_option(tcp::acceptor::reuse_address(true));
+  acceptor_.bind(endpoint);
+  acceptor_.listen();
+  port_ = acceptor_.local_endpoint().port();
+  accept_next();
+  network_thread_ = boost::thread([this] { io_.run(); });
+}
+
+RenderServer::Impl::~Impl() {
+  asio::post(io_, [this] {
+    boost::system::error_code ignored;
+    acceptor_.close(ignored);
+    std::vector<std::shared_ptr<Connection>> connections;
+    {
+      boost::lock_guard<boost::mutex> lock(mutex_);
+      for (auto& [id, peer] : peers_) connections.push_back(peer.connection);
+    }
+    for (auto& connection : connections) connection->quit();
+  });
+  {
+    // Give clients a moment to receive QUIT; a client that does not read
+    // must not keep the server from exiting.
+    boost::unique_lock<boost::mutex> lock(mutex_);
+    changed_.wait_for(lock, boost::chrono::seconds(2), [this] { return peers_.empty(); });
+  }
+  work_.reset();
+  io_.stop();
+  network_thread_.join();
+}
+
+void RenderServer::Impl::accept_next() {
+  acceptor_.async_accept([this](boost::system::error_code error, tcp::socket socket) {
+    if (error) {
+      if (error != asio::error::operation_aborted) {
+        log_.line("accept failed: " + error.message());
+        accept_next();
+      }
+      return;
+    }
+    auto connection = std::make_shared<Connection>(*this, std::move(socket), next_connection_id_++);
+    {
+      boost::lock_guard<boost::mutex> lock(mutex_);
+      peers_[connection->id()] = Peer{connection, connection->peer(), false};
+    }
+    connection->start();
+    accept_next();
+  });
+}
+
+std::vector<ClientStatus> RenderServer::Impl::clients() const {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  std::vector<ClientStatus> out;
+  for (const auto& [id, peer] : peers_) out.push_back({id, peer.address, peer.ready});
+  return out;
+}
+
+size_t RenderServer::Impl::ready_count() const {
+  size_t n = 0;
+  for (const auto& [id, peer] : peers_) n += peer.ready ? 1 : 0;
+  return n;
+}
+
+bool RenderServer::Impl::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
+  boost::unique_lock<boost::mutex> lock(mutex_);
+  return changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()),
+                           [&] { return ready_count() >= count; });
+}
+
+void RenderServer::Impl::assign_rank(uint64_t connection_id, uint32_t rank) {
+  frame_->ranks_of[connection_id].insert(rank);
+  const protocol::RenderJob job{frame_->id, frame_->client_count, rank, frame_->params};
+  auto message = std::make_shared<const Message>(protocol::make_render(job));
+  asio::post(io_, [connection = peers_.at(connection_id).connection, message] {
+    connection->send(message);
+  });
+}
+
+FrameImage RenderServer::Impl::render_frame(const RenderParams& params,
+                                            const std::function<void(const Block&)>& on_block) {
+  boost::unique_lock<boost::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return ready_count() > 0; });
+  Frame& frame = frame_.emplace();
+  frame.id = ++last_frame_id_;
+  frame.params = params;
+  frame.grid = protocol::block_grid(params);
+  frame.image.emplace(params.width, params.height);
+  frame.received.assign(frame.grid.block_count(), 0);
+  frame.remaining = frame.grid.block_count();
+  frame.on_block = on_block;
+  std::vector<uint64_t> ready;
+  for (const auto& [id, peer] : peers_) {
+    if (peer.ready) ready.push_back(id);
+  }
+  frame.client_count = static_cast<uint32_t>(ready.size());
+  for (uint32_t rank = 0; rank < ready.size(); ++rank) assign_rank(ready[rank], rank);
+  changed_.wait(lock, [&] { return frame_->remaining == 0; });
+  FrameImage image = std::move(*frame_->image);
+  frame_.reset();
+  return image;
+}
+
+void RenderServer::Impl::on_ready(Connection& connection) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  peers_.at(connection.id()).ready = true;
+  if (frame_) {
+    // A client that arrives while ranks are orphaned takes them all; otherwise
+    // it joins from the next frame (N and ranks are fixed per frame).
+    for (uint32_t rank : frame_->orphan_ranks) assign_rank(connection.id(), rank);
+    frame_->orphan_ranks.clear();
+  }
+  changed_.notify_all();
+}
+
+void RenderServer::Impl::on_block(Connection& connection, const Message& message) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  const uint32_t frame_id = frame_of_block(message);
+  if (!frame_ || frame_id != frame_->id) {
+    // A block of an earlier frame still in flight (the camera moved on, or it
+    // was reassigned): harmless, dropped. A later frame was never asked for.
+    if (frame_id <= last_frame_id_) return;
+    throw ProtocolError(Code::kBadSequence,
+                        "BLOCK for frame " + std::to_string(frame_id) + ", which was never asked for");
+  }
+  Frame& frame = *frame_;
+  protocol::BlockResult result = protocol::parse_block(message, frame.grid);
+  const std::set<uint32_t>& ranks = frame.ranks_of[connection.id()];
+  if (ranks.count(result.block % frame.client_count) == 0) {
+    throw ProtocolError(Code::kBadSequence,
+                        "BLOCK " + std::to_string(result.block) + " is not this client's to render");
+  }
+  if (frame.received[result.block]) return;  // a reassigned rank renders some blocks again
+  const Block block = frame.grid.block(result.block);
+  frame.image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
+  frame.received[result.block] = 1;
+  if (frame.on_block) frame.on_block(block);
+  if (--frame.remaining == 0) changed_.notify_all();
+}
+
+void RenderServer::Impl::on_lost(Connection& connection) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  peers_.erase(connection.id());
+  if (frame_) {
+    auto lost = frame_->ranks_of.find(connection.id());
+    if (lost != frame_->ranks_of.end()) {
+      std::vector<uint32_t> ranks(lost->second.begin(), lost->second.end());
+      frame_->ranks_of.erase(lost);
+      std::vector<uint64_t> survivors;
+      for (const auto& [id, peer] : peers_) {
+        if (peer.ready) survivors.push_back(id);
+      }
+      if (survivors.empty()) {
+        log_.line("no client left for this frame's blocks; waiting for one to connect");
+        frame_->orphan_ranks.insert(frame_->orphan_ranks.end(), ranks.begin(), ranks.end());
+      }
+      for (size_t i = 0; i < ranks.size() && !survivors.empty(); ++i) {
+        assign_rank(survivors[i % survivors.size()], ranks[i]);
+      }
+    }
+  }
+  changed_.notify_all();
+}
+
+RenderServer::RenderServer(const Scene& scene, const ServerOptions& options, std::ostream& log)
+    : impl_(std::make_unique<Impl>(scene, options, log)) {}
+RenderServer::~RenderServer() = default;
+uint16_t RenderServer::port() const { return impl_->port(); }
+std::vector<ClientStatus> RenderServer::clients() const { return impl_->clients(); }
+bool RenderServer::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
+  return impl_->wait_for_ready_clients(count, timeout);
+}
+FrameImage RenderServer::render_frame(const RenderParams& params,
+                                      const std::function<void(const Block&)>& on_block) {
+  return impl_->render_frame(params, on_block);
+}
+
+}  // namespace dtracer

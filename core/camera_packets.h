@@ -1,0 +1,54 @@
+// The block loop, written once for every integrator: a block's camera
+// samples (pixels row-major, samples inner), eight at a time, as the coherent
+// packets Embree traces fastest.
+#pragma once
+
+#include <cstdint>
+
+#include <glm/geometric.hpp>
+
+#include "core/block_grid.h"
+#include "core/camera_ray.h"
+#include "core/rng.h"
+
+namespace dtracer {
+
+inline constexpr int kPacketWidth = 8;
+
+struct CameraPacket {
+  glm::vec3 origin{0.0f};
+  glm::vec3 direction[kPacketWidth];  // unit
+  uint32_t pixel[kPacketWidth];       // index of the pixel within the block
+  uint32_t sample[kPacketWidth];      // the pixel's sample index
+  int count = 0;
+};
+
+// Each sample is uniform over its pixel's square (a box filter), drawn from
+// the sample's own random stream (dimensions 0 and 1), so it is the same
+// whoever renders it.
+template <class Visit>
+void for_each_camera_packet(const Block& block, uint32_t samples_per_pixel, uint64_t seed,
+                            const CameraRays& camera, Visit&& visit) {
+  CameraPacket packet;
+  packet.origin = camera.origin();
+  for (uint32_t local = 0; local < block.pixel_count(); ++local) {
+    const uint32_t x = block.x + local % block.width;
+    const uint32_t y = block.y + local / block.width;
+    for (uint32_t s = 0; s < samples_per_pixel; ++s) {
+      SampleRng rng(seed, x, y, s);
+      const glm::vec2 jitter = rng.uniform2();
+      const int lane = packet.count++;
+      packet.direction[lane] = glm::normalize(
+          camera.direction(static_cast<float>(x) + jitter.x, static_cast<float>(y) + jitter.y));
+      packet.pixel[lane] = local;
+      packet.sample[lane] = s;
+      if (packet.count == kPacketWidth) {
+        visit(packet);
+        packet.count = 0;
+      }
+    }
+  }
+  if (packet.count > 0) visit(packet);
+}
+
+}  // namespace dtracer

@@ -1,1 +1,0 @@
-// placeholder so core links; replaced as modules land

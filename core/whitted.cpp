@@ -1,0 +1,175 @@
+#include "core/whitted.h"
+
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+
+#include "core/surface.h"
+
+namespace dtracer {
+
+
+namespace {
+
+// A shadow ray stops just short of the light: its direction spans origin to
+// light, so t = 1 is the light itself whatever the distance.
+constexpr float kShadowRayEnd = 1.0f - 0x1p-20f;
+
+bool is_black(const glm::vec3& c) { return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f; }
+
+// Modified Phong (SCENE-CONVENTIONS.md); normal, wi and wo unit, same side.
+glm::vec3 phong_brdf(const Material& m, const glm::vec3& normal, const glm::vec3& wi,
+                     const glm::vec3& wo) {
+  constexpr float kInvPi = std::numbers::inv_pi_v<float>;
+  const glm::vec3 mirror = 2.0f * glm::dot(normal, wo) * normal - wo;
+  const float cos_alpha = std::max(0.0f, glm::dot(wi, mirror));
+  const float lobe = (m.exponent + 2.0f) * 0.5f * kInvPi * std::pow(cos_alpha, m.exponent);
+  return m.diffuse * kInvPi + m.specular * lobe;
+}
+
+void load_rays(const glm::vec3* origin, const glm::vec3* direction, int count, float tfar,
+               RTCRay8& ray, int* valid) {
+  for (int lane = 0; lane < kPacketWidth; ++lane) {
+    const bool active = lane < count;
+    valid[lane] = active ? -1 : 0;
+    const glm::vec3 o = active ? origin[lane] : glm::vec3(0.0f);
+    const glm::vec3 d = active ? direction[lane] : glm::vec3(0.0f, 0.0f, 1.0f);
+    ray.org_x[lane] = o.x;
+    ray.org_y[lane] = o.y;
+    ray.org_z[lane] = o.z;
+    ray.dir_x[lane] = d.x;
+    ray.dir_y[lane] = d.y;
+    ray.dir_z[lane] = d.z;
+    ray.tnear[lane] = 0.0f;
+    ray.tfar[lane] = tfar;
+    ray.time[lane] = 0.0f;
+    ray.mask[lane] = 0xffffffffu;
+    ray.id[lane] = static_cast<unsigned>(lane);
+    ray.flags[lane] = 0;
+  }
+}
+
+RTCIntersectContext make_context(bool coherent) {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
+                           : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  return context;
+}
+
+// Snell's law about `normal` (unit, on the incoming side). Returns false
+// under total internal reflection.
+bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta, glm::vec3& out) {
+  const float cos_i = -glm::dot(direction, normal);
+  const float sin2_t = eta * eta * std::max(0.0f, 1.0f - cos_i * cos_i);
+  if (sin2_t >= 1.0f) return false;
+  out = glm::normalize(eta * direction + (eta * cos_i - std::sqrt(1.0f - sin2_t)) * normal);
+  return true;
+}
+
+glm::vec3 reflect(const glm::vec3& direction, const glm::vec3& normal) {
+  return glm::normalize(direction - 2.0f * glm::dot(direction, normal) * normal);
+}
+
+}  // namespace
+
+WhittedIntegrator::WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth)
+    : scene_(scene), trace_(trace), depth_limit_(depth), stack_(size_t{depth} + 2) {}
+
+void WhittedIntegrator::push(const WhittedRayPacket& rays) {
+  if (stack_size_ == stack_.size()) throw std::logic_error("Whitted ray stack overflow");
+  stack_[stack_size_++] = rays;
+}
+
+void WhittedIntegrator::trace(const CameraPacket& camera, std::vector<glm::vec3>& radiance) {
+  WhittedRayPacket primary;
+  for (int lane = 0; lane < camera.count; ++lane) {
+    primary.add(camera.origin, camera.direction[lane], glm::vec3(1.0f), camera.pixel[lane]);
+  }
+  push(primary);
+  while (stack_size_ > 0) {
+    const WhittedRayPacket rays = stack_[--stack_size_];
+    trace_packet(rays, radiance);
+  }
+}
+
+void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, std::vector<glm::vec3>& radiance) {
+  alignas(32) RTCRayHit8 ray_hit;
+  alignas(32) int valid[kPacketWidth];
+  load_rays(rays.origin, rays.direction, rays.count, std::numeric_limits<float>::infinity(),
+            ray_hit.ray, valid);
+  for (int lane = 0; lane < kPacketWidth; ++lane) ray_hit.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+  RTCIntersectContext context = make_context(rays.depth == 0);
+  rtcIntersect8(valid, trace_.handle(), &context, &ray_hit);
+
+  SurfaceHit hits[kPacketWidth];
+  glm::vec3 phong_weight[kPacketWidth];
+  bool lit[kPacketWidth] = {};
+  WhittedRayPacket mirror, refracted;
+  mirror.depth = refracted.depth = rays.depth + 1;
+  for (int lane = 0; lane < rays.count; ++lane) {
+    if (ray_hit.hit.geomID[lane] == RTC_INVALID_GEOMETRY_ID) continue;
+    const glm::vec3& d = rays.direction[lane];
+    const SurfaceHit& hit = hits[lane] = make_surface_hit(
+        scene_, ray_hit.hit.primID[lane], ray_hit.hit.u[lane], ray_hit.hit.v[lane], d);
+    const Material& m = scene_.materials[scene_.face_materials[hit.face]];
+    phong_weight[lane] = rays.weight[lane] * (1.0f - m.reflection - m.refraction);
+    lit[lane] = !is_black(phong_weight[lane]) && !(is_black(m.diffuse) && is_black(m.specular));
+    if (rays.depth >= depth_limit_) continue;
+
+    glm::vec3 mirror_weight = rays.weight[lane] * m.reflection;
+    if (m.refraction > 0.0f) {
+      const float eta = hit.front_side ? 1.0f / m.ior : m.ior;
+      glm::vec3 t;
+      if (refract(d, hit.normal, eta, t)) {
+        refracted.add(offset_origin(hit, -hit.side), t, rays.weight[lane] * m.refraction,
+                      rays.pixel[lane]);
+      } else {
+        mirror_weight += rays.weight[lane] * m.refraction;  // total internal reflection
+      }
+    }
+    if (!is_black(mirror_weight)) {
+      mirror.add(offset_origin(hit, hit.side), reflect(d, hit.normal), mirror_weight,
+                 rays.pixel[lane]);
+    }
+  }
+
+  // Direct term: one shadow packet per point light.
+  for (const PointLight& light : scene_.lights) {
+    glm::vec3 origin[kPacketWidth], to_light[kPacketWidth];
+    int lane_of[kPacketWidth];
+    int count = 0;
+    for (int lane = 0; lane < rays.count; ++lane) {
+      if (!lit[lane]) continue;
+      const glm::vec3 o = offset_origin(hits[lane], hits[lane].side);
+      const glm::vec3 l = light.position - o;
+      if (glm::dot(l, hits[lane].normal) <= 0.0f) continue;
+      origin[count] = o;
+      to_light[count] = l;
+      lane_of[count++] = lane;
+    }
+    if (count == 0) continue;
+    alignas(32) RTCRay8 shadow;
+    load_rays(origin, to_light, count, kShadowRayEnd, shadow, valid);
+    RTCIntersectContext shadow_context = make_context(rays.depth == 0);
+    rtcOccluded8(valid, trace_.handle(), &shadow_context, &shadow);
+    for (int i = 0; i < count; ++i) {
+      if (shadow.tfar[i] < 0.0f) continue;  // Embree marks occluded rays with tfar = -inf
+      const int lane = lane_of[i];
+      const SurfaceHit& hit = hits[lane];
+      const float distance2 = glm::dot(to_light[i], to_light[i]);
+      const glm::vec3 wi = to_light[i] / std::sqrt(distance2);
+      const float cos_theta = glm::dot(wi, hit.normal);
+      const Material& m = scene_.materials[scene_.face_materials[hit.face]];
+      const glm::vec3 f = phong_brdf(m, hit.normal, wi, -rays.direction[lane]);
+      radiance[rays.pixel[lane]] += phong_weight[lane] * f * light.intensity * (cos_theta / distance2);
+    }
+  }
+
+  if (refracted.count > 0) push(refracted);
+  if (mirror.count > 0) push(mirror);
+}
+
+}  // namespace dtracer

@@ -1,0 +1,112 @@
+#include "server/server_cli.h"
+
+#include <charconv>
+#include <cstdlib>
+
+#include <CLI/CLI.hpp>
+
+namespace dtracer {
+namespace {
+
+bool parse_uint(const std::string& text, uint32_t& value) {
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  return error == std::errc() && end == text.data() + text.size() && !text.empty();
+}
+
+// "WxH" -> two positive numbers.
+bool parse_size(const std::string& text, uint32_t& width, uint32_t& height) {
+  const size_t x = text.find('x');
+  return x != std::string::npos && parse_uint(text.substr(0, x), width) &&
+         parse_uint(text.substr(x + 1), height) && width > 0 && height > 0;
+}
+
+// The thesis's positional forms: [PORT] SCENE.3ds [CONFIG] [W H].
+void interpret_positionals(const std::vector<std::string>& words, ServerCommand& command) {
+  size_t i = 0;
+  uint32_t number = 0;
+  if (i < words.size() && parse_uint(words[i], number)) {
+    if (number == 0 || number > 65535) throw CLI::ValidationError("PORT", "must be 1..65535");
+    command.port = static_cast<uint16_t>(number);
+    ++i;
+  }
+  if (i >= words.size()) throw CLI::ValidationError("SCENE", "a .3ds file is required");
+  command.scene = words[i++];
+  if (i < words.size() && !parse_uint(words[i], number)) command.config = words[i++];
+  if (i + 2 == words.size()) {
+    uint32_t w = 0, h = 0;
+    if (!parse_uint(words[i], w) || !parse_uint(words[i + 1], h) || w == 0 || h == 0) {
+      throw CLI::ValidationError("W H", "'" + words[i] + " " + words[i + 1] +
+                                            "' are not two positive whole numbers");
+    }
+    command.params.width = w;
+    command.params.height = h;
+    i += 2;
+  }
+  if (i != words.size()) {
+    throw CLI::ValidationError("arguments", "unexpected '" + words[i] +
+                                                "' (usage: [PORT] SCENE.3ds [CONFIG] [W H])");
+  }
+}
+
+}  // namespace
+
+std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& exit_code) {
+  ServerCommand command;
+  RenderParams& p = command.params;
+  p.width = 640;
+  p.height = 480;
+  CLI::App app{
+      "dtracer display server: loads a 3DS scene and its config, ships it to compute clients "
+      "over TCP and assembles the frame they render.\n"
+      "Usage: dtracer_server [PORT] SCENE.3ds [CONFIG] [W H] [options]"};
+  std::vector<std::string> positionals;
+  app.add_option("words", positionals, "[PORT] SCENE.3ds [CONFIG] [W H]")->required();
+  std::string size, block = "32x32", algorithm = "rt", psm = "off";
+  uint32_t port = 0;
+  app.add_option("--size", size, "render size WxH (the flag form of W H; default 640x480)");
+  app.add_option("--port", port, "TCP port to listen on (default: PORT, else an ephemeral one)")
+      ->check(CLI::Range(1, 65535));
+  app.add_option("--listen", command.listen_address, "address to listen on (default loopback)");
+  app.add_option("--token", command.token,
+                 "shared token clients must present in HELLO (default: $DTRACER_TOKEN)");
+  app.add_flag("--headless", command.headless, "render without a window and write -o files");
+  app.add_option("--local-clients", command.local_clients,
+                 "start K dtracer_client processes on loopback");
+  app.add_option("--clients", command.remote_clients, "wait for K clients to connect");
+  app.add_option("--algorithm", algorithm, "rt (Whitted ray tracing) or pt (path tracing)")
+      ->check(CLI::IsMember({"rt", "pt"}));
+  app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)");
+  app.add_option("--spp", p.spp, "samples per pixel (default 1)")->check(CLI::Range(1u, 1u << 20));
+  app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
+  app.add_option("--range", command.range, "display range: shown value is clamp(L/range)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--block", block, "block size WxH (default 32x32)");
+  app.add_option("--seed", p.seed, "frame seed (same seed, same image)");
+  app.add_option("--psm", psm, "pilot sampling method: off (fixed samples per pixel)")
+      ->check(CLI::IsMember({"off"}));
+  app.add_option("-o,--output", command.outputs, "output image(s): .exr (linear), .png, .bmp");
+  try {
+    app.parse(argc, argv);
+    interpret_positionals(positionals, command);
+    if (!size.empty() && !parse_size(size, p.width, p.height)) {
+      throw CLI::ValidationError("--size", "'" + size + "' is not WxH");
+    }
+    if (!parse_size(block, p.block_width, p.block_height)) {
+      throw CLI::ValidationError("--block", "'" + block + "' is not WxH");
+    }
+    if (port != 0) command.port = static_cast<uint16_t>(port);
+    p.algorithm = algorithm == "pt" ? Algorithm::kPathTracing : Algorithm::kRayTracing;
+    if (command.token.empty()) {
+      if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
+    }
+    if (command.headless && command.outputs.empty()) {
+      throw CLI::ValidationError("-o", "--headless needs at least one output file");
+    }
+  } catch (const CLI::ParseError& error) {
+    exit_code = app.exit(error);
+    return std::nullopt;
+  }
+  return command;
+}
+
+}  // namespace dtracer

@@ -1,0 +1,33 @@
+// The server's command line: a contract that scripts and tests rely on.
+//   dtracer_server [PORT] SCENE.3ds [CONFIG] [W H] [options]
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/render_params.h"
+
+namespace dtracer {
+
+struct ServerCommand {
+  std::filesystem::path scene;
+  std::optional<std::filesystem::path> config;
+  std::optional<uint16_t> port;  // none: an ephemeral port
+  std::string listen_address = "127.0.0.1";
+  std::string token;
+  bool headless = false;
+  uint32_t local_clients = 0;
+  uint32_t remote_clients = 0;  // --clients K: wait for K more clients to connect
+  float range = 1.0f;
+  std::vector<std::filesystem::path> outputs;
+  RenderParams params;  // camera filled in later from the scene
+};
+
+// Parses argv. Returns nullopt after printing help or an error (the exit
+// code is then in `exit_code`).
+std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& exit_code);
+
+}  // namespace dtracer
