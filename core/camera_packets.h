@@ -20,12 +20,13 @@ struct CameraPacket {
   glm::vec3 direction[kPacketWidth];  // unit
   uint32_t pixel[kPacketWidth];       // index of the pixel within the block
   uint32_t sample[kPacketWidth];      // the pixel's sample index
+  SampleRng rng[kPacketWidth];        // each sample's stream, past the camera's two dimensions
   int count = 0;
 };
 
 // Each sample is uniform over its pixel's square (a box filter), drawn from
 // the sample's own random stream (dimensions 0 and 1), so it is the same
-// whoever renders it.
+// whoever renders it; integrators draw the rest of the path from that stream.
 template <class Visit>
 void for_each_camera_packet(const Block& block, uint32_t samples_per_pixel, uint64_t seed,
                             const CameraRays& camera, Visit&& visit) {
@@ -35,9 +36,9 @@ void for_each_camera_packet(const Block& block, uint32_t samples_per_pixel, uint
     const uint32_t x = block.x + local % block.width;
     const uint32_t y = block.y + local / block.width;
     for (uint32_t s = 0; s < samples_per_pixel; ++s) {
-      SampleRng rng(seed, x, y, s);
-      const glm::vec2 jitter = rng.uniform2();
       const int lane = packet.count++;
+      SampleRng& rng = packet.rng[lane] = SampleRng(seed, x, y, s);
+      const glm::vec2 jitter = rng.uniform2();
       packet.direction[lane] = glm::normalize(
           camera.direction(static_cast<float>(x) + jitter.x, static_cast<float>(y) + jitter.y));
       packet.pixel[lane] = local;

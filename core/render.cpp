@@ -1,8 +1,7 @@
 #include "core/render.h"
 
-#include <stdexcept>
-
 #include "core/camera_packets.h"
+#include "core/path_tracer.h"
 #include "core/whitted.h"
 
 namespace dtracer {
@@ -19,8 +18,13 @@ BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Bl
                              [&](const CameraPacket& packet) { integrator.trace(packet, sum); });
       break;
     }
-    case Algorithm::kPathTracing:
-      throw std::invalid_argument("path tracing is not implemented yet");
+    case Algorithm::kPathTracing: {
+      const AreaLights lights(scene);
+      const PathTracer integrator(scene, trace, lights, params.bounces);
+      for_each_camera_packet(block, params.spp, params.seed, camera,
+                             [&](const CameraPacket& packet) { integrator.trace(packet, sum); });
+      break;
+    }
   }
   BlockRadiance out;
   out.rgb.resize(size_t{block.pixel_count()} * 3);

@@ -24,6 +24,7 @@ inline uint64_t mix_bits(uint64_t v) {
 // sample's successive dimensions.
 class SampleRng {
  public:
+  SampleRng() = default;
   SampleRng(uint64_t frame_seed, uint32_t pixel_x, uint32_t pixel_y, uint32_t sample_index)
       : engine_(mix_bits(frame_seed ^ mix_bits((uint64_t{pixel_y} << 32) | pixel_x)),
                 mix_bits(frame_seed + sample_index)) {}
@@ -36,7 +37,7 @@ class SampleRng {
   }
 
  private:
-  pcg32 engine_;
+  pcg32 engine_{0u, 0u};
 };
 
 }  // namespace dtracer

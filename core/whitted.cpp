@@ -6,6 +6,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "core/ray_packet.h"
 #include "core/surface.h"
 
 namespace dtracer {
@@ -27,36 +28,6 @@ glm::vec3 phong_brdf(const Material& m, const glm::vec3& normal, const glm::vec3
   const float cos_alpha = std::max(0.0f, glm::dot(wi, mirror));
   const float lobe = (m.exponent + 2.0f) * 0.5f * kInvPi * std::pow(cos_alpha, m.exponent);
   return m.diffuse * kInvPi + m.specular * lobe;
-}
-
-void load_rays(const glm::vec3* origin, const glm::vec3* direction, int count, float tfar,
-               RTCRay8& ray, int* valid) {
-  for (int lane = 0; lane < kPacketWidth; ++lane) {
-    const bool active = lane < count;
-    valid[lane] = active ? -1 : 0;
-    const glm::vec3 o = active ? origin[lane] : glm::vec3(0.0f);
-    const glm::vec3 d = active ? direction[lane] : glm::vec3(0.0f, 0.0f, 1.0f);
-    ray.org_x[lane] = o.x;
-    ray.org_y[lane] = o.y;
-    ray.org_z[lane] = o.z;
-    ray.dir_x[lane] = d.x;
-    ray.dir_y[lane] = d.y;
-    ray.dir_z[lane] = d.z;
-    ray.tnear[lane] = 0.0f;
-    ray.tfar[lane] = tfar;
-    ray.time[lane] = 0.0f;
-    ray.mask[lane] = 0xffffffffu;
-    ray.id[lane] = static_cast<unsigned>(lane);
-    ray.flags[lane] = 0;
-  }
-}
-
-RTCIntersectContext make_context(bool coherent) {
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
-                           : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-  return context;
 }
 
 // Snell's law about `normal` (unit, on the incoming side). Returns false
@@ -95,14 +66,13 @@ void WhittedIntegrator::trace(const CameraPacket& camera, std::vector<glm::vec3>
   }
 }
 
-void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, std::vector<glm::vec3>& radiance) {
-  alignas(32) RTCRayHit8 ray_hit;
-  alignas(32) int valid[kPacketWidth];
-  load_rays(rays.origin, rays.direction, rays.count, std::numeric_limits<float>::infinity(),
-            ray_hit.ray, valid);
-  for (int lane = 0; lane < kPacketWidth; ++lane) ray_hit.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
-  RTCIntersectContext context = make_context(rays.depth == 0);
-  rtcIntersect8(valid, trace_.handle(), &context, &ray_hit);
+void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
+                                     std::vector<glm::vec3>& radiance) {
+  RayPacket8 packet;
+  for (int lane = 0; lane < rays.count; ++lane) {
+    packet.set(lane, rays.origin[lane], rays.direction[lane]);
+  }
+  packet.intersect(trace_.handle(), rays.depth == 0);
 
   SurfaceHit hits[kPacketWidth];
   glm::vec3 phong_weight[kPacketWidth];
@@ -110,10 +80,10 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, std::vector<g
   WhittedRayPacket mirror, refracted;
   mirror.depth = refracted.depth = rays.depth + 1;
   for (int lane = 0; lane < rays.count; ++lane) {
-    if (ray_hit.hit.geomID[lane] == RTC_INVALID_GEOMETRY_ID) continue;
+    if (!packet.hit(lane)) continue;
     const glm::vec3& d = rays.direction[lane];
-    const SurfaceHit& hit = hits[lane] = make_surface_hit(
-        scene_, ray_hit.hit.primID[lane], ray_hit.hit.u[lane], ray_hit.hit.v[lane], d);
+    const SurfaceHit& hit = hits[lane] =
+        make_surface_hit(scene_, packet.face(lane), packet.u(lane), packet.v(lane), d);
     const Material& m = scene_.materials[scene_.face_materials[hit.face]];
     phong_weight[lane] = rays.weight[lane] * (1.0f - m.reflection - m.refraction);
     lit[lane] = !is_black(phong_weight[lane]) && !(is_black(m.diffuse) && is_black(m.specular));
@@ -138,29 +108,22 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, std::vector<g
 
   // Direct term: one shadow packet per point light.
   for (const PointLight& light : scene_.lights) {
-    glm::vec3 origin[kPacketWidth], to_light[kPacketWidth];
-    int lane_of[kPacketWidth];
-    int count = 0;
+    RayPacket8 shadow;
+    glm::vec3 to_light[kPacketWidth];
     for (int lane = 0; lane < rays.count; ++lane) {
       if (!lit[lane]) continue;
-      const glm::vec3 o = offset_origin(hits[lane], hits[lane].side);
-      const glm::vec3 l = light.position - o;
-      if (glm::dot(l, hits[lane].normal) <= 0.0f) continue;
-      origin[count] = o;
-      to_light[count] = l;
-      lane_of[count++] = lane;
+      const glm::vec3 origin = offset_origin(hits[lane], hits[lane].side);
+      to_light[lane] = light.position - origin;
+      if (glm::dot(to_light[lane], hits[lane].normal) <= 0.0f) continue;
+      shadow.set(lane, origin, to_light[lane], kShadowRayEnd);
     }
-    if (count == 0) continue;
-    alignas(32) RTCRay8 shadow;
-    load_rays(origin, to_light, count, kShadowRayEnd, shadow, valid);
-    RTCIntersectContext shadow_context = make_context(rays.depth == 0);
-    rtcOccluded8(valid, trace_.handle(), &shadow_context, &shadow);
-    for (int i = 0; i < count; ++i) {
-      if (shadow.tfar[i] < 0.0f) continue;  // Embree marks occluded rays with tfar = -inf
-      const int lane = lane_of[i];
+    if (!shadow.any()) continue;
+    shadow.occluded(trace_.handle(), rays.depth == 0);
+    for (int lane = 0; lane < rays.count; ++lane) {
+      if (!shadow.active(lane) || shadow.blocked(lane)) continue;
       const SurfaceHit& hit = hits[lane];
-      const float distance2 = glm::dot(to_light[i], to_light[i]);
-      const glm::vec3 wi = to_light[i] / std::sqrt(distance2);
+      const float distance2 = glm::dot(to_light[lane], to_light[lane]);
+      const glm::vec3 wi = to_light[lane] / std::sqrt(distance2);
       const float cos_theta = glm::dot(wi, hit.normal);
       const Material& m = scene_.materials[scene_.face_materials[hit.face]];
       const glm::vec3 f = phong_brdf(m, hit.normal, wi, -rays.direction[lane]);

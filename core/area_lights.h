@@ -1,0 +1,53 @@
+// Area lights as the path tracer sees them: which faces emit what, and how
+// to pick a uniform point on a light (triangle by area, then uniform in it).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "core/discrete_cdf.h"
+#include "core/scene.h"
+
+namespace dtracer {
+
+struct LightPoint {
+  glm::vec3 point;
+  glm::vec3 normal;    // front (emitting) side: the geometric normal
+  glm::vec3 radiance;  // L_e
+  float offset;        // rounding scale of the point, for ending shadow rays short of it
+};
+
+class AreaLights {
+ public:
+  explicit AreaLights(const Scene& scene);
+
+  size_t count() const { return lights_.size(); }
+  // L_e of a face seen from its front side; zero for faces that do not emit.
+  glm::vec3 emitted(uint32_t face) const {
+    return emitter_of_face_.empty() || emitter_of_face_[face] < 0
+               ? glm::vec3(0.0f)
+               : face_radiance_[face];
+  }
+  bool emits(uint32_t face) const {
+    return !emitter_of_face_.empty() && emitter_of_face_[face] >= 0;
+  }
+  // A uniform point on light `light`; its area density is 1 / area(light).
+  LightPoint sample(uint32_t light, float u_face, glm::vec2 u_point) const;
+  float area(uint32_t light) const { return lights_[light].area; }
+
+ private:
+  struct Light {
+    std::vector<uint32_t> faces;
+    DiscreteCdf by_area;
+    float area;
+  };
+  const Scene& scene_;
+  std::vector<Light> lights_;
+  std::vector<int32_t> emitter_of_face_;  // light index per face, -1 none; empty: no area lights
+  std::vector<glm::vec3> face_radiance_;
+};
+
+}  // namespace dtracer

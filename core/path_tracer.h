@@ -1,0 +1,56 @@
+// Path tracing (thesis §3.4, §4.4, §5.4): modified Phong with importance
+// sampling, next-event estimation to every area and point light at each
+// diffuse/glossy hit, event choice as Russian roulette, B scattering events.
+// Eight paths advance together so every ray is traced in an Embree packet.
+#pragma once
+
+#include <vector>
+
+#include "core/area_lights.h"
+#include "core/camera_packets.h"
+#include "core/phong.h"
+#include "core/scene.h"
+#include "core/surface.h"
+#include "core/trace_scene.h"
+
+namespace dtracer {
+
+class PathTracer {
+ public:
+  PathTracer(const Scene& scene, const TraceScene& trace, const AreaLights& lights,
+             uint32_t bounces);
+
+  // Adds each camera sample's radiance estimate to radiance[packet.pixel[lane]].
+  void trace(const CameraPacket& packet, std::vector<glm::vec3>& radiance) const;
+
+  // One camera sample's path, advanced a scattering event at a time.
+  struct Path {
+    glm::vec3 origin{0.0f};
+    glm::vec3 direction{0.0f};  // unit
+    glm::vec3 throughput{1.0f};
+    uint32_t pixel = 0;
+    uint32_t scatterings = 0;    // events so far: the camera ray has had none
+    bool count_emission = true;  // camera and specular rays see emitters; NEE covers the rest
+    bool active = false;
+    SampleRng rng;
+  };
+  // Where the packet's active paths landed on scattering surfaces.
+  struct Hits {
+    SurfaceHit hit[kPacketWidth];
+    EventWeights weights[kPacketWidth];
+    bool on_surface[kPacketWidth] = {};
+  };
+
+ private:
+  bool intersect(Path* paths, bool coherent, Hits& hits, std::vector<glm::vec3>& radiance) const;
+  void add_area_lights(Path* paths, const Hits& hits, std::vector<glm::vec3>& radiance) const;
+  void add_point_lights(Path* paths, const Hits& hits, std::vector<glm::vec3>& radiance) const;
+  void scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights) const;
+
+  const Scene& scene_;
+  const TraceScene& trace_;
+  const AreaLights& lights_;
+  uint32_t bounces_;
+};
+
+}  // namespace dtracer

@@ -1,0 +1,81 @@
+// Eight rays in Embree's SoA layout with their valid mask: the unit every
+// integrator traces in (closest hit) or tests for occlusion (shadow rays).
+#pragma once
+
+#include <limits>
+
+#include <embree3/rtcore.h>
+#include <glm/vec3.hpp>
+
+#include "core/camera_packets.h"
+
+namespace dtracer {
+
+class RayPacket8 {
+ public:
+  RayPacket8() {
+    for (int lane = 0; lane < kPacketWidth; ++lane) {
+      valid_[lane] = 0;
+      ray_hit_.ray.tnear[lane] = 0.0f;
+      ray_hit_.ray.time[lane] = 0.0f;
+      ray_hit_.ray.mask[lane] = 0xffffffffu;
+      ray_hit_.ray.id[lane] = static_cast<unsigned>(lane);
+      ray_hit_.ray.flags[lane] = 0;
+      ray_hit_.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+    }
+  }
+
+  // `direction` need not be unit: t is measured in its lengths.
+  void set(int lane, const glm::vec3& origin, const glm::vec3& direction,
+           float tfar = std::numeric_limits<float>::infinity()) {
+    RTCRay8& r = ray_hit_.ray;
+    r.org_x[lane] = origin.x;
+    r.org_y[lane] = origin.y;
+    r.org_z[lane] = origin.z;
+    r.dir_x[lane] = direction.x;
+    r.dir_y[lane] = direction.y;
+    r.dir_z[lane] = direction.z;
+    r.tfar[lane] = tfar;
+    valid_[lane] = -1;
+  }
+
+  bool active(int lane) const { return valid_[lane] != 0; }
+  bool any() const {
+    for (int lane = 0; lane < kPacketWidth; ++lane) {
+      if (valid_[lane] != 0) return true;
+    }
+    return false;
+  }
+
+  // Closest hit of every active lane.
+  void intersect(RTCScene scene, bool coherent) {
+    RTCIntersectContext context = make_context(coherent);
+    rtcIntersect8(valid_, scene, &context, &ray_hit_);
+  }
+  bool hit(int lane) const { return ray_hit_.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID; }
+  uint32_t face(int lane) const { return ray_hit_.hit.primID[lane]; }
+  float u(int lane) const { return ray_hit_.hit.u[lane]; }
+  float v(int lane) const { return ray_hit_.hit.v[lane]; }
+
+  // Whether anything lies on each active lane's segment [0, tfar).
+  void occluded(RTCScene scene, bool coherent) {
+    RTCIntersectContext context = make_context(coherent);
+    rtcOccluded8(valid_, scene, &context, &ray_hit_.ray);
+  }
+  // Embree marks an occluded ray by setting its tfar to -inf.
+  bool blocked(int lane) const { return ray_hit_.ray.tfar[lane] < 0.0f; }
+
+ private:
+  static RTCIntersectContext make_context(bool coherent) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags =
+        coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    return context;
+  }
+
+  alignas(32) RTCRayHit8 ray_hit_;
+  alignas(32) int valid_[kPacketWidth];
+};
+
+}  // namespace dtracer
