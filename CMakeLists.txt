@@ -57,3 +57,10 @@ if(DTRACER_TESTS)
   gtest_discover_tests(dtracer_tests WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                        DISCOVERY_TIMEOUT 60)
 endif()
+
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(dtracer_bench bench/render_bench.cpp)
+  target_link_libraries(dtracer_bench PRIVATE core benchmark::benchmark)
+  target_compile_definitions(dtracer_bench PRIVATE DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+endif()

@@ -42,8 +42,8 @@ bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta, glm
 }  // namespace
 
 PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, const AreaLights& lights,
-                       uint32_t bounces)
-    : scene_(scene), trace_(trace), lights_(lights), bounces_(bounces) {}
+                       uint32_t bounces, TraceStats& stats)
+    : scene_(scene), trace_(trace), lights_(lights), bounces_(bounces), stats_(stats) {}
 
 void PathTracer::trace(const CameraPacket& camera, std::vector<glm::vec3>& radiance) const {
   Path paths[kPacketWidth];
@@ -78,7 +78,7 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
     if (paths[lane].active) packet.set(lane, paths[lane].origin, paths[lane].direction);
   }
   if (!packet.any()) return false;
-  packet.intersect(trace_.handle(), coherent);
+  packet.intersect(trace_.handle(), coherent, stats_);
   bool any = false;
   for (int lane = 0; lane < kPacketWidth; ++lane) {
     Path& path = paths[lane];
@@ -138,7 +138,7 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits,
       shadow.set(lane, origin, to_light, kShadowRayEnd);
     }
     if (!shadow.any()) continue;
-    shadow.occluded(trace_.handle(), false);
+    shadow.occluded(trace_.handle(), false, stats_);
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       if (shadow.active(lane) && !shadow.blocked(lane)) {
         radiance[paths[lane].pixel] += contribution[lane];
@@ -171,7 +171,7 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits,
       shadow.set(lane, origin, to_light, kShadowRayEnd);
     }
     if (!shadow.any()) continue;
-    shadow.occluded(trace_.handle(), false);
+    shadow.occluded(trace_.handle(), false, stats_);
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       if (shadow.active(lane) && !shadow.blocked(lane)) {
         radiance[paths[lane].pixel] += contribution[lane];

@@ -9,6 +9,7 @@
 #include "core/area_lights.h"
 #include "core/camera_packets.h"
 #include "core/phong.h"
+#include "core/ray_packet.h"
 #include "core/scene.h"
 #include "core/surface.h"
 #include "core/trace_scene.h"
@@ -18,7 +19,7 @@ namespace dtracer {
 class PathTracer {
  public:
   PathTracer(const Scene& scene, const TraceScene& trace, const AreaLights& lights,
-             uint32_t bounces);
+             uint32_t bounces, TraceStats& stats);
 
   // Adds each camera sample's radiance estimate to radiance[packet.pixel[lane]].
   void trace(const CameraPacket& packet, std::vector<glm::vec3>& radiance) const;
@@ -51,6 +52,7 @@ class PathTracer {
   const TraceScene& trace_;
   const AreaLights& lights_;
   uint32_t bounces_;
+  TraceStats& stats_;
 };
 
 }  // namespace dtracer

@@ -2,7 +2,9 @@
 // integrator traces in (closest hit) or tests for occlusion (shadow rays).
 #pragma once
 
+#include <algorithm>
 #include <limits>
+#include <vector>
 
 #include <embree3/rtcore.h>
 #include <glm/vec3.hpp>
@@ -10,6 +12,22 @@
 #include "core/camera_packets.h"
 
 namespace dtracer {
+
+// A traced packet exactly as Embree saw it, kept by the benchmark to trace
+// the same rays again with nothing else done (the throughput ceiling).
+struct RecordedPacket {
+  RTCRayHit8 ray_hit;
+  int valid[kPacketWidth];
+  bool coherent;
+  bool shadow;
+};
+
+// What a render traced: counts always, the rays themselves only on request.
+struct TraceStats {
+  uint64_t rays = 0;         // closest-hit rays
+  uint64_t shadow_rays = 0;  // occlusion rays
+  std::vector<RecordedPacket>* record = nullptr;
+};
 
 class RayPacket8 {
  public:
@@ -48,7 +66,9 @@ class RayPacket8 {
   }
 
   // Closest hit of every active lane.
-  void intersect(RTCScene scene, bool coherent) {
+  void intersect(RTCScene scene, bool coherent, TraceStats& stats) {
+    stats.rays += active_count();
+    if (stats.record) stats.record->push_back(recorded(coherent, false));
     RTCIntersectContext context = make_context(coherent);
     rtcIntersect8(valid_, scene, &context, &ray_hit_);
   }
@@ -58,14 +78,39 @@ class RayPacket8 {
   float v(int lane) const { return ray_hit_.hit.v[lane]; }
 
   // Whether anything lies on each active lane's segment [0, tfar).
-  void occluded(RTCScene scene, bool coherent) {
+  void occluded(RTCScene scene, bool coherent, TraceStats& stats) {
+    stats.shadow_rays += active_count();
+    if (stats.record) stats.record->push_back(recorded(coherent, true));
     RTCIntersectContext context = make_context(coherent);
     rtcOccluded8(valid_, scene, &context, &ray_hit_.ray);
+  }
+
+  // Traces a recorded packet again, as it was traced the first time.
+  static void replay(RTCScene scene, RecordedPacket& packet) {
+    RTCIntersectContext context = make_context(packet.coherent);
+    if (packet.shadow) {
+      rtcOccluded8(packet.valid, scene, &context, &packet.ray_hit.ray);
+    } else {
+      rtcIntersect8(packet.valid, scene, &context, &packet.ray_hit);
+    }
   }
   // Embree marks an occluded ray by setting its tfar to -inf.
   bool blocked(int lane) const { return ray_hit_.ray.tfar[lane] < 0.0f; }
 
  private:
+  uint64_t active_count() const {
+    uint64_t n = 0;
+    for (int lane = 0; lane < kPacketWidth; ++lane) n += valid_[lane] != 0;
+    return n;
+  }
+  RecordedPacket recorded(bool coherent, bool shadow) const {
+    RecordedPacket r;
+    r.ray_hit = ray_hit_;
+    std::copy_n(valid_, kPacketWidth, r.valid);
+    r.coherent = coherent;
+    r.shadow = shadow;
+    return r;
+  }
   static RTCIntersectContext make_context(bool coherent) {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);

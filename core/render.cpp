@@ -7,20 +7,22 @@
 namespace dtracer {
 
 BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
-                           const RenderParams& params) {
+                           const RenderParams& params, TraceStats* stats) {
   ScopedFlushDenormals flush_denormals;
+  TraceStats local_stats;
+  TraceStats& counts = stats != nullptr ? *stats : local_stats;
   const CameraRays camera(params.camera, params.width, params.height);
   std::vector<glm::vec3> sum(block.pixel_count(), glm::vec3(0.0f));
   switch (params.algorithm) {
     case Algorithm::kRayTracing: {
-      WhittedIntegrator integrator(scene, trace, params.depth);
+      WhittedIntegrator integrator(scene, trace, params.depth, counts);
       for_each_camera_packet(block, params.spp, params.seed, camera,
                              [&](const CameraPacket& packet) { integrator.trace(packet, sum); });
       break;
     }
     case Algorithm::kPathTracing: {
       const AreaLights lights(scene);
-      const PathTracer integrator(scene, trace, lights, params.bounces);
+      const PathTracer integrator(scene, trace, lights, params.bounces, counts);
       for_each_camera_packet(block, params.spp, params.seed, camera,
                              [&](const CameraPacket& packet) { integrator.trace(packet, sum); });
       break;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/block_grid.h"
+#include "core/ray_packet.h"
 #include "core/render_params.h"
 #include "core/scene.h"
 #include "core/trace_scene.h"
@@ -18,7 +19,8 @@ struct BlockRadiance {
   std::vector<uint32_t> samples;   // camera samples taken per pixel
 };
 
+// `stats`, if given, receives ray counts (and the rays, if it asks to record).
 BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
-                           const RenderParams& params);
+                           const RenderParams& params, TraceStats* stats = nullptr);
 
 }  // namespace dtracer

@@ -46,8 +46,9 @@ glm::vec3 reflect(const glm::vec3& direction, const glm::vec3& normal) {
 
 }  // namespace
 
-WhittedIntegrator::WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth)
-    : scene_(scene), trace_(trace), depth_limit_(depth), stack_(size_t{depth} + 2) {}
+WhittedIntegrator::WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth,
+                                     TraceStats& stats)
+    : scene_(scene), trace_(trace), depth_limit_(depth), stats_(stats), stack_(size_t{depth} + 2) {}
 
 void WhittedIntegrator::push(const WhittedRayPacket& rays) {
   if (stack_size_ == stack_.size()) throw std::logic_error("Whitted ray stack overflow");
@@ -72,7 +73,7 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
   for (int lane = 0; lane < rays.count; ++lane) {
     packet.set(lane, rays.origin[lane], rays.direction[lane]);
   }
-  packet.intersect(trace_.handle(), rays.depth == 0);
+  packet.intersect(trace_.handle(), rays.depth == 0, stats_);
 
   SurfaceHit hits[kPacketWidth];
   glm::vec3 phong_weight[kPacketWidth];
@@ -118,7 +119,7 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
       shadow.set(lane, origin, to_light[lane], kShadowRayEnd);
     }
     if (!shadow.any()) continue;
-    shadow.occluded(trace_.handle(), rays.depth == 0);
+    shadow.occluded(trace_.handle(), rays.depth == 0, stats_);
     for (int lane = 0; lane < rays.count; ++lane) {
       if (!shadow.active(lane) || shadow.blocked(lane)) continue;
       const SurfaceHit& hit = hits[lane];

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/camera_packets.h"
+#include "core/ray_packet.h"
 #include "core/render_params.h"
 #include "core/scene.h"
 #include "core/trace_scene.h"
@@ -32,7 +33,8 @@ struct WhittedRayPacket {
 
 class WhittedIntegrator {
  public:
-  WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth);
+  WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth,
+                    TraceStats& stats);
 
   // Adds each camera sample's radiance to radiance[packet.pixel[lane]].
   void trace(const CameraPacket& packet, std::vector<glm::vec3>& radiance);
@@ -44,6 +46,7 @@ class WhittedIntegrator {
   const Scene& scene_;
   const TraceScene& trace_;
   uint32_t depth_limit_;
+  TraceStats& stats_;
   // Depth-first stack of pending packets, sized before rendering: each traced
   // packet pushes at most two children (mirror, refraction) and is popped
   // first, so at most one sibling per depth waits: D + 2 entries suffice.

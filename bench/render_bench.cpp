@@ -1,0 +1,134 @@
+// Render throughput on one single-threaded client, as Google Benchmark cases:
+//   build/dtracer_bench [--benchmark_filter=...]
+// Counters: rays/s (closest + shadow), paths/s, and `ceiling_ratio`: the
+// kernel's rays/s over raw Embree's on the very same rays (recorded packets
+// traced again with nothing else done).
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "core/render.h"
+#include "core/scene_loader.h"
+
+namespace dtracer {
+namespace {
+
+struct LoadedScene {
+  Scene scene;
+  EmbreeDevice device;
+  std::unique_ptr<TraceScene> trace;
+};
+
+LoadedScene& scene_named(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<LoadedScene>> cache;
+  auto& slot = cache[name];
+  if (!slot) {
+    slot = std::make_unique<LoadedScene>();
+    const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes" / name;
+    const std::filesystem::path config = dir / (name + ".cfg");
+    LoadReport report;
+    slot->scene = load_scene(dir / (name + ".3ds"), &config, report);
+    slot->trace = std::make_unique<TraceScene>(slot->device, slot->scene);
+  }
+  return *slot;
+}
+
+RenderParams frame_params(const Scene& scene, uint32_t w, uint32_t h, Algorithm algorithm,
+                          uint32_t spp) {
+  RenderParams p;
+  p.width = w;
+  p.height = h;
+  p.algorithm = algorithm;
+  p.spp = spp;
+  p.depth = 5;
+  p.bounces = 5;
+  p.camera = initial_camera(scene, w, h);
+  return p;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Renders every `stride`-th block; returns seconds and fills `stats`.
+double render_blocks(LoadedScene& s, const RenderParams& p, uint32_t stride, TraceStats& stats) {
+  const BlockGrid grid(p.width, p.height, p.block_width, p.block_height);
+  const auto start = std::chrono::steady_clock::now();
+  for (uint32_t b = 0; b < grid.block_count(); b += stride) {
+    benchmark::DoNotOptimize(render_block(s.scene, *s.trace, grid.block(b), p, &stats));
+  }
+  return seconds_since(start);
+}
+
+// Kernel rays/s divided by raw Embree rays/s on the same recorded rays.
+double ceiling_ratio(LoadedScene& s, const RenderParams& p, uint32_t stride) {
+  TraceStats plain;
+  const double kernel_seconds = render_blocks(s, p, stride, plain);
+  std::vector<RecordedPacket> packets;
+  TraceStats recording;
+  recording.record = &packets;
+  render_blocks(s, p, stride, recording);
+  ScopedFlushDenormals flush;
+  const auto start = std::chrono::steady_clock::now();
+  for (RecordedPacket& packet : packets) RayPacket8::replay(s.trace->handle(), packet);
+  const double raw_seconds = seconds_since(start);
+  return raw_seconds / kernel_seconds;
+}
+
+void run_frame(benchmark::State& state, const std::string& name, Algorithm algorithm,
+               uint32_t w, uint32_t h, uint32_t spp, uint32_t ceiling_stride) {
+  LoadedScene& s = scene_named(name);
+  const RenderParams p = frame_params(s.scene, w, h, algorithm, spp);
+  TraceStats stats;
+  double seconds = 0.0;
+  for (auto _ : state) seconds += render_blocks(s, p, 1, stats);
+  const double frames = static_cast<double>(state.iterations());
+  state.counters["rays/s"] = static_cast<double>(stats.rays + stats.shadow_rays) / seconds;
+  state.counters["camera_rays/s"] = double(w) * h * spp * frames / seconds;
+  state.counters["shadow_share"] =
+      static_cast<double>(stats.shadow_rays) / static_cast<double>(stats.rays + stats.shadow_rays);
+  state.counters["ceiling_ratio"] = ceiling_ratio(s, p, ceiling_stride);
+}
+
+void BM_WhittedFrame640x480(benchmark::State& state) {
+  run_frame(state, "whitted", Algorithm::kRayTracing, 640, 480, 1, 1);
+}
+void BM_PathTraceCornell320x240x64(benchmark::State& state) {
+  run_frame(state, "cornell", Algorithm::kPathTracing, 320, 240, 64, 8);
+}
+void BM_PathTraceGlossy320x240x64(benchmark::State& state) {
+  run_frame(state, "glossy", Algorithm::kPathTracing, 320, 240, 64, 8);
+}
+
+// Primary rays alone: the camera packets of a 640x480 frame, closest hit only.
+void BM_PrimaryPackets(benchmark::State& state) {
+  LoadedScene& s = scene_named("whitted");
+  const RenderParams p = frame_params(s.scene, 640, 480, Algorithm::kRayTracing, 1);
+  const CameraRays camera(p.camera, p.width, p.height);
+  const BlockGrid grid(p.width, p.height, p.block_width, p.block_height);
+  ScopedFlushDenormals flush;
+  TraceStats stats;
+  for (auto _ : state) {
+    for (uint32_t b = 0; b < grid.block_count(); ++b) {
+      for_each_camera_packet(grid.block(b), 1, 0, camera, [&](const CameraPacket& c) {
+        RayPacket8 packet;
+        for (int lane = 0; lane < c.count; ++lane) packet.set(lane, c.origin, c.direction[lane]);
+        packet.intersect(s.trace->handle(), true, stats);
+        benchmark::DoNotOptimize(packet.hit(0));
+      });
+    }
+  }
+  state.counters["rays/s"] = benchmark::Counter(static_cast<double>(stats.rays),
+                                                benchmark::Counter::kIsRate);
+}
+
+BENCHMARK(BM_PrimaryPackets)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WhittedFrame640x480)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PathTraceCornell320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PathTraceGlossy320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
+
+}  // namespace
+}  // namespace dtracer
+
+BENCHMARK_MAIN();
