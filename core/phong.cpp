@@ -1,0 +1,107 @@
+#include "core/phong.h"
+
+#include <algorithm>
+#include <glm/geometric.hpp>
+#include <numbers>
+
+#include "core/frame.h"
+#include "core/sampling.h"
+
+namespace dtracer {
+namespace {
+
+constexpr float kInvPi = std::numbers::inv_pi_v<float>;
+constexpr float kInv2Pi = 0.5f * std::numbers::inv_pi_v<float>;
+
+float max_channel(const glm::vec3& v) {
+  return std::max({v.x, v.y, v.z, 0.0f});
+}
+
+}  // namespace
+
+float phong_one_minus_cos_alpha(const glm::vec3& normal, const glm::vec3& wi, const glm::vec3& wo) {
+  // 1 - cos(alpha) = |wi - mirror(wo)|^2 / 2, the chord, which keeps its
+  // digits at tiny alpha where a float dot product rounds to 1. And
+  // wi - mirror(wo) = tangential(wi + wo) + (n.wi - n.wo) n: both parts are
+  // symmetric in wi and wo, so f_r(wi, wo) == f_r(wo, wi) bit for bit.
+  const glm::vec3 sum = wi + wo;
+  const glm::vec3 tangential = sum - glm::dot(normal, sum) * normal;
+  const float along = glm::dot(normal, wi) - glm::dot(normal, wo);
+  return 0.5f * (glm::dot(tangential, tangential) + along * along);
+}
+
+glm::vec3 phong_eval(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
+                     const glm::vec3& wo) {
+  if (!(glm::dot(normal, wi) > 0.0f) || !(glm::dot(normal, wo) > 0.0f)) return glm::vec3(0.0f);
+  const float n = std::max(p.exponent, 0.0f);
+  const float lobe = (n + 2.0f) * kInv2Pi * cos_power(phong_one_minus_cos_alpha(normal, wi, wo), n);
+  return p.kd * kInvPi + p.ks * lobe;
+}
+
+glm::vec3 mirror_direction(const glm::vec3& normal, const glm::vec3& wo) {
+  return glm::normalize(2.0f * glm::dot(normal, wo) * normal - wo);
+}
+
+glm::vec3 sample_phong_diffuse(const glm::vec3& normal, glm::vec2 u) {
+  return Frame(normal).to_world(sample_cosine_hemisphere(u));
+}
+
+float phong_diffuse_pdf(const glm::vec3& normal, const glm::vec3& wi) {
+  return cosine_hemisphere_pdf(glm::dot(normal, wi));
+}
+
+glm::vec3 sample_phong_glossy(float exponent, const glm::vec3& normal, const glm::vec3& wo,
+                              glm::vec2 u) {
+  return Frame(mirror_direction(normal, wo)).to_world(sample_phong_lobe(u, exponent));
+}
+
+float phong_glossy_pdf(float exponent, const glm::vec3& normal, const glm::vec3& wi,
+                       const glm::vec3& wo) {
+  return phong_lobe_pdf_1mcos(phong_one_minus_cos_alpha(normal, wi, wo), exponent);
+}
+
+float phong_glossy_weight(float exponent, float cos_theta_i) {
+  const float n = std::max(exponent, 0.0f);
+  return cos_theta_i > 0.0f ? (n + 2.0f) / (n + 1.0f) * cos_theta_i : 0.0f;
+}
+
+EventWeights phong_event_weights(const PhongParams& p, float reflection, float refraction) {
+  const float phong = std::max(0.0f, 1.0f - reflection - refraction);
+  return {phong * p.kd, phong * p.ks, glm::vec3(reflection), glm::vec3(refraction)};
+}
+
+EventProbabilities event_probabilities(const EventWeights& weights) {
+  // Max channel, not luminance: then weights[e] / P_e <= 1 in every channel,
+  // so the roulette never amplifies a path's throughput (no fireflies from
+  // saturated colours, e.g. kd = (0.9, 0.05, 0.05) would get P = 0.23 by
+  // luminance and a red factor of 3.9 per bounce), and the brightest channel
+  // survives exactly as often as its energy says. Grey materials: identical.
+  EventProbabilities p{};
+  float total = 0.0f;
+  for (size_t e = 0; e < kScatterEvents; ++e) total += p[e] = max_channel(weights[e]);
+  if (total > 1.0f) {
+    for (size_t e = 0; e < kScatterEvents; ++e) p[e] /= total;
+  } else {
+    p[kScatterEvents] = 1.0f - total;
+  }
+  return p;
+}
+
+EventChoice choose_event(const EventWeights& weights, float u) {
+  const EventProbabilities p = event_probabilities(weights);
+  float cumulative = 0.0f;
+  size_t last = kScatterEvents;
+  for (size_t e = 0; e < kScatterEvents; ++e) {
+    if (p[e] <= 0.0f) continue;
+    last = e;
+    cumulative += p[e];
+    if (u < cumulative) return {static_cast<Event>(e), p[e]};
+  }
+  // Without absorption a u past the rounded sum still belongs to the last event.
+  if (p[kScatterEvents] > 0.0f || last == kScatterEvents) {
+    return {Event::kAbsorbed, std::max(p[kScatterEvents], 1.0f - cumulative)};
+  }
+  return {static_cast<Event>(last), p[last]};
+}
+
+}  // namespace dtracer
