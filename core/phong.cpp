@@ -71,11 +71,13 @@ EventWeights phong_event_weights(const PhongParams& p, float reflection, float r
 }
 
 EventProbabilities event_probabilities(const EventWeights& weights) {
-  // Max channel, not luminance: then weights[e] / P_e <= 1 in every channel,
-  // so the roulette never amplifies a path's throughput (no fireflies from
-  // saturated colours, e.g. kd = (0.9, 0.05, 0.05) would get P = 0.23 by
-  // luminance and a red factor of 3.9 per bounce), and the brightest channel
-  // survives exactly as often as its energy says. Grey materials: identical.
+  // Max channel, not luminance. The estimator divides by P_e, so any choice
+  // is unbiased; max channel has the lower variance: weights[e] / P_e <= 1 in
+  // every channel, so the roulette never amplifies a path's throughput, and
+  // the brightest channel survives exactly as often as its energy says. By
+  // luminance, kd = (0.9, 0.05, 0.05) gets P = 0.23 and multiplies red by 3.9
+  // per bounce: fireflies. Grey materials get the same P either way. (When
+  // the maxima sum past 1 they are normalized: the factor stays <= that sum.)
   EventProbabilities p{};
   float total = 0.0f;
   for (size_t e = 0; e < kScatterEvents; ++e) total += p[e] = max_channel(weights[e]);

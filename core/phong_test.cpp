@@ -20,7 +20,7 @@ constexpr double kPi = std::numbers::pi;
 constexpr float kExponents[] = {0, 1, 10, 100, 1000, 1e4, 1e5, 1e6};
 
 // The world-space glossy sampler against phong_glossy_pdf.
-const int kChi2Tests = chi2::register_tests(1);
+[[maybe_unused]] const int kChi2Tests = chi2::register_tests(1);
 
 bool finite(const glm::vec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
@@ -170,6 +170,7 @@ TEST(Phong, DirectionalAlbedoIsAtMostOne) {
   const PhongParams base{{0.5f, 0.2f, 0.0f}, {0.5f, 0.8f, 1.0f}, 1};  // kd + ks = 1
   const int count = 50000;
   SampleRng rng(15, 0, 0, 0);
+  double worst_z = -1e300;  // max over cases of (mean - 1) / sigma, for the record
   for (const float n : kExponents) {
     PhongParams p = base;
     p.exponent = n;
@@ -199,10 +200,12 @@ TEST(Phong, DirectionalAlbedoIsAtMostOne) {
       for (int c = 0; c < 3; ++c) {
         const double reference = base.kd[c] + base.ks[c] * reference_g;
         EXPECT_LE(mean[c], 1 + 3 * sigma[c] + 1e-6) << n << " " << degrees << " ch " << c;
+        if (sigma[c] > 0) worst_z = std::max(worst_z, (mean[c] - 1) / sigma[c]);
         EXPECT_NEAR(mean[c], reference, 5 * sigma[c] + 1e-6) << n << " " << degrees << " ch " << c;
       }
     }
   }
+  std::printf("[albedo] max over n, angle, channel of (mean - 1) / sigma: %.2f\n", worst_z);
 }
 
 TEST(Phong, AlbedoIsOneAtNormalIncidenceAndFallsTowardsGrazing) {

@@ -22,7 +22,7 @@ constexpr float kLobeExponents[] = {0, 1, 10, 100, 1000, 1e4, 1e6};
 // hemisphere, 7 Phong lobes in scaled coordinates, the n = 10 lobe on the
 // sphere, triangle points, area-weighted triangle choice, and points on a
 // tiled light. (The negative controls are not counted: they must fail.)
-const int kChi2Tests = chi2::register_tests(6 + std::size(kLobeExponents));
+[[maybe_unused]] const int kChi2Tests = chi2::register_tests(6 + std::size(kLobeExponents));
 
 // --- Frame ---
 
@@ -207,6 +207,13 @@ TEST(PhongLobe, OneMinusCosKeepsItsDigitsAtHighExponents) {
   const glm::vec3 d = sample_phong_lobe({0.5f, 0.0f}, 1e6f);
   EXPECT_NEAR(local_one_minus_cos(d) * (1e6 + 1), std::log(2.0), 1e-5);
   EXPECT_NEAR(d.x, std::sqrt(2 * std::log(2.0) / (1e6 + 1)), 1e-8);
+  // The cos form agrees where a float cos still carries the digits.
+  for (const float c : {0.0f, 0.3f, 0.9f, 1.0f}) {
+    EXPECT_FLOAT_EQ(phong_lobe_pdf(c, 10), phong_lobe_pdf_1mcos(1 - c, 10));
+  }
+  EXPECT_FLOAT_EQ(phong_lobe_pdf(0.5f, 3), 4 / (2 * std::numbers::pi_v<float>)*0.125f);
+  EXPECT_EQ(phong_lobe_pdf(-0.1f, 3), 0.0f);
+  EXPECT_EQ(phong_lobe_pdf(-0.1f, 0), 0.0f);
 }
 
 // --- Triangles ---
