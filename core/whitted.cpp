@@ -3,9 +3,9 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
-#include <numbers>
 #include <stdexcept>
 
+#include "core/phong.h"
 #include "core/ray_packet.h"
 #include "core/surface.h"
 
@@ -19,16 +19,6 @@ namespace {
 constexpr float kShadowRayEnd = 1.0f - 0x1p-20f;
 
 bool is_black(const glm::vec3& c) { return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f; }
-
-// Modified Phong (SCENE-CONVENTIONS.md); normal, wi and wo unit, same side.
-glm::vec3 phong_brdf(const Material& m, const glm::vec3& normal, const glm::vec3& wi,
-                     const glm::vec3& wo) {
-  constexpr float kInvPi = std::numbers::inv_pi_v<float>;
-  const glm::vec3 mirror = 2.0f * glm::dot(normal, wo) * normal - wo;
-  const float cos_alpha = std::max(0.0f, glm::dot(wi, mirror));
-  const float lobe = (m.exponent + 2.0f) * 0.5f * kInvPi * std::pow(cos_alpha, m.exponent);
-  return m.diffuse * kInvPi + m.specular * lobe;
-}
 
 // Snell's law about `normal` (unit, on the incoming side). Returns false
 // under total internal reflection.
@@ -127,7 +117,8 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
       const glm::vec3 wi = to_light[lane] / std::sqrt(distance2);
       const float cos_theta = glm::dot(wi, hit.normal);
       const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-      const glm::vec3 f = phong_brdf(m, hit.normal, wi, -rays.direction[lane]);
+      const glm::vec3 f =
+          phong_eval({m.diffuse, m.specular, m.exponent}, hit.normal, wi, -rays.direction[lane]);
       radiance[rays.pixel[lane]] += phong_weight[lane] * f * light.intensity * (cos_theta / distance2);
     }
   }
