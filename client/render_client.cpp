@@ -1,8 +1,11 @@
 #include "client/render_client.h"
 
 #include <array>
+#include <deque>
 #include <memory>
 #include <optional>
+
+#include <utility>  // Boost 1.74 asio/awaitable.hpp uses std::exchange without it
 
 #include <boost/asio.hpp>
 
@@ -30,6 +33,11 @@ class ServerLink {
 
   Message read() {
     while (true) {
+      if (!inbox_.empty()) {
+        Message message = std::move(inbox_.front());
+        inbox_.pop_front();
+        return message;
+      }
       if (std::optional<Message> message = parser_.next()) return std::move(*message);
       boost::system::error_code error;
       const size_t n = socket_.read_some(asio::buffer(buffer_), error);
@@ -37,6 +45,23 @@ class ServerLink {
       if (error) throw boost::system::system_error(error, "reading from the server");
       parser_.feed(std::string_view(buffer_.data(), n));
     }
+  }
+
+  // Takes in whatever has arrived without waiting; true if a message in it
+  // ends the frame being rendered (a newer frame's RENDER, or QUIT).
+  bool superseded(uint32_t frame) {
+    boost::system::error_code error;
+    while (socket_.available(error) > 0 && !error) {
+      const size_t n = socket_.read_some(asio::buffer(buffer_), error);
+      if (error) break;
+      parser_.feed(std::string_view(buffer_.data(), n));
+    }
+    while (std::optional<Message> message = parser_.next()) inbox_.push_back(std::move(*message));
+    for (const Message& m : inbox_) {
+      if (m.code == Code::kQuit) return true;
+      if (m.code == Code::kRender && protocol::parse_render(m).frame > frame) return true;
+    }
+    return false;
   }
 
   void write(const Message& message) {
@@ -49,6 +74,7 @@ class ServerLink {
  private:
   tcp::socket socket_;
   protocol::MessageParser parser_;
+  std::deque<Message> inbox_;  // parsed, not yet handled
   std::array<char, 1 << 16> buffer_;
 };
 
@@ -99,6 +125,8 @@ class ClientSession {
       BlockRadiance pixels = render_block(*scene_, *trace_, grid.block(b), job.params);
       protocol::BlockResult result{job.frame, b, std::move(pixels.rgb), std::move(pixels.samples)};
       link_.write(protocol::make_block(result));
+      // The camera may have moved on: a newer frame makes this one moot.
+      if (link_.superseded(job.frame)) return;
     }
     link_.write(protocol::make_done(job.frame));
   }

@@ -41,8 +41,11 @@ namespace {
 // a resumed animation) never sees half a file.
 void write_with_oiio(const std::filesystem::path& path, const OIIO::ImageSpec& spec,
                      const void* pixels) {
-  std::filesystem::path temporary = path;
-  temporary.replace_filename("." + path.stem().string() + ".partial" + path.extension().string());
+  std::string name = ".";
+  name += path.stem().string();
+  name += ".partial";
+  name += path.extension().string();
+  const std::filesystem::path temporary = path.parent_path() / name;
   auto out = OIIO::ImageOutput::create(path.string());
   if (!out) throw std::runtime_error(path.string() + ": " + OIIO::geterror());
   if (!out->open(temporary.string(), spec) || !out->write_image(spec.format, pixels) ||

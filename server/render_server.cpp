@@ -8,6 +8,8 @@
 #include <optional>
 #include <set>
 
+#include <utility>  // Boost 1.74 asio/awaitable.hpp uses std::exchange without it
+
 #include <boost/asio.hpp>
 #include <boost/thread/condition_variable.hpp>
 #include <boost/thread/mutex.hpp>
@@ -75,8 +77,9 @@ class RenderServer::Impl {
   uint16_t port() const { return port_; }
   std::vector<ClientStatus> clients() const;
   bool wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout);
-  FrameImage render_frame(const RenderParams& params,
-                          const std::function<void(const Block&)>& on_block);
+  uint32_t begin_frame(const RenderParams& params, BlockCallback on_block);
+  std::optional<FrameImage> wait_frame(uint32_t id, std::chrono::milliseconds timeout);
+  FrameImage render_frame(const RenderParams& params, BlockCallback on_block);
 
   // Called by connections, on the network thread.
   const ServerOptions& options() const { return options_; }
@@ -102,10 +105,12 @@ class RenderServer::Impl {
     std::map<uint64_t, std::set<uint32_t>> ranks_of;  // connection id -> ranks it renders
     std::vector<uint32_t> orphan_ranks;               // lost with their client, not yet reassigned
     uint32_t client_count = 1;                        // N of b mod N
-    std::function<void(const Block&)> on_block;
+    BlockCallback on_block;
+    bool dispatched = false;  // N and ranks fixed (needs a ready client)
   };
 
   void accept_next();
+  void dispatch();                                          // mutex held
   void assign_rank(uint64_t connection_id, uint32_t rank);  // mutex held
   size_t ready_count() const;                               // mutex held
 
@@ -235,13 +240,13 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void on_hello(const Message& message) {
     const protocol::Hello hello = protocol::parse_hello(message);
     if (hello.version != protocol::kVersion) {
-      throw ProtocolError(Code::kVersion, "protocol version " + std::to_string(hello.version) +
+      throw ProtocolError(Code::kBadVersion, "protocol version " + std::to_string(hello.version) +
                                               " not supported (this server speaks " +
                                               std::to_string(protocol::kVersion) + ")");
     }
     const std::string& token = server_.options().token;
     if (!token.empty() && !constant_time_equal(hello.token, token)) {
-      throw ProtocolError(Code::kAuth, "wrong or missing token");
+      throw ProtocolError(Code::kBadAuth, "wrong or missing token");
     }
     server_.log().line(peer_ + ": connected");
     send(std::make_shared<const Message>(protocol::make_ok()));
@@ -390,34 +395,60 @@ void RenderServer::Impl::assign_rank(uint64_t connection_id, uint32_t rank) {
   });
 }
 
-FrameImage RenderServer::Impl::render_frame(const RenderParams& params,
-                                            const std::function<void(const Block&)>& on_block) {
-  boost::unique_lock<boost::mutex> lock(mutex_);
-  changed_.wait(lock, [&] { return ready_count() > 0; });
-  Frame& frame = frame_.emplace();
+uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallback on_block) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  Frame& frame = frame_.emplace();  // replaces a frame in progress: its late blocks are dropped
   frame.id = ++last_frame_id_;
   frame.params = params;
   frame.grid = protocol::block_grid(params);
   frame.image.emplace(params.width, params.height);
   frame.received.assign(frame.grid.block_count(), 0);
   frame.remaining = frame.grid.block_count();
-  frame.on_block = on_block;
+  frame.on_block = std::move(on_block);
+  if (ready_count() > 0) {
+    dispatch();
+  } else {
+    log_.line("no client is ready; the frame starts when one is");
+  }
+  return frame.id;
+}
+
+// Fixes N and the ranks for the frame: every ready client takes one.
+void RenderServer::Impl::dispatch() {
   std::vector<uint64_t> ready;
   for (const auto& [id, peer] : peers_) {
     if (peer.ready) ready.push_back(id);
   }
-  frame.client_count = static_cast<uint32_t>(ready.size());
+  frame_->client_count = static_cast<uint32_t>(ready.size());
+  frame_->dispatched = true;
   for (uint32_t rank = 0; rank < ready.size(); ++rank) assign_rank(ready[rank], rank);
-  changed_.wait(lock, [&] { return frame_->remaining == 0; });
+}
+
+std::optional<FrameImage> RenderServer::Impl::wait_frame(uint32_t id,
+                                                         std::chrono::milliseconds timeout) {
+  boost::unique_lock<boost::mutex> lock(mutex_);
+  const bool done = changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()), [&] {
+    return !frame_ || frame_->id != id || frame_->remaining == 0;
+  });
+  if (!done || !frame_ || frame_->id != id) return std::nullopt;
   FrameImage image = std::move(*frame_->image);
   frame_.reset();
   return image;
 }
 
+FrameImage RenderServer::Impl::render_frame(const RenderParams& params, BlockCallback on_block) {
+  const uint32_t id = begin_frame(params, std::move(on_block));
+  while (true) {
+    if (auto image = wait_frame(id, std::chrono::hours(1))) return std::move(*image);
+  }
+}
+
 void RenderServer::Impl::on_ready(Connection& connection) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   peers_.at(connection.id()).ready = true;
-  if (frame_) {
+  if (frame_ && !frame_->dispatched) {
+    dispatch();
+  } else if (frame_) {
     // A client that arrives while ranks are orphaned takes them all; otherwise
     // it joins from the next frame (N and ranks are fixed per frame).
     for (uint32_t rank : frame_->orphan_ranks) assign_rank(connection.id(), rank);
@@ -447,7 +478,7 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   const Block block = frame.grid.block(result.block);
   frame.image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
   frame.received[result.block] = 1;
-  if (frame.on_block) frame.on_block(block);
+  if (frame.on_block) frame.on_block(block, *frame.image);
   if (--frame.remaining == 0) changed_.notify_all();
 }
 
@@ -483,9 +514,14 @@ std::vector<ClientStatus> RenderServer::clients() const { return impl_->clients(
 bool RenderServer::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
   return impl_->wait_for_ready_clients(count, timeout);
 }
-FrameImage RenderServer::render_frame(const RenderParams& params,
-                                      const std::function<void(const Block&)>& on_block) {
-  return impl_->render_frame(params, on_block);
+uint32_t RenderServer::begin_frame(const RenderParams& params, BlockCallback on_block) {
+  return impl_->begin_frame(params, std::move(on_block));
+}
+std::optional<FrameImage> RenderServer::wait_frame(uint32_t id, std::chrono::milliseconds timeout) {
+  return impl_->wait_frame(id, timeout);
+}
+FrameImage RenderServer::render_frame(const RenderParams& params, BlockCallback on_block) {
+  return impl_->render_frame(params, std::move(on_block));
 }
 
 }  // namespace dtracer

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -47,14 +48,23 @@ class RenderServer {
   // says which.
   bool wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout);
 
-  // Renders one frame on the clients that are ready (waiting for one if none
-  // is); blocks of a client lost mid-frame go to the others. `on_block` (may
-  // be empty) is called on the network thread as each new block lands.
-  FrameImage render_frame(const RenderParams& params,
-                          const std::function<void(const Block&)>& on_block = {});
+  // Called on the network thread, under the frame lock, as each new block
+  // lands in the frame image: copy what you need and return quickly.
+  using BlockCallback = std::function<void(const Block&, const FrameImage&)>;
+
+  // Starts a frame on the clients that are ready (or on the first that gets
+  // ready) and returns its id at once. A frame in progress is abandoned: its
+  // late blocks are dropped. Blocks of a client lost mid-frame go to the others.
+  uint32_t begin_frame(const RenderParams& params, BlockCallback on_block = {});
+  // The finished frame `id`, or nullopt if it is not done within `timeout`
+  // (or was replaced by a newer one).
+  std::optional<FrameImage> wait_frame(uint32_t id, std::chrono::milliseconds timeout);
+  // begin_frame + wait_frame until done.
+  FrameImage render_frame(const RenderParams& params, BlockCallback on_block = {});
+
+  class Impl;  // opaque; public so the connections in the .cpp can name it
 
  private:
-  class Impl;
   std::unique_ptr<Impl> impl_;
 };
 

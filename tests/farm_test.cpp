@@ -4,6 +4,8 @@
 
 #include <thread>
 
+#include <utility>  // Boost 1.74 asio/awaitable.hpp uses std::exchange without it
+
 #include <boost/asio.hpp>
 
 #include "client/render_client.h"
