@@ -111,7 +111,10 @@ void BM_PrimaryPackets(benchmark::State& state) {
   TraceStats stats;
   for (auto _ : state) {
     for (uint32_t b = 0; b < grid.block_count(); ++b) {
-      for_each_camera_packet(grid.block(b), 1, 0, camera, [&](const CameraPacket& c) {
+      const Block block = grid.block(b);
+      std::vector<PixelSamples> work;
+      for (uint32_t i = 0; i < block.pixel_count(); ++i) work.push_back({i, 0, 1});
+      for_each_camera_packet(block, work, 0, camera, [&](const CameraPacket& c) {
         RayPacket8 packet;
         for (int lane = 0; lane < c.count; ++lane) packet.set(lane, c.origin, c.direction[lane]);
         packet.intersect(s.trace->handle(), true, stats);

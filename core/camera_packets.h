@@ -3,7 +3,9 @@
 // packets Embree traces fastest.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <span>
 
 #include <glm/geometric.hpp>
 
@@ -24,24 +26,34 @@ struct CameraPacket {
   int count = 0;
 };
 
+// Which camera samples of a block pixel to take: [first, first + count).
+struct PixelSamples {
+  uint32_t pixel;  // index within the block, row-major
+  uint32_t first;
+  uint32_t count;
+};
+
+// Radiance of each lane's camera sample, filled by an integrator.
+using PacketRadiance = std::array<glm::vec3, kPacketWidth>;
+
 // Each sample is uniform over its pixel's square (a box filter), drawn from
 // the sample's own random stream (dimensions 0 and 1), so it is the same
 // whoever renders it; integrators draw the rest of the path from that stream.
 template <class Visit>
-void for_each_camera_packet(const Block& block, uint32_t samples_per_pixel, uint64_t seed,
+void for_each_camera_packet(const Block& block, std::span<const PixelSamples> work, uint64_t seed,
                             const CameraRays& camera, Visit&& visit) {
   CameraPacket packet;
   packet.origin = camera.origin();
-  for (uint32_t local = 0; local < block.pixel_count(); ++local) {
-    const uint32_t x = block.x + local % block.width;
-    const uint32_t y = block.y + local / block.width;
-    for (uint32_t s = 0; s < samples_per_pixel; ++s) {
+  for (const PixelSamples& item : work) {
+    const uint32_t x = block.x + item.pixel % block.width;
+    const uint32_t y = block.y + item.pixel / block.width;
+    for (uint32_t s = item.first; s < item.first + item.count; ++s) {
       const int lane = packet.count++;
       SampleRng& rng = packet.rng[lane] = SampleRng(seed, x, y, s);
       const glm::vec2 jitter = rng.uniform2();
       packet.direction[lane] = glm::normalize(
           camera.direction(static_cast<float>(x) + jitter.x, static_cast<float>(y) + jitter.y));
-      packet.pixel[lane] = local;
+      packet.pixel[lane] = item.pixel;
       packet.sample[lane] = s;
       if (packet.count == kPacketWidth) {
         visit(packet);

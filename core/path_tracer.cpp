@@ -45,13 +45,12 @@ PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, const AreaLi
                        uint32_t bounces, TraceStats& stats)
     : scene_(scene), trace_(trace), lights_(lights), bounces_(bounces), stats_(stats) {}
 
-void PathTracer::trace(const CameraPacket& camera, std::vector<glm::vec3>& radiance) const {
+void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) const {
   Path paths[kPacketWidth];
   for (int lane = 0; lane < camera.count; ++lane) {
     Path& p = paths[lane];
     p.origin = camera.origin;
     p.direction = camera.direction[lane];
-    p.pixel = camera.pixel[lane];
     p.rng = camera.rng[lane];
     p.active = true;
   }
@@ -72,7 +71,7 @@ void PathTracer::trace(const CameraPacket& camera, std::vector<glm::vec3>& radia
 // end it (lights reflect nothing); misses end it (black beyond). Returns
 // whether any path stands on a scattering surface.
 bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
-                           std::vector<glm::vec3>& radiance) const {
+                           PacketRadiance& radiance) const {
   RayPacket8 packet;
   for (int lane = 0; lane < kPacketWidth; ++lane) {
     if (paths[lane].active) packet.set(lane, paths[lane].origin, paths[lane].direction);
@@ -91,7 +90,7 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
                                             packet.v(lane), path.direction);
     if (lights_.emits(hit.face)) {
       if (path.count_emission && hit.front_side) {
-        radiance[path.pixel] += path.throughput * lights_.emitted(hit.face);
+        radiance[lane] += path.throughput * lights_.emitted(hit.face);
       }
       path.active = false;
       continue;
@@ -110,7 +109,7 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
 // one shadow ray per area light to a uniform point on it. Emitters reached
 // by the next diffuse or glossy ray are then not counted again.
 void PathTracer::add_area_lights(Path* paths, const Hits& hits,
-                                 std::vector<glm::vec3>& radiance) const {
+                                 PacketRadiance& radiance) const {
   for (uint32_t light = 0; light < lights_.count(); ++light) {
     RayPacket8 shadow;
     glm::vec3 contribution[kPacketWidth];
@@ -141,14 +140,14 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits,
     shadow.occluded(trace_.handle(), false, stats_);
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       if (shadow.active(lane) && !shadow.blocked(lane)) {
-        radiance[paths[lane].pixel] += contribution[lane];
+        radiance[lane] += contribution[lane];
       }
     }
   }
 }
 
 void PathTracer::add_point_lights(Path* paths, const Hits& hits,
-                                  std::vector<glm::vec3>& radiance) const {
+                                  PacketRadiance& radiance) const {
   for (const PointLight& light : scene_.lights) {
     RayPacket8 shadow;
     glm::vec3 contribution[kPacketWidth];
@@ -174,7 +173,7 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits,
     shadow.occluded(trace_.handle(), false, stats_);
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       if (shadow.active(lane) && !shadow.blocked(lane)) {
-        radiance[paths[lane].pixel] += contribution[lane];
+        radiance[lane] += contribution[lane];
       }
     }
   }

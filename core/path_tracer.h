@@ -21,15 +21,14 @@ class PathTracer {
   PathTracer(const Scene& scene, const TraceScene& trace, const AreaLights& lights,
              uint32_t bounces, TraceStats& stats);
 
-  // Adds each camera sample's radiance estimate to radiance[packet.pixel[lane]].
-  void trace(const CameraPacket& packet, std::vector<glm::vec3>& radiance) const;
+  // Adds each camera sample's radiance estimate to radiance[lane].
+  void trace(const CameraPacket& packet, PacketRadiance& radiance) const;
 
   // One camera sample's path, advanced a scattering event at a time.
   struct Path {
     glm::vec3 origin{0.0f};
     glm::vec3 direction{0.0f};  // unit
     glm::vec3 throughput{1.0f};
-    uint32_t pixel = 0;
     uint32_t scatterings = 0;    // events so far: the camera ray has had none
     bool count_emission = true;  // camera and specular rays see emitters; NEE covers the rest
     bool active = false;
@@ -43,9 +42,9 @@ class PathTracer {
   };
 
  private:
-  bool intersect(Path* paths, bool coherent, Hits& hits, std::vector<glm::vec3>& radiance) const;
-  void add_area_lights(Path* paths, const Hits& hits, std::vector<glm::vec3>& radiance) const;
-  void add_point_lights(Path* paths, const Hits& hits, std::vector<glm::vec3>& radiance) const;
+  bool intersect(Path* paths, bool coherent, Hits& hits, PacketRadiance& radiance) const;
+  void add_area_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const;
+  void add_point_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const;
   void scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights) const;
 
   const Scene& scene_;

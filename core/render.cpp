@@ -6,28 +6,41 @@
 
 namespace dtracer {
 
-BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
-                           const RenderParams& params, TraceStats* stats) {
+void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
+                    const RenderParams& params, std::span<const PixelSamples> work,
+                    TraceStats& stats, const SampleVisitor& visit) {
   ScopedFlushDenormals flush_denormals;
-  TraceStats local_stats;
-  TraceStats& counts = stats != nullptr ? *stats : local_stats;
   const CameraRays camera(params.camera, params.width, params.height);
-  std::vector<glm::vec3> sum(block.pixel_count(), glm::vec3(0.0f));
+  auto run = [&](auto&& integrator) {
+    for_each_camera_packet(block, work, params.seed, camera, [&](const CameraPacket& packet) {
+      PacketRadiance radiance;
+      radiance.fill(glm::vec3(0.0f));
+      integrator.trace(packet, radiance);
+      for (int lane = 0; lane < packet.count; ++lane) {
+        visit(packet.pixel[lane], packet.sample[lane], radiance[lane]);
+      }
+    });
+  };
   switch (params.algorithm) {
-    case Algorithm::kRayTracing: {
-      WhittedIntegrator integrator(scene, trace, params.depth, counts);
-      for_each_camera_packet(block, params.spp, params.seed, camera,
-                             [&](const CameraPacket& packet) { integrator.trace(packet, sum); });
+    case Algorithm::kRayTracing:
+      run(WhittedIntegrator(scene, trace, params.depth, stats));
       break;
-    }
     case Algorithm::kPathTracing: {
       const AreaLights lights(scene);
-      const PathTracer integrator(scene, trace, lights, params.bounces, counts);
-      for_each_camera_packet(block, params.spp, params.seed, camera,
-                             [&](const CameraPacket& packet) { integrator.trace(packet, sum); });
+      run(PathTracer(scene, trace, lights, params.bounces, stats));
       break;
     }
   }
+}
+
+BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
+                           const RenderParams& params, TraceStats* stats) {
+  TraceStats local_stats;
+  std::vector<PixelSamples> work(block.pixel_count());
+  for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, params.spp};
+  std::vector<glm::vec3> sum(block.pixel_count(), glm::vec3(0.0f));
+  render_samples(scene, trace, block, params, work, stats != nullptr ? *stats : local_stats,
+                 [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) { sum[pixel] += radiance; });
   BlockRadiance out;
   out.rgb.resize(size_t{block.pixel_count()} * 3);
   out.samples.assign(block.pixel_count(), params.spp);

@@ -4,9 +4,12 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <span>
 #include <vector>
 
 #include "core/block_grid.h"
+#include "core/camera_packets.h"
 #include "core/ray_packet.h"
 #include "core/render_params.h"
 #include "core/scene.h"
@@ -19,7 +22,15 @@ struct BlockRadiance {
   std::vector<uint32_t> samples;   // camera samples taken per pixel
 };
 
-// `stats`, if given, receives ray counts (and the rays, if it asks to record).
+// Renders the given camera samples of `block` and hands each sample's
+// radiance to `visit(pixel, sample, radiance)`, in a fixed order: every
+// pixel's samples arrive in increasing sample index.
+using SampleVisitor = std::function<void(uint32_t pixel, uint32_t sample, const glm::vec3&)>;
+void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
+                    const RenderParams& params, std::span<const PixelSamples> work,
+                    TraceStats& stats, const SampleVisitor& visit);
+
+// Every pixel's samples [0, spp), averaged. `stats`, if given, receives ray counts (and the rays, if it asks to record).
 BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
                            const RenderParams& params, TraceStats* stats = nullptr);
 

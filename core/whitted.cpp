@@ -45,10 +45,10 @@ void WhittedIntegrator::push(const WhittedRayPacket& rays) {
   stack_[stack_size_++] = rays;
 }
 
-void WhittedIntegrator::trace(const CameraPacket& camera, std::vector<glm::vec3>& radiance) {
+void WhittedIntegrator::trace(const CameraPacket& camera, PacketRadiance& radiance) {
   WhittedRayPacket primary;
   for (int lane = 0; lane < camera.count; ++lane) {
-    primary.add(camera.origin, camera.direction[lane], glm::vec3(1.0f), camera.pixel[lane]);
+    primary.add(camera.origin, camera.direction[lane], glm::vec3(1.0f), lane);
   }
   push(primary);
   while (stack_size_ > 0) {
@@ -58,7 +58,7 @@ void WhittedIntegrator::trace(const CameraPacket& camera, std::vector<glm::vec3>
 }
 
 void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
-                                     std::vector<glm::vec3>& radiance) {
+                                     PacketRadiance& radiance) {
   RayPacket8 packet;
   for (int lane = 0; lane < rays.count; ++lane) {
     packet.set(lane, rays.origin[lane], rays.direction[lane]);
@@ -86,14 +86,14 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
       glm::vec3 t;
       if (refract(d, hit.normal, eta, t)) {
         refracted.add(offset_origin(hit, -hit.side), t, rays.weight[lane] * m.refraction,
-                      rays.pixel[lane]);
+                      rays.sample_lane[lane]);
       } else {
         mirror_weight += rays.weight[lane] * m.refraction;  // total internal reflection
       }
     }
     if (!is_black(mirror_weight)) {
       mirror.add(offset_origin(hit, hit.side), reflect(d, hit.normal), mirror_weight,
-                 rays.pixel[lane]);
+                 rays.sample_lane[lane]);
     }
   }
 
@@ -119,7 +119,7 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
       const Material& m = scene_.materials[scene_.face_materials[hit.face]];
       const glm::vec3 f =
           phong_eval({m.diffuse, m.specular, m.exponent}, hit.normal, wi, -rays.direction[lane]);
-      radiance[rays.pixel[lane]] += phong_weight[lane] * f * light.intensity * (cos_theta / distance2);
+      radiance[rays.sample_lane[lane]] += phong_weight[lane] * f * light.intensity * (cos_theta / distance2);
     }
   }
 

@@ -18,15 +18,15 @@ struct WhittedRayPacket {
   glm::vec3 origin[kPacketWidth];
   glm::vec3 direction[kPacketWidth];  // unit
   glm::vec3 weight[kPacketWidth];
-  uint32_t pixel[kPacketWidth];
+  uint8_t sample_lane[kPacketWidth];  // the camera sample's lane each ray adds to
   int count = 0;
   uint32_t depth = 0;
 
-  void add(const glm::vec3& o, const glm::vec3& d, const glm::vec3& w, uint32_t p) {
+  void add(const glm::vec3& o, const glm::vec3& d, const glm::vec3& w, int lane) {
     origin[count] = o;
     direction[count] = d;
     weight[count] = w;
-    pixel[count] = p;
+    sample_lane[count] = static_cast<uint8_t>(lane);
     ++count;
   }
 };
@@ -36,11 +36,11 @@ class WhittedIntegrator {
   WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth,
                     TraceStats& stats);
 
-  // Adds each camera sample's radiance to radiance[packet.pixel[lane]].
-  void trace(const CameraPacket& packet, std::vector<glm::vec3>& radiance);
+  // Adds each camera sample's radiance to radiance[lane].
+  void trace(const CameraPacket& packet, PacketRadiance& radiance);
 
  private:
-  void trace_packet(const WhittedRayPacket& rays, std::vector<glm::vec3>& radiance);
+  void trace_packet(const WhittedRayPacket& rays, PacketRadiance& radiance);
   void push(const WhittedRayPacket& rays);
 
   const Scene& scene_;
