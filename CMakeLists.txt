@@ -15,7 +15,7 @@ find_package(PkgConfig REQUIRED)
 # Debian 12's OpenImageIOConfig.cmake names OpenCV and PyImath paths that its
 # package does not depend on; its pkg-config file is correct.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
-find_package(Boost 1.74 REQUIRED COMPONENTS thread)
+find_package(Boost 1.74 REQUIRED COMPONENTS thread chrono)
 find_package(glm REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
@@ -25,7 +25,7 @@ file(GLOB core_sources CONFIGURE_DEPENDS core/*.cpp)
 list(FILTER core_sources EXCLUDE REGEX "_test\\.cpp$")
 add_library(core STATIC ${core_sources})
 target_include_directories(core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(core PUBLIC embree assimp::assimp PkgConfig::OIIO Boost::thread
+target_link_libraries(core PUBLIC embree assimp::assimp PkgConfig::OIIO Boost::thread Boost::chrono
                                   glm::glm Threads::Threads)
 
 file(GLOB server_sources CONFIGURE_DEPENDS server/*.cpp)

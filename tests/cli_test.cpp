@@ -15,12 +15,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Run {
+struct Outcome {
   int exit_code;
   std::string output;  // stdout and stderr
 };
 
-Run run(const std::string& arguments) {
+Outcome run(const std::string& arguments) {
   const std::string command =
       std::string(DTRACER_SERVER_EXE) + " " + arguments + " 2>&1";
   FILE* pipe = popen(command.c_str(), "r");
@@ -43,7 +43,7 @@ fs::path temp_dir() {
 
 TEST(Cli, HeadlessWithLocalClientsWritesEveryFormat) {
   const fs::path dir = temp_dir();
-  const Run r = run(kWhitted + " 64 48 --headless --local-clients 2 -o " +
+  const Outcome r = run(kWhitted + " 64 48 --headless --local-clients 2 -o " +
                     (dir / "a.exr").string() + " -o " + (dir / "a.png").string() + " -o " +
                     (dir / "a.bmp").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -57,8 +57,8 @@ TEST(Cli, HeadlessWithLocalClientsWritesEveryFormat) {
 
 TEST(Cli, FlagFormsEqualThePositionalForms) {
   const fs::path dir = temp_dir();
-  const Run a = run(kWhitted + " 40 30 --headless --local-clients 1 -o " + (dir / "a.exr").string());
-  const Run b = run(kWhitted + " --size 40x30 --block 8x8 --headless --local-clients 3 -o " +
+  const Outcome a = run(kWhitted + " 40 30 --headless --local-clients 1 -o " + (dir / "a.exr").string());
+  const Outcome b = run(kWhitted + " --size 40x30 --block 8x8 --headless --local-clients 3 -o " +
                     (dir / "b.exr").string());
   ASSERT_EQ(a.exit_code, 0) << a.output;
   ASSERT_EQ(b.exit_code, 0) << b.output;
@@ -83,7 +83,7 @@ TEST(Cli, ErrorsNameTheProblemAndExitNonZero) {
       {kWhitted + " --block 0x8 --headless -o x.png", "--block"},
   };
   for (const Case& c : cases) {
-    const Run r = run(c.arguments);
+    const Outcome r = run(c.arguments);
     EXPECT_NE(r.exit_code, 0) << c.arguments;
     EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.arguments << "\n" << r.output;
   }
@@ -91,7 +91,7 @@ TEST(Cli, ErrorsNameTheProblemAndExitNonZero) {
 }
 
 TEST(Cli, EveryBinaryHasHelp) {
-  const Run server = run("--help");
+  const Outcome server = run("--help");
   EXPECT_EQ(server.exit_code, 0);
   EXPECT_NE(server.output.find("--local-clients"), std::string::npos);
   FILE* pipe = popen((std::string(DTRACER_CLIENT_EXE) + " --help 2>&1").c_str(), "r");
@@ -106,7 +106,7 @@ TEST(Cli, BadModelsFromOtherToolsGetAClearErrorAndNonZeroExit) {
   const fs::path bad = fs::path(DTRACER_SOURCE_DIR) / "../shared/real3ds/bad";
   if (!fs::exists(bad)) GTEST_SKIP() << "../shared is absent";
   for (const auto& entry : fs::directory_iterator(bad)) {
-    const Run r = run(entry.path().string() + " --headless -o /tmp/never.png");
+    const Outcome r = run(entry.path().string() + " --headless -o /tmp/never.png");
     EXPECT_NE(r.exit_code, 0) << entry.path();
     EXPECT_NE(r.output.find(entry.path().filename().string()), std::string::npos) << r.output;
   }
