@@ -1,0 +1,54 @@
+#include "server/display_export.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <stdexcept>
+#include <vector>
+
+#include "server/display_gl.h"
+
+namespace dtracer {
+
+std::filesystem::path export_path(const ExportSettings& settings) {
+  std::filesystem::path path(settings.name.empty() ? "dtracer" : settings.name);
+  switch (settings.format) {
+    case ImageFormat::kBmp:
+      return path.replace_extension(".bmp");
+    case ImageFormat::kExr:
+      return path.replace_extension(".exr");
+    case ImageFormat::kPng:
+      break;
+  }
+  return path.replace_extension(".png");
+}
+
+void export_frame(const std::filesystem::path& path, const FrameImage& frame, float range) {
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  write_image(path, frame, range);
+}
+
+void save_window_png(const std::filesystem::path& path, int width, int height) {
+  std::vector<uint8_t> pixels(size_t(width) * height * 3);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadBuffer(GL_BACK);
+  glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, pixels.data());
+  // OpenGL's rows start at the bottom; images start at the top.
+  const size_t row = size_t(width) * 3;
+  std::vector<uint8_t> flipped(pixels.size());
+  for (int y = 0; y < height; ++y) {
+    std::copy_n(pixels.begin() + (height - 1 - y) * row, row, flipped.begin() + y * row);
+  }
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  const std::filesystem::path partial = path.string() + ".partial.png";
+  auto out = OIIO::ImageOutput::create("png");
+  const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
+  if (!out || !out->open(partial.string(), spec) ||
+      !out->write_image(OIIO::TypeDesc::UINT8, flipped.data()) || !out->close()) {
+    const std::string error = out ? out->geterror() : OIIO::geterror();
+    std::filesystem::remove(partial);
+    throw std::runtime_error(path.string() + ": " + error);
+  }
+  std::filesystem::rename(partial, path);
+}
+
+}  // namespace dtracer

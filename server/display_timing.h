@@ -1,0 +1,33 @@
+// How long the UI thread is busy per UI frame (from waking up to the buffer
+// swap): the user's measure of responsiveness. The longest one while a frame
+// renders is what docs/gui.md reports; the first two UI frames (shader and
+// font-atlas setup) are left out.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+
+namespace dtracer {
+
+class UiTiming {
+ public:
+  void record(double milliseconds, bool rendering) {
+    last_ms_ = milliseconds;
+    if (++frames_ <= kWarmupFrames || !rendering) return;
+    max_ms_ = std::max(max_ms_, milliseconds);
+    sum_ms_ += milliseconds;
+    ++rendering_frames_;
+  }
+
+  double last_ms() const { return last_ms_; }
+  double max_ms() const { return max_ms_; }  // while rendering
+  double mean_ms() const { return rendering_frames_ ? sum_ms_ / double(rendering_frames_) : 0.0; }
+  uint64_t rendering_frames() const { return rendering_frames_; }
+
+ private:
+  static constexpr uint64_t kWarmupFrames = 2;
+  double last_ms_ = 0.0, max_ms_ = 0.0, sum_ms_ = 0.0;
+  uint64_t frames_ = 0, rendering_frames_ = 0;
+};
+
+}  // namespace dtracer

@@ -1,0 +1,52 @@
+#include "server/interactive.h"
+
+#include <iostream>
+#include <optional>
+
+#include "core/scene_loader.h"
+#include "server/display_app.h"
+#include "server/display_script.h"
+#include "server/display_window.h"
+#include "server/local_clients.h"
+
+namespace dtracer {
+
+int run_interactive(const ServerCommand& command, const Scene& scene, RenderServer& server,
+                    const InteractiveOptions& options) {
+  // A bad script fails here, before a window flashes up.
+  std::vector<ScriptCommand> script;
+  if (!options.gui_script.empty()) script = load_gui_script(options.gui_script);
+  try {
+    DisplayApp app(command, scene, server, options, std::move(script), std::cerr);
+    return app.run();
+  } catch (const DisplayUnavailable& error) {
+    std::cerr << "dtracer_server: " << error.what()
+              << "; use --headless -o FILE to render without a window\n";
+    return 3;
+  }
+}
+
+int run_interactive(const ServerCommand& command, const Scene& scene, RenderServer& server) {
+  return run_interactive(command, scene, server, InteractiveOptions{});
+}
+
+int serve_interactive(const ServerCommand& command, const Scene& scene,
+                      const InteractiveOptions& options) {
+  ServerOptions server_options;
+  server_options.listen_address = command.listen_address;
+  server_options.port = command.port.value_or(0);
+  server_options.token = command.token;
+  server_options.init = command.params;
+  server_options.init.camera = initial_camera(scene, command.params.width, command.params.height);
+  std::optional<LocalClients> local;  // declared first: reaped after the server says QUIT
+  RenderServer server(scene, server_options, std::cerr);
+  std::cerr << "dtracer_server: listening on " << command.listen_address << ":" << server.port()
+            << "\n";
+  if (command.local_clients > 0) {
+    local.emplace(LocalClients::default_client_exe(), server.port(), command.local_clients,
+                  command.token);
+  }
+  return run_interactive(command, scene, server, options);
+}
+
+}  // namespace dtracer
