@@ -50,7 +50,7 @@ if(DTRACER_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
   file(GLOB test_sources CONFIGURE_DEPENDS core/*_test.cpp server/*_test.cpp client/*_test.cpp
-       tests/*_test.cpp)
+       tests/*_test.cpp tests/fuzz/*_targets.cpp)
   add_executable(dtracer_tests ${test_sources})
   target_link_libraries(dtracer_tests PRIVATE farm GTest::gtest GTest::gtest_main)
   target_compile_definitions(dtracer_tests PRIVATE
@@ -71,3 +71,18 @@ if(benchmark_FOUND)
 endif()
 add_executable(dtracer_export bench/export_scene.cpp)
 target_link_libraries(dtracer_export PRIVATE core)
+
+# libFuzzer targets (tests/fuzz/*_fuzz.cpp), built only with clang:
+#   CXX=clang++ cmake -S . -B build-fuzz -DDTRACER_FUZZ=ON
+option(DTRACER_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+if(DTRACER_FUZZ)
+  file(GLOB fuzz_mains CONFIGURE_DEPENDS tests/fuzz/*_fuzz.cpp)
+  file(GLOB fuzz_support CONFIGURE_DEPENDS tests/fuzz/*_targets.cpp)
+  foreach(fuzz_main ${fuzz_mains})
+    get_filename_component(name ${fuzz_main} NAME_WE)
+    add_executable(${name} ${fuzz_main} ${fuzz_support})
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(${name} PRIVATE core)
+  endforeach()
+endif()
