@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/ray_packet.h"
+#include "core/texture.h"
 
 namespace dtracer {
 namespace {
@@ -97,8 +98,8 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
     }
     const Material& m = scene_.materials[scene_.face_materials[hit.face]];
     hits.hit[lane] = hit;
-    hits.weights[lane] = phong_event_weights({m.diffuse, m.specular, m.exponent}, m.reflection,
-                                             m.refraction);
+    hits.weights[lane] = phong_event_weights({diffuse_at(scene_, m, hit), m.specular, m.exponent},
+                                             m.reflection, m.refraction);
     hits.on_surface[lane] = true;
     any = true;
   }

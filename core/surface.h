@@ -20,6 +20,7 @@ struct SurfaceHit {
   float offset;                // distance that clears the point's rounding error
   bool front_side;             // the ray arrived against the geometric normal
   uint32_t face;
+  float u, v;                  // barycentrics of vertices 1 and 2
 };
 
 // A new ray leaves `point` from `side` (a unit normal) without hitting the
@@ -45,6 +46,8 @@ inline SurfaceHit make_surface_hit(const Scene& scene, uint32_t face, float u, f
   const glm::vec3& c = scene.vertices[index.z];
   SurfaceHit hit;
   hit.face = face;
+  hit.u = u;
+  hit.v = v;
   hit.point = a * (1.0f - u - v) + b * u + c * v;
   hit.offset =
       kRelativeOffset * std::max({max_abs_component(a), max_abs_component(b), max_abs_component(c)});

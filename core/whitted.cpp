@@ -8,6 +8,7 @@
 #include "core/phong.h"
 #include "core/ray_packet.h"
 #include "core/surface.h"
+#include "core/texture.h"
 
 namespace dtracer {
 
@@ -67,6 +68,7 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
 
   SurfaceHit hits[kPacketWidth];
   glm::vec3 phong_weight[kPacketWidth];
+  PhongParams phong[kPacketWidth];
   bool lit[kPacketWidth] = {};
   WhittedRayPacket mirror, refracted;
   mirror.depth = refracted.depth = rays.depth + 1;
@@ -77,7 +79,8 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
         make_surface_hit(scene_, packet.face(lane), packet.u(lane), packet.v(lane), d);
     const Material& m = scene_.materials[scene_.face_materials[hit.face]];
     phong_weight[lane] = rays.weight[lane] * (1.0f - m.reflection - m.refraction);
-    lit[lane] = !is_black(phong_weight[lane]) && !(is_black(m.diffuse) && is_black(m.specular));
+    phong[lane] = {diffuse_at(scene_, m, hit), m.specular, m.exponent};
+    lit[lane] = !is_black(phong_weight[lane]) && !(is_black(phong[lane].kd) && is_black(m.specular));
     if (rays.depth >= depth_limit_) continue;
 
     glm::vec3 mirror_weight = rays.weight[lane] * m.reflection;
@@ -116,10 +119,9 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
       const float distance2 = glm::dot(to_light[lane], to_light[lane]);
       const glm::vec3 wi = to_light[lane] / std::sqrt(distance2);
       const float cos_theta = glm::dot(wi, hit.normal);
-      const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-      const glm::vec3 f =
-          phong_eval({m.diffuse, m.specular, m.exponent}, hit.normal, wi, -rays.direction[lane]);
-      radiance[rays.sample_lane[lane]] += phong_weight[lane] * f * light.intensity * (cos_theta / distance2);
+      const glm::vec3 f = phong_eval(phong[lane], hit.normal, wi, -rays.direction[lane]);
+      radiance[rays.sample_lane[lane]] +=
+          phong_weight[lane] * f * light.intensity * (cos_theta / distance2);
     }
   }
 
