@@ -42,9 +42,9 @@ bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta, glm
 
 }  // namespace
 
-PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, const AreaLights& lights,
-                       uint32_t bounces, TraceStats& stats)
-    : scene_(scene), trace_(trace), lights_(lights), bounces_(bounces), stats_(stats) {}
+PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
+                       TraceStats& stats)
+    : scene_(scene), trace_(trace), lights_(trace.area_lights()), bounces_(bounces), stats_(stats) {}
 
 void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) const {
   Path paths[kPacketWidth];

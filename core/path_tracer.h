@@ -18,8 +18,8 @@ namespace dtracer {
 
 class PathTracer {
  public:
-  PathTracer(const Scene& scene, const TraceScene& trace, const AreaLights& lights,
-             uint32_t bounces, TraceStats& stats);
+  PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
+             TraceStats& stats);
 
   // Adds each camera sample's radiance estimate to radiance[lane].
   void trace(const CameraPacket& packet, PacketRadiance& radiance) const;

@@ -33,6 +33,8 @@ float phong_one_minus_cos_alpha(const glm::vec3& normal, const glm::vec3& wi, co
 glm::vec3 phong_eval(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
                      const glm::vec3& wo) {
   if (!(glm::dot(normal, wi) > 0.0f) || !(glm::dot(normal, wo) > 0.0f)) return glm::vec3(0.0f);
+  // A purely diffuse material (most of them) skips the lobe's log/exp.
+  if (p.ks.x <= 0.0f && p.ks.y <= 0.0f && p.ks.z <= 0.0f) return p.kd * kInvPi;
   const float n = std::max(p.exponent, 0.0f);
   const float lobe = (n + 2.0f) * kInv2Pi * cos_power(phong_one_minus_cos_alpha(normal, wi, wo), n);
   return p.kd * kInvPi + p.ks * lobe;

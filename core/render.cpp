@@ -25,11 +25,9 @@ void render_samples(const Scene& scene, const TraceScene& trace, const Block& bl
     case Algorithm::kRayTracing:
       run(WhittedIntegrator(scene, trace, params.depth, stats));
       break;
-    case Algorithm::kPathTracing: {
-      const AreaLights lights(scene);
-      run(PathTracer(scene, trace, lights, params.bounces, stats));
+    case Algorithm::kPathTracing:
+      run(PathTracer(scene, trace, params.bounces, stats));
       break;
-    }
   }
 }
 

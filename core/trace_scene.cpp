@@ -31,7 +31,7 @@ void EmbreeDevice::throw_if_failed(const char* what) const {
   throw std::runtime_error(message);
 }
 
-TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene) {
+TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene) : area_lights_(scene) {
   scene_ = rtcNewScene(device.handle());
   // Robust traversal: rays through shared edges and vertices must not leak
   // (the extremes suite shoots rays exactly there).

@@ -7,6 +7,7 @@
 
 #include <embree3/rtcore.h>
 
+#include "core/area_lights.h"
 #include "core/scene.h"
 
 namespace dtracer {
@@ -30,6 +31,8 @@ class EmbreeDevice {
   mutable std::string last_error_;
 };
 
+// Everything a client derives from a scene before rendering: the Embree BVH
+// of its triangles and the area lights' sampling tables.
 class TraceScene {
  public:
   TraceScene(const EmbreeDevice& device, const Scene& scene);
@@ -38,9 +41,11 @@ class TraceScene {
   TraceScene& operator=(const TraceScene&) = delete;
 
   RTCScene handle() const { return scene_; }
+  const AreaLights& area_lights() const { return area_lights_; }
 
  private:
   RTCScene scene_ = nullptr;
+  AreaLights area_lights_;
 };
 
 // Flushes denormals to zero for the current thread while alive (Embree's
