@@ -280,7 +280,10 @@ class ConfigApplier {
     const std::vector<std::string_view> words = split_whitespace(line);
     const std::string first = upper(words[0]);
     if (first == "CREATE" || first == "MODIFY") {
-      return "'" + std::string(words[0]) + "': keywords are upper case (" + first + ")";
+      // Built by appending: GCC 12 falsely warns (-Wrestrict) about "'" + std::string here.
+      std::string message(1, '\'');
+      message.append(words[0]).append("': keywords are upper case (").append(first).append(")");
+      return message;
     }
     return "expected attribute=value, CREATE or MODIFY, got '" + std::string(line) + "'";
   }
@@ -360,7 +363,7 @@ class ConfigApplier {
     for (size_t i = 0; i < elements.size(); ++i) {
       if (elements[i].name == block.name) targets.push_back(i);
     }
-    check_targets(block, elements, targets, required_on_create);
+    check_targets(block, elements, targets);
     std::vector<T> changed;
     if (block.action == Action::kCreate) {
       fresh.name = block.name;
@@ -373,6 +376,7 @@ class ConfigApplier {
       const std::vector<float> values = parse_values(assignment, spec);
       for (T& element : changed) spec.apply(element, values);
     }
+    if (block.action == Action::kCreate) check_required(block, required_on_create);
     for (const T& element : changed) {
       const std::string problem = element_problem(element);
       if (!problem.empty()) fail(block.line, describe(block) + ": " + problem);
@@ -387,22 +391,21 @@ class ConfigApplier {
 
   template <class T>
   void check_targets(const Block& block, const std::vector<T>& elements,
-                     const std::vector<size_t>& targets,
-                     std::initializer_list<std::string_view> required_on_create) const {
-    const std::string plural = std::string(noun(block.kind)) + "s";
-    if (block.action == Action::kModify) {
-      if (targets.empty()) {
-        fail(block.name_line, describe(block) + ": no " + noun(block.kind) + " of that name" +
-                                  known_names_hint(elements, plural.c_str()));
-      }
-      return;
+                     const std::vector<size_t>& targets) const {
+    if (block.action == Action::kModify && targets.empty()) {
+      const std::string plural = std::string(noun(block.kind)) + "s";
+      fail(block.name_line, describe(block) + ": no " + noun(block.kind) + " of that name" +
+                                known_names_hint(elements, plural.c_str()));
     }
-    if (!targets.empty()) {
+    if (block.action == Action::kCreate && !targets.empty()) {
       fail(block.name_line, describe(block) + ": a " + noun(block.kind) +
                                 " of that name exists already (use MODIFY)");
     }
+  }
+
+  void check_required(const Block& block, std::initializer_list<std::string_view> required) const {
     std::string missing;
-    for (std::string_view key : required_on_create) {
+    for (std::string_view key : required) {
       const bool given = std::any_of(block.assignments.begin(), block.assignments.end(),
                                      [&](const Assignment& a) { return a.key == key; });
       if (!given) missing += (missing.empty() ? "" : ", ") + std::string(key) + "=";

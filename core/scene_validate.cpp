@@ -18,6 +18,7 @@ constexpr float kFractionSumSlack = 1e-6f;
 constexpr float kUnitLengthSlack = 1e-3f;
 // Below this sine between up and the view direction the camera has no basis.
 constexpr float kMinUpSine = 1e-6f;
+constexpr size_t kMaxNamesInWarning = 5;
 
 std::string format_number(float value) {
   char buffer[32];
@@ -145,17 +146,24 @@ void validate_cameras(const Scene& scene) {
   }
 }
 
+// One warning for all scaled materials: real files have dozens of them.
 void clamp_energy(Scene& scene, LoadReport& report) {
+  std::string list;
+  size_t count = 0;
   for (Material& material : scene.materials) {
     const glm::vec3 sum = material.diffuse + material.specular;
     const float peak = std::max({sum.x, sum.y, sum.z});
     if (!(peak > 1.0f) || !std::isfinite(peak)) continue;
     material.diffuse /= peak;
     material.specular /= peak;
-    report.warnings.push_back(
-        "material " + in_quotes(material.name) + ": max(kd + ks) = " + format_number(peak) +
-        " > 1, kd and ks scaled by 1/" + format_number(peak) + " to conserve energy");
+    if (++count <= kMaxNamesInWarning) {
+      list += " " + in_quotes(material.name) + " (" + format_number(peak) + ")";
+    }
   }
+  if (count == 0) return;
+  report.warnings.push_back("max(kd + ks) > 1 in " + std::to_string(count) +
+                            " materials, kd and ks scaled to conserve energy:" + list +
+                            (count > kMaxNamesInWarning ? " ..." : ""));
 }
 
 void resolve_area_lights(Scene& scene) {
