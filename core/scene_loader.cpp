@@ -850,49 +850,60 @@ std::string object_name(const Placement& placement, const BuildContext& context)
   return trim_trailing_spaces(placement.node_name);
 }
 
+void check_face(const aiMesh& mesh, const aiFace& face, const std::string& what) {
+  if (face.mNumIndices != 3) {
+    throw InputError(what + ": a face with " + std::to_string(face.mNumIndices) + " corners");
+  }
+  for (uint32_t c = 0; c < 3; ++c) {
+    if (face.mIndices[c] >= mesh.mNumVertices)
+      throw InputError(what + ": vertex index out of range");
+  }
+}
+
+// Face f of a submesh in scene space, or nothing if it is degenerate (zero
+// area or a non-finite normal). A mirroring transform turns the winding;
+// swapping two corners keeps the geometric normal on the side it had.
+std::optional<Triangle> place_face(const Placement& placement, uint32_t submesh, uint32_t f,
+                                   bool mirrored, const BuildContext& context,
+                                   const std::string& what) {
+  const aiMesh& mesh = *context.source.mMeshes[submesh];
+  const aiFace& face = mesh.mFaces[f];
+  check_face(mesh, face, what);
+  const aiVector3D* uvs = context.want_texcoords ? mesh.mTextureCoords[0] : nullptr;
+  Triangle t;
+  for (uint32_t c = 0; c < 3; ++c) {
+    const uint32_t source_corner = mirrored && c ? 3 - c : c;
+    t.corner[c] = corner_position(placement, submesh, f, source_corner, context);
+    if (!is_finite(t.corner[c])) throw InputError(what + ": non-finite vertex coordinates");
+    const uint32_t index = face.mIndices[source_corner];
+    t.uv[c] = uvs ? glm::vec2(uvs[index].x, uvs[index].y) : glm::vec2(0.0f);
+  }
+  t.area_normal = glm::cross(t.corner[1] - t.corner[0], t.corner[2] - t.corner[0]);
+  const float length = glm::length(t.area_normal);
+  if (!(length > 0.0f) || !std::isfinite(length)) return std::nullopt;
+  t.normal = t.area_normal / length;
+  if (!is_finite(t.normal)) return std::nullopt;
+  if (context.map.matched) {
+    const uint32_t file_face = context.map.file_faces[submesh][f];
+    t.smoothing_group = context.raw.meshes[placement.file_mesh].smoothing_groups[file_face];
+  }
+  t.material = mesh.mMaterialIndex;
+  return t;
+}
+
 // A placement's triangles in scene space, degenerate ones counted and left out.
 std::vector<Triangle> place_triangles(const Placement& placement, const std::string& object_name,
                                       BuildContext& context) {
   const std::string what = context.file + ": object " + in_quotes(object_name);
-  // A mirroring transform turns the winding; swapping two corners keeps the
-  // geometric normal on the side it had before the transform.
   const bool mirrored = determinant3(placement.to_scene) < 0.0f;
   std::vector<Triangle> triangles;
   for (uint32_t submesh : placement.submeshes) {
-    const aiMesh& mesh = *context.source.mMeshes[submesh];
-    for (uint32_t f = 0; f < mesh.mNumFaces; ++f) {
-      const aiFace& face = mesh.mFaces[f];
-      if (face.mNumIndices != 3) {
-        throw InputError(what + ": a face with " + std::to_string(face.mNumIndices) + " corners");
-      }
-      for (int c = 0; c < 3; ++c) {
-        if (face.mIndices[c] >= mesh.mNumVertices) {
-          throw InputError(what + ": vertex index out of range");
-        }
-      }
-      Triangle t;
-      for (uint32_t c = 0; c < 3; ++c) {
-        const uint32_t source_corner = mirrored && c ? 3 - c : c;
-        const uint32_t index = face.mIndices[source_corner];
-        t.corner[c] = corner_position(placement, submesh, f, source_corner, context);
-        if (!is_finite(t.corner[c])) throw InputError(what + ": non-finite vertex coordinates");
-        const aiVector3D* uvs = mesh.mTextureCoords[0];
-        t.uv[c] =
-            context.want_texcoords && uvs ? glm::vec2(uvs[index].x, uvs[index].y) : glm::vec2(0.0f);
-      }
-      t.area_normal = glm::cross(t.corner[1] - t.corner[0], t.corner[2] - t.corner[0]);
-      const float length = glm::length(t.area_normal);
-      if (length > 0.0f && std::isfinite(length)) t.normal = t.area_normal / length;
-      if (!(length > 0.0f) || !std::isfinite(length) || !is_finite(t.normal)) {
+    for (uint32_t f = 0; f < context.source.mMeshes[submesh]->mNumFaces; ++f) {
+      if (std::optional<Triangle> t = place_face(placement, submesh, f, mirrored, context, what)) {
+        triangles.push_back(*t);
+      } else {
         ++context.degenerate_faces;
-        continue;
       }
-      if (context.map.matched) {
-        const uint32_t file_face = context.map.file_faces[submesh][f];
-        t.smoothing_group = context.raw.meshes[placement.file_mesh].smoothing_groups[file_face];
-      }
-      t.material = mesh.mMaterialIndex;
-      triangles.push_back(t);
     }
   }
   return triangles;
@@ -1024,7 +1035,7 @@ void append_object(const std::string& name, const std::vector<Triangle>& triangl
   scene.objects.push_back(object);
 }
 
-void warn_unplaced_meshes(const std::vector<Placement>& placements, BuildContext& context,
+void warn_unplaced_meshes(const std::vector<Placement>& placements, const BuildContext& context,
                           LoadReport& report) {
   if (!context.map.matched) return;
   std::vector<bool> placed(context.raw.meshes.size(), false);

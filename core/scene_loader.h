@@ -4,8 +4,15 @@
 //
 // What a 3DS file becomes:
 // - Space: the file's own world coordinates (+Z up). assimp's 3DS importer puts
-//   its Z-up -> Y-up rotation (and 1 / master scale) on the root node; the walk
-//   starts below the root, so that geometry, cameras and lights agree.
+//   its Z-up -> Y-up rotation (and 1 / master scale) on the root node; node
+//   transforms are taken below the root, so that geometry, cameras and lights
+//   agree.
+// - Placement: a mesh no keyframer track animates keeps the world-space
+//   vertices the file stores (assimp's keyframer reading moves some: pivots,
+//   zero-axis rotation keys); further keyframer instances of it are placed by
+//   assimp's node transforms relative to the first copy. An animated object is
+//   shown as assimp places it at frame 0, with a warning if that is not where
+//   the file stores it.
 // - Objects: one Object per placed copy of a 3DS mesh (keyframer instances give
 //   several objects of the same name), its faces contiguous. Every placed copy
 //   gets its own vertices; vertices are shared only within one object.

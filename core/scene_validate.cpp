@@ -146,7 +146,8 @@ void validate_cameras(const Scene& scene) {
   }
 }
 
-// One warning for all scaled materials: real files have dozens of them.
+// One warning for all scaled materials: real files have dozens of them. (The
+// list is appended to: GCC 12 warns falsely, -Wrestrict, about " " + string.)
 void clamp_energy(Scene& scene, LoadReport& report) {
   std::string list;
   size_t count = 0;
@@ -157,7 +158,8 @@ void clamp_energy(Scene& scene, LoadReport& report) {
     material.diffuse /= peak;
     material.specular /= peak;
     if (++count <= kMaxNamesInWarning) {
-      list += " " + in_quotes(material.name) + " (" + format_number(peak) + ")";
+      list.append(" ").append(in_quotes(material.name)).append(" (");
+      list.append(format_number(peak)).append(")");
     }
   }
   if (count == 0) return;
