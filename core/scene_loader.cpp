@@ -1,5 +1,7 @@
 #include "core/scene_loader.h"
 
+#include "core/texture_loader.h"
+
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -1162,6 +1164,7 @@ Scene load_scene(const std::filesystem::path& model, const std::filesystem::path
   Scene scene = load_3ds(model, report);
   if (config) apply_config_file(scene, *config);
   finalize_scene(scene, report);
+  load_textures(scene, model.parent_path(), report);
   return scene;
 }
 

@@ -77,7 +77,8 @@ Scene load_3ds(const std::filesystem::path& model, LoadReport& report);
 // InputError naming the element and the problem.
 void finalize_scene(Scene& scene, LoadReport& report);
 
-// load_3ds, then apply_config_file if config is not null, then finalize_scene.
+// load_3ds, then apply_config_file if config is not null, then finalize_scene,
+// then load_textures (the diffuse maps found beside the model).
 Scene load_scene(const std::filesystem::path& model, const std::filesystem::path* config,
                  LoadReport& report);
 
