@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/ray_packet.h"
+#include "core/texture.h"
 
 namespace dtracer {
 namespace {
@@ -41,9 +42,9 @@ bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta, glm
 
 }  // namespace
 
-PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, const AreaLights& lights,
-                       uint32_t bounces, TraceStats& stats)
-    : scene_(scene), trace_(trace), lights_(lights), bounces_(bounces), stats_(stats) {}
+PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
+                       TraceStats& stats)
+    : scene_(scene), trace_(trace), lights_(trace.area_lights()), bounces_(bounces), stats_(stats) {}
 
 void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) const {
   Path paths[kPacketWidth];
@@ -97,8 +98,8 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
     }
     const Material& m = scene_.materials[scene_.face_materials[hit.face]];
     hits.hit[lane] = hit;
-    hits.weights[lane] = phong_event_weights({m.diffuse, m.specular, m.exponent}, m.reflection,
-                                             m.refraction);
+    hits.weights[lane] = phong_event_weights({diffuse_at(scene_, m, hit), m.specular, m.exponent},
+                                             m.reflection, m.refraction);
     hits.on_surface[lane] = true;
     any = true;
   }
