@@ -17,7 +17,7 @@ constexpr double kSettleSeconds = 0.15;     // no move for this long: refine
 constexpr double kPreviewMaxAge = 0.25;     // replace an unfinished preview after this
 constexpr double kClientPollSeconds = 0.5;  // clients() takes the server's lock
 constexpr double kMovingFrameSeconds = 1.0 / 60.0;
-constexpr double kRenderingFrameSeconds = 1.0 / 30.0;  // blocks arriving: 30 Hz is plenty
+constexpr double kRenderingFrameSeconds = 1.0 / 20.0;  // blocks arriving: leave the CPU to clients
 constexpr double kIdleFrameSeconds = 0.5;              // input and blocks wake the loop anyway
 constexpr double kRedrawSeconds = 0.5;                 // redraw anyway: repairs an exposed window
 
@@ -76,8 +76,8 @@ DisplayApp::DisplayApp(const ServerCommand& command, const Scene& scene, RenderS
 
 DisplayApp::~DisplayApp() {
   log_ << "dtracer_server: gui: longest UI frame while rendering " << timing_.max_ms()
-       << " ms (mean " << timing_.mean_ms() << " ms over " << timing_.rendering_frames()
-       << " UI frames)\n";
+       << " ms (mean " << timing_.mean_ms() << " ms, " << timing_.slow_frames() << " of "
+       << timing_.rendering_frames() << " UI frames over 50 ms)\n";
 }
 
 int DisplayApp::run() {

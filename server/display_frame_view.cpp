@@ -76,7 +76,7 @@ GLuint link_program(const char* vertex_source, const char* fragment_source) {
 }
 
 GLuint make_texture(GLint internal_format, GLenum format, GLenum type, uint32_t width,
-                    uint32_t height, GLint min_filter) {
+                    uint32_t height, GLint min_filter, const void* pixels) {
   GLuint texture = 0;
   glGenTextures(1, &texture);
   glBindTexture(GL_TEXTURE_2D, texture);
@@ -85,7 +85,7 @@ GLuint make_texture(GLint internal_format, GLenum format, GLenum type, uint32_t 
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   glTexImage2D(GL_TEXTURE_2D, 0, internal_format, GLsizei(width), GLsizei(height), 0, format, type,
-               nullptr);
+               pixels);
   return texture;
 }
 
@@ -96,17 +96,26 @@ FrameView::FrameView(uint32_t width, uint32_t height) : width_(width), height_(h
   show_program_ = link_program(kQuadVertexShader, kShowFragmentShader);
   range_location_ = glGetUniformLocation(map_program_, "range");
   glGenVertexArrays(1, &vertex_array_);  // core profile draws need one bound
-  radiance_ = make_texture(GL_RGB32F, GL_RGB, GL_FLOAT, width, height, GL_NEAREST);
+  // Black until blocks arrive: a range change maps the whole texture.
+  const std::vector<float> black(size_t{width} * height * 3, 0.0f);
+  radiance_ = make_texture(GL_RGB32F, GL_RGB, GL_FLOAT, width, height, GL_NEAREST, black.data());
   // Shrinking (fit) filters linearly; at 1:1 and above pixels stay crisp and exact.
-  display_ = make_texture(GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE, width, height, GL_LINEAR);
+  display_ = make_texture(GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE, width, height, GL_LINEAR, nullptr);
   glGenFramebuffers(1, &framebuffer_);
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, display_, 0);
   const bool complete = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
-  glClearColor(0, 0, 0, 1);
-  glClear(GL_COLOR_BUFFER_BIT);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   if (!complete) throw std::runtime_error("display: the 8-bit framebuffer is incomplete");
+  prime();
+}
+
+void FrameView::prime() {
+  map_changes(1.0f);  // the whole image
+  changed_.push_back(Block{0, 0, 0, 1, 1});
+  map_changes(1.0f);  // one scissored block
+  draw(PixelRect{0, 0, 1, 1}, PixelRect{0, 0, 1, 1}, 1, 1.0f);
+  glFinish();
 }
 
 FrameView::~FrameView() {

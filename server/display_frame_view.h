@@ -36,6 +36,10 @@ class FrameView {
 
  private:
   void map_changes(float range);
+  // Drivers (software ones most) compile a shader for the state it is used
+  // with at its first draw, which takes a UI frame or more: draw each kind
+  // once before the first frame. Leaves the image black.
+  void prime();
 
   uint32_t width_, height_;
   unsigned radiance_ = 0, display_ = 0, framebuffer_ = 0, vertex_array_ = 0;

@@ -17,17 +17,20 @@ class UiTiming {
     max_ms_ = std::max(max_ms_, milliseconds);
     sum_ms_ += milliseconds;
     ++rendering_frames_;
+    slow_frames_ += milliseconds > kSlowMs;
   }
 
   double last_ms() const { return last_ms_; }
   double max_ms() const { return max_ms_; }  // while rendering
   double mean_ms() const { return rendering_frames_ ? sum_ms_ / double(rendering_frames_) : 0.0; }
   uint64_t rendering_frames() const { return rendering_frames_; }
+  uint64_t slow_frames() const { return slow_frames_; }  // over 50 ms while rendering
 
  private:
   static constexpr uint64_t kWarmupFrames = 2;
+  static constexpr double kSlowMs = 50.0;  // the responsiveness target
   double last_ms_ = 0.0, max_ms_ = 0.0, sum_ms_ = 0.0;
-  uint64_t frames_ = 0, rendering_frames_ = 0;
+  uint64_t frames_ = 0, rendering_frames_ = 0, slow_frames_ = 0;
 };
 
 }  // namespace dtracer
