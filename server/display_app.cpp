@@ -4,6 +4,8 @@
 
 #include <chrono>
 #include <cstdio>
+#include <memory>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/scene_loader.h"
@@ -75,6 +77,8 @@ DisplayApp::DisplayApp(const ServerCommand& command, const Scene& scene, RenderS
 }
 
 DisplayApp::~DisplayApp() {
+  writer_.wait_idle();  // a script's last export must be on disk when we exit
+  report_writes();
   log_ << "dtracer_server: gui: longest UI frame while rendering " << timing_.max_ms()
        << " ms (mean " << timing_.mean_ms() << " ms, " << timing_.slow_frames() << " of "
        << timing_.rendering_frames() << " UI frames over 50 ms)\n";
@@ -110,6 +114,7 @@ void DisplayApp::ui_frame() {
     on_frame_complete();
   }
   poll_clients(now);
+  report_writes();
   window_.begin_imgui_frame();
   UiActions actions;
   read_input(window_.handle(), elapsed, camera_, settings_, actions);
@@ -286,16 +291,15 @@ void DisplayApp::take_screenshots(bool option_due) {
   if (option_due) paths.push_back(options_.screenshot);
   pending_screenshot_.reset();
   option_screenshot_done_ |= option_due;
+  // Read back now (the pixels are this frame's); encode on the writer thread.
+  const auto pixels =
+      std::make_shared<const std::vector<uint8_t>>(read_window_pixels(fb.width, fb.height));
   for (const auto& path : paths) {
-    try {
-      save_window_png(path, fb.width, fb.height);
-      log_ << "dtracer_server: gui: screenshot " << path.string() << " (" << fb.width << "x"
-           << fb.height << ", image at " << image_rect_.x << " " << image_rect_.y << " "
-           << image_rect_.width << "x" << image_rect_.height << ")\n";
-      say("screenshot " + path.string());
-    } catch (const std::exception& error) {
-      say(error.what(), true);
-    }
+    std::ostringstream done;
+    done << "screenshot " << path.string() << " (" << fb.width << "x" << fb.height << ", image at "
+         << image_rect_.x << " " << image_rect_.y << " " << image_rect_.width << "x"
+         << image_rect_.height << ")";
+    writer_.post([path, pixels, fb] { write_png(path, fb.width, fb.height, *pixels); }, done.str());
   }
 }
 
@@ -323,11 +327,7 @@ void DisplayApp::run(const ScriptCommand& c) {
   if (n == "fov") return camera_.set_fov(number(c, 0));
   if (n == "reset") return camera_.reset();
   if (n == "set") return apply_setting(settings_, c.args[0], c.args[1]);
-  if (n == "export") {
-    export_frame(c.args[0], frames_.shown(), settings_.range);
-    log_ << "dtracer_server: gui: exported " << c.args[0] << "\n";
-    return;
-  }
+  if (n == "export") return save_frame(c.args[0]);
   if (n == "screenshot") {
     pending_screenshot_ = c.args[0];
     return;
@@ -363,12 +363,11 @@ void DisplayApp::run(const ScriptCommand& c) {
 }
 
 void DisplayApp::save_frame(const std::filesystem::path& path) {
-  try {
-    export_frame(path, frames_.shown(), settings_.range);
-    say("saved " + path.string() + (frames_.status().complete ? "" : " (frame incomplete)"));
-  } catch (const std::exception& error) {
-    say(error.what(), true);
-  }
+  // A copy (a few MB, a millisecond): the display keeps changing the original.
+  auto frame = std::make_shared<const FrameImage>(frames_.shown());
+  const float range = settings_.range;
+  writer_.post([path, frame, range] { export_frame(path, *frame, range); },
+               "saved " + path.string() + (frames_.status().complete ? "" : " (frame incomplete)"));
 }
 
 void DisplayApp::add_point(double time) {
@@ -409,6 +408,14 @@ void DisplayApp::toggle_play(double now) {
   }
   if (!animation_.play(now)) return say("add control points first (P)", true);
   say("playing " + std::to_string(animation_.frame_count()) + " frame(s)");
+}
+
+void DisplayApp::report_writes() {
+  for (const WriteResult& result : writer_.take_results()) {
+    log_ << "dtracer_server: gui: " << result.message << "\n";
+    message_ = result.message;
+    message_is_error_ = result.error;
+  }
 }
 
 void DisplayApp::say(const std::string& text, bool error) {

@@ -23,6 +23,7 @@
 #include "server/display_settings.h"
 #include "server/display_timing.h"
 #include "server/display_window.h"
+#include "server/display_writer.h"
 #include "server/interactive.h"
 #include "server/render_server.h"
 
@@ -68,6 +69,7 @@ class DisplayApp : public ScriptHost {
   void load_path(const std::filesystem::path& path);
   void toggle_play(double now);
   void say(const std::string& text, bool error = false);
+  void report_writes();
 
   const InteractiveOptions options_;
   std::ostream& log_;
@@ -83,6 +85,7 @@ class DisplayApp : public ScriptHost {
   AnimationEdit edit_;
   ScriptRunner script_;
   UiTiming timing_;
+  BackgroundWriter writer_;  // after the models: its jobs hold copies, not references
 
   std::vector<ClientStatus> clients_;
   double clients_polled_ = -1.0;

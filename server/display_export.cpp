@@ -2,6 +2,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <stdexcept>
 #include <vector>
 
@@ -27,7 +28,7 @@ void export_frame(const std::filesystem::path& path, const FrameImage& frame, fl
   write_image(path, frame, range);
 }
 
-void save_window_png(const std::filesystem::path& path, int width, int height) {
+std::vector<uint8_t> read_window_pixels(int width, int height) {
   std::vector<uint8_t> pixels(size_t(width) * height * 3);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadBuffer(GL_BACK);
@@ -38,12 +39,17 @@ void save_window_png(const std::filesystem::path& path, int width, int height) {
   for (int y = 0; y < height; ++y) {
     std::copy_n(pixels.begin() + (height - 1 - y) * row, row, flipped.begin() + y * row);
   }
+  return flipped;
+}
+
+void write_png(const std::filesystem::path& path, int width, int height,
+               const std::vector<uint8_t>& rgb) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   const std::filesystem::path partial = path.string() + ".partial.png";
   auto out = OIIO::ImageOutput::create("png");
   const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
   if (!out || !out->open(partial.string(), spec) ||
-      !out->write_image(OIIO::TypeDesc::UINT8, flipped.data()) || !out->close()) {
+      !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) || !out->close()) {
     const std::string error = out ? out->geterror() : OIIO::geterror();
     std::filesystem::remove(partial);
     throw std::runtime_error(path.string() + ": " + error);

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "core/frame_image.h"
 #include "core/image_io.h"
@@ -21,10 +22,12 @@ std::filesystem::path export_path(const ExportSettings& settings);
 // write_image, after creating the file's directory.
 void export_frame(const std::filesystem::path& path, const FrameImage& frame, float range);
 
-// Reads the current framebuffer (call after drawing, before swapping) and
-// writes it as an 8-bit RGB PNG, atomically (a reader never sees half a
-// file). Needs a current OpenGL context.
-void save_window_png(const std::filesystem::path& path, int framebuffer_width,
-                     int framebuffer_height);
+// The current framebuffer as 8-bit RGB rows from the top (call after drawing,
+// before swapping). Needs a current OpenGL context.
+std::vector<uint8_t> read_window_pixels(int framebuffer_width, int framebuffer_height);
+
+// Writes RGB rows as a PNG, atomically (a reader never sees half a file).
+void write_png(const std::filesystem::path& path, int width, int height,
+               const std::vector<uint8_t>& rgb);
 
 }  // namespace dtracer
