@@ -1,14 +1,16 @@
 #include "client/render_client.h"
 
+#include <poll.h>
+
 #include <array>
+#include <chrono>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <optional>
 
-#include <utility>  // Boost 1.74 asio/awaitable.hpp uses std::exchange without it
-
-#include <boost/asio.hpp>
-
+#include "core/asio.h"
+#include "core/adaptive_render.h"
 #include "core/protocol.h"
 #include "core/render.h"
 #include "core/scene_codec.h"
@@ -19,10 +21,12 @@ namespace {
 
 namespace asio = boost::asio;
 using asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
 using protocol::Code;
 using protocol::Message;
 
-// Blocking message I/O over one socket; the parser bounds what is buffered.
+// Message I/O over one socket: blocking reads, reads with a deadline, and a
+// non-blocking look at what has arrived. The parser bounds what is buffered.
 class ServerLink {
  public:
   ServerLink(asio::io_context& io, const ClientOptions& options) : socket_(io) {
@@ -31,32 +35,46 @@ class ServerLink {
     socket_.set_option(tcp::no_delay(true));
   }
 
-  Message read() {
+  Message read() { return *read_until(Clock::time_point::max()); }
+
+  // nullopt if nothing complete arrived by `deadline`.
+  std::optional<Message> read_until(Clock::time_point deadline) {
     while (true) {
+      take_parsed();
       if (!inbox_.empty()) {
         Message message = std::move(inbox_.front());
         inbox_.pop_front();
         return message;
       }
-      if (std::optional<Message> message = parser_.next()) return std::move(*message);
-      boost::system::error_code error;
-      const size_t n = socket_.read_some(asio::buffer(buffer_), error);
-      if (error == asio::error::eof) throw std::runtime_error("the server closed the connection");
-      if (error) throw boost::system::system_error(error, "reading from the server");
-      parser_.feed(std::string_view(buffer_.data(), n));
+      if (!wait_readable(deadline)) return std::nullopt;
+      receive_some();
     }
   }
 
-  // Takes in whatever has arrived without waiting; true if a message in it
-  // ends the frame being rendered (a newer frame's RENDER, or QUIT).
-  bool superseded(uint32_t frame) {
+  // Takes in whatever has arrived, without waiting.
+  void poll() {
     boost::system::error_code error;
-    while (socket_.available(error) > 0 && !error) {
-      const size_t n = socket_.read_some(asio::buffer(buffer_), error);
-      if (error) break;
-      parser_.feed(std::string_view(buffer_.data(), n));
+    while (socket_.available(error) > 0 && !error) receive_some();
+    take_parsed();
+  }
+
+  // Removes and returns the first waiting message that `match` accepts.
+  std::optional<Message> take_if(const std::function<bool(const Message&)>& match) {
+    for (auto it = inbox_.begin(); it != inbox_.end(); ++it) {
+      if (!match(*it)) continue;
+      Message message = std::move(*it);
+      inbox_.erase(it);
+      return message;
     }
-    while (std::optional<Message> message = parser_.next()) inbox_.push_back(std::move(*message));
+    return std::nullopt;
+  }
+
+  // Puts a message back to be read first.
+  void unread(Message message) { inbox_.push_front(std::move(message)); }
+
+  // A waiting message ends frame `frame`: a newer frame's RENDER, or QUIT.
+  bool superseded(uint32_t frame) {
+    poll();
     for (const Message& m : inbox_) {
       if (m.code == Code::kQuit) return true;
       if (m.code == Code::kRender && protocol::parse_render(m).frame > frame) return true;
@@ -72,6 +90,27 @@ class ServerLink {
   }
 
  private:
+  void take_parsed() {
+    while (std::optional<Message> message = parser_.next()) inbox_.push_back(std::move(*message));
+  }
+
+  bool wait_readable(Clock::time_point deadline) {
+    if (deadline == Clock::time_point::max()) return true;  // read_some blocks
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    if (left.count() <= 0) return false;
+    pollfd fd{socket_.native_handle(), POLLIN, 0};
+    return ::poll(&fd, 1, static_cast<int>(std::min<int64_t>(left.count(), 1 << 30))) > 0;
+  }
+
+  void receive_some() {
+    boost::system::error_code error;
+    const size_t n = socket_.read_some(asio::buffer(buffer_), error);
+    if (error == asio::error::eof) throw std::runtime_error("the server closed the connection");
+    if (error) throw boost::system::system_error(error, "reading from the server");
+    parser_.feed(std::string_view(buffer_.data(), n));
+  }
+
   tcp::socket socket_;
   protocol::MessageParser parser_;
   std::deque<Message> inbox_;  // parsed, not yet handled
@@ -93,6 +132,8 @@ class ClientSession {
       case Code::kRender:
         render(protocol::parse_render(message));
         return true;
+      case Code::kMinima:
+        return true;  // of a frame already finished or abandoned
       case Code::kQuit:
         return false;
       default:
@@ -120,15 +161,84 @@ class ClientSession {
     if (!trace_) {
       throw protocol::ProtocolError(Code::kBadSequence, "RENDER before the scene's INIT");
     }
+    if (job.params.pilot == PilotMethod::kOff && job.params.time_limit == 0.0) {
+      render_fixed(job);
+    } else {
+      render_in_rounds(job);
+    }
+  }
+
+  // Fixed spp, no time limit: block after block, each sent as it finishes.
+  void render_fixed(const protocol::RenderJob& job) {
     const BlockGrid grid = protocol::block_grid(job.params);
     for (uint32_t b = job.rank; b < grid.block_count(); b += job.client_count) {
       BlockRadiance pixels = render_block(*scene_, *trace_, grid.block(b), job.params);
-      protocol::BlockResult result{job.frame, b, std::move(pixels.rgb), std::move(pixels.samples)};
-      link_.write(protocol::make_block(result));
+      send_block(job.frame, b, std::move(pixels));
       // The camera may have moved on: a newer frame makes this one moot.
       if (link_.superseded(job.frame)) return;
     }
     link_.write(protocol::make_done(job.frame));
+  }
+
+  // Adaptive or time-limited: pilot every block, get the frame's minima if
+  // the method needs them, then rounds over all unconverged pixels. Ranks of
+  // a lost client (RENDER of the same frame) join on the way.
+  void render_in_rounds(const protocol::RenderJob& job) {
+    const RenderParams& p = job.params;
+    const Clock::time_point deadline =
+        p.time_limit > 0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double>(p.time_limit))
+                         : Clock::time_point::max();
+    const AdaptiveRenderer::OutOfTime out_of_time = [deadline] { return Clock::now() >= deadline; };
+    AdaptiveRenderer renderer(*scene_, *trace_, p);
+    const BlockGrid grid = protocol::block_grid(p);
+    auto take_rank = [&](uint32_t rank) {
+      for (uint32_t b = rank; b < grid.block_count(); b += job.client_count) {
+        const double metric = renderer.add_block(b, out_of_time);
+        if (needs_block_minima(p.pilot)) link_.write(protocol::make_pilot({job.frame, b, metric}));
+      }
+    };
+    auto take = [&](const Message& m) {
+      if (m.code == Code::kRender) take_rank(protocol::parse_render(m).rank);
+      if (m.code == Code::kMinima)
+        renderer.set_minima(protocol::parse_minima(m, grid, p.spp).per_block);
+    };
+    auto of_this_frame = [&](const Message& m) { return is_frame_message(m, job.frame); };
+    // Takes the waiting messages of this frame; false if the frame is moot.
+    auto absorb = [&]() {
+      if (link_.superseded(job.frame)) return false;
+      while (auto m = link_.take_if(of_this_frame)) take(*m);
+      return true;
+    };
+    take_rank(job.rank);
+    while (!renderer.has_minima() && !out_of_time()) {
+      std::optional<Message> m = link_.read_until(deadline);
+      if (!m) break;
+      if (!of_this_frame(*m)) {
+        const std::string got(protocol::word(m->code));
+        link_.unread(std::move(*m));
+        if (link_.superseded(job.frame)) return;  // QUIT, or the camera moved on
+        throw protocol::ProtocolError(Code::kBadSequence, "waiting for MINIMA, got " + got);
+      }
+      take(*m);
+    }
+    while (!renderer.finished() && !out_of_time()) {
+      for (uint32_t b : renderer.run_round(out_of_time))
+        send_block(job.frame, b, renderer.result(b));
+      if (!absorb()) return;
+    }
+    for (uint32_t b : renderer.unfinished_blocks()) send_block(job.frame, b, renderer.result(b));
+    link_.write(protocol::make_done(job.frame));
+  }
+
+  static bool is_frame_message(const Message& m, uint32_t frame) {
+    if (m.code == Code::kMinima) return !m.args.empty() && m.args[0] == std::to_string(frame);
+    return m.code == Code::kRender && protocol::parse_render(m).frame == frame;
+  }
+
+  void send_block(uint32_t frame, uint32_t block, BlockRadiance pixels) {
+    protocol::BlockResult result{frame, block, std::move(pixels.rgb), std::move(pixels.samples)};
+    link_.write(protocol::make_block(result));
   }
 
   ServerLink& link_;

@@ -56,11 +56,14 @@ constexpr std::array kSpecs = {
     Spec{Code::kTexture, "TEXTURE", kS, kPay, 3, 3, "209 TEXTURE <index> <W> <H> <LGT>"},
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
     Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 0, 0, "211 FACESMOOTH <LGT>"},
-    Spec{Code::kRender, "RENDER", kS, kArgs, 25, 25,
+    Spec{Code::kRender, "RENDER", kS, kArgs, 26, 26,
          "300 RENDER <frame> <N> <rank> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> "
-         "<uy> <uz> <fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <seed>"},
+         "<uy> <uz> <fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> "
+         "<seed>"},
+    Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
     Spec{Code::kBlock, "BLOCK", kC, kPay, 2, 2, "400 BLOCK <frame> <block-index> <LGT>"},
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
+    Spec{Code::kPilot, "PILOT", kC, kArgs, 3, 3, "402 PILOT <frame> <block-index> <metric>"},
     Spec{Code::kError, "ERROR", kE, kText, 0, 1, "500 ERROR <text>"},
     Spec{Code::kBadLine, "BADLINE", kE, kText, 0, 1, "501 BADLINE <text>"},
     Spec{Code::kBadPayload, "BADPAYLOAD", kE, kText, 0, 1, "502 BADPAYLOAD <text>"},
@@ -312,9 +315,10 @@ Algorithm parse_algorithm(std::string_view token) {
   bad_line("RENDER algorithm: " + quote(token) + " is neither rt nor pt");
 }
 
-PilotMethod parse_pilot(std::string_view token) {
-  if (token == "off") return PilotMethod::kOff;
-  bad_line("RENDER psm: " + quote(token) + " is not a pilot sampling method (only off exists)");
+PilotMethod parse_pilot_method(std::string_view token) {
+  if (const std::optional<PilotMethod> method = pilot_method_from_name(token)) return *method;
+  bad_line("RENDER psm: " + quote(token) +
+           " is not a sampling method (off, snr, contrast, halfbuffer)");
 }
 
 }  // namespace
@@ -576,16 +580,17 @@ Message make_render(const RenderJob& job) {
   args.push_back(std::to_string(p.depth));
   args.push_back(std::to_string(p.spp));
   args.push_back(std::to_string(p.bounces));
-  args.push_back("off");  // PilotMethod has only kOff
+  args.push_back(std::string(pilot_method_name(p.pilot)));
   args.push_back(float_text(p.confidence));
   args.push_back(float_text(p.time_limit));
+  args.push_back(float_text(p.range));
   args.push_back(std::to_string(p.seed));
   return Message{Code::kRender, std::move(args), {}};
 }
 
 RenderJob parse_render(const Message& m) {
   expect_code(m, Code::kRender);
-  check_args(m, 25);
+  check_args(m, 26);
   const std::vector<std::string>& a = m.args;
   RenderJob job;
   RenderParams& p = job.params;
@@ -609,13 +614,15 @@ RenderJob parse_render(const Message& m) {
   p.spp = parse_u32(a[19], "RENDER spp");
   if (p.spp == 0) bad_line("RENDER spp: must be at least 1");
   p.bounces = parse_u32(a[20], "RENDER bounces");
-  p.pilot = parse_pilot(a[21]);
+  p.pilot = parse_pilot_method(a[21]);
   p.confidence = parse_finite<double>(a[22], "RENDER ci");
   if (!(p.confidence > 0 && p.confidence < 1))
     bad_line("RENDER ci: " + a[22] + " is not in (0, 1)");
   p.time_limit = parse_finite<double>(a[23], "RENDER time-limit");
   if (p.time_limit < 0) bad_line("RENDER time-limit: " + a[23] + " is negative");
-  p.seed = parse_integer<uint64_t>(a[24], "RENDER seed", "an unsigned 64-bit integer");
+  p.range = parse_finite<float>(a[24], "RENDER range");
+  if (!(p.range > 0)) bad_line("RENDER range: " + a[24] + " is not positive");
+  p.seed = parse_integer<uint64_t>(a[25], "RENDER seed", "an unsigned 64-bit integer");
   return job;
 }
 
@@ -657,6 +664,53 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   result.samples.resize(pixels);
   for (uint32_t& n : result.samples) n = reader.u32();
   return result;
+}
+
+Message make_pilot(const PilotResult& pilot) {
+  return Message{Code::kPilot,
+                 {std::to_string(pilot.frame), std::to_string(pilot.block),
+                  float_text(pilot.metric)},
+                 {}};
+}
+
+PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {
+  expect_code(m, Code::kPilot);
+  check_args(m, 3);
+  PilotResult pilot;
+  pilot.frame = parse_u32(m.args[0], "PILOT frame");
+  pilot.block = parse_u32(m.args[1], "PILOT block-index");
+  if (pilot.block >= grid.block_count())
+    bad_line("PILOT block-index: " + m.args[1] + " is not below the block count " +
+             std::to_string(grid.block_count()));
+  pilot.metric = parse_finite<double>(m.args[2], "PILOT metric");
+  if (pilot.metric < 0) bad_line("PILOT metric: " + m.args[2] + " is negative");
+  return pilot;
+}
+
+Message make_minima(const Minima& minima) {
+  PayloadWriter writer(4 * minima.per_block.size());
+  for (uint32_t n : minima.per_block) writer.u32(n);
+  return Message{Code::kMinima, {std::to_string(minima.frame)}, writer.take()};
+}
+
+Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp) {
+  expect_code(m, Code::kMinima);
+  check_args(m, 1);
+  Minima minima;
+  minima.frame = parse_u32(m.args[0], "MINIMA frame");
+  if (m.payload.size() != 4ull * grid.block_count())
+    bad_payload("MINIMA: payload length " + std::to_string(m.payload.size()) + ", expected " +
+                std::to_string(4ull * grid.block_count()) + " (4 bytes for each of " +
+                std::to_string(grid.block_count()) + " blocks)");
+  PayloadReader reader(m.payload, "MINIMA");
+  for (uint32_t b = 0; b < grid.block_count(); ++b) {
+    const uint32_t n = reader.u32();
+    if (n == 0 || n > spp)
+      bad_payload("MINIMA: block " + std::to_string(b) + " minimum " + std::to_string(n) +
+                  " is not within 1.." + std::to_string(spp));
+    minima.per_block.push_back(n);
+  }
+  return minima;
 }
 
 Message make_done(uint32_t frame) {

@@ -41,8 +41,10 @@ enum class Code : uint16_t {
   kInit = 210,
   kFaceSmooth = 211,
   kRender = 300,
+  kMinima = 301,
   kBlock = 400,
   kDone = 401,
+  kPilot = 402,
   kError = 500,
   kBadLine = 501,
   kBadPayload = 502,
@@ -233,6 +235,26 @@ Message make_block(const BlockResult& result);
 // and every radiance value finite and >= 0. Frame and ownership are the
 // caller's to check (it knows the current frame and the client's rank).
 BlockResult parse_block(const Message& m, const BlockGrid& grid);
+
+// 402 PILOT: a block's pilot metric (adaptive methods snr and contrast).
+struct PilotResult {
+  uint32_t frame = 0;
+  uint32_t block = 0;
+  double metric = 0.0;  // finite, >= 0
+  bool operator==(const PilotResult&) const = default;
+};
+Message make_pilot(const PilotResult& pilot);
+PilotResult parse_pilot(const Message& m, const BlockGrid& grid);
+
+// 301 MINIMA: every block's minimum samples per pixel, from all pilots.
+struct Minima {
+  uint32_t frame = 0;
+  std::vector<uint32_t> per_block;
+  bool operator==(const Minima&) const = default;
+};
+Message make_minima(const Minima& minima);
+// The count must equal the grid's blocks; each minimum within 1..spp.
+Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp);
 
 Message make_done(uint32_t frame);
 uint32_t parse_done(const Message& m);  // the frame number

@@ -62,6 +62,8 @@ std::vector<Message> one_of_each() {
       make_render(sample_job()),
       make_block(sample_block()),
       make_done(7),
+      make_pilot({7, 3, 0.125}),
+      make_minima({7, {4, 16, 64}}),
       make_quit(),
       make_quit("server shutting down"),
   };
@@ -165,7 +167,7 @@ TEST(ProtocolFormat, RenderLineUsesShortestFloats) {
   job.params.confidence = 0.9999;
   job.params.seed = 42;
   EXPECT_EQ(format(make_render(job)),
-            "300 RENDER 7 3 2 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 42\n");
+            "300 RENDER 7 3 2 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 42\n");
 }
 
 TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
@@ -469,7 +471,31 @@ TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(21, "on", Code::kBadLine, "RENDER psm");
   expect_render_error(22, "1", Code::kBadLine, "RENDER ci: 1 is not in (0, 1)");
   expect_render_error(23, "-1", Code::kBadLine, "RENDER time-limit: -1 is negative");
-  expect_render_error(24, "18446744073709551616", Code::kBadLine, "RENDER seed");
+  expect_render_error(24, "0", Code::kBadLine, "RENDER range: 0 is not positive");
+  expect_render_error(25, "18446744073709551616", Code::kBadLine, "RENDER seed");
+}
+
+TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
+  for (const auto& [name, method] : kPilotMethodNames) {
+    RenderJob job = sample_job();
+    job.params.pilot = method;
+    job.params.range = 0.25f;
+    const RenderJob back = parse_render(parse_one(format(make_render(job))));
+    EXPECT_EQ(back.params.pilot, method) << name;
+    EXPECT_EQ(back.params.range, 0.25f);
+  }
+  const BlockGrid grid(64, 32, 16, 16);  // 8 blocks
+  EXPECT_EQ(parse_pilot(make_pilot({2, 7, 0.5}), grid), (PilotResult{2, 7, 0.5}));
+  expect_protocol_error([&] { parse_pilot(make_pilot({2, 8, 0.5}), grid); }, Code::kBadLine,
+                        "PILOT block-index: 8 is not below the block count 8");
+  expect_protocol_error([&] { parse_pilot(make_pilot({2, 1, -1.0}), grid); }, Code::kBadLine,
+                        "PILOT metric: -1 is negative");
+  const Minima minima{2, {1, 2, 3, 4, 5, 6, 7, 8}};
+  EXPECT_EQ(parse_minima(make_minima(minima), grid, 8), minima);
+  expect_protocol_error([&] { parse_minima(make_minima(minima), grid, 7); }, Code::kBadPayload,
+                        "block 7 minimum 8 is not within 1..7");
+  expect_protocol_error([&] { parse_minima(make_minima({2, {1, 2}}), grid, 8); },
+                        Code::kBadPayload, "expected 32");
 }
 
 TEST(ProtocolErrors, DegenerateCameras) {

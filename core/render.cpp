@@ -8,11 +8,14 @@ namespace dtracer {
 
 void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
                     const RenderParams& params, std::span<const PixelSamples> work,
-                    TraceStats& stats, const SampleVisitor& visit) {
+                    TraceStats& stats, const SampleVisitor& visit,
+                    const std::function<bool()>& stop) {
   ScopedFlushDenormals flush_denormals;
   const CameraRays camera(params.camera, params.width, params.height);
   auto run = [&](auto&& integrator) {
+    bool stopped = false;
     for_each_camera_packet(block, work, params.seed, camera, [&](const CameraPacket& packet) {
+      if (stopped || (stop && (stopped = stop()))) return;
       PacketRadiance radiance;
       radiance.fill(glm::vec3(0.0f));
       integrator.trace(packet, radiance);

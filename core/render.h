@@ -26,9 +26,12 @@ struct BlockRadiance {
 // radiance to `visit(pixel, sample, radiance)`, in a fixed order: every
 // pixel's samples arrive in increasing sample index.
 using SampleVisitor = std::function<void(uint32_t pixel, uint32_t sample, const glm::vec3&)>;
+// `stop`, if given, is asked before each packet: true ends the work there
+// (a time limit; samples not taken are simply not visited).
 void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
                     const RenderParams& params, std::span<const PixelSamples> work,
-                    TraceStats& stats, const SampleVisitor& visit);
+                    TraceStats& stats, const SampleVisitor& visit,
+                    const std::function<bool()>& stop = {});
 
 // Every pixel's samples [0, spp), averaged. `stats`, if given, receives ray counts (and the rays, if it asks to record).
 BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,

@@ -1,7 +1,11 @@
 // What one frame is rendered with: everything the 300 RENDER line carries.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
+#include <string_view>
+#include <utility>
 
 #include "camera_ray.h"
 
@@ -9,8 +13,31 @@ namespace dtracer {
 
 enum class Algorithm : uint8_t { kRayTracing, kPathTracing };
 
-// Pilot sampling method (thesis "PSM"); only kOff (fixed spp) exists so far.
-enum class PilotMethod : uint8_t { kOff };
+// Adaptive sampling method (thesis "PSM", extended; see core/adaptive.h):
+// kOff takes exactly spp samples per pixel.
+enum class PilotMethod : uint8_t { kOff, kSnr, kContrast, kHalfBuffer };
+
+// The names the command line and the protocol use: off, snr, contrast, halfbuffer.
+inline constexpr std::array<std::pair<std::string_view, PilotMethod>, 4> kPilotMethodNames = {{
+    {"off", PilotMethod::kOff},
+    {"snr", PilotMethod::kSnr},
+    {"contrast", PilotMethod::kContrast},
+    {"halfbuffer", PilotMethod::kHalfBuffer},
+}};
+
+inline std::string_view pilot_method_name(PilotMethod method) {
+  for (const auto& [name, m] : kPilotMethodNames) {
+    if (m == method) return name;
+  }
+  return "off";
+}
+
+inline std::optional<PilotMethod> pilot_method_from_name(std::string_view name) {
+  for (const auto& [n, m] : kPilotMethodNames) {
+    if (n == name) return m;
+  }
+  return std::nullopt;
+}
 
 struct RenderParams {
   uint32_t width = 320;
@@ -24,6 +51,7 @@ struct RenderParams {
   PilotMethod pilot = PilotMethod::kOff;
   double confidence = 0.9999;  // CI level for adaptive stopping
   double time_limit = 0.0;     // seconds per frame, 0 = none
+  float range = 1.0f;          // display range: adaptive decisions see clamp(L / range)
   uint64_t seed = 0;           // frame seed: same seed, same image
   CameraFrame camera;
 };

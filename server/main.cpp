@@ -66,7 +66,7 @@ int run(const ServerCommand& command) {
   std::cerr << "dtracer_server: frame " << params.width << "x" << params.height << " rendered in "
             << seconds << " s by " << server.clients().size() << " client(s)\n";
   for (const auto& output : command.outputs) {
-    write_image(output, frame, command.range);
+    write_image(output, frame, params.range);
     std::cerr << "dtracer_server: wrote " << output.string() << "\n";
   }
   return 0;

@@ -3,18 +3,18 @@
 #include <array>
 #include <atomic>
 #include <charconv>
+#include <cmath>
 #include <deque>
 #include <map>
 #include <optional>
 #include <set>
 
-#include <utility>  // Boost 1.74 asio/awaitable.hpp uses std::exchange without it
-
-#include <boost/asio.hpp>
 #include <boost/thread/condition_variable.hpp>
 #include <boost/thread/mutex.hpp>
 #include <boost/thread/thread.hpp>
 
+#include "core/asio.h"
+#include "core/adaptive.h"
 #include "core/scene_codec.h"
 
 namespace dtracer {
@@ -40,14 +40,15 @@ bool constant_time_equal(std::string_view a, std::string_view b) {
   return diff == 0;
 }
 
-// The frame a BLOCK line names, read before the full check (which needs that
-// frame's block grid).
-uint32_t frame_of_block(const Message& message) {
+// The frame a BLOCK or PILOT line names, read before the full check (which
+// needs that frame's block grid).
+uint32_t frame_of(const Message& message) {
   uint32_t frame = 0;
-  const std::string& text = message.args.empty() ? std::string() : message.args[0];
+  const std::string text = message.args.empty() ? std::string() : message.args[0];
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), frame);
   if (error != std::errc() || end != text.data() + text.size() || text.empty()) {
-    throw ProtocolError(Code::kBadLine, "BLOCK: frame '" + text + "' is not a number");
+    throw ProtocolError(Code::kBadLine, std::string(protocol::word(message.code)) + ": frame '" +
+                                            text + "' is not a number");
   }
   return frame;
 }
@@ -87,6 +88,7 @@ class RenderServer::Impl {
   Logger& log() { return log_; }
   void on_ready(Connection& connection);
   void on_block(Connection& connection, const Message& message);
+  void on_pilot(Connection& connection, const Message& message);
   void on_lost(Connection& connection);
 
  private:
@@ -107,10 +109,18 @@ class RenderServer::Impl {
     uint32_t client_count = 1;                        // N of b mod N
     BlockCallback on_block;
     bool dispatched = false;  // N and ranks fixed (needs a ready client)
+    std::vector<double> pilot_metrics;  // adaptive snr/contrast: per block, NaN until it comes
+    uint32_t pilots_missing = 0;
+    MessagePtr minima;                  // sent to every client of the frame once all pilots are in
   };
 
   void accept_next();
   void dispatch();                                          // mutex held
+  void send_to(uint64_t connection_id, MessagePtr message);  // mutex held
+  struct Frame;
+  Frame* frame_for(const Message& message);                 // mutex held
+  static void check_owner(const Frame& frame, const Connection& connection, uint32_t block,
+                          const char* what);
   void assign_rank(uint64_t connection_id, uint32_t rank);  // mutex held
   size_t ready_count() const;                               // mutex held
 
@@ -228,6 +238,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
         return server_.on_ready(*this);
       case State::kReady:
         if (message.code == Code::kBlock) return server_.on_block(*this, message);
+        if (message.code == Code::kPilot) return server_.on_pilot(*this, message);
         if (message.code == Code::kDone) return (void)protocol::parse_done(message);
         throw ProtocolError(Code::kBadSequence, "unexpected " +
                                                     std::string(protocol::word(message.code)) +
@@ -390,9 +401,53 @@ void RenderServer::Impl::assign_rank(uint64_t connection_id, uint32_t rank) {
   frame_->ranks_of[connection_id].insert(rank);
   const protocol::RenderJob job{frame_->id, frame_->client_count, rank, frame_->params};
   auto message = std::make_shared<const Message>(protocol::make_render(job));
+  send_to(connection_id, message);
+  if (frame_->minima) send_to(connection_id, frame_->minima);  // a reassigned rank's client
+}
+
+void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {
   asio::post(io_, [connection = peers_.at(connection_id).connection, message] {
     connection->send(message);
   });
+}
+
+// Checks a PILOT or BLOCK against the frame in progress: nullptr for a late
+// message of an earlier frame (harmless, dropped), an error for one never asked.
+RenderServer::Impl::Frame* RenderServer::Impl::frame_for(const Message& message) {
+  const uint32_t frame_id = frame_of(message);
+  if (frame_ && frame_id == frame_->id) return &*frame_;
+  if (frame_id <= last_frame_id_) return nullptr;
+  throw ProtocolError(Code::kBadSequence, std::string(protocol::word(message.code)) +
+                                              " for frame " + std::to_string(frame_id) +
+                                              ", which was never asked for");
+}
+
+void RenderServer::Impl::check_owner(const Frame& frame, const Connection& connection,
+                                     uint32_t block, const char* what) {
+  const auto ranks = frame.ranks_of.find(connection.id());
+  if (ranks == frame.ranks_of.end() || ranks->second.count(block % frame.client_count) == 0) {
+    throw ProtocolError(Code::kBadSequence, std::string(what) + " " + std::to_string(block) +
+                                                " is not this client's to render");
+  }
+}
+
+void RenderServer::Impl::on_pilot(Connection& connection, const Message& message) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  Frame* frame = frame_for(message);
+  if (frame == nullptr) return;
+  if (frame->pilot_metrics.empty()) {
+    throw ProtocolError(Code::kBadSequence, "PILOT for a frame whose method needs none");
+  }
+  const protocol::PilotResult pilot = protocol::parse_pilot(message, frame->grid);
+  check_owner(*frame, connection, pilot.block, "PILOT");
+  if (!std::isnan(frame->pilot_metrics[pilot.block])) return;  // a reassigned rank's repeat
+  frame->pilot_metrics[pilot.block] = pilot.metric;
+  if (--frame->pilots_missing > 0) return;
+  // Thesis eq. 4.4 needs the worst block of the whole frame: only now can
+  // every block's minimum be fixed, the same whatever the client count.
+  frame->minima = std::make_shared<const Message>(protocol::make_minima(
+      {frame->id, block_minima(frame->pilot_metrics, frame->params.spp)}));
+  for (const auto& [id, ranks] : frame->ranks_of) send_to(id, frame->minima);
 }
 
 uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallback on_block) {
@@ -405,6 +460,10 @@ uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallba
   frame.received.assign(frame.grid.block_count(), 0);
   frame.remaining = frame.grid.block_count();
   frame.on_block = std::move(on_block);
+  if (needs_block_minima(params.pilot)) {
+    frame.pilot_metrics.assign(frame.grid.block_count(), std::nan(""));
+    frame.pilots_missing = frame.grid.block_count();
+  }
   if (ready_count() > 0) {
     dispatch();
   } else {
@@ -459,27 +518,16 @@ void RenderServer::Impl::on_ready(Connection& connection) {
 
 void RenderServer::Impl::on_block(Connection& connection, const Message& message) {
   boost::lock_guard<boost::mutex> lock(mutex_);
-  const uint32_t frame_id = frame_of_block(message);
-  if (!frame_ || frame_id != frame_->id) {
-    // A block of an earlier frame still in flight (the camera moved on, or it
-    // was reassigned): harmless, dropped. A later frame was never asked for.
-    if (frame_id <= last_frame_id_) return;
-    throw ProtocolError(Code::kBadSequence,
-                        "BLOCK for frame " + std::to_string(frame_id) + ", which was never asked for");
-  }
-  Frame& frame = *frame_;
-  protocol::BlockResult result = protocol::parse_block(message, frame.grid);
-  const std::set<uint32_t>& ranks = frame.ranks_of[connection.id()];
-  if (ranks.count(result.block % frame.client_count) == 0) {
-    throw ProtocolError(Code::kBadSequence,
-                        "BLOCK " + std::to_string(result.block) + " is not this client's to render");
-  }
-  if (frame.received[result.block]) return;  // a reassigned rank renders some blocks again
-  const Block block = frame.grid.block(result.block);
-  frame.image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
-  frame.received[result.block] = 1;
-  if (frame.on_block) frame.on_block(block, *frame.image);
-  if (--frame.remaining == 0) changed_.notify_all();
+  Frame* frame = frame_for(message);
+  if (frame == nullptr) return;  // the camera moved on, or a reassigned rank came back late
+  protocol::BlockResult result = protocol::parse_block(message, frame->grid);
+  check_owner(*frame, connection, result.block, "BLOCK");
+  if (frame->received[result.block]) return;  // a reassigned rank renders some blocks again
+  const Block block = frame->grid.block(result.block);
+  frame->image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
+  frame->received[result.block] = 1;
+  if (frame->on_block) frame->on_block(block, *frame->image);
+  if (--frame->remaining == 0) changed_.notify_all();
 }
 
 void RenderServer::Impl::on_lost(Connection& connection) {

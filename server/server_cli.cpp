@@ -78,12 +78,19 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)");
   app.add_option("--spp", p.spp, "samples per pixel (default 1)")->check(CLI::Range(1u, 1u << 20));
   app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
-  app.add_option("--range", command.range, "display range: shown value is clamp(L/range)")
+  app.add_option("--range", p.range, "display range: shown value is clamp(L/range)")
       ->check(CLI::PositiveNumber);
   app.add_option("--block", block, "block size WxH (default 32x32)");
   app.add_option("--seed", p.seed, "frame seed (same seed, same image)");
-  app.add_option("--psm", psm, "pilot sampling method: off (fixed samples per pixel)")
-      ->check(CLI::IsMember({"off"}));
+  app.add_option("--psm", psm,
+                 "adaptive sampling: off (exactly --spp per pixel), snr or contrast (thesis "
+                 "pilot + Student-t stop), halfbuffer (Cycles' noise threshold)")
+      ->check(CLI::IsMember({"off", "snr", "contrast", "halfbuffer"}));
+  app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
+      ->check(CLI::Range(0.5, 0.999999));
+  app.add_option("--time-limit", p.time_limit,
+                 "seconds per frame; each client returns what it has then (0 = none)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("-o,--output", command.outputs, "output image(s): .exr (linear), .png, .bmp");
   try {
     app.parse(argc, argv);
@@ -96,6 +103,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     }
     if (port != 0) command.port = static_cast<uint16_t>(port);
     p.algorithm = algorithm == "pt" ? Algorithm::kPathTracing : Algorithm::kRayTracing;
+    p.pilot = *pilot_method_from_name(psm);
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
     }

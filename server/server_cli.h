@@ -21,7 +21,6 @@ struct ServerCommand {
   bool headless = false;
   uint32_t local_clients = 0;
   uint32_t remote_clients = 0;  // --clients K: wait for K more clients to connect
-  float range = 1.0f;
   std::vector<std::filesystem::path> outputs;
   RenderParams params;  // camera filled in later from the scene
 };

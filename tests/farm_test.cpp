@@ -4,10 +4,8 @@
 
 #include <thread>
 
-#include <utility>  // Boost 1.74 asio/awaitable.hpp uses std::exchange without it
 
-#include <boost/asio.hpp>
-
+#include "core/asio.h"
 #include "client/render_client.h"
 #include "core/protocol.h"
 #include "core/render.h"

@@ -1,0 +1,122 @@
+#include "core/adaptive.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <boost/math/distributions/students_t.hpp>
+#include <glm/geometric.hpp>
+
+namespace dtracer {
+
+float display_fraction(float radiance, float range) {
+  return std::clamp(radiance / range, 0.0f, 1.0f);
+}
+
+float srgb_encode(float x) {
+  return x <= 0.0031308f ? 12.92f * x : 1.055f * std::pow(x, 1.0f / 2.4f) - 0.055f;
+}
+
+uint32_t pilot_samples(uint32_t spp) { return std::min(spp, std::max(4u, spp / 16)); }
+uint32_t round_samples(uint32_t spp) { return std::min(spp, std::max(4u, spp / 16)); }
+
+bool needs_block_minima(PilotMethod method) {
+  return method == PilotMethod::kSnr || method == PilotMethod::kContrast;
+}
+
+double block_metric(PilotMethod method, std::span<const PilotPixel> pixels) {
+  if (method == PilotMethod::kContrast) {
+    double lo = 1.0, hi = 0.0;
+    for (const PilotPixel& p : pixels) {
+      if (p.count == 0) continue;
+      const double mean = p.sum / p.count;
+      lo = std::min(lo, mean);
+      hi = std::max(hi, mean);
+    }
+    return hi > lo ? hi - lo : 0.0;
+  }
+  // Inverse SNR of all the block's pilot samples together.
+  double sum = 0.0, sum_sq = 0.0, n = 0.0;
+  for (const PilotPixel& p : pixels) {
+    sum += p.sum;
+    sum_sq += p.sum_sq;
+    n += p.count;
+  }
+  if (n < 2.0 || sum <= 0.0) return 0.0;
+  const double mean = sum / n;
+  const double variance = std::max(0.0, (sum_sq - n * mean * mean) / (n - 1.0));
+  return std::sqrt(variance) / mean;
+}
+
+std::vector<uint32_t> block_minima(std::span<const double> metrics, uint32_t spp) {
+  const uint32_t pilot = pilot_samples(spp);
+  const double worst = metrics.empty() ? 0.0 : *std::max_element(metrics.begin(), metrics.end());
+  std::vector<uint32_t> minima;
+  minima.reserve(metrics.size());
+  for (double metric : metrics) {
+    const double share = worst > 0.0 ? metric / worst : 0.0;
+    const auto wanted = static_cast<uint32_t>(std::ceil(share * spp));
+    minima.push_back(std::clamp(wanted, pilot, spp));
+  }
+  return minima;
+}
+
+void PixelEstimate::add(const glm::vec3& radiance, float range, uint32_t sample_index) {
+  radiance_sum += radiance;
+  const glm::dvec3 v(display_fraction(radiance.x, range), display_fraction(radiance.y, range),
+                     display_fraction(radiance.z, range));
+  display_sum += v;
+  display_sum_sq += v * v;
+  if (sample_index % 2 == 0) even_display_sum += v;
+  const double grey = (v.x + v.y + v.z) / 3.0;
+  grey_sum += grey;
+  grey_sum_sq += grey * grey;
+  ++count;
+}
+
+double student_t_quantile(double level, uint32_t n) {
+  const boost::math::students_t distribution(static_cast<double>(n - 1));
+  return boost::math::quantile(boost::math::complement(distribution, (1.0 - level) / 2.0));
+}
+
+bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum) {
+  if (p.count < std::max(minimum, 2u)) return false;
+  const double n = p.count;
+  const double t = student_t_quantile(level, p.count);
+  for (int c = 0; c < 3; ++c) {
+    const double mean = p.display_sum[c] / n;
+    const double variance = std::max(0.0, (p.display_sum_sq[c] - n * mean * mean) / (n - 1.0));
+    const double half_width = t * std::sqrt(variance / n);
+    const double lo = srgb_encode(static_cast<float>(std::max(0.0, mean - half_width)));
+    const double hi = srgb_encode(static_cast<float>(std::min(1.0, mean + half_width)));
+    if (hi - lo >= 1.0 / 255.0) return false;
+  }
+  return true;
+}
+
+bool half_buffer_converged(const PixelEstimate& p, uint32_t minimum) {
+  if (p.count < std::max(minimum, 2u) || p.count % 2 != 0) return false;
+  const double half = p.count / 2.0;
+  const glm::dvec3 all = p.display_sum / double(p.count);
+  const glm::dvec3 a = p.even_display_sum / half;
+  const glm::dvec3 b = (p.display_sum - p.even_display_sum) / half;
+  // Cycles: |A - B| summed over channels, relative to sqrt of the brightness.
+  const glm::dvec3 d = glm::abs(a - b);
+  const double error = (d.x + d.y + d.z) / std::sqrt(1e-4 + all.x + all.y + all.z);
+  return error < kHalfBufferThreshold;
+}
+
+bool pixel_converged(const PixelEstimate& p, const RenderParams& params, uint32_t minimum) {
+  if (p.count >= params.spp) return true;
+  switch (params.pilot) {
+    case PilotMethod::kOff:
+      return false;
+    case PilotMethod::kSnr:
+    case PilotMethod::kContrast:
+      return confidence_interval_converged(p, params.confidence, minimum);
+    case PilotMethod::kHalfBuffer:
+      return half_buffer_converged(p, minimum);
+  }
+  return true;
+}
+
+}  // namespace dtracer

@@ -1,0 +1,69 @@
+// Adaptive sampling (thesis §3.3, §4.4, §5.4), as pure functions of a
+// block's or a pixel's own samples, so that without a time limit the image
+// does not depend on the client count.
+//
+// Phase 1 (pilot): every pixel of a block takes `pilot_samples`; the block's
+// metric (inverse SNR sigma/mu, or contrast max - min, of display values) is
+// normalized against the worst block of the frame to the maximum spp
+// (thesis eq. 4.4): that is the block's minimum.
+// Phase 2: past its minimum a pixel stops once its estimate is as good as
+// the display can show: the Student-t confidence interval of its display
+// value maps to less than one 8-bit sRGB level (kSnr, kContrast), or
+// Cycles' half-buffer error falls below its threshold (kHalfBuffer).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "core/render_params.h"
+
+namespace dtracer {
+
+// Display value of one channel: clamp(L / range, 0, 1).
+float display_fraction(float radiance, float range);
+float srgb_encode(float linear);  // [0,1] -> [0,1], the sRGB transfer curve
+
+// Pilot samples per pixel for a maximum of `spp`.
+uint32_t pilot_samples(uint32_t spp);
+// Samples added to each unconverged pixel per round after the pilot.
+uint32_t round_samples(uint32_t spp);
+// Whether the method needs the frame's worst block (a server round trip).
+bool needs_block_minima(PilotMethod method);
+
+// The block's metric from its pilot samples' grey display value (mean of
+// the three display values), given per pixel as (sum, sum of squares, count).
+struct PilotPixel {
+  double sum = 0.0, sum_sq = 0.0;
+  uint32_t count = 0;
+};
+double block_metric(PilotMethod method, std::span<const PilotPixel> pixels);
+
+// Eq. 4.4: minimum_b = ceil(spp * metric_b / max metric), at least the pilot.
+std::vector<uint32_t> block_minima(std::span<const double> metrics, uint32_t spp);
+
+// Running statistics of one pixel.
+struct PixelEstimate {
+  glm::vec3 radiance_sum{0.0f};        // linear, for the output mean
+  glm::dvec3 display_sum{0.0};         // of display_fraction per channel
+  glm::dvec3 display_sum_sq{0.0};
+  glm::dvec3 even_display_sum{0.0};    // samples 0, 2, 4, ... (half-buffer A)
+  double grey_sum = 0.0, grey_sum_sq = 0.0;  // of the mean of the three display values
+  uint32_t count = 0;
+  bool done = false;
+
+  void add(const glm::vec3& radiance, float range, uint32_t sample_index);
+  glm::vec3 mean() const { return count ? radiance_sum / float(count) : glm::vec3(0.0f); }
+};
+
+// Student-t quantile t_{(1+level)/2, n-1} (Boost.Math).
+double student_t_quantile(double level, uint32_t n);
+// The stopping rules; both require n >= minimum.
+bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum);
+inline constexpr double kHalfBufferThreshold = 0.01;  // Cycles' default noise threshold
+bool half_buffer_converged(const PixelEstimate& p, uint32_t minimum);
+bool pixel_converged(const PixelEstimate& p, const RenderParams& params, uint32_t minimum);
+
+}  // namespace dtracer

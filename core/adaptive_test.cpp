@@ -1,0 +1,179 @@
+#include "core/adaptive.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/adaptive_render.h"
+#include "tests/test_scenes.h"
+
+namespace dtracer {
+namespace {
+
+PixelEstimate estimate_of(std::initializer_list<float> grey_samples) {
+  PixelEstimate p;
+  uint32_t i = 0;
+  for (float v : grey_samples) p.add(glm::vec3(v), 1.0f, i++);
+  return p;
+}
+
+TEST(Adaptive, StudentTQuantilesMatchTables) {
+  EXPECT_NEAR(student_t_quantile(0.95, 10), 2.262157, 1e-6);   // t_{0.975, 9}
+  EXPECT_NEAR(student_t_quantile(0.99, 5), 4.604095, 1e-6);    // t_{0.995, 4}
+  EXPECT_NEAR(student_t_quantile(0.9999, 31), 4.4824, 1e-4);   // t_{0.99995, 30}
+}
+
+// The interval [mean - h, mean + h], h = t s / sqrt(n), must map to less than
+// one 8-bit sRGB level. Worked by hand for a pixel around display value 0.5,
+// where the sRGB curve's slope is 1.055/2.4 * 0.5^(1/2.4 - 1) = 0.6586.
+TEST(Adaptive, ConfidenceIntervalStopAgainstHandComputedCases) {
+  auto alternating = [](float centre, float delta, int n) {
+    PixelEstimate p;
+    for (int i = 0; i < n; ++i) p.add(glm::vec3(i % 2 ? centre + delta : centre - delta), 1, i);
+    return p;
+  };
+  // n = 100, s = 0.001 * sqrt(100/99), t_{0.99995, 99} = 4.0533:
+  // h = 4.0533e-4, width 2 h 0.6586 = 5.3e-4 < 1/255 = 3.9e-3: stops.
+  EXPECT_TRUE(confidence_interval_converged(alternating(0.5f, 0.001f, 100), 0.9999, 4));
+  // Ten times the spread: width 5.3e-3 > 3.9e-3: goes on.
+  EXPECT_FALSE(confidence_interval_converged(alternating(0.5f, 0.01f, 100), 0.9999, 4));
+  // The same spread at a looser level: t_{0.75, 99} = 0.6770, width 9e-4: stops.
+  EXPECT_TRUE(confidence_interval_converged(alternating(0.5f, 0.01f, 100), 0.5, 4));
+  // No spread stops at once, but never before the block's minimum.
+  EXPECT_TRUE(confidence_interval_converged(estimate_of({0.3f, 0.3f, 0.3f, 0.3f}), 0.9999, 4));
+  EXPECT_FALSE(confidence_interval_converged(estimate_of({0.3f, 0.3f, 0.3f, 0.3f}), 0.9999, 8));
+  // Radiance beyond the range clamps to 1: a saturated pixel is certain.
+  EXPECT_TRUE(confidence_interval_converged(estimate_of({5, 9, 2, 7}), 0.9999, 4));
+}
+
+TEST(Adaptive, PilotMetricsAndMinimaAgainstHandComputedBlocks) {
+  // Contrast: pixel means 0.2, 0.7, 0.5 -> 0.7 - 0.2.
+  const std::vector<PilotPixel> pixels = {{0.4, 0.08, 2}, {1.4, 0.98, 2}, {1.0, 0.5, 2}};
+  EXPECT_NEAR(block_metric(PilotMethod::kContrast, pixels), 0.5, 1e-12);
+  // Inverse SNR of the samples {1, 1, 3, 3}: mean 2, s = sqrt(4/3) -> 0.57735.
+  const std::vector<PilotPixel> snr = {{2.0, 2.0, 2}, {6.0, 18.0, 2}};
+  EXPECT_NEAR(block_metric(PilotMethod::kSnr, snr), std::sqrt(4.0 / 3.0) / 2.0, 1e-12);
+  EXPECT_EQ(block_metric(PilotMethod::kSnr, std::vector<PilotPixel>{{0, 0, 4}}), 0.0);
+  // Eq. 4.4 with spp 64 (pilot 4): metric / worst * 64, at least the pilot.
+  const std::vector<double> metrics = {0.0, 0.5, 1.0, 0.25, 0.01};
+  EXPECT_EQ(block_minima(metrics, 64), (std::vector<uint32_t>{4, 32, 64, 16, 4}));
+  EXPECT_EQ(block_minima(std::vector<double>{0.0, 0.0}, 64), (std::vector<uint32_t>{4, 4}));
+}
+
+TEST(Adaptive, HalfBufferErrorAgainstHandComputedCases) {
+  // Even samples 0.50, odd 0.52 (grey): |A - B| summed = 0.06, brightness
+  // sum 1.53: error = 0.06 / sqrt(1.5301) = 0.0485 > 0.01: goes on.
+  EXPECT_FALSE(half_buffer_converged(estimate_of({0.50f, 0.52f, 0.50f, 0.52f}), 4));
+  // 0.500 / 0.501: error = 0.003 / sqrt(1.5016) = 0.00245: stops.
+  EXPECT_TRUE(half_buffer_converged(estimate_of({0.500f, 0.501f, 0.500f, 0.501f}), 4));
+  EXPECT_FALSE(half_buffer_converged(estimate_of({0.5f, 0.5f, 0.5f}), 2));  // odd count
+}
+
+// A small lit scene for the renderer tests.
+struct Fixture {
+  Scene scene;
+  EmbreeDevice device;
+  std::unique_ptr<TraceScene> trace;
+  RenderParams params;
+  Fixture(PilotMethod method) {
+    Material m = test::diffuse_material(glm::vec3(0.6f));
+    m.specular = glm::vec3(0.3f);
+    m.exponent = 50.0f;
+    const uint32_t id = test::add_material(scene, m);
+    test::add_floor(scene, 0.0f, 0.0f, 3.0f, 0.0f, id);
+    test::add_icosphere(scene, {0.0f, 0.0f, 0.6f}, 0.5f, 2, false, id);
+    scene.lights.push_back({"lamp", {1.0f, -1.0f, 3.0f}, glm::vec3(20.0f)});
+    const uint32_t light_face = static_cast<uint32_t>(scene.faces.size());
+    test::add_triangle(scene, {-1, -1, 4}, {1, 1, 4}, {1, -1, 4}, id);
+    scene.area_lights.push_back({"panel", 30.0f, {light_face}});
+    trace = std::make_unique<TraceScene>(device, scene);
+    params.width = 40;
+    params.height = 30;
+    params.block_width = params.block_height = 10;
+    params.algorithm = Algorithm::kPathTracing;
+    params.spp = 64;
+    params.pilot = method;
+    params.camera = {{0.0f, -4.0f, 2.0f}, {0.0f, 0.0f, 0.4f}, {0.0f, 0.0f, 1.0f}, 40.0f};
+  }
+};
+
+std::vector<BlockRadiance> render_split(Fixture& f, const std::vector<std::vector<uint32_t>>& groups) {
+  const BlockGrid grid(f.params.width, f.params.height, f.params.block_width, f.params.block_height);
+  std::vector<BlockRadiance> out(grid.block_count());
+  std::vector<std::unique_ptr<AdaptiveRenderer>> renderers;
+  std::vector<double> metrics(grid.block_count());
+  for (const auto& group : groups) {
+    renderers.push_back(std::make_unique<AdaptiveRenderer>(f.scene, *f.trace, f.params));
+    for (uint32_t b : group) metrics[b] = renderers.back()->add_block(b);
+  }
+  const std::vector<uint32_t> minima = block_minima(metrics, f.params.spp);
+  for (size_t g = 0; g < groups.size(); ++g) {
+    renderers[g]->set_minima(minima);
+    while (!renderers[g]->finished()) renderers[g]->run_round();
+    for (uint32_t b : groups[g]) out[b] = renderers[g]->result(b);
+  }
+  return out;
+}
+
+TEST(AdaptiveRenderer, WithoutATimeLimitTheImageIgnoresHowBlocksAreShared) {
+  for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kContrast, PilotMethod::kHalfBuffer}) {
+    Fixture f(method);
+    const auto one = render_split(f, {{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11}});
+    const auto three = render_split(f, {{0, 3, 6, 9}, {1, 4, 7, 10}, {2, 5, 8, 11}});
+    uint64_t total = 0, fewer = 0;
+    for (size_t b = 0; b < one.size(); ++b) {
+      EXPECT_EQ(one[b].rgb, three[b].rgb) << "block " << b;
+      EXPECT_EQ(one[b].samples, three[b].samples) << "block " << b;
+      for (uint32_t n : one[b].samples) {
+        EXPECT_GE(n, pilot_samples(f.params.spp));
+        EXPECT_LE(n, f.params.spp);
+        total += n;
+        fewer += n < f.params.spp;
+      }
+    }
+    EXPECT_GT(fewer, 0u) << "some pixel stops early";
+    EXPECT_LT(total, 64u * 40 * 30);
+  }
+}
+
+TEST(AdaptiveRenderer, NoPixelStopsBeforeItsBlocksMinimum) {
+  Fixture f(PilotMethod::kSnr);
+  const BlockGrid grid(40, 30, 10, 10);
+  AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
+  std::vector<double> metrics;
+  for (uint32_t b = 0; b < grid.block_count(); ++b) metrics.push_back(renderer.add_block(b));
+  const std::vector<uint32_t> minima = block_minima(metrics, f.params.spp);
+  renderer.set_minima(minima);
+  while (!renderer.finished()) renderer.run_round();
+  bool some_block_above_pilot = false;
+  for (uint32_t b = 0; b < grid.block_count(); ++b) {
+    for (uint32_t n : renderer.result(b).samples) ASSERT_GE(n, minima[b]) << "block " << b;
+    some_block_above_pilot |= minima[b] > pilot_samples(f.params.spp);
+  }
+  EXPECT_TRUE(some_block_above_pilot) << "no block left at the pilot only";
+}
+
+// A clock that runs out after `packets` questions: the renderer asks before
+// each packet of eight samples, so it stops within one packet's work.
+TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
+  Fixture f(PilotMethod::kOff);
+  const BlockGrid grid(40, 30, 10, 10);
+  for (const int packets : {1, 50, 400}) {
+    int asked = 0;
+    const AdaptiveRenderer::OutOfTime out_of_time = [&] { return ++asked > packets; };
+    AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
+    for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b, out_of_time);
+    while (!renderer.finished() && !out_of_time()) renderer.run_round(out_of_time);
+    uint64_t samples = 0;
+    for (uint32_t b = 0; b < grid.block_count(); ++b) {
+      const BlockRadiance r = renderer.result(b);
+      ASSERT_EQ(r.samples.size(), grid.block(b).pixel_count());
+      for (uint32_t n : r.samples) samples += n;
+      for (float v : r.rgb) ASSERT_TRUE(std::isfinite(v));
+    }
+    EXPECT_EQ(samples, uint64_t(packets) * kPacketWidth) << "honest counts, one packet at a time";
+  }
+}
+
+}  // namespace
+}  // namespace dtracer
