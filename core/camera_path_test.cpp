@@ -1,6 +1,7 @@
 #include "core/camera_path.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <fstream>
 
@@ -9,10 +10,19 @@
 namespace dtracer {
 namespace {
 
+// Files removed when the test program exits.
 std::filesystem::path temp_file(const std::string& name, const std::string& text) {
+  struct Cleanup {
+    std::vector<std::filesystem::path> files;
+    ~Cleanup() {
+      for (const auto& file : files) std::filesystem::remove(file);
+    }
+  };
+  static Cleanup cleanup;
   const auto path = std::filesystem::temp_directory_path() /
                     ("dtracer_camera_path_" + std::to_string(::getpid()) + "_" + name);
   std::ofstream(path) << text;
+  cleanup.files.push_back(path);
   return path;
 }
 

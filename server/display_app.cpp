@@ -65,7 +65,6 @@ DisplayApp::DisplayApp(const ServerCommand& command, const Scene& scene, RenderS
               scene_size(scene)),
       script_(std::move(script)) {
   settings_.render = command.params;
-  settings_.range = command.range;
   clamp_settings(settings_);
   if (!options.camera_path.empty()) {
     animation_.path = load_camera_path(options.camera_path);
@@ -268,7 +267,7 @@ void DisplayApp::draw() {
   glClearColor(0.12f, 0.12f, 0.13f, 1.0f);
   glClear(GL_COLOR_BUFFER_BIT);
   image_rect_ = image_rect();
-  view_.draw(image_rect_, image_clip(), fb.height, settings_.range);
+  view_.draw(image_rect_, image_clip(), fb.height, settings_.render.range);
   window_.draw_imgui();
 }
 
@@ -279,7 +278,7 @@ bool DisplayApp::screenshot_due() const {
 
 bool DisplayApp::needs_redraw(double now, uint64_t ui_hash, bool screenshot) const {
   if (screenshot || pending_screenshot_ || ui_hash != drawn_ui_hash_) return true;
-  if (view_.changed(settings_.range) || now - last_redraw_ > kRedrawSeconds) return true;
+  if (view_.changed(settings_.render.range) || now - last_redraw_ > kRedrawSeconds) return true;
   return image_rect() != image_rect_;  // zoom, panel shown or hidden, window resized
 }
 
@@ -365,7 +364,7 @@ void DisplayApp::run(const ScriptCommand& c) {
 void DisplayApp::save_frame(const std::filesystem::path& path) {
   // A copy (a few MB, a millisecond): the display keeps changing the original.
   auto frame = std::make_shared<const FrameImage>(frames_.shown());
-  const float range = settings_.range;
+  const float range = settings_.render.range;
   writer_.post([path, frame, range] { export_frame(path, *frame, range); },
                "saved " + path.string() + (frames_.status().complete ? "" : " (frame incomplete)"));
 }

@@ -78,8 +78,8 @@ void apply_setting_shortcuts(DisplaySettings& s) {
   if (io.KeyCtrl) return;
   if (pressed(GLFW_KEY_1)) s.render.algorithm = Algorithm::kRayTracing;
   if (pressed(GLFW_KEY_2)) s.render.algorithm = Algorithm::kPathTracing;
-  if (pressed(GLFW_KEY_EQUAL) || pressed(GLFW_KEY_KP_ADD)) s.range /= 1.25f;
-  if (pressed(GLFW_KEY_MINUS) || pressed(GLFW_KEY_KP_SUBTRACT)) s.range *= 1.25f;
+  if (pressed(GLFW_KEY_EQUAL) || pressed(GLFW_KEY_KP_ADD)) s.render.range /= 1.25f;
+  if (pressed(GLFW_KEY_MINUS) || pressed(GLFW_KEY_KP_SUBTRACT)) s.render.range *= 1.25f;
   if (pressed(GLFW_KEY_LEFT_BRACKET)) s.render.spp = std::max(1u, s.render.spp / 2);
   if (pressed(GLFW_KEY_RIGHT_BRACKET)) s.render.spp *= 2;
   if (pressed(GLFW_KEY_Z)) s.zoom = s.zoom == Zoom::kFit ? Zoom::kActual : Zoom::kFit;

@@ -5,6 +5,7 @@
 
 #include <cfloat>
 #include <cstdio>
+#include <iterator>
 
 namespace dtracer {
 namespace {
@@ -18,6 +19,25 @@ bool input_u32(const char* label, uint32_t* value, const char* help) {
   const bool changed = ImGui::InputScalar(label, ImGuiDataType_U32, value, &one, &ten);
   tip(help);
   return changed;
+}
+
+void pilot_combo(RenderParams& p) {
+  // Labels in the order of kPilotMethodNames.
+  static constexpr const char* kLabels[] = {"off (fixed spp)", "snr (pilot + Student-t)",
+                                            "contrast (pilot + Student-t)",
+                                            "halfbuffer (noise threshold)"};
+  static_assert(std::size(kLabels) == kPilotMethodNames.size());
+  int current = 0;
+  for (size_t i = 0; i < kPilotMethodNames.size(); ++i) {
+    if (kPilotMethodNames[i].second == p.pilot) current = int(i);
+  }
+  if (ImGui::Combo("pilot method", &current, kLabels, int(std::size(kLabels)))) {
+    p.pilot = kPilotMethodNames[size_t(current)].second;
+  }
+  tip("Adaptive sampling. off: every pixel takes exactly 'samples / pixel'.\n"
+      "snr, contrast: a pilot pass ranks blocks by noise (sigma/mu) or contrast and sets\n"
+      "each block's minimum (thesis eq. 4.4); pixels stop at the CI level below.\n"
+      "halfbuffer: Cycles' half-buffer noise threshold. 'samples / pixel' is the maximum.");
 }
 
 void render_section(DisplaySettings& s) {
@@ -40,14 +60,14 @@ void render_section(DisplaySettings& s) {
             "default.");
   ImGui::EndDisabled();
   input_u32("samples / pixel", &p.spp,
-            "Camera samples per pixel (box filter). Keys [ and ] halve and double it.");
-  int pilot = 0;
-  ImGui::Combo("pilot method", &pilot, "off (fixed spp)\0");
-  tip("Pilot sampling method for adaptive spp. Only 'off' exists: every pixel takes\n"
-      "exactly 'samples / pixel'.");
+            "Camera samples per pixel (box filter); the maximum with an adaptive pilot\n"
+            "method. Keys [ and ] halve and double it.");
+  pilot_combo(p);
+  ImGui::BeginDisabled(p.pilot != PilotMethod::kSnr && p.pilot != PilotMethod::kContrast);
   ImGui::InputDouble("CI level", &p.confidence, 0.0001, 0.001, "%.4f");
-  tip("Confidence level of the adaptive stopping rule (0.5 .. 0.999999).\n"
-      "Used by adaptive pilot methods; with 'off' it has no effect.");
+  tip("Confidence level of the Student-t stopping rule of snr and contrast\n"
+      "(0.5 .. 0.999999): a pixel stops once its interval is below one display level.");
+  ImGui::EndDisabled();
   ImGui::InputDouble("time limit (s)", &p.time_limit, 1.0, 10.0, "%.1f");
   tip("Seconds per frame the clients may spend; 0 = no limit.");
   uint32_t block[2] = {p.block_width, p.block_height};
@@ -66,9 +86,11 @@ void render_section(DisplaySettings& s) {
 
 void display_section(DisplaySettings& s) {
   if (!ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) return;
-  ImGui::SliderFloat("range", &s.range, 0.01f, 100.0f, "%.3f", ImGuiSliderFlags_Logarithmic);
+  ImGui::SliderFloat("range", &s.render.range, 0.01f, 100.0f, "%.3f", ImGuiSliderFlags_Logarithmic);
   tip("Shown value = clamp(radiance / range) with the sRGB curve (as PNG/BMP exports).\n"
-      "Applied on the GPU: instant, no re-render. Keys + and -.");
+      "Applied on the GPU: instant, no re-render (with an adaptive pilot method the\n"
+      "frame is refined again, since its stopping rule looks at display values).\n"
+      "Keys + and -.");
   int zoom = s.zoom == Zoom::kActual ? 1 : 0;
   ImGui::RadioButton("fit window", &zoom, 0);
   tip("Scale the image to the window, keeping its aspect (letterbox). Key Z.");

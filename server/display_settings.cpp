@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "core/error.h"
@@ -47,6 +48,7 @@ RenderParams preview_params(const RenderParams& user) {
   preview.depth = std::min(user.depth, 2u);
   preview.bounces = std::min(user.bounces, 2u);
   preview.time_limit = 0.0;
+  preview.pilot = PilotMethod::kOff;  // one sample leaves nothing to adapt
   return preview;
 }
 
@@ -54,7 +56,8 @@ bool same_settings(const RenderParams& a, const RenderParams& b) {
   return a.width == b.width && a.height == b.height && a.block_width == b.block_width &&
          a.block_height == b.block_height && a.algorithm == b.algorithm && a.depth == b.depth &&
          a.spp == b.spp && a.bounces == b.bounces && a.pilot == b.pilot &&
-         a.confidence == b.confidence && a.time_limit == b.time_limit && a.seed == b.seed;
+         a.confidence == b.confidence && a.time_limit == b.time_limit && a.seed == b.seed &&
+         (a.pilot == PilotMethod::kOff || a.range == b.range);
 }
 
 void clamp_settings(DisplaySettings& s) {
@@ -66,7 +69,7 @@ void clamp_settings(DisplaySettings& s) {
   p.block_height = std::clamp(p.block_height, 1u, std::max(1u, p.height));
   p.confidence = std::clamp(p.confidence, 0.5, 0.999999);
   p.time_limit = std::clamp(p.time_limit, 0.0, 86400.0);
-  s.range = std::clamp(s.range, 1e-6f, 1e6f);
+  p.range = std::clamp(p.range, 1e-6f, 1e6f);
   s.speed = std::clamp(s.speed, 0.01f, 100.0f);
 }
 
@@ -82,6 +85,13 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     p.spp = parse<uint32_t>(name, value);
   } else if (name == "bounces") {
     p.bounces = parse<uint32_t>(name, value);
+  } else if (name == "pilot") {
+    const std::optional<PilotMethod> method = pilot_method_from_name(value);
+    if (!method) {
+      throw InputError("pilot: '" + std::string(value) +
+                       "' is not off, snr, contrast or halfbuffer");
+    }
+    p.pilot = *method;
   } else if (name == "ci") {
     p.confidence = parse<double>(name, value);
   } else if (name == "time_limit") {
@@ -91,7 +101,7 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
   } else if (name == "block") {
     parse_block_size(value, p);
   } else if (name == "range") {
-    s.range = parse<float>(name, value);
+    p.range = parse<float>(name, value);
   } else if (name == "zoom") {
     if (value != "fit" && value != "1")
       throw InputError("zoom: '" + std::string(value) + "' is not fit or 1");
@@ -101,9 +111,10 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
   } else if (name == "speed") {
     s.speed = parse<float>(name, value);
   } else {
-    throw InputError("'" + std::string(name) +
-                     "' is not a setting (algorithm, depth, spp, bounces, ci, time_limit, seed, "
-                     "block, range, zoom, preview, speed)");
+    throw InputError(
+        "'" + std::string(name) +
+        "' is not a setting (algorithm, depth, spp, bounces, pilot, ci, time_limit, seed, "
+        "block, range, zoom, preview, speed)");
   }
   clamp_settings(s);
 }

@@ -10,19 +10,22 @@
 namespace dtracer {
 
 struct DisplaySettings {
-  RenderParams render;  // the user's settings; the camera comes from the controller
-  float range = 1.0f;   // display: clamp(L / range), applied by the shader
+  // The user's settings; the camera comes from the controller. `range` is
+  // the display's clamp(L / range), which the shader applies at once.
+  RenderParams render;
   Zoom zoom = Zoom::kFit;
   bool preview_while_moving = true;
   float speed = 1.0f;  // camera speed multiplier
 };
 
-// While the camera moves: 1 sample per pixel, Whitted depth and path bounces
-// capped at 2, no time limit. Same algorithm, so the preview looks like the
+// While the camera moves: 1 sample per pixel (no pilot method), Whitted depth
+// and path bounces capped at 2, no time limit. Same algorithm, so the preview looks like the
 // refined frame, only noisier or with fewer reflections.
 RenderParams preview_params(const RenderParams& user);
 
-// The render settings of two frames agree (the camera aside).
+// The render settings of two frames agree (the camera aside). Range counts
+// only for adaptive pilot methods, whose stopping decisions look at display
+// values; otherwise it is the display's alone and needs no new frame.
 bool same_settings(const RenderParams& a, const RenderParams& b);
 
 // Keeps values in the ranges the protocol accepts (the panel's fields let a
@@ -30,9 +33,9 @@ bool same_settings(const RenderParams& a, const RenderParams& b);
 void clamp_settings(DisplaySettings& settings);
 
 // `set NAME VALUE` of a GUI script. Names: algorithm (rt|pt), depth, spp,
-// bounces, ci, time_limit, seed, block (WxH), range, zoom (fit|1), preview
-// (on|off), speed. Throws InputError("NAME: problem") for an unknown name or
-// a bad value.
+// bounces, pilot (off|snr|contrast|halfbuffer), ci, time_limit, seed, block
+// (WxH), range, zoom (fit|1), preview (on|off), speed. Throws InputError("NAME: problem") for an
+// unknown name or a bad value.
 void apply_setting(DisplaySettings& settings, std::string_view name, std::string_view value);
 
 }  // namespace dtracer

@@ -38,11 +38,22 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// A scratch directory per test, removed at exit unless some test failed
+// (then its files, the server log among them, stay for a look).
 fs::path temp_dir(const std::string& name) {
+  struct Cleanup {
+    std::vector<fs::path> dirs;
+    ~Cleanup() {
+      if (::testing::UnitTest::GetInstance()->failed_test_count() > 0) return;
+      for (const fs::path& dir : dirs) fs::remove_all(dir);
+    }
+  };
+  static Cleanup cleanup;
   const fs::path dir =
       fs::temp_directory_path() / ("dtracer_gui_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
+  cleanup.dirs.push_back(dir);
   return dir;
 }
 
@@ -154,7 +165,7 @@ TEST(GuiSettings, ApplySettingParsesAndChecks) {
   EXPECT_EQ(s.render.spp, 16u);
   EXPECT_EQ(s.render.block_width, 16u);
   EXPECT_EQ(s.render.block_height, 8u);
-  EXPECT_EQ(s.range, 2.5f);
+  EXPECT_EQ(s.render.range, 2.5f);
   EXPECT_EQ(s.zoom, Zoom::kActual);
   EXPECT_THROW(apply_setting(s, "colour", "1"), InputError);
   EXPECT_THROW(apply_setting(s, "spp", "many"), InputError);
@@ -178,6 +189,20 @@ TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {
   RenderParams moved = user;
   moved.camera.position.x += 1;
   EXPECT_TRUE(same_settings(moved, user));  // the camera is not a setting
+}
+
+TEST(GuiSettings, RangeNeedsANewFrameOnlyWhenAdaptive) {
+  RenderParams a, b;
+  b.range = 4.0f;
+  EXPECT_TRUE(same_settings(a, b));  // the shader alone applies it
+  a.pilot = b.pilot = PilotMethod::kSnr;
+  EXPECT_FALSE(same_settings(a, b));  // the stopping rule sees display values
+  DisplaySettings s;
+  apply_setting(s, "pilot", "halfbuffer");
+  EXPECT_EQ(s.render.pilot, PilotMethod::kHalfBuffer);
+  EXPECT_THROW(apply_setting(s, "pilot", "magic"), InputError);
+  s.render.pilot = PilotMethod::kContrast;
+  EXPECT_EQ(preview_params(s.render).pilot, PilotMethod::kOff);
 }
 
 // ---------------------------------------------------------------- scripts
