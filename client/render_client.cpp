@@ -9,8 +9,8 @@
 #include <memory>
 #include <optional>
 
-#include "core/asio.h"
 #include "core/adaptive_render.h"
+#include "core/asio.h"
 #include "core/protocol.h"
 #include "core/render.h"
 #include "core/scene_codec.h"
@@ -180,9 +180,10 @@ class ClientSession {
     link_.write(protocol::make_done(job.frame));
   }
 
-  // Adaptive or time-limited: pilot every block, get the frame's minima if
-  // the method needs them, then rounds over all unconverged pixels. Ranks of
-  // a lost client (RENDER of the same frame) join on the way.
+  // Adaptive or time-limited: rounds over all the client's blocks (pilot
+  // first, then the frame's minima if the method needs them, then every
+  // unconverged pixel). Ranks of a lost client (a RENDER of the same frame)
+  // join on the way.
   void render_in_rounds(const protocol::RenderJob& job) {
     const RenderParams& p = job.params;
     const Clock::time_point deadline =
@@ -192,40 +193,38 @@ class ClientSession {
     const AdaptiveRenderer::OutOfTime out_of_time = [deadline] { return Clock::now() >= deadline; };
     AdaptiveRenderer renderer(*scene_, *trace_, p);
     const BlockGrid grid = protocol::block_grid(p);
-    auto take_rank = [&](uint32_t rank) {
-      for (uint32_t b = rank; b < grid.block_count(); b += job.client_count) {
-        const double metric = renderer.add_block(b, out_of_time);
-        if (needs_block_minima(p.pilot)) link_.write(protocol::make_pilot({job.frame, b, metric}));
-      }
-    };
     auto take = [&](const Message& m) {
-      if (m.code == Code::kRender) take_rank(protocol::parse_render(m).rank);
-      if (m.code == Code::kMinima)
+      if (m.code == Code::kRender) {
+        const uint32_t rank = protocol::parse_render(m).rank;
+        for (uint32_t b = rank; b < grid.block_count(); b += job.client_count)
+          renderer.add_block(b);
+      }
+      if (m.code == Code::kMinima) {
         renderer.set_minima(protocol::parse_minima(m, grid, p.spp).per_block);
+      }
     };
     auto of_this_frame = [&](const Message& m) { return is_frame_message(m, job.frame); };
-    // Takes the waiting messages of this frame; false if the frame is moot.
-    auto absorb = [&]() {
-      if (link_.superseded(job.frame)) return false;
-      while (auto m = link_.take_if(of_this_frame)) take(*m);
-      return true;
-    };
-    take_rank(job.rank);
-    while (!renderer.has_minima() && !out_of_time()) {
-      std::optional<Message> m = link_.read_until(deadline);
-      if (!m) break;
-      if (!of_this_frame(*m)) {
-        const std::string got(protocol::word(m->code));
-        link_.unread(std::move(*m));
-        if (link_.superseded(job.frame)) return;  // QUIT, or the camera moved on
-        throw protocol::ProtocolError(Code::kBadSequence, "waiting for MINIMA, got " + got);
-      }
-      take(*m);
-    }
+    take(protocol::make_render(job));
     while (!renderer.finished() && !out_of_time()) {
-      for (uint32_t b : renderer.run_round(out_of_time))
-        send_block(job.frame, b, renderer.result(b));
-      if (!absorb()) return;
+      const AdaptiveRenderer::RoundResult round = renderer.run_round(out_of_time);
+      for (const auto& [b, metric] : round.piloted) {
+        if (needs_block_minima(p.pilot)) link_.write(protocol::make_pilot({job.frame, b, metric}));
+      }
+      for (uint32_t b : round.completed) send_block(job.frame, b, renderer.result(b));
+      if (link_.superseded(job.frame)) return;  // QUIT, or the camera moved on
+      while (auto m = link_.take_if(of_this_frame)) take(*m);
+      if (renderer.all_piloted() && !renderer.has_minima()) {
+        // Every block waits for the frame's minima: nothing to do but wait.
+        std::optional<Message> m = link_.read_until(deadline);
+        if (!m) break;
+        if (!of_this_frame(*m)) {
+          const std::string got(protocol::word(m->code));
+          link_.unread(std::move(*m));
+          if (link_.superseded(job.frame)) return;
+          throw protocol::ProtocolError(Code::kBadSequence, "waiting for MINIMA, got " + got);
+        }
+        take(*m);
+      }
     }
     for (uint32_t b : renderer.unfinished_blocks()) send_block(job.frame, b, renderer.result(b));
     link_.write(protocol::make_done(job.frame));

@@ -1,9 +1,8 @@
 #include "core/adaptive.h"
 
 #include <algorithm>
-#include <cmath>
-
 #include <boost/math/distributions/students_t.hpp>
+#include <cmath>
 #include <glm/geometric.hpp>
 
 namespace dtracer {
@@ -16,8 +15,14 @@ float srgb_encode(float x) {
   return x <= 0.0031308f ? 12.92f * x : 1.055f * std::pow(x, 1.0f / 2.4f) - 0.055f;
 }
 
-uint32_t pilot_samples(uint32_t spp) { return std::min(spp, std::max(4u, spp / 16)); }
-uint32_t round_samples(uint32_t spp) { return std::min(spp, std::max(4u, spp / 16)); }
+// A sixteenth of the maximum, 4..16 samples: enough for a block's metric,
+// small enough that a time limit cuts rounds finely.
+uint32_t pilot_samples(uint32_t spp) {
+  return std::min(spp, std::clamp(spp / 16, 4u, 16u));
+}
+uint32_t round_samples(uint32_t spp) {
+  return std::min(spp, std::clamp(spp / 16, 4u, 16u));
+}
 
 bool needs_block_minima(PilotMethod method) {
   return method == PilotMethod::kSnr || method == PilotMethod::kContrast;

@@ -13,10 +13,9 @@
 #pragma once
 
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <span>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "core/render_params.h"
 
@@ -46,10 +45,10 @@ std::vector<uint32_t> block_minima(std::span<const double> metrics, uint32_t spp
 
 // Running statistics of one pixel.
 struct PixelEstimate {
-  glm::vec3 radiance_sum{0.0f};        // linear, for the output mean
-  glm::dvec3 display_sum{0.0};         // of display_fraction per channel
+  glm::vec3 radiance_sum{0.0f};  // linear, for the output mean
+  glm::dvec3 display_sum{0.0};   // of display_fraction per channel
   glm::dvec3 display_sum_sq{0.0};
-  glm::dvec3 even_display_sum{0.0};    // samples 0, 2, 4, ... (half-buffer A)
+  glm::dvec3 even_display_sum{0.0};          // samples 0, 2, 4, ... (half-buffer A)
   double grey_sum = 0.0, grey_sum_sq = 0.0;  // of the mean of the three display values
   uint32_t count = 0;
   bool done = false;

@@ -7,7 +7,8 @@ AdaptiveRenderer::AdaptiveRenderer(const Scene& scene, const TraceScene& trace,
     : scene_(scene),
       trace_(trace),
       params_(params),
-      grid_(params.width, params.height, params.block_width, params.block_height) {}
+      grid_(params.width, params.height, params.block_width, params.block_height),
+      pilot_(pilot_samples(params.spp)) {}
 
 void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>& work,
                               const OutOfTime& out_of_time) {
@@ -19,24 +20,29 @@ void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>
       out_of_time);
 }
 
-double AdaptiveRenderer::add_block(uint32_t block_index, const OutOfTime& out_of_time) {
+void AdaptiveRenderer::add_block(uint32_t block_index) {
   BlockState& state = blocks_[block_index];
   state.block = grid_.block(block_index);
   state.pixels.assign(state.block.pixel_count(), PixelEstimate{});
-  const uint32_t pilot = pilot_samples(params_.spp);
-  std::vector<PixelSamples> work;
-  for (uint32_t i = 0; i < state.block.pixel_count(); ++i) work.push_back({i, 0, pilot});
-  sample(state, work, out_of_time);
-  std::vector<PilotPixel> pilot_pixels(state.pixels.size());
-  for (size_t i = 0; i < state.pixels.size(); ++i) {
-    const PixelEstimate& p = state.pixels[i];
-    pilot_pixels[i] = {p.grey_sum, p.grey_sum_sq, p.count};
+}
+
+bool AdaptiveRenderer::all_piloted() const {
+  for (const auto& [index, state] : blocks_) {
+    if (state.pilot_taken < pilot_) return false;
   }
-  return block_metric(params_.pilot, pilot_pixels);
+  return true;
+}
+
+double AdaptiveRenderer::pilot_metric(const BlockState& state) const {
+  std::vector<PilotPixel> pixels;
+  pixels.reserve(state.pixels.size());
+  for (const PixelEstimate& p : state.pixels)
+    pixels.push_back({p.grey_sum, p.grey_sum_sq, p.count});
+  return block_metric(params_.pilot, pixels);
 }
 
 uint32_t AdaptiveRenderer::minimum(uint32_t block_index) const {
-  return minima_.empty() ? pilot_samples(params_.spp) : minima_[block_index];
+  return minima_.empty() ? pilot_ : minima_[block_index];
 }
 
 bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_index) {
@@ -48,13 +54,26 @@ bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_inde
   return all;
 }
 
-std::vector<uint32_t> AdaptiveRenderer::run_round(const OutOfTime& out_of_time) {
-  std::vector<uint32_t> completed;
+AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_of_time) {
+  RoundResult result;
   const uint32_t step = round_samples(params_.spp);
   for (auto& [index, state] : blocks_) {
     if (state.complete) continue;
-    if (!update_convergence(state, index)) {
-      std::vector<PixelSamples> work;
+    std::vector<PixelSamples> work;
+    if (state.pilot_taken < pilot_) {
+      for (uint32_t i = 0; i < state.pixels.size(); ++i) {
+        if (state.pixels[i].count == state.pilot_taken) work.push_back({i, state.pilot_taken, 1});
+      }
+      sample(state, work, out_of_time);
+      // Counted only if every pixel got it: a time limit may cut a round short.
+      bool whole = true;
+      for (const PixelEstimate& p : state.pixels) whole = whole && p.count > state.pilot_taken;
+      if (!whole) continue;
+      if (++state.pilot_taken == pilot_) result.piloted.emplace_back(index, pilot_metric(state));
+      if (state.pilot_taken < pilot_ || !has_minima()) continue;
+    } else if (!has_minima()) {
+      continue;  // waiting for the frame's minima
+    } else if (!update_convergence(state, index)) {
       for (uint32_t i = 0; i < state.pixels.size(); ++i) {
         const PixelEstimate& p = state.pixels[i];
         if (!p.done) work.push_back({i, p.count, std::min(step, params_.spp - p.count)});
@@ -63,10 +82,10 @@ std::vector<uint32_t> AdaptiveRenderer::run_round(const OutOfTime& out_of_time) 
     }
     if (update_convergence(state, index)) {
       state.complete = true;
-      completed.push_back(index);
+      result.completed.push_back(index);
     }
   }
-  return completed;
+  return result;
 }
 
 bool AdaptiveRenderer::finished() const {

@@ -1,7 +1,8 @@
 // A client's share of an adaptive or time-limited frame: its blocks are
-// sampled in rounds over every unconverged pixel of every block (the first
-// round is the pilot), so when time runs out no block is starved, and each
-// pixel's samples and stopping decision depend on that pixel alone.
+// sampled in rounds over every unconverged pixel of every block, so when
+// time runs out no block is starved, and each pixel's samples and stopping
+// decision depend on that pixel alone. The pilot itself goes one sample per
+// pixel per round across all blocks, for the same reason.
 #pragma once
 
 #include <functional>
@@ -19,17 +20,22 @@ class AdaptiveRenderer {
 
   AdaptiveRenderer(const Scene& scene, const TraceScene& trace, const RenderParams& params);
 
-  // Takes on a block and renders its pilot round; returns the block's pilot
-  // metric (block_metric of the method).
-  double add_block(uint32_t block_index, const OutOfTime& out_of_time = {});
+  // Takes on a block; its pilot is rendered by the next rounds.
+  void add_block(uint32_t block_index);
   // The frame's per-block minima (block_minima over all blocks). Methods that
   // do not need them use the pilot count.
   void set_minima(std::vector<uint32_t> minima) { minima_ = std::move(minima); }
   bool has_minima() const { return !minima_.empty() || !needs_block_minima(params_.pilot); }
+  // Every block taken on has its pilot, so its metric is known.
+  bool all_piloted() const;
 
-  // One round over the unconverged pixels of every block; returns the blocks
-  // that became complete in it (all pixels stopped).
-  std::vector<uint32_t> run_round(const OutOfTime& out_of_time = {});
+  struct RoundResult {
+    std::vector<std::pair<uint32_t, double>> piloted;  // blocks whose pilot just finished, metric
+    std::vector<uint32_t> completed;                   // blocks whose every pixel has stopped
+  };
+  // One round: a pilot sample for every pixel of blocks still in their pilot;
+  // once the minima are known, round_samples more for every unconverged pixel.
+  RoundResult run_round(const OutOfTime& out_of_time = {});
   bool finished() const;
   std::vector<uint32_t> unfinished_blocks() const;
   BlockRadiance result(uint32_t block_index) const;
@@ -38,17 +44,20 @@ class AdaptiveRenderer {
   struct BlockState {
     Block block;
     std::vector<PixelEstimate> pixels;
+    uint32_t pilot_taken = 0;  // pilot samples every pixel has
     bool complete = false;
   };
   uint32_t minimum(uint32_t block_index) const;
   void sample(BlockState& state, const std::vector<PixelSamples>& work,
               const OutOfTime& out_of_time);
+  double pilot_metric(const BlockState& state) const;
   bool update_convergence(BlockState& state, uint32_t block_index);
 
   const Scene& scene_;
   const TraceScene& trace_;
   RenderParams params_;
   BlockGrid grid_;
+  uint32_t pilot_;
   std::map<uint32_t, BlockState> blocks_;  // ordered: rounds visit blocks in index order
   std::vector<uint32_t> minima_;
   TraceStats stats_;

@@ -18,9 +18,9 @@ PixelEstimate estimate_of(std::initializer_list<float> grey_samples) {
 }
 
 TEST(Adaptive, StudentTQuantilesMatchTables) {
-  EXPECT_NEAR(student_t_quantile(0.95, 10), 2.262157, 1e-6);   // t_{0.975, 9}
-  EXPECT_NEAR(student_t_quantile(0.99, 5), 4.604095, 1e-6);    // t_{0.995, 4}
-  EXPECT_NEAR(student_t_quantile(0.9999, 31), 4.4824, 1e-4);   // t_{0.99995, 30}
+  EXPECT_NEAR(student_t_quantile(0.95, 10), 2.262157, 1e-6);  // t_{0.975, 9}
+  EXPECT_NEAR(student_t_quantile(0.99, 5), 4.604095, 1e-6);   // t_{0.995, 4}
+  EXPECT_NEAR(student_t_quantile(0.9999, 31), 4.4824, 1e-4);  // t_{0.99995, 30}
 }
 
 // The interval [mean - h, mean + h], h = t s / sqrt(n), must map to less than
@@ -97,14 +97,24 @@ struct Fixture {
   }
 };
 
-std::vector<BlockRadiance> render_split(Fixture& f, const std::vector<std::vector<uint32_t>>& groups) {
-  const BlockGrid grid(f.params.width, f.params.height, f.params.block_width, f.params.block_height);
+// Pilots every block of `renderer`, writing their metrics.
+void pilot(AdaptiveRenderer& renderer, std::vector<double>& metrics) {
+  while (!renderer.all_piloted()) {
+    for (const auto& [b, metric] : renderer.run_round().piloted) metrics[b] = metric;
+  }
+}
+
+std::vector<BlockRadiance> render_split(Fixture& f,
+                                        const std::vector<std::vector<uint32_t>>& groups) {
+  const BlockGrid grid(f.params.width, f.params.height, f.params.block_width,
+                       f.params.block_height);
   std::vector<BlockRadiance> out(grid.block_count());
   std::vector<std::unique_ptr<AdaptiveRenderer>> renderers;
   std::vector<double> metrics(grid.block_count());
   for (const auto& group : groups) {
     renderers.push_back(std::make_unique<AdaptiveRenderer>(f.scene, *f.trace, f.params));
-    for (uint32_t b : group) metrics[b] = renderers.back()->add_block(b);
+    for (uint32_t b : group) renderers.back()->add_block(b);
+    pilot(*renderers.back(), metrics);
   }
   const std::vector<uint32_t> minima = block_minima(metrics, f.params.spp);
   for (size_t g = 0; g < groups.size(); ++g) {
@@ -140,8 +150,9 @@ TEST(AdaptiveRenderer, NoPixelStopsBeforeItsBlocksMinimum) {
   Fixture f(PilotMethod::kSnr);
   const BlockGrid grid(40, 30, 10, 10);
   AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
-  std::vector<double> metrics;
-  for (uint32_t b = 0; b < grid.block_count(); ++b) metrics.push_back(renderer.add_block(b));
+  std::vector<double> metrics(grid.block_count());
+  for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b);
+  pilot(renderer, metrics);
   const std::vector<uint32_t> minima = block_minima(metrics, f.params.spp);
   renderer.set_minima(minima);
   while (!renderer.finished()) renderer.run_round();
@@ -162,16 +173,29 @@ TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
     int asked = 0;
     const AdaptiveRenderer::OutOfTime out_of_time = [&] { return ++asked > packets; };
     AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
-    for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b, out_of_time);
-    while (!renderer.finished() && !out_of_time()) renderer.run_round(out_of_time);
+    for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b);
+    while (!renderer.finished() && asked <= packets) renderer.run_round(out_of_time);
     uint64_t samples = 0;
+    uint32_t least = ~0u, most = 0;
     for (uint32_t b = 0; b < grid.block_count(); ++b) {
       const BlockRadiance r = renderer.result(b);
       ASSERT_EQ(r.samples.size(), grid.block(b).pixel_count());
-      for (uint32_t n : r.samples) samples += n;
+      for (uint32_t n : r.samples) {
+        samples += n;
+        least = std::min(least, n);
+        most = std::max(most, n);
+      }
       for (float v : r.rgb) ASSERT_TRUE(std::isfinite(v));
     }
-    EXPECT_EQ(samples, uint64_t(packets) * kPacketWidth) << "honest counts, one packet at a time";
+    // `packets` packets were traced, no more: each holds 8 samples, or 4 at
+    // the end of a 10 x 10 block's pixel list.
+    EXPECT_LE(samples, uint64_t(packets) * kPacketWidth);
+    EXPECT_GE(samples, uint64_t(packets) * kPacketWidth / 2);
+    // 1200 pixels each take a pilot sample before any takes a second.
+    if (samples >= 1200) {
+      EXPECT_GE(least, 1u) << "a block was starved";
+    }
+    EXPECT_LE(most - least, 1u);
   }
 }
 

@@ -7,6 +7,7 @@
 
 #include "core/asio.h"
 #include "client/render_client.h"
+#include "core/adaptive.h"
 #include "core/protocol.h"
 #include "core/render.h"
 #include "core/scene_loader.h"
@@ -91,6 +92,40 @@ FrameImage render_over_tcp(const Scene& scene, const RenderParams& p, int client
   threads->join();
   for (int i = 0; i < clients; ++i) EXPECT_EQ(threads->exit_code(i), 0);
   return image;
+}
+
+// Adaptive frames too: each pixel's samples and stop depend on that pixel
+// alone, and the eq. 4.4 minima on every block's pilot, gathered by the server.
+TEST(Farm, AdaptiveFramesAreBitIdenticalForOneTwoAndThreeClients) {
+  const Scene scene = whitted_scene();
+  for (const PilotMethod method : {PilotMethod::kSnr, PilotMethod::kHalfBuffer}) {
+    RenderParams p = small_frame(scene);
+    p.algorithm = Algorithm::kPathTracing;
+    p.spp = 32;
+    p.pilot = method;
+    const FrameImage one = render_over_tcp(scene, p, 1);
+    for (int clients : {2, 3}) {
+      const FrameImage more = render_over_tcp(scene, p, clients);
+      EXPECT_EQ(more.rgb(), one.rgb()) << clients << " clients";
+      EXPECT_EQ(more.samples(), one.samples()) << clients << " clients";
+    }
+    const auto [lo, hi] = std::minmax_element(one.samples().begin(), one.samples().end());
+    EXPECT_EQ(*lo, pilot_samples(p.spp));  // the black sky stops at the pilot
+    EXPECT_GT(*hi, *lo);
+  }
+}
+
+TEST(Farm, TimeLimitedFrameCompletesWithHonestCounts) {
+  const Scene scene = whitted_scene();
+  RenderParams p = small_frame(scene);
+  p.algorithm = Algorithm::kPathTracing;
+  p.spp = 1u << 20;  // far more than 0.3 s allows
+  p.time_limit = 0.3;
+  const FrameImage image = render_over_tcp(scene, p, 2);
+  for (uint32_t n : image.samples()) {
+    EXPECT_GE(n, 1u);
+    EXPECT_LT(n, p.spp);
+  }
 }
 
 TEST(Farm, FrameIsBitIdenticalForOneTwoAndThreeClients) {
