@@ -1,5 +1,5 @@
 // dtracer_server: loads the scene, serves it to clients, and (headless)
-// renders one frame to the -o files.
+// renders one frame or a camera-path sequence to the -o files.
 #include <chrono>
 #include <iostream>
 #include <optional>
@@ -9,6 +9,7 @@
 #include "core/scene_loader.h"
 #include "server/local_clients.h"
 #include "server/render_server.h"
+#include "server/sequence.h"
 #include "server/server_cli.h"
 
 namespace dtracer {
@@ -41,7 +42,7 @@ int run(const ServerCommand& command) {
                  "use --headless -o FILE\n";
     return 2;
   }
-  for (const auto& output : command.outputs) image_format_for(output);  // fail before rendering
+  for (const auto& output : command.outputs) image_format_for(frame_file(output, 0));  // fail early
 
   RenderParams params = command.params;
   params.camera = initial_camera(scene, params.width, params.height);
@@ -59,17 +60,7 @@ int run(const ServerCommand& command) {
   }
   if (!wait_for_clients(server, command, local)) return 1;
 
-  const auto start = std::chrono::steady_clock::now();
-  const FrameImage frame = server.render_frame(params);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cerr << "dtracer_server: frame " << params.width << "x" << params.height << " rendered in "
-            << seconds << " s by " << server.clients().size() << " client(s)\n";
-  for (const auto& output : command.outputs) {
-    write_image(output, frame, params.range);
-    std::cerr << "dtracer_server: wrote " << output.string() << "\n";
-  }
-  return 0;
+  return run_headless(command, server, params);
 }
 
 }  // namespace

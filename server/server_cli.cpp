@@ -91,7 +91,24 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--time-limit", p.time_limit,
                  "seconds per frame; each client returns what it has then (0 = none)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("-o,--output", command.outputs, "output image(s): .exr (linear), .png, .bmp");
+  app.add_option("-o,--output", command.outputs,
+                 "output image(s): .exr (linear), .png, .bmp; %04d in the name numbers the "
+                 "frames of a sequence");
+  app.add_option("--client-timeout", command.client_timeout,
+                 "seconds a client that owes work may stay silent before it is dropped and its "
+                 "blocks go to the others (default 30)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--path", command.camera_path,
+                 "camera path file (t px py pz tx ty tz fov per line) to render as a sequence")
+      ->check(CLI::ExistingFile);
+  std::string mode = "frames";
+  app.add_option("--mode", mode,
+                 "with --path: frames (one per control point), animation (--fps frames per "
+                 "second, Catmull-Rom), realtime (the camera at the wall-clock time)")
+      ->check(CLI::IsMember({"frames", "animation", "realtime"}));
+  app.add_option("--fps", command.fps, "frames per second of --mode animation (default 25)")
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--resume", command.resume, "skip frames whose output files already exist");
   try {
     app.parse(argc, argv);
     interpret_positionals(positionals, command);
@@ -107,6 +124,9 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
     }
+    command.mode = mode == "animation"  ? ServerCommand::Mode::kAnimation
+                   : mode == "realtime" ? ServerCommand::Mode::kRealtime
+                                        : ServerCommand::Mode::kFrames;
     if (command.headless && command.outputs.empty()) {
       throw CLI::ValidationError("-o", "--headless needs at least one output file");
     }

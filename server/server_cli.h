@@ -21,7 +21,14 @@ struct ServerCommand {
   bool headless = false;
   uint32_t local_clients = 0;
   uint32_t remote_clients = 0;  // --clients K: wait for K more clients to connect
-  std::vector<std::filesystem::path> outputs;
+  std::vector<std::filesystem::path> outputs;  // may hold %d-style frame numbers (%04d)
+  double client_timeout = 30.0;  // seconds a client that owes work may stay silent
+  // Sequences (headless): a camera path, how to walk it, and whether to skip
+  // frames whose files are already on disk.
+  std::optional<std::filesystem::path> camera_path;
+  enum class Mode { kFrames, kAnimation, kRealtime } mode = Mode::kFrames;
+  double fps = 25.0;
+  bool resume = false;
   RenderParams params;  // camera filled in later from the scene
 };
 
