@@ -126,7 +126,8 @@ void DisplayApp::ui_frame() {
   }
   clamp_settings(settings_);
   apply(actions, now);
-  update_animation(now, actions.camera_moved_by_user);
+  update_animation(now,
+                   actions.camera_moved_by_user || actions.reset_camera || actions.go_to_point);
   schedule_frame(now);
   const uint64_t ui_hash = window_.finish_imgui_frame();
   const bool option_screenshot = screenshot_due();
@@ -317,48 +318,66 @@ bool DisplayApp::settled() const {
 }
 
 void DisplayApp::run(const ScriptCommand& c) {
+  if (run_camera_command(c) || run_animation_command(c)) return;
   const std::string& n = c.name;
-  if (n == "orbit") return camera_.orbit(number(c, 0), number(c, 1));
-  if (n == "look") return camera_.look(number(c, 0), number(c, 1));
-  if (n == "move") return camera_.move({number(c, 0), number(c, 1), number(c, 2)});
-  if (n == "pan") return camera_.pan(number(c, 0), number(c, 1));
-  if (n == "dolly") return camera_.dolly(number(c, 0));
-  if (n == "fov") return camera_.set_fov(number(c, 0));
-  if (n == "reset") return camera_.reset();
   if (n == "set") return apply_setting(settings_, c.args[0], c.args[1]);
   if (n == "export") return save_frame(c.args[0]);
   if (n == "screenshot") {
     pending_screenshot_ = c.args[0];
-    return;
+  } else if (n == "quit") {
+    quit_ = true;
+  } else {
+    throw InputError("not supported");  // load_gui_script lets no other name through
   }
-  if (n == "point") return add_point(std::stod(c.args[0]));
-  if (n == "save_path") return save_path(c.args[0]);
-  if (n == "load_path") return load_path(c.args[0]);
-  if (n == "mode") {
+}
+
+bool DisplayApp::run_camera_command(const ScriptCommand& c) {
+  const std::string& n = c.name;
+  if (n == "orbit") {
+    camera_.orbit(number(c, 0), number(c, 1));
+  } else if (n == "look") {
+    camera_.look(number(c, 0), number(c, 1));
+  } else if (n == "move") {
+    camera_.move({number(c, 0), number(c, 1), number(c, 2)});
+  } else if (n == "pan") {
+    camera_.pan(number(c, 0), number(c, 1));
+  } else if (n == "dolly") {
+    camera_.dolly(number(c, 0));
+  } else if (n == "fov") {
+    camera_.set_fov(number(c, 0));
+  } else if (n == "reset") {
+    camera_.reset();
+  } else {
+    return false;
+  }
+  return true;
+}
+
+bool DisplayApp::run_animation_command(const ScriptCommand& c) {
+  const std::string& n = c.name;
+  if (n == "point") {
+    add_point(std::stod(c.args[0]));
+  } else if (n == "save_path") {
+    save_path(c.args[0]);
+  } else if (n == "load_path") {
+    load_path(c.args[0]);
+  } else if (n == "mode") {
     animation_.mode = c.args[0] == "points"     ? AnimationMode::kControlPoints
                       : c.args[0] == "realtime" ? AnimationMode::kRealTime
                                                 : AnimationMode::kAnimation;
-    return;
-  }
-  if (n == "fps") {
+  } else if (n == "fps") {
     animation_.fps = std::max(0.01, std::stod(c.args[0]));
-    return;
-  }
-  if (n == "render_to") {
+  } else if (n == "render_to") {
     animation_.render_to_files = c.args[0] != "off";
     if (animation_.render_to_files) animation_.file_pattern = c.args[0];
-    return;
-  }
-  if (n == "play") {
+  } else if (n == "play") {
     if (!animation_.play(now_seconds())) throw InputError("the camera path is empty");
-    return;
+  } else if (n == "stop") {
+    animation_.stop();
+  } else {
+    return false;
   }
-  if (n == "stop") return animation_.stop();
-  if (n == "quit") {
-    quit_ = true;
-    return;
-  }
-  throw InputError("not supported");  // load_gui_script lets no other name through
+  return true;
 }
 
 void DisplayApp::save_frame(const std::filesystem::path& path) {

@@ -62,6 +62,9 @@ class DisplayApp : public ScriptHost {
   void take_screenshots(bool option_due);
   void check_exit();
 
+  bool run_camera_command(const ScriptCommand& command);     // false: not one
+  bool run_animation_command(const ScriptCommand& command);  // false: not one
+
   // Actions shared by the panel, the shortcuts and the script.
   void save_frame(const std::filesystem::path& path);
   void add_point(double time);
