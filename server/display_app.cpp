@@ -66,11 +66,7 @@ DisplayApp::DisplayApp(const ServerCommand& command, const Scene& scene, RenderS
       script_(std::move(script)) {
   settings_.render = command.params;
   clamp_settings(settings_);
-  if (!options.camera_path.empty()) {
-    animation_.path = load_camera_path(options.camera_path);
-    edit_.path_file = options.camera_path.string();
-    if (!animation_.path.points.empty()) edit_.new_time = animation_.path.end() + 1.0;
-  }
+  take_sequence_options(command);
   previous_camera_ = camera_.camera();
   last_ui_frame_ = now_seconds();
 }
@@ -154,7 +150,13 @@ void DisplayApp::on_frame_complete() {
        << " ms\n";
   if (animation_.rendering() && f.generation == animation_generation_) {
     if (animation_.render_to_files) {
-      save_frame(frame_file_name(animation_.file_pattern, animation_.current_frame()));
+      try {
+        save_frame(
+            animation_file_name(animation_.file_pattern, uint32_t(animation_.current_frame())));
+      } catch (const InputError& error) {
+        animation_.stop();
+        return say(error.what(), true);
+      }
     }
     animation_.frame_done();
     if (!animation_.playing()) say("animation done");
@@ -208,13 +210,13 @@ void DisplayApp::update_animation(double now, bool user_moved) {
     return say("animation stopped: the camera moved");
   }
   const glm::vec3 up = camera_.camera().up;
-  if (animation_.mode == AnimationMode::kRealTime) {
+  if (animation_.mode == AnimationMode::kRealtime) {
     // Moving the camera is enough: schedule_frame renders previews while it
     // changes and refines at the end.
     return camera_.set(camera_at(animation_.path, animation_.real_time(now), up));
   }
-  if (const std::optional<size_t> frame = animation_.next_frame()) {
-    camera_.set(camera_at(animation_.path, animation_.frame_time(*frame), up));
+  if (const std::optional<SequenceFrame> frame = animation_.next_frame()) {
+    camera_.set(frame->camera);
     begin_frame(false);
   }
 }
@@ -362,8 +364,8 @@ bool DisplayApp::run_animation_command(const ScriptCommand& c) {
   } else if (n == "load_path") {
     load_path(c.args[0]);
   } else if (n == "mode") {
-    animation_.mode = c.args[0] == "points"     ? AnimationMode::kControlPoints
-                      : c.args[0] == "realtime" ? AnimationMode::kRealTime
+    animation_.mode = c.args[0] == "frames"     ? AnimationMode::kFrames
+                      : c.args[0] == "realtime" ? AnimationMode::kRealtime
                                                 : AnimationMode::kAnimation;
   } else if (n == "fps") {
     animation_.fps = std::max(0.01, std::stod(c.args[0]));
@@ -371,13 +373,36 @@ bool DisplayApp::run_animation_command(const ScriptCommand& c) {
     animation_.render_to_files = c.args[0] != "off";
     if (animation_.render_to_files) animation_.file_pattern = c.args[0];
   } else if (n == "play") {
-    if (!animation_.play(now_seconds())) throw InputError("the camera path is empty");
+    if (!animation_.play(now_seconds(), camera_.camera().up)) {
+      throw InputError("the camera path is empty");
+    }
   } else if (n == "stop") {
     animation_.stop();
   } else {
     return false;
   }
   return true;
+}
+
+// The sequence options of the command line (--path, --mode, --fps, -o) set
+// up the animation panel and the export fields, ready to play or save.
+void DisplayApp::take_sequence_options(const ServerCommand& command) {
+  animation_.mode = command.mode;
+  animation_.fps = command.fps;
+  if (command.camera_path) {
+    animation_.path = load_camera_path(*command.camera_path);
+    edit_.path_file = command.camera_path->string();
+    if (!animation_.path.points.empty()) edit_.new_time = animation_.path.end() + 1.0;
+  }
+  for (const std::filesystem::path& output : command.outputs) {
+    if (output.string().find('%') != std::string::npos) {
+      animation_.file_pattern = output.string();
+      animation_.render_to_files = true;
+    } else {
+      exports_.name = output.string();
+      exports_.format = image_format_for(output);
+    }
+  }
 }
 
 void DisplayApp::save_frame(const std::filesystem::path& path) {
@@ -424,7 +449,7 @@ void DisplayApp::toggle_play(double now) {
     animation_.stop();
     return say("animation stopped");
   }
-  if (!animation_.play(now)) return say("add control points first (P)", true);
+  if (!animation_.play(now, camera_.camera().up)) return say("add control points first (P)", true);
   say("playing " + std::to_string(animation_.frame_count()) + " frame(s)");
 }
 

@@ -71,6 +71,7 @@ class DisplayApp : public ScriptHost {
   void save_path(const std::filesystem::path& path);
   void load_path(const std::filesystem::path& path);
   void toggle_play(double now);
+  void take_sequence_options(const ServerCommand& command);
   void say(const std::string& text, bool error = false);
   void report_writes();
 

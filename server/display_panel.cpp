@@ -192,30 +192,32 @@ void path_buttons(PanelModel& m, UiActions& actions) {
 
 void playback(PanelModel& m, UiActions& actions) {
   AnimationPlayer& a = m.animation;
+  // In the order of ServerCommand::Mode: kFrames, kAnimation, kRealtime.
   int mode = int(a.mode);
   ImGui::BeginDisabled(a.playing());
-  if (ImGui::Combo("mode", &mode, "control points as frames\0real time\0animation (fps)\0")) {
+  if (ImGui::Combo("mode", &mode, "control points as frames\0animation (fps)\0real time\0")) {
     a.mode = AnimationMode(mode);
   }
   ImGui::EndDisabled();
-  tip("Control points as frames: one refined frame per point.\n"
-      "Real time: the camera follows the path on the clock (preview quality).\n"
-      "Animation: one refined frame every 1/fps seconds of path time.");
+  tip("The headless farm's --mode: frames = one refined frame per control point;\n"
+      "animation = one refined frame every 1/fps seconds of path time (Catmull-Rom);\n"
+      "realtime = the camera follows the path on the clock (preview quality).");
   ImGui::BeginDisabled(a.mode != AnimationMode::kAnimation);
   ImGui::InputDouble("fps", &a.fps, 1.0, 5.0, "%.2f");
   tip("Frames per second of path time in 'animation' mode.");
   ImGui::EndDisabled();
   if (a.fps < 0.01) a.fps = 0.01;
-  ImGui::BeginDisabled(a.mode == AnimationMode::kRealTime);
+  ImGui::BeginDisabled(a.mode == AnimationMode::kRealtime);
   ImGui::Checkbox("render to files", &a.render_to_files);
   tip("Write every refined frame of a play to the pattern below.");
   ImGui::InputText("pattern", &a.file_pattern);
-  tip("%04d becomes the frame number; the extension picks the format (.png .bmp .exr).");
+  tip("%04d becomes the frame number (as -o of the headless farm; without one, _%04d is\n"
+      "added); the extension picks the format (.png .bmp .exr).");
   ImGui::EndDisabled();
   actions.toggle_play |= ImGui::Button(a.playing() ? "stop (Space)" : "play (Space)");
   tip("Plays the path in the chosen mode; the camera is yours again when it stops.");
   ImGui::SameLine();
-  if (a.playing() && a.mode != AnimationMode::kRealTime) {
+  if (a.playing() && a.mode != AnimationMode::kRealtime) {
     ImGui::Text("frame %zu / %zu", a.current_frame() + 1, a.frame_count());
   } else {
     ImGui::TextDisabled("%zu frame(s), %.2f s", a.frame_count(), a.path.end() - a.path.start());

@@ -60,10 +60,10 @@ void check_values(const ScriptCommand& command) {
   } catch (const InputError& error) {
     throw InputError(command.where + ": set " + error.what());
   }
-  if (command.name == "mode" && command.args[0] != "points" && command.args[0] != "realtime" &&
-      command.args[0] != "animation") {
+  if (command.name == "mode" && command.args[0] != "frames" && command.args[0] != "animation" &&
+      command.args[0] != "realtime") {
     throw InputError(command.where + ": mode: '" + command.args[0] +
-                     "' is not points, realtime or animation");
+                     "' is not frames, animation or realtime");
   }
 }
 

@@ -13,7 +13,7 @@
 //   export FILE             the current frame through write_image (.png .bmp .exr)
 //   screenshot FILE         the whole window, GUI included, as PNG
 //   point TIME | save_path FILE | load_path FILE
-//   mode points|realtime|animation | fps N | render_to PATTERN|off | play | stop
+//   mode frames|animation|realtime | fps N | render_to PATTERN|off | play | stop
 //   quit
 #pragma once
 

@@ -22,8 +22,6 @@ struct InteractiveOptions {
   // --gui-script FILE: timed actions (display_script.h); checked before the
   // window opens.
   std::filesystem::path gui_script;
-  // --camera-path FILE: control points loaded into the animation panel.
-  std::filesystem::path camera_path;
   // --window WxH: the window's size (the render size is W H of the command).
   int window_width = 1280;
   int window_height = 800;

@@ -226,7 +226,7 @@ TEST(GuiScript, ErrorsNameFileLineAndProblem) {
             std::string::npos);
   EXPECT_NE(script_error("set spp lots\n").find(":1: set spp: 'lots' is not a number"),
             std::string::npos);
-  EXPECT_NE(script_error("mode loop\n").find(":1: mode: 'loop' is not"), std::string::npos);
+  EXPECT_NE(script_error("mode loop\n").find(":1: mode: 'loop' is not frames"), std::string::npos);
   EXPECT_EQ(script_error("wait\nwait 5\norbit 1 2 # comment\n\nquit\n"), "");
 }
 
@@ -268,42 +268,45 @@ TEST(GuiScript, WaitTimesOut) {
 // ---------------------------------------------------------------- animation
 
 TEST(GuiAnimation, FrameFileNames) {
-  EXPECT_EQ(frame_file_name("frames/f_%04d.png", 7), fs::path("frames/f_0007.png"));
-  EXPECT_EQ(frame_file_name("f%d.exr", 12), fs::path("f12.exr"));
-  EXPECT_EQ(frame_file_name("100%%_%03d.bmp", 5), fs::path("100%_005.bmp"));
-  EXPECT_EQ(frame_file_name("shot.png", 3), fs::path("shot_0003.png"));
-  EXPECT_EQ(frame_file_name("a%sb%d.png", 1), fs::path("a%sb1.png"));  // %s stays text
+  EXPECT_EQ(animation_file_name("frames/f_%04d.png", 7), fs::path("frames/f_0007.png"));
+  EXPECT_EQ(animation_file_name("f%d.exr", 12), fs::path("f12.exr"));
+  EXPECT_EQ(animation_file_name("out/shot.png", 3), fs::path("out/shot_0003.png"));
+  EXPECT_THROW(animation_file_name("a%sb%d.png", 1), InputError);
 }
 
 TEST(GuiAnimation, FrameCountsPerMode) {
   AnimationPlayer player;
   player.path.points = {{0.0, {0, 0, 0}, {0, 1, 0}, 45}, {2.0, {1, 0, 0}, {1, 1, 0}, 45}};
-  player.mode = AnimationMode::kControlPoints;
+  player.mode = AnimationMode::kFrames;
   EXPECT_EQ(player.frame_count(), 2u);
   player.mode = AnimationMode::kAnimation;
   player.fps = 24;
   EXPECT_EQ(player.frame_count(), 49u);  // 0, 1/24, ..., 2
-  EXPECT_DOUBLE_EQ(player.frame_time(24), 1.0);
+  player.mode = AnimationMode::kRealtime;
+  EXPECT_EQ(player.frame_count(), 0u);
 }
 
 TEST(GuiAnimation, PlaysFrameByFrame) {
   AnimationPlayer player;
-  EXPECT_FALSE(player.play(0.0));  // nothing to play
+  EXPECT_FALSE(player.play(0.0, {0, 0, 1}));  // nothing to play
   player.path.points = {{0.0, {0, 0, 0}, {0, 1, 0}, 45}, {1.0, {1, 0, 0}, {1, 1, 0}, 45}};
-  ASSERT_TRUE(player.play(0.0));
-  EXPECT_EQ(player.next_frame(), 0u);
-  EXPECT_EQ(player.next_frame(), std::nullopt);  // still rendering frame 0
+  ASSERT_TRUE(player.play(0.0, {0, 0, 1}));
+  const std::optional<SequenceFrame> first = player.next_frame();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->index, 0u);
+  EXPECT_EQ(first->camera.position, player.path.points[0].position);
+  EXPECT_FALSE(player.next_frame());  // still rendering frame 0
   player.frame_done();
-  EXPECT_EQ(player.next_frame(), 1u);
+  EXPECT_EQ(player.next_frame()->index, 1u);
   player.frame_done();
   EXPECT_FALSE(player.playing());
 }
 
 TEST(GuiAnimation, RealTimeFollowsTheClockAndStops) {
   AnimationPlayer player;
-  player.mode = AnimationMode::kRealTime;
+  player.mode = AnimationMode::kRealtime;
   player.path.points = {{1.0, {0, 0, 0}, {0, 1, 0}, 45}, {3.0, {1, 0, 0}, {1, 1, 0}, 45}};
-  ASSERT_TRUE(player.play(100.0));
+  ASSERT_TRUE(player.play(100.0, {0, 0, 1}));
   EXPECT_DOUBLE_EQ(player.real_time(100.5), 1.5);
   EXPECT_EQ(player.next_frame(), std::nullopt);
   EXPECT_DOUBLE_EQ(player.real_time(110.0), 3.0);
@@ -363,8 +366,6 @@ InteractiveOptions take_display_flags(std::vector<std::string>& args) {
       options.screenshot = args[++i];
     } else if (a == "--exit-after-frames" && has_value) {
       options.exit_after_frames = uint32_t(std::stoul(args[++i]));
-    } else if (a == "--camera-path" && has_value) {
-      options.camera_path = args[++i];
     } else if (a == "--window" && has_value) {
       const std::string size = args[++i];
       options.window_width = std::stoi(size.substr(0, size.find('x')));
