@@ -1,7 +1,7 @@
 // The desktop display: its pure parts (layout, camera moves, settings,
 // scripts, animation, block hand-off) directly, and the whole window end to
 // end under Xvfb: a scripted camera move, a changed setting and an export,
-// then the window's pixels against a reference render of the same camera.
+// then the window's pixels against the headless render of the same camera.
 //
 // The end-to-end test runs the server binary when its CLI has the display
 // flags (--gui-script ...); until then it runs this test binary as the server
@@ -17,12 +17,10 @@
 #include <regex>
 #include <sstream>
 
+#include "core/camera_path.h"
 #include "core/error.h"
 #include "core/image_io.h"
-#include "core/protocol.h"
-#include "core/render.h"
 #include "core/scene_loader.h"
-#include "core/trace_scene.h"
 #include "server/display_animation.h"
 #include "server/display_block_queue.h"
 #include "server/display_camera.h"
@@ -464,26 +462,35 @@ std::vector<uint8_t> read_rgb8(const fs::path& path, int& width, int& height) {
   return pixels;
 }
 
-// What the window must show: the same camera moves and settings, rendered in
-// this process (render_block is a pure function; the farm is bit-identical).
-FrameImage reference_frame(const RenderParams& params) {
+// The camera after the script's moves, by the same controller code from the
+// same start: bit for bit the window's.
+CameraFrame scripted_camera(uint32_t width, uint32_t height) {
   LoadReport report;
   const fs::path dir = fs::path(DTRACER_SOURCE_DIR) / "scenes/whitted";
   const fs::path config = dir / "whitted.cfg";
   const Scene scene = load_scene(dir / "whitted.3ds", &config, report);
-  CameraController camera(initial_camera(scene, params.width, params.height), scene_size(scene));
-  camera.orbit(25, -8);  // as the script below
+  CameraController camera(initial_camera(scene, width, height), scene_size(scene));
+  camera.orbit(25, -8);  // as the script in the test
   camera.dolly(0.85f);
-  RenderParams p = params;
-  p.camera = camera.camera();
-  EmbreeDevice device;
-  TraceScene trace(device, scene);
-  FrameImage image(p.width, p.height);
-  const BlockGrid grid = protocol::block_grid(p);
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    image.set_block(grid.block(b), render_block(scene, trace, grid.block(b), p));
-  }
-  return image;
+  return camera.camera();
+}
+
+// The headless farm renders that camera (a one-point path: the file format
+// round-trips floats exactly) with the settings the script left.
+int render_headless(const std::vector<std::string>& server_args, const CameraFrame& camera,
+                    const fs::path& dir, const fs::path& image) {
+  CameraPath path;
+  path.points = {{0.0, camera.position, camera.target, camera.vertical_fov_degrees}};
+  save_camera_path(dir / "camera.path", path);
+  std::ostringstream command;
+  command << "cd " << shell_quoted(DTRACER_SOURCE_DIR) << " && timeout 60 "
+          << shell_quoted(DTRACER_SERVER_EXE);
+  for (const std::string& a : server_args) command << " " << shell_quoted(a);
+  command << " --headless --depth 3 --range 1.5 --path "
+          << shell_quoted((dir / "camera.path").string()) << " -o " << shell_quoted(image.string())
+          << " >/dev/null 2>" << shell_quoted((dir / "headless.txt").string());
+  const int status = std::system(command.str().c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 std::string read_text(const fs::path& path) {
@@ -521,20 +528,13 @@ TEST(GuiWindow, ShowsTheHeadlessRenderOfTheScriptedCamera) {
   ASSERT_TRUE(fs::exists(exported)) << text;
   ASSERT_TRUE(fs::exists(window)) << text;
 
-  // The settings the script left: the command line's, then its `set`s.
-  std::vector<std::string> cli = {"dtracer_server"};
-  cli.insert(cli.end(), server_args.begin(), server_args.end());
-  std::vector<char*> argv;
-  for (std::string& a : cli) argv.push_back(a.data());
-  int exit_code = 0;
-  const auto command = parse_server_command(int(argv.size()), argv.data(), exit_code);
-  ASSERT_TRUE(command);
-  DisplaySettings settings;
-  settings.render = command->params;
-  apply_setting(settings, "depth", "3");
-  const std::vector<uint8_t> expected = display_rgb8(reference_frame(settings.render), 1.5f);
-
+  const fs::path reference = dir / "headless.png";
+  ASSERT_EQ(render_headless(server_args, scripted_camera(320, 240), dir, reference), 0)
+      << read_text(dir / "headless.txt");
   int width = 0, height = 0;
+  const std::vector<uint8_t> expected = read_rgb8(reference, width, height);
+  ASSERT_EQ(expected.size(), size_t{320} * 240 * 3);
+
   EXPECT_EQ(read_rgb8(exported, width, height), expected) << "the export is the frame, exactly";
 
   std::smatch rect;
