@@ -104,7 +104,8 @@ void read_action_shortcuts(UiActions& a) {
 
 void read_input(GLFWwindow* window, double seconds, CameraController& camera,
                 DisplaySettings& settings, UiActions& actions) {
-  if (!ImGui::GetIO().WantCaptureKeyboard) {
+  const ImGuiIO& io = ImGui::GetIO();
+  if (!io.WantCaptureKeyboard && !io.WantTextInput) {
     actions.camera_moved_by_user |= move_with_keys(window, seconds, settings.speed, camera);
     apply_setting_shortcuts(settings);
     read_action_shortcuts(actions);
