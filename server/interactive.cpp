@@ -10,12 +10,15 @@
 #include "server/local_clients.h"
 
 namespace dtracer {
+namespace {
 
-int run_interactive(const ServerCommand& command, const Scene& scene, RenderServer& server,
-                    const InteractiveOptions& options) {
-  // A bad script fails here, before a window flashes up.
-  std::vector<ScriptCommand> script;
-  if (!options.gui_script.empty()) script = load_gui_script(options.gui_script);
+std::vector<ScriptCommand> load_script(const InteractiveOptions& options) {
+  if (options.gui_script.empty()) return {};
+  return load_gui_script(options.gui_script);
+}
+
+int run_display(const ServerCommand& command, const Scene& scene, RenderServer& server,
+                const InteractiveOptions& options, std::vector<ScriptCommand> script) {
   try {
     DisplayApp app(command, scene, server, options, std::move(script), std::cerr);
     return app.run();
@@ -26,12 +29,21 @@ int run_interactive(const ServerCommand& command, const Scene& scene, RenderServ
   }
 }
 
+}  // namespace
+
+int run_interactive(const ServerCommand& command, const Scene& scene, RenderServer& server,
+                    const InteractiveOptions& options) {
+  // A bad script fails here, before a window flashes up.
+  return run_display(command, scene, server, options, load_script(options));
+}
+
 int run_interactive(const ServerCommand& command, const Scene& scene, RenderServer& server) {
   return run_interactive(command, scene, server, InteractiveOptions{});
 }
 
 int serve_interactive(const ServerCommand& command, const Scene& scene,
                       const InteractiveOptions& options) {
+  std::vector<ScriptCommand> script = load_script(options);  // before any client starts
   ServerOptions server_options;
   server_options.listen_address = command.listen_address;
   server_options.port = command.port.value_or(0);
@@ -46,7 +58,7 @@ int serve_interactive(const ServerCommand& command, const Scene& scene,
     local.emplace(LocalClients::default_client_exe(), server.port(), command.local_clients,
                   command.token);
   }
-  return run_interactive(command, scene, server, options);
+  return run_display(command, scene, server, options, std::move(script));
 }
 
 }  // namespace dtracer
