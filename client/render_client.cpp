@@ -171,8 +171,10 @@ class ClientSession {
   // Fixed spp, no time limit: block after block, each sent as it finishes.
   void render_fixed(const protocol::RenderJob& job) {
     const BlockGrid grid = protocol::block_grid(job.params);
+    const std::function<void()> heartbeat = [&] { keep_alive(job.frame); };
     for (uint32_t b = job.rank; b < grid.block_count(); b += job.client_count) {
-      BlockRadiance pixels = render_block(*scene_, *trace_, grid.block(b), job.params);
+      BlockRadiance pixels =
+          render_block(*scene_, *trace_, grid.block(b), job.params, nullptr, heartbeat);
       send_block(job.frame, b, std::move(pixels));
       // The camera may have moved on: a newer frame makes this one moot.
       if (link_.superseded(job.frame)) return;
@@ -190,7 +192,10 @@ class ClientSession {
         p.time_limit > 0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                               std::chrono::duration<double>(p.time_limit))
                          : Clock::time_point::max();
-    const AdaptiveRenderer::OutOfTime out_of_time = [deadline] { return Clock::now() >= deadline; };
+    const AdaptiveRenderer::OutOfTime out_of_time = [&, deadline] {
+      keep_alive(job.frame);
+      return Clock::now() >= deadline;
+    };
     AdaptiveRenderer renderer(*scene_, *trace_, p);
     const BlockGrid grid = protocol::block_grid(p);
     auto take = [&](const Message& m) {
@@ -238,13 +243,26 @@ class ClientSession {
   void send_block(uint32_t frame, uint32_t block, BlockRadiance pixels) {
     protocol::BlockResult result{frame, block, std::move(pixels.rgb), std::move(pixels.samples)};
     link_.write(protocol::make_block(result));
+    last_sent_ = Clock::now();
   }
+
+  // Between packets: tells the server we are alive if we have been quiet a
+  // while (its --client-timeout drops clients that owe work and say nothing).
+  void keep_alive(uint32_t frame) {
+    const Clock::time_point now = Clock::now();
+    if (now - last_sent_ < kHeartbeatInterval) return;
+    link_.write(protocol::make_alive(frame));
+    last_sent_ = now;
+  }
+
+  static constexpr std::chrono::milliseconds kHeartbeatInterval{200};
 
   ServerLink& link_;
   EmbreeDevice device_;
   std::optional<SceneDecoder> decoder_{std::in_place};
   std::unique_ptr<Scene> scene_;
   std::unique_ptr<TraceScene> trace_;
+  Clock::time_point last_sent_ = Clock::now();
 };
 
 }  // namespace

@@ -64,6 +64,7 @@ constexpr std::array kSpecs = {
     Spec{Code::kBlock, "BLOCK", kC, kPay, 2, 2, "400 BLOCK <frame> <block-index> <LGT>"},
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
     Spec{Code::kPilot, "PILOT", kC, kArgs, 3, 3, "402 PILOT <frame> <block-index> <metric>"},
+    Spec{Code::kAlive, "ALIVE", kC, kArgs, 1, 1, "403 ALIVE <frame>"},
     Spec{Code::kError, "ERROR", kE, kText, 0, 1, "500 ERROR <text>"},
     Spec{Code::kBadLine, "BADLINE", kE, kText, 0, 1, "501 BADLINE <text>"},
     Spec{Code::kBadPayload, "BADPAYLOAD", kE, kText, 0, 1, "502 BADPAYLOAD <text>"},
@@ -711,6 +712,10 @@ Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp) {
     minima.per_block.push_back(n);
   }
   return minima;
+}
+
+Message make_alive(uint32_t frame) {
+  return Message{Code::kAlive, {std::to_string(frame)}, {}};
 }
 
 Message make_done(uint32_t frame) {

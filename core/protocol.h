@@ -45,6 +45,7 @@ enum class Code : uint16_t {
   kBlock = 400,
   kDone = 401,
   kPilot = 402,
+  kAlive = 403,
   kError = 500,
   kBadLine = 501,
   kBadPayload = 502,
@@ -255,6 +256,10 @@ struct Minima {
 Message make_minima(const Minima& minima);
 // The count must equal the grid's blocks; each minimum within 1..spp.
 Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp);
+
+// 403 ALIVE: a client still at work on `frame` (keeps the server's timeout
+// from taking it for dead during a long block).
+Message make_alive(uint32_t frame);
 
 Message make_done(uint32_t frame);
 uint32_t parse_done(const Message& m);  // the frame number

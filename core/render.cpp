@@ -35,13 +35,18 @@ void render_samples(const Scene& scene, const TraceScene& trace, const Block& bl
 }
 
 BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
-                           const RenderParams& params, TraceStats* stats) {
+                           const RenderParams& params, TraceStats* stats,
+                           const std::function<void()>& between_packets) {
   TraceStats local_stats;
   std::vector<PixelSamples> work(block.pixel_count());
   for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, params.spp};
   std::vector<glm::vec3> sum(block.pixel_count(), glm::vec3(0.0f));
   render_samples(scene, trace, block, params, work, stats != nullptr ? *stats : local_stats,
-                 [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) { sum[pixel] += radiance; });
+                 [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) { sum[pixel] += radiance; },
+                 [&] {
+                   if (between_packets) between_packets();
+                   return false;
+                 });
   BlockRadiance out;
   out.rgb.resize(size_t{block.pixel_count()} * 3);
   out.samples.assign(block.pixel_count(), params.spp);

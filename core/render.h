@@ -33,8 +33,10 @@ void render_samples(const Scene& scene, const TraceScene& trace, const Block& bl
                     TraceStats& stats, const SampleVisitor& visit,
                     const std::function<bool()>& stop = {});
 
-// Every pixel's samples [0, spp), averaged. `stats`, if given, receives ray counts (and the rays, if it asks to record).
+// Every pixel's samples [0, spp), averaged. `between_packets`, if given, is
+// called before each packet (a client's heartbeat during a long block). `stats`, if given, receives ray counts (and the rays, if it asks to record).
 BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
-                           const RenderParams& params, TraceStats* stats = nullptr);
+                           const RenderParams& params, TraceStats* stats = nullptr,
+                           const std::function<void()>& between_packets = {});
 
 }  // namespace dtracer

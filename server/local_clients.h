@@ -20,6 +20,8 @@ class LocalClients {
   LocalClients(const LocalClients&) = delete;
   LocalClients& operator=(const LocalClients&) = delete;
 
+  pid_t pid(size_t i) const { return children_.at(i); }
+
   // How many have exited (crashed, refused, or done).
   size_t exited();
 

@@ -50,6 +50,7 @@ int run(const ServerCommand& command) {
   options.listen_address = command.listen_address;
   options.port = command.port.value_or(0);
   options.token = command.token;
+  options.client_timeout = command.client_timeout;
   options.init = params;
 
   std::optional<LocalClients> local;  // declared first: reaped after the server says QUIT

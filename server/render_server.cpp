@@ -26,6 +26,7 @@ using protocol::Code;
 using protocol::Message;
 using protocol::ProtocolError;
 using MessagePtr = std::shared_ptr<const Message>;
+using Clock = std::chrono::steady_clock;
 
 // Compares without an early exit, so the time taken does not reveal how many
 // leading bytes of a guessed token were right.
@@ -96,6 +97,8 @@ class RenderServer::Impl {
     std::shared_ptr<Connection> connection;
     std::string address;
     bool ready = false;
+    uint64_t blocks = 0;                  // blocks it delivered, all frames
+    Clock::time_point last_block{};
   };
   struct Frame {
     uint32_t id = 0;
@@ -150,18 +153,25 @@ class Connection : public std::enable_shared_from_this<Connection> {
         socket_(std::move(socket)),
         parser_(server.options().limits),
         id_(id),
-        peer_(describe_peer()) {}
+        peer_(describe_peer()),
+        watchdog_(socket_.get_executor()) {}
 
   uint64_t id() const { return id_; }
   const std::string& peer() const { return peer_; }
 
   void start() {
     socket_.set_option(tcp::no_delay(true));
+    last_heard_ = Clock::now();
     read_more();
+    watch();
   }
 
   void send(MessagePtr message) {
     if (state_ == State::kClosed) return;
+    if (message->code == Code::kRender && !owes_work_) {
+      owes_work_ = true;  // until its DONE; ALIVE lines keep a slow client in the frame
+      last_heard_ = Clock::now();
+    }
     writes_.push_back(std::move(message));
     if (writes_.size() == 1) write_next();
   }
@@ -189,6 +199,28 @@ class Connection : public std::enable_shared_from_this<Connection> {
     return endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
   }
 
+  // A client that owes an answer (the scene's OKs, or a frame's blocks) and
+  // says nothing for --client-timeout is taken for dead: closed, so its
+  // blocks go to the others. An idle client may be silent for ever.
+  void watch() {
+    const double timeout = server_.options().client_timeout;
+    watchdog_.expires_after(std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(std::max(0.01, timeout / 4))));
+    watchdog_.async_wait([self = shared_from_this(), timeout](boost::system::error_code error) {
+      if (error || self->state_ == State::kClosed) return;
+      const bool owes = self->owes_work_ || self->state_ == State::kScene ||
+                        self->state_ == State::kInit || self->state_ == State::kHello;
+      const double silent = std::chrono::duration<double>(Clock::now() - self->last_heard_).count();
+      if (owes && silent > timeout) {
+        // Closed at once: a hung client may not read an error line either.
+        self->server_.log().line(self->peer_ + ": silent for " + std::to_string(silent) +
+                                 " s while it owed an answer; dropped");
+        return self->close();
+      }
+      self->watch();
+    });
+  }
+
   void read_more() {
     if (stop_reading_ || state_ == State::kClosed) return;
     socket_.async_read_some(asio::buffer(buffer_),
@@ -206,6 +238,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
       }
       return close();
     }
+    last_heard_ = Clock::now();
     try {
       parser_.feed(std::string_view(buffer_.data(), n));
       while (!stop_reading_) {
@@ -239,7 +272,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
       case State::kReady:
         if (message.code == Code::kBlock) return server_.on_block(*this, message);
         if (message.code == Code::kPilot) return server_.on_pilot(*this, message);
-        if (message.code == Code::kDone) return (void)protocol::parse_done(message);
+        if (message.code == Code::kDone) {
+          protocol::parse_done(message);
+          owes_work_ = false;
+          return;
+        }
+        if (message.code == Code::kAlive) return;  // its arrival is all it says
         throw ProtocolError(Code::kBadSequence, "unexpected " +
                                                     std::string(protocol::word(message.code)) +
                                                     " while rendering");
@@ -300,6 +338,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (state_ == State::kClosed) return;
     state_ = State::kClosed;
     boost::system::error_code ignored;
+    watchdog_.cancel();
     socket_.shutdown(tcp::socket::shutdown_both, ignored);
     socket_.close(ignored);
     server_.on_lost(*this);
@@ -317,6 +356,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::string current_header_;
   bool close_after_writes_ = false;
   bool stop_reading_ = false;
+  bool owes_work_ = false;
+  Clock::time_point last_heard_;
+  asio::steady_timer watchdog_;
 };
 
 RenderServer::Impl::Impl(const Scene& scene, const ServerOptions& options, std::ostream& log)
@@ -381,7 +423,11 @@ void RenderServer::Impl::accept_next() {
 std::vector<ClientStatus> RenderServer::Impl::clients() const {
   boost::lock_guard<boost::mutex> lock(mutex_);
   std::vector<ClientStatus> out;
-  for (const auto& [id, peer] : peers_) out.push_back({id, peer.address, peer.ready});
+  for (const auto& [id, peer] : peers_) {
+    out.push_back({id, peer.address, peer.ready, peer.blocks,
+                   peer.blocks ? std::chrono::duration<double>(Clock::now() - peer.last_block).count()
+                               : -1.0});
+  }
   return out;
 }
 
@@ -526,6 +572,9 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   const Block block = frame->grid.block(result.block);
   frame->image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
   frame->received[result.block] = 1;
+  Peer& peer = peers_.at(connection.id());
+  ++peer.blocks;
+  peer.last_block = Clock::now();
   if (frame->on_block) frame->on_block(block, *frame->image);
   if (--frame->remaining == 0) changed_.notify_all();
 }

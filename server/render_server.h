@@ -25,6 +25,7 @@ struct ServerOptions {
   uint16_t port = 0;                         // 0: an ephemeral port
   std::string token;                         // required in HELLO when non-empty
   protocol::Limits limits;
+  double client_timeout = 30.0;  // seconds a client owing an answer may stay silent
   RenderParams init;                         // image and block size announced by INIT
 };
 
@@ -32,6 +33,8 @@ struct ClientStatus {
   uint64_t id = 0;
   std::string peer;
   bool ready = false;  // has the scene and its INIT
+  uint64_t blocks = 0;               // blocks it delivered, all frames
+  double seconds_since_block = -1.0;  // -1: none yet
 };
 
 class RenderServer {

@@ -1,0 +1,183 @@
+// Clients come and go on loopback: killed mid-frame, silent, or joining late,
+// and no frame data is lost (rendering is deterministic per block, so the
+// frame equals a clean render bit for bit).
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <atomic>
+#include <sstream>
+#include <thread>
+
+#include "client/render_client.h"
+#include "core/asio.h"
+#include "core/protocol.h"
+#include "core/render.h"
+#include "core/scene_loader.h"
+#include "server/local_clients.h"
+#include "server/render_server.h"
+
+namespace dtracer {
+namespace {
+
+using namespace std::chrono_literals;
+namespace asio = boost::asio;
+using asio::ip::tcp;
+
+Scene whitted() {
+  LoadReport report;
+  const auto dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes/whitted";
+  const auto config = dir / "whitted.cfg";
+  return load_scene(dir / "whitted.3ds", &config, report);
+}
+
+RenderParams frame_params(const Scene& scene, uint32_t spp) {
+  RenderParams p;
+  p.width = 96;
+  p.height = 64;
+  p.block_width = p.block_height = 16;
+  p.algorithm = Algorithm::kPathTracing;
+  p.spp = spp;
+  p.camera = initial_camera(scene, p.width, p.height);
+  return p;
+}
+
+FrameImage clean_render(const Scene& scene, const RenderParams& p) {
+  EmbreeDevice device;
+  TraceScene trace(device, scene);
+  FrameImage image(p.width, p.height);
+  const BlockGrid grid = protocol::block_grid(p);
+  for (uint32_t b = 0; b < grid.block_count(); ++b) {
+    image.set_block(grid.block(b), render_block(scene, trace, grid.block(b), p));
+  }
+  return image;
+}
+
+TEST(FarmResilience, KillNineMidFrameLosesNothing) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 64);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::optional<LocalClients> clients;
+  RenderServer server(scene, options, log);
+  clients.emplace(DTRACER_CLIENT_EXE, server.port(), 2, "");
+  ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+  std::atomic<int> blocks{0};
+  const pid_t victim = clients->pid(1);
+  const FrameImage image = server.render_frame(p, [&](const Block&, const FrameImage&) {
+    if (++blocks == 3) kill(victim, SIGKILL);  // mid-frame: 3 of 24 blocks in
+  });
+  EXPECT_EQ(image.rgb(), clean.rgb());
+  EXPECT_EQ(image.samples(), clean.samples());
+  EXPECT_EQ(server.clients().size(), 1u);
+}
+
+// A client that takes its rank and then says nothing at all.
+TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 4);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  options.client_timeout = 0.5;
+  std::optional<std::thread> good;
+  {
+    RenderServer server(scene, options, log);
+    std::thread mute([port = server.port()] {
+      asio::io_context io;
+      tcp::socket socket(io);
+      socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+      protocol::MessageParser parser;
+      asio::write(socket, asio::buffer(protocol::format(protocol::make_hello())));
+      std::array<char, 65536> buffer;
+      while (true) {  // answers the scene like a client, then goes quiet
+        boost::system::error_code error;
+        const size_t n = socket.read_some(asio::buffer(buffer), error);
+        if (error) return;  // the server dropped us
+        parser.feed(std::string_view(buffer.data(), n));
+        while (auto m = parser.next()) {
+          if (protocol::has_payload(m->code) || m->code == protocol::Code::kInit) {
+            asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
+          }
+        }
+      }
+    });
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    good.emplace([port = server.port()] {
+      std::ostringstream client_log;
+      ClientOptions o;
+      o.port = port;
+      run_client(o, client_log);
+    });
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    const auto start = std::chrono::steady_clock::now();
+    const FrameImage image = server.render_frame(p);
+    EXPECT_EQ(image.rgb(), clean.rgb());
+    EXPECT_LT(std::chrono::steady_clock::now() - start, 30s);
+    EXPECT_NE(log.str().find("silent for"), std::string::npos) << log.str();
+    mute.join();
+  }
+  good->join();
+}
+
+TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 2);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::vector<std::thread> clients;
+  auto start_client = [&](uint16_t port) {
+    clients.emplace_back([port] {
+      std::ostringstream client_log;
+      ClientOptions o;
+      o.port = port;
+      run_client(o, client_log);
+    });
+  };
+  {
+    RenderServer server(scene, options, log);
+    start_client(server.port());
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    EXPECT_EQ(server.render_frame(p).rgb(), clean.rgb());
+    start_client(server.port());
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    EXPECT_EQ(server.render_frame(p).rgb(), clean.rgb());
+    const std::vector<ClientStatus> status = server.clients();
+    ASSERT_EQ(status.size(), 2u);
+    const BlockGrid grid = protocol::block_grid(p);
+    EXPECT_EQ(status[0].blocks + status[1].blocks, 2ull * grid.block_count());
+    EXPECT_EQ(status[1].blocks, grid.block_count() / 2) << "the joiner took rank 1 of frame 2";
+  }
+  for (auto& t : clients) t.join();
+}
+
+TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 1);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::optional<std::thread> late;
+  {
+    RenderServer server(scene, options, log);
+    const uint32_t id = server.begin_frame(p);
+    EXPECT_FALSE(server.wait_frame(id, 200ms).has_value());
+    EXPECT_NE(log.str().find("no client is ready"), std::string::npos);
+    late.emplace([port = server.port()] {
+      std::ostringstream client_log;
+      ClientOptions o;
+      o.port = port;
+      run_client(o, client_log);
+    });
+    EXPECT_TRUE(server.wait_frame(id, 60s).has_value());
+  }
+  late->join();
+}
+
+}  // namespace
+}  // namespace dtracer
