@@ -71,6 +71,8 @@ if(benchmark_FOUND)
 endif()
 add_executable(dtracer_export bench/export_scene.cpp)
 target_link_libraries(dtracer_export PRIVATE core)
+add_executable(dtracer_load_balance bench/load_balance.cpp)
+target_link_libraries(dtracer_load_balance PRIVATE core)
 
 # libFuzzer targets (tests/fuzz/*_fuzz.cpp), built only with clang:
 #   CXX=clang++ cmake -S . -B build-fuzz -DDTRACER_FUZZ=ON
