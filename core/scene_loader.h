@@ -26,7 +26,8 @@
 //   were written with it: n = 10, 60, 100 are stored as 8, 47, 78). A material
 //   without a glossiness chunk keeps n = 1. Faces without a material get
 //   assimp's default material "%%%DEFAULT" (kd = 0.3 grey). Diffuse map names
-//   are kept in Material::texture_file; images are not loaded here.
+//   are kept in Material::texture_file; load_scene then loads the images
+//   (texture_loader.h).
 // - Shading: faces in smoothing group 0 are flat (geometric normal); faces with
 //   a group share area-weighted vertex normals with the faces of the same
 //   object that touch the same position and share a group bit.
@@ -50,7 +51,6 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <glm/trigonometric.hpp>  // camera_ray.h uses glm::radians without including it
 #include <string>
 #include <string_view>
 #include <vector>

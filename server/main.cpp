@@ -32,11 +32,42 @@ bool wait_for_clients(RenderServer& server, const ServerCommand& command,
   return true;
 }
 
+void describe_scene(const Scene& scene, const CameraFrame& camera, std::ostream& out) {
+  out << scene.vertices.size() << " vertices, " << scene.faces.size() << " faces, "
+      << (scene.face_smooth.empty() ? "all flat" : "some smooth") << ", "
+      << scene.textures.size() << " texture(s)\n";
+  for (const Object& o : scene.objects) {
+    out << "object   " << o.name << ": " << o.face_count << " faces\n";
+  }
+  for (const Material& m : scene.materials) {
+    out << "material " << m.name << ": kd " << m.diffuse.x << " " << m.diffuse.y << " "
+        << m.diffuse.z << ", ks " << m.specular.x << " " << m.specular.y << " " << m.specular.z
+        << ", n " << m.exponent << ", r " << m.reflection << ", t " << m.refraction << ", ior "
+        << m.ior << (m.texture >= 0 ? ", texture " + m.texture_file : "") << "\n";
+  }
+  for (const PointLight& l : scene.lights) {
+    out << "light    " << l.name << ": at " << l.position.x << " " << l.position.y << " "
+        << l.position.z << ", I " << l.intensity.x << " " << l.intensity.y << " "
+        << l.intensity.z << " W/sr\n";
+  }
+  for (const AreaLight& a : scene.area_lights) {
+    out << "arealight " << a.name << ": " << a.faces.size() << " faces, P " << a.power << "\n";
+  }
+  out << "camera   at " << camera.position.x << " " << camera.position.y << " "
+      << camera.position.z << " looking at " << camera.target.x << " " << camera.target.y << " "
+      << camera.target.z << ", vertical fov " << camera.vertical_fov_degrees << "\n";
+}
+
 int run(const ServerCommand& command) {
   LoadReport report;
   const std::filesystem::path* config = command.config ? &*command.config : nullptr;
   const Scene scene = load_scene(command.scene, config, report);
   for (const std::string& warning : report.warnings) std::cerr << "warning: " << warning << "\n";
+  if (command.describe) {
+    describe_scene(scene, initial_camera(scene, command.params.width, command.params.height),
+                   std::cout);
+    return 0;
+  }
   if (!command.headless) {
     std::cerr << "dtracer_server: the interactive display is not part of this build yet; "
                  "use --headless -o FILE\n";

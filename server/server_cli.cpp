@@ -70,6 +70,8 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--token", command.token,
                  "shared token clients must present in HELLO (default: $DTRACER_TOKEN)");
   app.add_flag("--headless", command.headless, "render without a window and write -o files");
+  app.add_flag("--describe", command.describe,
+               "print what the scene loaded to (objects, materials, lights, camera) and exit");
   app.add_option("--local-clients", command.local_clients,
                  "start K dtracer_client processes on loopback");
   app.add_option("--clients", command.remote_clients, "wait for K clients to connect");

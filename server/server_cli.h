@@ -19,6 +19,7 @@ struct ServerCommand {
   std::string listen_address = "127.0.0.1";
   std::string token;
   bool headless = false;
+  bool describe = false;  // print what the scene loaded to, and exit
   uint32_t local_clients = 0;
   uint32_t remote_clients = 0;  // --clients K: wait for K more clients to connect
   std::vector<std::filesystem::path> outputs;  // may hold %d-style frame numbers (%04d)
