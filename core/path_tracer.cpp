@@ -8,16 +8,10 @@
 namespace dtracer {
 namespace {
 
-bool is_black(const glm::vec3& c) { return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f; }
-
 // A new ray towards `direction` starts off the side of the surface it leaves by.
 glm::vec3 leave(const SurfaceHit& hit, const glm::vec3& direction) {
   return offset_origin(hit, glm::dot(direction, hit.side) >= 0.0f ? hit.side : -hit.side);
 }
-
-// Shadow rays run from the surface to the light sample and stop just short
-// of it: t = 1 is the sample itself.
-constexpr float kShadowRayEnd = 1.0f - 0x1p-20f;
 
 PhongParams phong_of(const Material& m, const EventWeights& weights) {
   // weights hold (1-r-t) kd and (1-r-t) ks: the Phong part's share of energy.
@@ -28,16 +22,6 @@ PhongParams phong_of(const Material& m, const EventWeights& weights) {
 bool scatters_diffusely(const EventWeights& w) {
   return !is_black(w[static_cast<size_t>(Event::kDiffuse)]) ||
          !is_black(w[static_cast<size_t>(Event::kGlossy)]);
-}
-
-// Snell's law about `normal` (unit, incoming side); false under total
-// internal reflection.
-bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta, glm::vec3& out) {
-  const float cos_i = -glm::dot(direction, normal);
-  const float sin2_t = eta * eta * std::max(0.0f, 1.0f - cos_i * cos_i);
-  if (sin2_t >= 1.0f) return false;
-  out = glm::normalize(eta * direction + (eta * cos_i - std::sqrt(1.0f - sin2_t)) * normal);
-  return true;
 }
 
 }  // namespace
@@ -137,13 +121,18 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits,
       if (is_black(contribution[lane])) continue;
       shadow.set(lane, origin, to_light, kShadowRayEnd);
     }
-    if (!shadow.any()) continue;
-    shadow.occluded(trace_.handle(), false, stats_);
-    for (int lane = 0; lane < kPacketWidth; ++lane) {
-      if (shadow.active(lane) && !shadow.blocked(lane)) {
-        radiance[lane] += contribution[lane];
-      }
-    }
+    add_unblocked(shadow, contribution, radiance);
+  }
+}
+
+// Traces the shadow packet; each lane whose ray reaches the light adds its
+// contribution.
+void PathTracer::add_unblocked(RayPacket8& shadow, const glm::vec3* contribution,
+                               PacketRadiance& radiance) const {
+  if (!shadow.any()) return;
+  shadow.occluded(trace_.handle(), false, stats_);
+  for (int lane = 0; lane < kPacketWidth; ++lane) {
+    if (shadow.active(lane) && !shadow.blocked(lane)) radiance[lane] += contribution[lane];
   }
 }
 
@@ -170,13 +159,7 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits,
       if (is_black(contribution[lane])) continue;
       shadow.set(lane, origin, to_light, kShadowRayEnd);
     }
-    if (!shadow.any()) continue;
-    shadow.occluded(trace_.handle(), false, stats_);
-    for (int lane = 0; lane < kPacketWidth; ++lane) {
-      if (shadow.active(lane) && !shadow.blocked(lane)) {
-        radiance[lane] += contribution[lane];
-      }
-    }
+    add_unblocked(shadow, contribution, radiance);
   }
 }
 

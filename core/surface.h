@@ -38,6 +38,28 @@ inline float max_abs_component(const glm::vec3& v) {
   return std::max({std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
 }
 
+// A shadow ray spans origin to light (or light sample), so t = 1 is the light
+// itself: it stops just short of it, whatever the distance.
+inline constexpr float kShadowRayEnd = 1.0f - 0x1p-20f;
+
+inline bool is_black(const glm::vec3& c) { return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f; }
+
+// Mirror direction of `direction` about `normal` (unit).
+inline glm::vec3 reflect(const glm::vec3& direction, const glm::vec3& normal) {
+  return glm::normalize(direction - 2.0f * glm::dot(direction, normal) * normal);
+}
+
+// Snell's law about `normal` (unit, on the incoming side) with eta = n_from /
+// n_to. Returns false under total internal reflection.
+inline bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta,
+                    glm::vec3& out) {
+  const float cos_i = -glm::dot(direction, normal);
+  const float sin2_t = eta * eta * std::max(0.0f, 1.0f - cos_i * cos_i);
+  if (sin2_t >= 1.0f) return false;
+  out = glm::normalize(eta * direction + (eta * cos_i - std::sqrt(1.0f - sin2_t)) * normal);
+  return true;
+}
+
 inline SurfaceHit make_surface_hit(const Scene& scene, uint32_t face, float u, float v,
                                    const glm::vec3& ray_direction) {
   const glm::uvec3 index = scene.faces[face];

@@ -13,29 +13,6 @@
 namespace dtracer {
 
 
-namespace {
-
-// A shadow ray stops just short of the light: its direction spans origin to
-// light, so t = 1 is the light itself whatever the distance.
-constexpr float kShadowRayEnd = 1.0f - 0x1p-20f;
-
-bool is_black(const glm::vec3& c) { return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f; }
-
-// Snell's law about `normal` (unit, on the incoming side). Returns false
-// under total internal reflection.
-bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta, glm::vec3& out) {
-  const float cos_i = -glm::dot(direction, normal);
-  const float sin2_t = eta * eta * std::max(0.0f, 1.0f - cos_i * cos_i);
-  if (sin2_t >= 1.0f) return false;
-  out = glm::normalize(eta * direction + (eta * cos_i - std::sqrt(1.0f - sin2_t)) * normal);
-  return true;
-}
-
-glm::vec3 reflect(const glm::vec3& direction, const glm::vec3& normal) {
-  return glm::normalize(direction - 2.0f * glm::dot(direction, normal) * normal);
-}
-
-}  // namespace
 
 WhittedIntegrator::WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth,
                                      TraceStats& stats)

@@ -16,6 +16,7 @@
 #include "core/scene_loader.h"
 #include "server/local_clients.h"
 #include "server/render_server.h"
+#include "tests/test_render.h"
 
 namespace dtracer {
 namespace {
@@ -24,12 +25,7 @@ using namespace std::chrono_literals;
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
-Scene whitted() {
-  LoadReport report;
-  const auto dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes/whitted";
-  const auto config = dir / "whitted.cfg";
-  return load_scene(dir / "whitted.3ds", &config, report);
-}
+Scene whitted() { return test::load_repo_scene("whitted"); }
 
 RenderParams frame_params(const Scene& scene, uint32_t spp) {
   RenderParams p;
@@ -43,14 +39,7 @@ RenderParams frame_params(const Scene& scene, uint32_t spp) {
 }
 
 FrameImage clean_render(const Scene& scene, const RenderParams& p) {
-  EmbreeDevice device;
-  TraceScene trace(device, scene);
-  FrameImage image(p.width, p.height);
-  const BlockGrid grid = protocol::block_grid(p);
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    image.set_block(grid.block(b), render_block(scene, trace, grid.block(b), p));
-  }
-  return image;
+  return test::render_locally(scene, p);
 }
 
 TEST(FarmResilience, KillNineMidFrameLosesNothing) {

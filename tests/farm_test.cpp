@@ -12,6 +12,7 @@
 #include "core/render.h"
 #include "core/scene_loader.h"
 #include "server/render_server.h"
+#include "tests/test_render.h"
 
 namespace dtracer {
 namespace {
@@ -20,12 +21,7 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 using namespace std::chrono_literals;
 
-Scene whitted_scene() {
-  LoadReport report;
-  const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes/whitted";
-  const std::filesystem::path config = dir / "whitted.cfg";
-  return load_scene(dir / "whitted.3ds", &config, report);
-}
+Scene whitted_scene() { return test::load_repo_scene("whitted"); }
 
 RenderParams small_frame(const Scene& scene) {
   RenderParams p;
@@ -39,17 +35,7 @@ RenderParams small_frame(const Scene& scene) {
   return p;
 }
 
-// The same frame rendered in this process, block by block, without a network.
-FrameImage render_locally(const Scene& scene, const RenderParams& p) {
-  EmbreeDevice device;
-  TraceScene trace(device, scene);
-  FrameImage image(p.width, p.height);
-  const BlockGrid grid(p.width, p.height, p.block_width, p.block_height);
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    image.set_block(grid.block(b), render_block(scene, trace, grid.block(b), p));
-  }
-  return image;
-}
+using test::render_locally;
 
 class ClientThreads {
  public:

@@ -8,27 +8,13 @@
 #include "core/frame_image.h"
 #include "core/render.h"
 #include "core/scene_loader.h"
+#include "tests/test_render.h"
 
 namespace dtracer {
 namespace {
 
-Scene load_shared_scene(const std::string& name) {
-  const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes" / name;
-  const std::filesystem::path config = dir / (name + ".cfg");
-  LoadReport report;
-  return load_scene(dir / (name + ".3ds"), &config, report);
-}
-
-FrameImage render_frame(const Scene& scene, const RenderParams& p) {
-  EmbreeDevice device;
-  TraceScene trace(device, scene);
-  FrameImage image(p.width, p.height);
-  const BlockGrid grid(p.width, p.height, p.block_width, p.block_height);
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    image.set_block(grid.block(b), render_block(scene, trace, grid.block(b), p));
-  }
-  return image;
-}
+using test::load_repo_scene;
+using test::render_locally;
 
 // Mean radiance over the pixels that see only the wall: those where no
 // camera sample hit the emitting cap, i.e. black at B = 0 (same seed, so the
@@ -36,8 +22,8 @@ FrameImage render_frame(const Scene& scene, const RenderParams& p) {
 double mean_wall_radiance(const Scene& scene, const RenderParams& p) {
   RenderParams emitters_only = p;
   emitters_only.bounces = 0;
-  const FrameImage cap = render_frame(scene, emitters_only);
-  const FrameImage image = render_frame(scene, p);
+  const FrameImage cap = render_locally(scene, emitters_only);
+  const FrameImage image = render_locally(scene, p);
   double sum = 0.0;
   size_t count = 0;
   for (size_t i = 0; i < image.rgb().size(); i += 3) {
@@ -61,7 +47,7 @@ RenderParams furnace_params(const Scene& scene, uint32_t bounces, uint32_t spp) 
 // furnace/README.txt: at B = 1 the exact wall radiance (Lambert's polygon
 // formula over this view) has mean 0.204.
 TEST(ReferenceScenes, FurnaceDirectLightingMatchesLambertsFormula) {
-  const Scene scene = load_shared_scene("furnace");
+  const Scene scene = load_repo_scene("furnace");
   const double mean = mean_wall_radiance(scene, furnace_params(scene, 1, 8));
   EXPECT_NEAR(mean, 0.204, 0.01 * 0.204);
   std::cout << "furnace B=1 wall mean " << mean << "\n";
@@ -70,7 +56,7 @@ TEST(ReferenceScenes, FurnaceDirectLightingMatchesLambertsFormula) {
 // At B = 5 the smooth-sphere series gives 0.587 (the README's wall formula);
 // the facets and the jagged cap edge keep it approximate to about 1%.
 TEST(ReferenceScenes, FurnaceFiveBouncesMatchTheSphereSeries) {
-  const Scene scene = load_shared_scene("furnace");
+  const Scene scene = load_repo_scene("furnace");
   const double mean = mean_wall_radiance(scene, furnace_params(scene, 5, 8));
   EXPECT_NEAR(mean, 0.587, 0.01 * 0.587);
   std::cout << "furnace B=5 wall mean " << mean << "\n";

@@ -9,6 +9,7 @@
 
 #include "core/render.h"
 #include "core/scene_loader.h"
+#include "tests/test_render.h"
 
 namespace dtracer {
 namespace {
@@ -57,10 +58,7 @@ Moments render_moments(const Scene& scene, const TraceScene& trace, const Render
 }
 
 TEST(Unbiased, CornellAt4096SppAgreesWithA65536SppReference) {
-  const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes/cornell";
-  const std::filesystem::path config = dir / "cornell.cfg";
-  LoadReport report;
-  const Scene scene = load_scene(dir / "cornell.3ds", &config, report);
+  const Scene scene = test::load_repo_scene("cornell");
   EmbreeDevice device;
   const TraceScene trace(device, scene);
   RenderParams p;
