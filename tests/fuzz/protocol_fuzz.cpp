@@ -1,0 +1,6 @@
+// libFuzzer main for fuzz_protocol_stream (tests/fuzz/fuzz_targets.h); see docs/fuzzing.md.
+#include "tests/fuzz/fuzz_targets.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  return dtracer::fuzz_protocol_stream(data, size);
+}
