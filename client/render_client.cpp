@@ -293,6 +293,10 @@ int run_client(const ClientOptions& options, std::ostream& log) {
     }
   } catch (const std::exception& error) {
     log << "dtracer_client: " << server << ": " << error.what() << "\n";
+    try {  // tell the server, as the protocol asks, unless it is what went away
+      if (link) link->write(protocol::make_error(Code::kError, error.what()));
+    } catch (const std::exception&) {
+    }
   }
   return 1;
 }

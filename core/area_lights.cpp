@@ -1,5 +1,6 @@
 #include "core/area_lights.h"
 
+#include <cmath>
 #include <numbers>
 
 #include <glm/geometric.hpp>
@@ -28,6 +29,20 @@ DiscreteCdf face_cdf(const Scene& scene, const std::vector<uint32_t>& faces, flo
 }
 
 }  // namespace
+
+std::string area_light_problem(const Scene& scene, const AreaLight& light) {
+  if (light.faces.empty()) return "has no faces";
+  float total = 0.0f;
+  for (uint32_t face : light.faces) {
+    const float area = triangle_area(scene, face);
+    if (!std::isfinite(area)) return "face " + std::to_string(face) + " has a non-finite area";
+    total += area;
+  }
+  if (!(total > 0.0f) || !std::isfinite(total)) {
+    return "total area " + std::to_string(total) + " is not a positive finite number";
+  }
+  return "";
+}
 
 AreaLights::AreaLights(const Scene& scene) : scene_(scene) {
   if (scene.area_lights.empty()) return;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <glm/vec2.hpp>
@@ -19,6 +20,11 @@ struct LightPoint {
   glm::vec3 radiance;  // L_e
   float offset;        // rounding scale of the point, for ending shadow rays short of it
 };
+
+// Why `light` cannot be sampled ("" if it can): no faces, or a total area
+// that is zero or not finite in float, as AreaLights computes it. Loader and
+// decoder both refuse such a light, so no client meets it.
+std::string area_light_problem(const Scene& scene, const AreaLight& light);
 
 class AreaLights {
  public:

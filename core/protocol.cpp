@@ -310,6 +310,22 @@ void check_camera(const CameraFrame& camera) {
     bad_line("RENDER fov: " + float_text(fov) + " is not in (0, 180) degrees");
 }
 
+// The checks above run in double; the client builds its rays in float, where
+// a huge view vector overflows and a tiny up vector underflows to NaN rays.
+// Build them as the client will and look at the image's corners.
+void check_camera_rays(const RenderParams& p) {
+  const CameraRays rays(p.camera, p.width, p.height);
+  for (const float x : {0.0f, float(p.width)}) {
+    for (const float y : {0.0f, float(p.height)}) {
+      const glm::vec3 d = glm::normalize(rays.direction(x, y));
+      if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) {
+        bad_line("RENDER camera: its rays are not finite in single precision (view or up "
+                 "vector too large or too small)");
+      }
+    }
+  }
+}
+
 Algorithm parse_algorithm(std::string_view token) {
   if (token == "rt") return Algorithm::kRayTracing;
   if (token == "pt") return Algorithm::kPathTracing;
@@ -624,6 +640,7 @@ RenderJob parse_render(const Message& m) {
   p.range = parse_finite<float>(a[24], "RENDER range");
   if (!(p.range > 0)) bad_line("RENDER range: " + a[24] + " is not positive");
   p.seed = parse_integer<uint64_t>(a[25], "RENDER seed", "an unsigned 64-bit integer");
+  check_camera_rays(p);
   return job;
 }
 

@@ -125,6 +125,9 @@ class MessageParser {
   // Bytes fed that belong to messages next() has not returned yet.
   size_t buffered() const { return queued_bytes_ + partial_bytes(); }
   const Limits& limits() const { return limits_; }
+  // Tightens or relaxes the payload limit for the messages still to come
+  // (a server allows none before HELLO).
+  void set_max_payload(size_t bytes) { limits_.max_payload = bytes; }
 
  private:
   enum class State : uint8_t { kLine, kPayload, kFailed };

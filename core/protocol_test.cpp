@@ -36,7 +36,7 @@ RenderJob sample_job() {
   p.time_limit = 1.0 / 3.0;
   p.seed = 18446744073709551615ull;
   p.camera.position = {0.1f, -0.0f, 1e-45f};  // decimal-unfriendly, negative zero, denormal
-  p.camera.target = {3.4028235e38f, -7.25f, 1.0f / 3.0f};
+  p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
   p.camera.up = {0.0f, 0.0f, 1.0f};
   p.camera.vertical_fov_degrees = 39.597755f;
   return job;
@@ -248,6 +248,12 @@ TEST(ProtocolRoundTrip, RenderFloatsAreBitExact) {
   expect_same_job(parse_render(parse_one(format(make_render(rt)))), rt);
 }
 
+// An up vector whose camera basis stays finite in float (RENDER refuses others).
+bool usable_in_float(const glm::vec3& up) {
+  const glm::vec3 right = glm::normalize(glm::cross(glm::vec3(0, 1, 0), up));
+  return std::isfinite(right.x) && std::isfinite(right.y) && std::isfinite(right.z);
+}
+
 TEST(ProtocolRoundTrip, RandomFloatBitPatternsSurviveRender) {
   std::mt19937 rng(1234);
   for (int i = 0; i < 2000; ++i) {
@@ -259,7 +265,8 @@ TEST(ProtocolRoundTrip, RandomFloatBitPatternsSurviveRender) {
     do {
       x = std::bit_cast<float>(static_cast<uint32_t>(rng()));
       z = std::bit_cast<float>(static_cast<uint32_t>(rng()));
-    } while (!std::isfinite(x) || !std::isfinite(z) || (x == 0 && z == 0));
+    } while (!std::isfinite(x) || !std::isfinite(z) || (x == 0 && z == 0) ||
+             !usable_in_float(glm::vec3(x, 0.0f, z)));
     job.params.camera.up = {x, 0.0f, z};
     job.params.confidence = std::uniform_real_distribution<double>(1e-300, 1.0)(rng);
     job.params.time_limit =

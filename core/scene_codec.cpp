@@ -1,5 +1,7 @@
 #include "core/scene_codec.h"
 
+#include "core/area_lights.h"
+
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -486,9 +488,12 @@ void SceneDecoder::check_references() const {
                     std::to_string(s.faces[i][corner]) + " >= vertex count " +
                     std::to_string(s.vertices.size()));
   check_indices(s.face_materials, s.materials.size(), "FACEMATERIALS: face", "material");
-  for (size_t i = 0; i < s.area_lights.size(); ++i)
+  for (size_t i = 0; i < s.area_lights.size(); ++i) {
     check_indices(s.area_lights[i].faces, s.faces.size(),
                   "AREALIGHTS: light " + std::to_string(i) + " face", "face");
+    const std::string problem = area_light_problem(s, s.area_lights[i]);
+    if (!problem.empty()) bad_payload("AREALIGHTS: light " + std::to_string(i) + " " + problem);
+  }
   for (size_t i = 0; i < s.materials.size(); ++i) {
     const int32_t texture = s.materials[i].texture;
     if (texture >= 0 && static_cast<size_t>(texture) >= s.textures.size())

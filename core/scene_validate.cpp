@@ -1,5 +1,7 @@
 #include "core/scene_validate.h"
 
+#include "core/area_lights.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -128,10 +130,11 @@ void validate_lights(const Scene& scene) {
     const std::string what = "area light " + in_quotes(light.name);
     const std::string problem = area_light_power_problem(light.power);
     if (!problem.empty()) fail(what, problem);
-    if (light.faces.empty()) fail(what, "no faces");
     for (uint32_t face : light.faces) {
       if (face >= scene.faces.size()) fail(what, "face index out of range");
     }
+    const std::string sampling_problem = area_light_problem(scene, light);
+    if (!sampling_problem.empty()) fail(what, sampling_problem);
   }
 }
 

@@ -151,7 +151,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   Connection(RenderServer::Impl& server, tcp::socket socket, uint64_t id)
       : server_(server),
         socket_(std::move(socket)),
-        parser_(server.options().limits),
+        parser_(before_hello(server.options().limits)),
         id_(id),
         peer_(describe_peer()),
         watchdog_(socket_.get_executor()) {}
@@ -184,6 +184,17 @@ class Connection : public std::enable_shared_from_this<Connection> {
     stop_reading_ = true;
   }
 
+  // Turns a peer away before it is one of ours: one error line, then closed.
+  void refuse(const std::string& why) {
+    server_.log().line(peer_ + ": refused: " + why);
+    auto self = shared_from_this();
+    auto line = std::make_shared<std::string>(protocol::format(protocol::make_error(Code::kLimit, why)));
+    asio::async_write(socket_, asio::buffer(*line), [self, line](boost::system::error_code, size_t) {
+      boost::system::error_code ignored;
+      self->socket_.close(ignored);
+    });
+  }
+
   void quit() {
     send(std::make_shared<const Message>(protocol::make_quit("server shutting down")));
     close_after_writes_ = true;
@@ -191,6 +202,13 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
  private:
   enum class State { kHello, kScene, kInit, kReady, kClosed };
+
+  // Before HELLO a peer has said nothing about itself: it may send no
+  // payload at all, so it cannot make the server buffer one.
+  static protocol::Limits before_hello(protocol::Limits limits) {
+    limits.max_payload = 0;
+    return limits;
+  }
 
   std::string describe_peer() const {
     boost::system::error_code error;
@@ -298,6 +316,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
       throw ProtocolError(Code::kBadAuth, "wrong or missing token");
     }
     server_.log().line(peer_ + ": connected");
+    parser_.set_max_payload(server_.options().limits.max_payload);
     send(std::make_shared<const Message>(protocol::make_ok()));
     state_ = State::kScene;
     send_scene_step();
@@ -411,11 +430,17 @@ void RenderServer::Impl::accept_next() {
       return;
     }
     auto connection = std::make_shared<Connection>(*this, std::move(socket), next_connection_id_++);
+    bool room = false;
     {
       boost::lock_guard<boost::mutex> lock(mutex_);
-      peers_[connection->id()] = Peer{connection, connection->peer(), false};
+      room = peers_.size() < options_.max_connections;
+      if (room) peers_[connection->id()] = Peer{connection, connection->peer(), false};
     }
-    connection->start();
+    if (room) {
+      connection->start();
+    } else {
+      connection->refuse("too many connections (limit " + std::to_string(options_.max_connections) + ")");
+    }
     accept_next();
   });
 }
@@ -462,7 +487,7 @@ void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {
 RenderServer::Impl::Frame* RenderServer::Impl::frame_for(const Message& message) {
   const uint32_t frame_id = frame_of(message);
   if (frame_ && frame_id == frame_->id) return &*frame_;
-  if (frame_id <= last_frame_id_) return nullptr;
+  if (frame_id != 0 && frame_id <= last_frame_id_) return nullptr;  // frames count from 1
   throw ProtocolError(Code::kBadSequence, std::string(protocol::word(message.code)) +
                                               " for frame " + std::to_string(frame_id) +
                                               ", which was never asked for");

@@ -26,6 +26,7 @@ struct ServerOptions {
   std::string token;                         // required in HELLO when non-empty
   protocol::Limits limits;
   double client_timeout = 30.0;  // seconds a client owing an answer may stay silent
+  size_t max_connections = 256;  // more are turned away with 506 LIMIT
   RenderParams init;                         // image and block size announced by INIT
 };
 

@@ -220,10 +220,6 @@ std::string run_one(const Target& target, const std::string& input) {
 
 // The seeds, then the mutations; reports the first few findings by input.
 void smoke(const std::string& target_name, const Target& target, size_t max_size, uint64_t seed) {
-  // Known findings, reproduced by the DISABLED_ tests below: skipped so that
-  // the run still catches everything else. Drop a line once core is fixed.
-  ignore_finding("render-camera-nan");
-  ignore_finding("decode-area-light-unrenderable");
   set_findings_throw(true);
   const std::vector<std::string> seeds = read_corpus(target_name);
   ASSERT_FALSE(seeds.empty()) << "no seeds in " << corpus_dir(target_name);
@@ -277,7 +273,7 @@ TEST(FuzzSmoke, CorpusHoldsTheGeneratedSeeds) {
   }
 }
 
-// ---- Findings: minimal reproducers, DISABLED_ until core is fixed ----
+// ---- Findings the fuzzers made, fixed: their minimal reproducers stay ----
 
 // Finding render-camera-nan (tests/fuzz/crashes/protocol_fuzz-render-camera-*):
 // parse_render's check_camera (core/protocol.cpp) works in double, but the
@@ -287,12 +283,12 @@ TEST(FuzzSmoke, CorpusHoldsTheGeneratedSeeds) {
 // A client given such a RENDER aborts in Embree
 // (bvh_intersector_hybrid.cpp:391: Assertion `all(valid, ray.valid())').
 // Fix: check the camera as CameraRays computes it, or compute it in double.
-TEST(FuzzFindings, DISABLED_RenderRefusesCamerasWhoseRaysAreNaN) {
+TEST(FuzzFindings, RenderRefusesCamerasWhoseRaysAreNaN) {
   const char* const kLines[] = {
       // target x 1.8e19: the minimized fuzzer input
-      "300 RENDER 0 2 0 5 2 2 2 0 3 1 18446744073095516155 5 0 0 0 1 4 pt 5 6 5 off .9 0 2\n",
+      "300 RENDER 0 2 0 5 2 2 2 0 3 1 18446744073095516155 5 0 0 0 1 4 pt 5 6 5 off .9 0 1 2\n",
       // up (1e-30, 0, 0)
-      "300 RENDER 0 1 0 8 8 4 4 0 -3 3 0 0 0 1e-30 0 0 45 rt 5 1 5 off 0.9999 0 0\n",
+      "300 RENDER 0 1 0 8 8 4 4 0 -3 3 0 0 0 1e-30 0 0 45 rt 5 1 5 off 0.9999 0 1 0\n",
   };
   for (const char* line : kLines) {
     protocol::MessageParser parser;
@@ -321,7 +317,7 @@ TEST(FuzzFindings, DISABLED_RenderRefusesCamerasWhoseRaysAreNaN) {
 // exits 1 without the 500 ERROR the protocol asks for, and the server hands
 // the blocks to the next client, which dies the same way.
 // Fix: refuse such lights in the decoder (502), or send 500 from the client.
-TEST(FuzzFindings, DISABLED_DecoderRefusesAreaLightsTheClientCannotSample) {
+TEST(FuzzFindings, DecoderRefusesAreaLightsTheClientCannotSample) {
   auto scene_with = [](glm::vec3 a, glm::vec3 b, glm::vec3 c, std::vector<uint32_t> faces) {
     Scene s;
     test::add_triangle(s, a, b, c, test::add_material(s, test::diffuse_material(glm::vec3(0.5f))));

@@ -323,8 +323,9 @@ const std::vector<Abuse> kOutOfOrder = {
     {"OkBeforeHello", Before::kNothing, "OK\n", Code::kBadSequence, "expected HELLO, got OK"},
     {"InitFromClient", Before::kNothing, "210 INIT 8 8 4 4\n", Code::kBadSequence,
      "expected HELLO, got 210 INIT"},
+    // Before HELLO no payload is allowed at all (nothing is buffered for it).
     {"SceneFromClient", Before::kNothing, "200 VERTICES 12\n" + std::string(12, '\0'),
-     Code::kBadSequence, "expected HELLO, got 200 VERTICES"},
+     Code::kLimit, "exceeds the limit of 0 bytes"},
     {"DoneBeforeHello", Before::kNothing, "401 DONE 0\n", Code::kBadSequence,
      "expected HELLO, got 401 DONE"},
     {"BlockBeforeInit", Before::kHello, "400 BLOCK 1 0 0\n", Code::kBadSequence,
@@ -345,7 +346,7 @@ const std::vector<Abuse> kOutOfOrder = {
 
 const std::vector<Abuse> kTruncated = {
     {"PayloadBeforeHello", Before::kNothing, "200 VERTICES 1000\n" + std::string(10, '\0'),
-     std::nullopt, "disconnected", true},
+     Code::kLimit, "exceeds the limit of 0 bytes", true},
     {"BlockPayload", Before::kHandshake, "400 BLOCK 1 0 4096\n" + std::string(100, '\0'),
      std::nullopt, "disconnected", true},
     {"HalfALine", Before::kNothing, "100 HEL", std::nullopt, "disconnected", true},
@@ -533,13 +534,13 @@ TEST(ProtocolAbuseChurn, SilentAndNonReadingPeersDoNotBlockOthers) {
   EXPECT_EQ(good->join(), 0) << good->log();
 }
 
-// ---- Server bugs these cases exposed: DISABLED_ until server/ is fixed ----
+// ---- Server bugs these cases exposed, fixed: the cases stay ----
 
 // Frame ids start at 1, yet RenderServer::Impl::on_block drops a BLOCK for
 // frame 0 as a late block of an earlier frame (frame_id <= last_frame_id_
 // holds for 0 <= 0): a client may send BLOCK 0 before any frame, and gets
 // neither 503 BADSEQUENCE nor a close, only silence.
-TEST(ProtocolAbuseBugs, DISABLED_BlockForFrameZeroBeforeAnyFrameIsRefused) {
+TEST(ProtocolAbuseBugs, BlockForFrameZeroBeforeAnyFrameIsRefused) {
   run_abuse({"BlockForFrameZero", Before::kHandshake, "400 BLOCK 0 0 0\n", Code::kBadSequence,
              "never asked for"});
 }
@@ -549,10 +550,10 @@ TEST(ProtocolAbuseBugs, DISABLED_BlockForFrameZeroBeforeAnyFrameIsRefused) {
 // complete messages), so an unauthenticated peer makes the server hold up
 // to Limits::max_payload (1 GiB) per connection, with no limit on
 // connections or idle time. Here 64 KiB of an announced 1 GiB get no reply.
-TEST(ProtocolAbuseBugs, DISABLED_PayloadBeforeHelloIsRefusedBeforeItIsBuffered) {
+TEST(ProtocolAbuseBugs, PayloadBeforeHelloIsRefusedBeforeItIsBuffered) {
   run_abuse({"HugePayloadBeforeHello", Before::kNothing,
-             "200 VERTICES 1073741824\n" + std::string(65536, '\0'), Code::kBadSequence,
-             "expected HELLO"});
+             "200 VERTICES 1073741824\n" + std::string(65536, '\0'), Code::kLimit,
+             "exceeds the limit of 0 bytes"});
 }
 
 }  // namespace
