@@ -64,6 +64,7 @@ constexpr std::array kSpecs = {
     Spec{Code::kBlock, "BLOCK", kC, kPay, 2, 2, "400 BLOCK <frame> <block-index> <LGT>"},
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
     Spec{Code::kPilot, "PILOT", kC, kArgs, 3, 3, "402 PILOT <frame> <block-index> <metric>"},
+    Spec{Code::kAlive, "ALIVE", kC, kArgs, 1, 1, "403 ALIVE <frame>"},
     Spec{Code::kError, "ERROR", kE, kText, 0, 1, "500 ERROR <text>"},
     Spec{Code::kBadLine, "BADLINE", kE, kText, 0, 1, "501 BADLINE <text>"},
     Spec{Code::kBadPayload, "BADPAYLOAD", kE, kText, 0, 1, "502 BADPAYLOAD <text>"},
@@ -307,6 +308,22 @@ void check_camera(const CameraFrame& camera) {
   const float fov = camera.vertical_fov_degrees;
   if (!(fov > 0 && fov < 180))
     bad_line("RENDER fov: " + float_text(fov) + " is not in (0, 180) degrees");
+}
+
+// The checks above run in double; the client builds its rays in float, where
+// a huge view vector overflows and a tiny up vector underflows to NaN rays.
+// Build them as the client will and look at the image's corners.
+void check_camera_rays(const RenderParams& p) {
+  const CameraRays rays(p.camera, p.width, p.height);
+  for (const float x : {0.0f, float(p.width)}) {
+    for (const float y : {0.0f, float(p.height)}) {
+      const glm::vec3 d = glm::normalize(rays.direction(x, y));
+      if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) {
+        bad_line("RENDER camera: its rays are not finite in single precision (view or up "
+                 "vector too large or too small)");
+      }
+    }
+  }
 }
 
 Algorithm parse_algorithm(std::string_view token) {
@@ -623,6 +640,7 @@ RenderJob parse_render(const Message& m) {
   p.range = parse_finite<float>(a[24], "RENDER range");
   if (!(p.range > 0)) bad_line("RENDER range: " + a[24] + " is not positive");
   p.seed = parse_integer<uint64_t>(a[25], "RENDER seed", "an unsigned 64-bit integer");
+  check_camera_rays(p);
   return job;
 }
 
@@ -711,6 +729,10 @@ Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp) {
     minima.per_block.push_back(n);
   }
   return minima;
+}
+
+Message make_alive(uint32_t frame) {
+  return Message{Code::kAlive, {std::to_string(frame)}, {}};
 }
 
 Message make_done(uint32_t frame) {

@@ -26,6 +26,7 @@ using protocol::Code;
 using protocol::Message;
 using protocol::ProtocolError;
 using MessagePtr = std::shared_ptr<const Message>;
+using Clock = std::chrono::steady_clock;
 
 // Compares without an early exit, so the time taken does not reveal how many
 // leading bytes of a guessed token were right.
@@ -96,6 +97,8 @@ class RenderServer::Impl {
     std::shared_ptr<Connection> connection;
     std::string address;
     bool ready = false;
+    uint64_t blocks = 0;                  // blocks it delivered, all frames
+    Clock::time_point last_block{};
   };
   struct Frame {
     uint32_t id = 0;
@@ -148,20 +151,27 @@ class Connection : public std::enable_shared_from_this<Connection> {
   Connection(RenderServer::Impl& server, tcp::socket socket, uint64_t id)
       : server_(server),
         socket_(std::move(socket)),
-        parser_(server.options().limits),
+        parser_(before_hello(server.options().limits)),
         id_(id),
-        peer_(describe_peer()) {}
+        peer_(describe_peer()),
+        watchdog_(socket_.get_executor()) {}
 
   uint64_t id() const { return id_; }
   const std::string& peer() const { return peer_; }
 
   void start() {
     socket_.set_option(tcp::no_delay(true));
+    last_heard_ = Clock::now();
     read_more();
+    watch();
   }
 
   void send(MessagePtr message) {
     if (state_ == State::kClosed) return;
+    if (message->code == Code::kRender && !owes_work_) {
+      owes_work_ = true;  // until its DONE; ALIVE lines keep a slow client in the frame
+      last_heard_ = Clock::now();
+    }
     writes_.push_back(std::move(message));
     if (writes_.size() == 1) write_next();
   }
@@ -174,6 +184,17 @@ class Connection : public std::enable_shared_from_this<Connection> {
     stop_reading_ = true;
   }
 
+  // Turns a peer away before it is one of ours: one error line, then closed.
+  void refuse(const std::string& why) {
+    server_.log().line(peer_ + ": refused: " + why);
+    auto self = shared_from_this();
+    auto line = std::make_shared<std::string>(protocol::format(protocol::make_error(Code::kLimit, why)));
+    asio::async_write(socket_, asio::buffer(*line), [self, line](boost::system::error_code, size_t) {
+      boost::system::error_code ignored;
+      self->socket_.close(ignored);
+    });
+  }
+
   void quit() {
     send(std::make_shared<const Message>(protocol::make_quit("server shutting down")));
     close_after_writes_ = true;
@@ -182,11 +203,40 @@ class Connection : public std::enable_shared_from_this<Connection> {
  private:
   enum class State { kHello, kScene, kInit, kReady, kClosed };
 
+  // Before HELLO a peer has said nothing about itself: it may send no
+  // payload at all, so it cannot make the server buffer one.
+  static protocol::Limits before_hello(protocol::Limits limits) {
+    limits.max_payload = 0;
+    return limits;
+  }
+
   std::string describe_peer() const {
     boost::system::error_code error;
     const tcp::endpoint endpoint = socket_.remote_endpoint(error);
     if (error) return "client " + std::to_string(id_);
     return endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
+  }
+
+  // A client that owes an answer (the scene's OKs, or a frame's blocks) and
+  // says nothing for --client-timeout is taken for dead: closed, so its
+  // blocks go to the others. An idle client may be silent for ever.
+  void watch() {
+    const double timeout = server_.options().client_timeout;
+    watchdog_.expires_after(std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(std::max(0.01, timeout / 4))));
+    watchdog_.async_wait([self = shared_from_this(), timeout](boost::system::error_code error) {
+      if (error || self->state_ == State::kClosed) return;
+      const bool owes = self->owes_work_ || self->state_ == State::kScene ||
+                        self->state_ == State::kInit || self->state_ == State::kHello;
+      const double silent = std::chrono::duration<double>(Clock::now() - self->last_heard_).count();
+      if (owes && silent > timeout) {
+        // Closed at once: a hung client may not read an error line either.
+        self->server_.log().line(self->peer_ + ": silent for " + std::to_string(silent) +
+                                 " s while it owed an answer; dropped");
+        return self->close();
+      }
+      self->watch();
+    });
   }
 
   void read_more() {
@@ -206,6 +256,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
       }
       return close();
     }
+    last_heard_ = Clock::now();
     try {
       parser_.feed(std::string_view(buffer_.data(), n));
       while (!stop_reading_) {
@@ -239,7 +290,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
       case State::kReady:
         if (message.code == Code::kBlock) return server_.on_block(*this, message);
         if (message.code == Code::kPilot) return server_.on_pilot(*this, message);
-        if (message.code == Code::kDone) return (void)protocol::parse_done(message);
+        if (message.code == Code::kDone) {
+          protocol::parse_done(message);
+          owes_work_ = false;
+          return;
+        }
+        if (message.code == Code::kAlive) return;  // its arrival is all it says
         throw ProtocolError(Code::kBadSequence, "unexpected " +
                                                     std::string(protocol::word(message.code)) +
                                                     " while rendering");
@@ -260,6 +316,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
       throw ProtocolError(Code::kBadAuth, "wrong or missing token");
     }
     server_.log().line(peer_ + ": connected");
+    parser_.set_max_payload(server_.options().limits.max_payload);
     send(std::make_shared<const Message>(protocol::make_ok()));
     state_ = State::kScene;
     send_scene_step();
@@ -300,6 +357,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (state_ == State::kClosed) return;
     state_ = State::kClosed;
     boost::system::error_code ignored;
+    watchdog_.cancel();
     socket_.shutdown(tcp::socket::shutdown_both, ignored);
     socket_.close(ignored);
     server_.on_lost(*this);
@@ -317,6 +375,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::string current_header_;
   bool close_after_writes_ = false;
   bool stop_reading_ = false;
+  bool owes_work_ = false;
+  Clock::time_point last_heard_;
+  asio::steady_timer watchdog_;
 };
 
 RenderServer::Impl::Impl(const Scene& scene, const ServerOptions& options, std::ostream& log)
@@ -369,11 +430,17 @@ void RenderServer::Impl::accept_next() {
       return;
     }
     auto connection = std::make_shared<Connection>(*this, std::move(socket), next_connection_id_++);
+    bool room = false;
     {
       boost::lock_guard<boost::mutex> lock(mutex_);
-      peers_[connection->id()] = Peer{connection, connection->peer(), false};
+      room = peers_.size() < options_.max_connections;
+      if (room) peers_[connection->id()] = Peer{connection, connection->peer(), false};
     }
-    connection->start();
+    if (room) {
+      connection->start();
+    } else {
+      connection->refuse("too many connections (limit " + std::to_string(options_.max_connections) + ")");
+    }
     accept_next();
   });
 }
@@ -381,7 +448,11 @@ void RenderServer::Impl::accept_next() {
 std::vector<ClientStatus> RenderServer::Impl::clients() const {
   boost::lock_guard<boost::mutex> lock(mutex_);
   std::vector<ClientStatus> out;
-  for (const auto& [id, peer] : peers_) out.push_back({id, peer.address, peer.ready});
+  for (const auto& [id, peer] : peers_) {
+    out.push_back({id, peer.address, peer.ready, peer.blocks,
+                   peer.blocks ? std::chrono::duration<double>(Clock::now() - peer.last_block).count()
+                               : -1.0});
+  }
   return out;
 }
 
@@ -416,7 +487,7 @@ void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {
 RenderServer::Impl::Frame* RenderServer::Impl::frame_for(const Message& message) {
   const uint32_t frame_id = frame_of(message);
   if (frame_ && frame_id == frame_->id) return &*frame_;
-  if (frame_id <= last_frame_id_) return nullptr;
+  if (frame_id != 0 && frame_id <= last_frame_id_) return nullptr;  // frames count from 1
   throw ProtocolError(Code::kBadSequence, std::string(protocol::word(message.code)) +
                                               " for frame " + std::to_string(frame_id) +
                                               ", which was never asked for");
@@ -526,6 +597,9 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   const Block block = frame->grid.block(result.block);
   frame->image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
   frame->received[result.block] = 1;
+  Peer& peer = peers_.at(connection.id());
+  ++peer.blocks;
+  peer.last_block = Clock::now();
   if (frame->on_block) frame->on_block(block, *frame->image);
   if (--frame->remaining == 0) changed_.notify_all();
 }
