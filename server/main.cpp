@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/image_io.h"
 #include "core/scene_loader.h"
+#include "server/interactive.h"
 #include "server/local_clients.h"
 #include "server/render_server.h"
 #include "server/sequence.h"
@@ -69,9 +70,13 @@ int run(const ServerCommand& command) {
     return 0;
   }
   if (!command.headless) {
-    std::cerr << "dtracer_server: the interactive display is not part of this build yet; "
-                 "use --headless -o FILE\n";
-    return 2;
+    InteractiveOptions display;
+    display.screenshot = command.screenshot;
+    display.exit_after_frames = command.exit_after_frames;
+    display.gui_script = command.gui_script;
+    display.window_width = static_cast<int>(command.window_width);
+    display.window_height = static_cast<int>(command.window_height);
+    return serve_interactive(command, scene, display);
   }
   for (const auto& output : command.outputs) image_format_for(frame_file(output, 0));  // fail early
 

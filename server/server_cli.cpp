@@ -111,6 +111,15 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--fps", command.fps, "frames per second of --mode animation (default 25)")
       ->check(CLI::PositiveNumber);
   app.add_flag("--resume", command.resume, "skip frames whose output files already exist");
+  std::string window = "1280x800";
+  app.add_option("--screenshot", command.screenshot,
+                 "display: save the whole window as PNG once the first refined frame is complete");
+  app.add_option("--exit-after-frames", command.exit_after_frames,
+                 "display: close after N refined frames (default 0: when the window closes)");
+  app.add_option("--gui-script", command.gui_script,
+                 "display: run the timed actions in FILE (docs/gui.md)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--window", window, "display: window size WxH (default 1280x800)");
   try {
     app.parse(argc, argv);
     interpret_positionals(positionals, command);
@@ -121,6 +130,9 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
       throw CLI::ValidationError("--block", "'" + block + "' is not WxH");
     }
     if (port != 0) command.port = static_cast<uint16_t>(port);
+    if (!parse_size(window, command.window_width, command.window_height)) {
+      throw CLI::ValidationError("--window", "'" + window + "' is not WxH");
+    }
     p.algorithm = algorithm == "pt" ? Algorithm::kPathTracing : Algorithm::kRayTracing;
     p.pilot = *pilot_method_from_name(psm);
     if (command.token.empty()) {

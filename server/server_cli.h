@@ -30,6 +30,11 @@ struct ServerCommand {
   enum class Mode { kFrames, kAnimation, kRealtime } mode = Mode::kFrames;
   double fps = 25.0;
   bool resume = false;
+  // The display (without --headless).
+  std::filesystem::path screenshot;  // save the whole window as PNG after the first refined frame
+  uint32_t exit_after_frames = 0;    // 0: run until the window closes
+  std::filesystem::path gui_script;  // timed actions (docs/gui.md)
+  uint32_t window_width = 1280, window_height = 800;
   RenderParams params;  // camera filled in later from the scene
 };
 
