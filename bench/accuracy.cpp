@@ -30,9 +30,11 @@
 //               on the fixed study's curve), with its error maps: equal-time
 //               RMSE, 99.9th percentile and max of the per-pixel error.
 //   stop-cost   microseconds per call of the stopping tests (not in the default).
+//   tables      renders nothing: rewrites accuracy_time.csv from DIR's CSVs.
 // accuracy_time.csv (Fig. 6.5/6.6) is written whenever fixed and adaptive data
-// are both in DIR: each adaptive run's RMSE against the fixed curve's,
-// interpolated log-log at the same wall time and at the same CPU time.
+// are both in DIR: each adaptive run's RMSE against the fixed curve's at the
+// same wall time and CPU time (a power law fitted to the fixed runs) and at
+// the same average spp.
 // Finally bench/plot_accuracy.py DIR is run (--no-plot to skip).
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -832,22 +834,39 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
   }
 }
 
+// Least-squares power law log y = a + b log x through the points with
+// x >= x_min, evaluated at x: timings on a shared machine are noisy, and a
+// fit over the whole curve is steadier than a segment between two of them.
+double power_law_at(const std::vector<std::pair<double, double>>& pts, double x) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
+  for (const auto& [px, py] : pts) {
+    const double lx = std::log(px), ly = std::log(py);
+    sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly, n += 1;
+  }
+  if (n < 2) return std::nan("");
+  const double b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  const double a = (sy - b * sx) / n;
+  return std::exp(a + b * std::log(x));
+}
+
 // accuracy_time.csv: every adaptive run of DIR against the fixed curve at the
-// same wall time, CPU time and average spp.
+// same wall time and CPU time (power law fitted to the fixed runs of >= 16
+// spp) and at the same average spp (piecewise log-log, deterministic).
 void write_time_table(const Options& o) {
-  const std::vector<FixedPoint> curve = fixed_curve(o);
+  std::vector<FixedPoint> curve = fixed_curve(o);
   if (curve.size() < 2 || !fs::exists(o.out / "accuracy_adaptive.csv")) return;
+  const auto by_spp = column_pairs(curve, &FixedPoint::spp, &FixedPoint::rmse);
+  std::erase_if(curve, [](const FixedPoint& p) { return p.spp < 16; });
   const auto by_wall = column_pairs(curve, &FixedPoint::wall, &FixedPoint::rmse);
   const auto by_cpu = column_pairs(curve, &FixedPoint::cpu, &FixedPoint::rmse);
-  const auto by_spp = column_pairs(curve, &FixedPoint::spp, &FixedPoint::rmse);
   CsvTable table(o.out / "accuracy_time.csv", kTimeColumns,
                  {"scene", "method", "max_spp", "ci", "range"});
   for (const auto& row : read_csv(o.out / "accuracy_adaptive.csv")) {
     if (row.at("scene") != o.name) continue;
     const double wall = std::stod(row.at("wall_s")), cpu = std::stod(row.at("cpu_s"));
     const double spp = std::stod(row.at("avg_spp")), rmse = std::stod(row.at("rmse"));
-    const double at_wall = interpolate_loglog(by_wall, wall);
-    const double at_cpu = interpolate_loglog(by_cpu, cpu);
+    const double at_wall = power_law_at(by_wall, wall);
+    const double at_cpu = power_law_at(by_cpu, cpu);
     const double at_spp = interpolate_loglog(by_spp, spp);
     table.put({{"scene", o.name},
                {"method", row.at("method")},
@@ -975,7 +994,8 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out, "output directory (CSV, maps, cached reference)")->required();
   app.add_option("--name", o.name, "scene name in the CSV (default: the scene file's stem)");
   app.add_option("--study", studies,
-                 "fixed,adaptive,equal-time,stop-cost (default fixed,adaptive,equal-time)");
+                 "fixed,adaptive,equal-time,stop-cost,tables (default fixed,adaptive,equal-time; "
+                 "tables only rewrites accuracy_time.csv and plots)");
   app.add_option("--fixed-spp", fixed_spp, "spp of the fixed study (default 1,2,4,...,256)");
   app.add_option("--methods", methods, "adaptive methods (default snr,contrast,halfbuffer)");
   app.add_option("--max-spp", max_spp, "maximum spp of the adaptive runs (default 16,64,256)");
@@ -1001,7 +1021,8 @@ int main(int argc, char** argv) {
     if (o.name.empty()) o.name = o.scene_file.stem().string();
     if (!studies.empty()) o.studies = parse_list<std::string>(studies);
     for (const std::string& s : o.studies) {
-      if (s != "fixed" && s != "adaptive" && s != "equal-time" && s != "stop-cost")
+      if (s != "fixed" && s != "adaptive" && s != "equal-time" && s != "stop-cost" &&
+          s != "tables")
         throw CLI::ValidationError("--study", "unknown study '" + s + "'");
     }
     if (!fixed_spp.empty()) o.fixed_spp = parse_list<uint32_t>(fixed_spp);

@@ -180,7 +180,7 @@ def load_map(dirname, run, kind):
     return np.load(path) if os.path.exists(path) else None
 
 
-def plot_maps(name, dirname, data, out, crop, runs):
+def plot_maps(name, dirname, data, out, crop, runs, data_out):
     equal = [r for r in data["equal"] if not runs or r["run_id"] in runs]
     if not equal:
         return
@@ -201,7 +201,7 @@ def plot_maps(name, dirname, data, out, crop, runs):
         return
     if crop:
         x0, y0, x1, y1 = crop
-        with open(os.path.join(out, f"accuracy_penumbra_{name}.csv"), "w", newline="") as f:
+        with open(os.path.join(data_out, f"accuracy_penumbra_{name}.csv"), "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["scene", "run_id", "crop", "image", "avg_spp", "rmse", "p999", "max"])
             for r, spp, err, ferr in rows:
@@ -217,7 +217,10 @@ def plot_maps(name, dirname, data, out, crop, runs):
     for suffix, window in (("maps", None), ("penumbra", crop)):
         if suffix == "penumbra" and window is None:
             continue
-        fig, axes = plt.subplots(len(rows), 3, figsize=(13, 3.3 * len(rows)), squeeze=False)
+        h, w = rows[0][1].shape if window is None else (window[3] - window[1], window[2] - window[0])
+        panel = 4.6
+        fig, axes = plt.subplots(len(rows), 3, figsize=(3 * panel, len(rows) * (panel * h / w + 0.7)),
+                                 squeeze=False)
         for i, (r, spp, err, ferr) in enumerate(rows):
             if window:
                 x0, y0, x1, y1 = window
@@ -227,17 +230,17 @@ def plot_maps(name, dirname, data, out, crop, runs):
                            interpolation="nearest")
             extra = setting_label(r)
             ax.set_title(f"{r['method']} max {r['max_spp']}{' ' + extra if extra else ''}: "
-                         f"spp (avg {fnum(r, 'adaptive_avg_spp'):.1f})", fontsize=9)
+                         f"spp (avg {fnum(r, 'adaptive_avg_spp'):.1f})", fontsize=8)
             fig.colorbar(im, ax=ax, fraction=0.046)
             for j, (image, label) in enumerate(
                     ((err, f"{r['method']} |dRGB| (RMSE {fnum(r, 'adaptive_rmse'):.4f}, "
                            f"p99.9 {fnum(r, 'adaptive_p999'):.3f})"),
-                     (ferr, f"fixed {r['fixed_spp']} spp, same CPU time (RMSE "
+                     (ferr, f"fixed {r['fixed_spp']} spp, equal CPU (RMSE "
                             f"{fnum(r, 'fixed_rmse'):.4f}, p99.9 {fnum(r, 'fixed_p999'):.3f})"))):
                 ax = axes[i][j + 1]
                 im = ax.imshow(np.clip(image, vmin, None), cmap="inferno",
                                norm=LogNorm(vmin=vmin, vmax=vmax), interpolation="nearest")
-                ax.set_title(label, fontsize=9)
+                ax.set_title(label, fontsize=8)
                 fig.colorbar(im, ax=ax, fraction=0.046)
             for ax in axes[i]:
                 ax.set_xticks([])
@@ -245,7 +248,7 @@ def plot_maps(name, dirname, data, out, crop, runs):
         where = "" if window is None else f" (crop x {window[0]}..{window[2]}, y {window[1]}..{window[3]})"
         fig.suptitle(f"{name}: per-pixel sample counts and error |dRGB| (log colour){where}")
         fig.tight_layout()
-        fig.savefig(os.path.join(out, f"accuracy_{suffix}_{name}.png"), dpi=100)
+        fig.savefig(os.path.join(out, f"accuracy_{suffix}_{name}.png"), dpi=80)
         plt.close(fig)
 
 
@@ -308,7 +311,8 @@ def main():
         plot_vs(scenes, out, "cpu_s", "cpu_s", "CPU time of the render (s)",
                 "accuracy_time_cpu.png", "RMSE vs CPU time")
     for (name, data), d in zip(scenes, args.dirs):
-        plot_maps(name, d, data, out, crops.get(name), set(filter(None, args.map_runs.split(","))))
+        plot_maps(name, d, data, out, crops.get(name), set(filter(None, args.map_runs.split(","))),
+                  args.data or d)
         reference = os.path.join(d, "reference.png")
         if os.path.exists(reference):
             shutil.copyfile(reference, os.path.join(out, f"accuracy_reference_{name}.png"))
