@@ -73,6 +73,9 @@ add_executable(dtracer_export bench/export_scene.cpp)
 target_link_libraries(dtracer_export PRIVATE core)
 add_executable(dtracer_load_balance bench/load_balance.cpp)
 target_link_libraries(dtracer_load_balance PRIVATE core)
+add_executable(dtracer_accuracy bench/accuracy.cpp)
+target_link_libraries(dtracer_accuracy PRIVATE core CLI11::CLI11)
+target_compile_definitions(dtracer_accuracy PRIVATE DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # libFuzzer targets (tests/fuzz/*_fuzz.cpp), built only with clang:
 #   CXX=clang++ cmake -S . -B build-fuzz -DDTRACER_FUZZ=ON

@@ -78,9 +78,23 @@ void PixelEstimate::add(const glm::vec3& radiance, float range, uint32_t sample_
   ++count;
 }
 
+// Boost's quantile costs microseconds, several camera samples' worth, and the
+// stop asks it for the same (level, n) pixel after pixel: remember them.
 double student_t_quantile(double level, uint32_t n) {
+  thread_local double cached_level = -1.0;
+  thread_local std::vector<double> by_n;
+  if (level != cached_level) {
+    cached_level = level;
+    by_n.clear();
+  }
+  if (n < by_n.size() && by_n[n] > 0.0) return by_n[n];
   const boost::math::students_t distribution(static_cast<double>(n - 1));
-  return boost::math::quantile(boost::math::complement(distribution, (1.0 - level) / 2.0));
+  const double t = boost::math::quantile(boost::math::complement(distribution, (1.0 - level) / 2.0));
+  if (n < (1u << 20)) {
+    if (n >= by_n.size()) by_n.resize(n + 1, 0.0);
+    by_n[n] = t;
+  }
+  return t;
 }
 
 bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum) {

@@ -12,6 +12,7 @@ AdaptiveRenderer::AdaptiveRenderer(const Scene& scene, const TraceScene& trace,
 
 void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>& work,
                               const OutOfTime& out_of_time) {
+  state.judged = false;
   render_samples(
       scene_, trace_, state.block, params_, work, stats_,
       [&](uint32_t pixel, uint32_t sample, const glm::vec3& radiance) {
@@ -46,6 +47,7 @@ uint32_t AdaptiveRenderer::minimum(uint32_t block_index) const {
 }
 
 bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_index) {
+  state.judged = true;
   bool all = true;
   for (PixelEstimate& p : state.pixels) {
     if (!p.done) p.done = pixel_converged(p, params_, minimum(block_index));
@@ -73,7 +75,7 @@ AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_o
       if (state.pilot_taken < pilot_ || !has_minima()) continue;
     } else if (!has_minima()) {
       continue;  // waiting for the frame's minima
-    } else if (!update_convergence(state, index)) {
+    } else if (state.judged ? !state.complete : !update_convergence(state, index)) {
       for (uint32_t i = 0; i < state.pixels.size(); ++i) {
         const PixelEstimate& p = state.pixels[i];
         if (!p.done) work.push_back({i, p.count, std::min(step, params_.spp - p.count)});

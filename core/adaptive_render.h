@@ -46,6 +46,7 @@ class AdaptiveRenderer {
     std::vector<PixelEstimate> pixels;
     uint32_t pilot_taken = 0;  // pilot samples every pixel has
     bool complete = false;
+    bool judged = false;       // every pixel's `done` reflects its current samples
   };
   uint32_t minimum(uint32_t block_index) const;
   void sample(BlockState& state, const std::vector<PixelSamples>& work,
