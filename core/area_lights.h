@@ -2,12 +2,13 @@
 // to pick a uniform point on a light (triangle by area, then uniform in it).
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
-#include <string>
-#include <vector>
-
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <string>
+#include <vector>
 
 #include "core/discrete_cdf.h"
 #include "core/scene.h"
@@ -26,6 +27,18 @@ struct LightPoint {
 // decoder both refuse such a light, so no client meets it.
 std::string area_light_problem(const Scene& scene, const AreaLight& light);
 
+// Where a shadow ray (origin + t * to_light, t = 1 at the light point) must
+// end to stop short of the light's own triangle: the sampled point is
+// rounded by about `offset`, and what counts is the distance from the
+// light's plane, which shrinks with the cosine at the light. Seen edge-on, a
+// fixed fraction of the length would end on the far side of the plane.
+inline float shadow_ray_end(const glm::vec3& to_light, const LightPoint& point, float cos_light) {
+  const float length =
+      std::sqrt(to_light.x * to_light.x + to_light.y * to_light.y + to_light.z * to_light.z);
+  const float margin = 4.0f * point.offset / (length * std::max(cos_light, 1e-6f));
+  return std::max(0.0f, std::min(1.0f - 0x1p-20f, 1.0f - margin));
+}
+
 class AreaLights {
  public:
   explicit AreaLights(const Scene& scene);
@@ -33,9 +46,8 @@ class AreaLights {
   size_t count() const { return lights_.size(); }
   // L_e of a face seen from its front side; zero for faces that do not emit.
   glm::vec3 emitted(uint32_t face) const {
-    return emitter_of_face_.empty() || emitter_of_face_[face] < 0
-               ? glm::vec3(0.0f)
-               : face_radiance_[face];
+    return emitter_of_face_.empty() || emitter_of_face_[face] < 0 ? glm::vec3(0.0f)
+                                                                  : face_radiance_[face];
   }
   bool emits(uint32_t face) const {
     return !emitter_of_face_.empty() && emitter_of_face_[face] >= 0;

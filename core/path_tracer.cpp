@@ -119,7 +119,7 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits,
       contribution[lane] = path.throughput * f * point.radiance *
                            (cos_surface * cos_light / distance2 * lights_.area(light));
       if (is_black(contribution[lane])) continue;
-      shadow.set(lane, origin, to_light, kShadowRayEnd);
+      shadow.set(lane, origin, to_light, shadow_ray_end(to_light, point, cos_light));
     }
     add_unblocked(shadow, contribution, radiance);
   }

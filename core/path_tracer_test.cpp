@@ -31,8 +31,10 @@ Rendered render(const Scene& scene, const RenderParams& p) {
   Rendered out;
   out.rgb = image.rgb();
   for (float v : out.rgb) {
-    if (!std::isfinite(v)) ++out.non_finite;
-    else out.mean += v;
+    if (!std::isfinite(v))
+      ++out.non_finite;
+    else
+      out.mean += v;
   }
   out.mean /= static_cast<double>(out.rgb.size());
   return out;
@@ -109,7 +111,7 @@ TEST(PathTracer, ClosedSphereWithCentralPointLightMatchesClosedForm) {
 TEST(PathTracer, SeesEmittersDirectlyOnlyFromTheFront) {
   Scene scene;
   const uint32_t white = test::add_material(scene, test::diffuse_material(glm::vec3(1.0f)));
-  test::add_floor(scene, 0.0f, 0.0f, 1.0f, 0.0f, white);  // faces +Z
+  test::add_floor(scene, 0.0f, 0.0f, 1.0f, 0.0f, white);       // faces +Z
   scene.area_lights.push_back({"floor", kPi * 8.0f, {0, 1}});  // A = 4: L_e = P/(pi A) = 2
   RenderParams p = params(Algorithm::kPathTracing, 16, 4);
   p.bounces = 0;
@@ -165,8 +167,8 @@ TEST(PathTracer, ExtremesGiveNoNanAndScaledScenesAgree) {
     Scene scaled = scene;
     for (auto& v : scaled.vertices) v *= k;
     scaled.lights[0].position *= k;
-    scaled.lights[0].intensity *= k * k;             // I/d^2 unchanged
-    scaled.area_lights[0].power *= k * k;            // P/A unchanged
+    scaled.lights[0].intensity *= k * k;   // I/d^2 unchanged
+    scaled.area_lights[0].power *= k * k;  // P/A unchanged
     RenderParams q = p;
     q.camera.position *= k;
     q.camera.target *= k;
@@ -174,6 +176,48 @@ TEST(PathTracer, ExtremesGiveNoNanAndScaledScenesAgree) {
     EXPECT_EQ(r.non_finite, 0u) << "scale " << k;
     EXPECT_NEAR(r.mean, base.mean, 0.02 * base.mean) << "scale " << k;
   }
+}
+
+}  // namespace
+}  // namespace dtracer
+
+namespace dtracer {
+namespace {
+
+// A wall point just under a ceiling light sees it edge-on; its shadow rays
+// must not end on the far side of the light's own plane (which would make
+// the light shadow itself: Mitsuba showed cornell's walls up to 9 % dark
+// there before shadow_ray_end).
+TEST(PathTracer, ShadowRaysToALightSeenEdgeOnAreNotBlockedByTheLight) {
+  Scene scene;
+  const uint32_t white = test::add_material(scene, test::diffuse_material(glm::vec3(0.7f)));
+  const float h = 548.7f;  // cornell's scale, where a float ulp is 6e-5
+  const glm::vec3 a{213, -332, h}, b{343, -332, h}, c{343, -227, h}, d{213, -227, h};
+  test::add_triangle(scene, a, c, b, white);  // faces down
+  test::add_triangle(scene, a, d, c, white);
+  scene.area_lights.push_back({"light", 1000.0f, {0, 1}});
+  EmbreeDevice device;
+  const TraceScene trace(device, scene);
+  TraceStats stats;
+  SampleRng rng(3, 0, 0, 0);
+  int tested = 0, blocked = 0;
+  for (float below : {40.0f, 10.0f, 1.0f, 0.1f}) {
+    for (int i = 0; i < 400; ++i) {
+      RayPacket8 shadow;
+      for (int lane = 0; lane < kPacketWidth; ++lane) {
+        const glm::vec3 origin{0.0f, -280.0f, h - below};  // a back-wall point, in front of it
+        const LightPoint point = trace.area_lights().sample(0, rng.uniform(), rng.uniform2());
+        const glm::vec3 to_light = point.point - origin;
+        const float cos_light = -glm::dot(glm::normalize(to_light), point.normal);
+        ASSERT_GT(cos_light, 0.0f);
+        shadow.set(lane, origin, to_light, shadow_ray_end(to_light, point, cos_light));
+      }
+      shadow.occluded(trace.handle(), false, stats);
+      for (int lane = 0; lane < kPacketWidth; ++lane) blocked += shadow.blocked(lane) ? 1 : 0;
+      tested += kPacketWidth;
+    }
+  }
+  EXPECT_EQ(blocked, 0) << "of " << tested;
 }
 
 }  // namespace
