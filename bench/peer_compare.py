@@ -220,6 +220,54 @@ def save_figures(scene, images_dir, d_ref, m_ref, d_64, m_64, rng, var_floor):
     return path
 
 
+# ---------------------------------------------------------------- tables
+
+def print_tables(results):
+    print("| scene | renderer | spp | time s (median; range) | MSE | efficiency 1/(MSE*time) | ratio dtracer/Mitsuba |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for scene, r in results["scenes"].items():
+        s = r["summary"]
+        for who, label in (("dtracer", "dtracer (1 client, frame time)"), ("mitsuba", "Mitsuba 3 (1 thread, render call)")):
+            t = s["time_runs"][who]
+            ratio = f"**{s['efficiency_ratio']:.3f}**" if who == "dtracer" else ""
+            print(f"| {scene} | {label} | {s[who]['spp']} | {s[who]['time_s']:.2f} ({min(t):.2f}-{max(t):.2f}) | "
+                  f"{s[who]['mse']:.3e} | {s[who]['efficiency']:.1f} | {ratio} |")
+    print()
+    print("| scene | dtracer CPU s | Mitsuba CPU s | efficiency ratio by CPU time | MSE ratio dtracer/Mitsuba | "
+          "same, vs Mitsuba's reference | MSE ratio without edge pixels | Mitsuba JIT s (first call extra) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for scene, r in results["scenes"].items():
+        s = r["summary"]
+        cd, cm = s["dtracer"]["cpu_s_process"], s["mitsuba"]["cpu_s_render"]
+        ecpu = (s["mitsuba"]["mse"] * cm) / (s["dtracer"]["mse"] * cd)
+        sh = r["mse_by_region"]
+        edge = sh["edges, misses"]
+        tot_d = sum(v["dtracer"] for k, v in sh.items() if k != "top 0.1% pixels")
+        tot_m = sum(v["mitsuba"] for k, v in sh.items() if k != "top 0.1% pixels")
+        inner = (tot_d - edge["dtracer"]) / (tot_m - edge["mitsuba"])
+        print(f"| {scene} | {cd:.2f} | {cm:.2f} | {ecpu:.3f} | {s['mse_ratio_dtracer_over_mitsuba']:.2f} | "
+              f"{s['vs_mitsuba_ref']['dtracer_mse'] / s['vs_mitsuba_ref']['mitsuba_mse']:.2f} | {inner:.2f} | "
+              f"{s['mitsuba']['jit_s_median']:.2f} ({s['mitsuba']['first_call_extra_s_median']:.2f}) |")
+    print()
+    for scene, r in results["scenes"].items():
+        c = r["convention"]
+        print(f"{scene}: reference spp {r['ref_spp']} each; RMS(Mitsuba ref - dtracer ref) = {c['rms_diff']:.4g}, "
+              f"expected from noise alone {c['rms_expected_from_noise']:.4g}; mean ratio Mitsuba/dtracer per channel "
+              f"{', '.join(f'{x:.4f}' for x in c['mean_ratio'])}")
+        print()
+        print("| region | pixels | dtracer mean RGB | Mitsuba/dtracer R, G, B (+- 1 sigma) |")
+        print("| --- | --- | --- | --- |")
+        for reg in c["regions"]:
+            rat = ", ".join(f"{a:.4f} +- {b:.4f}" for a, b in zip(reg["ratio"], reg["ratio_se"]))
+            print(f"| {reg['region']} | {reg['pixels']} | {', '.join(f'{x:.4g}' for x in reg['dtracer_mean'])} | {rat} |")
+        print()
+        print("| MSE share by region (64 spp, vs dtracer reference) | dtracer | Mitsuba |")
+        print("| --- | --- | --- |")
+        for name, v in r["mse_by_region"].items():
+            print(f"| {name} | {v['dtracer']:.3g} | {v['mitsuba']:.3g} |")
+        print()
+
+
 # ---------------------------------------------------------------- driver
 
 def main():
@@ -232,7 +280,11 @@ def main():
     ap.add_argument("--images", default=os.path.join(ROOT, "docs", "images"))
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--force-refs", action="store_true", help="re-render references that exist")
+    ap.add_argument("--table", action="store_true", help="print the Markdown tables of OUT/results.json and exit")
     args = ap.parse_args()
+    if args.table:
+        print_tables(json.load(open(os.path.join(args.out, "results.json"))))
+        return 0
 
     dr, mi, error = mitsuba_peer.import_mitsuba("llvm_ad_rgb")
     if mi is None:
