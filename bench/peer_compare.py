@@ -70,7 +70,7 @@ def dtracer(build, scene, out, spp, seed, clients=1):
     wall, cpu = time.perf_counter() - t0, children_cpu() - c0
     if p.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{p.stderr}")
-    m = re.search(r"rendered in ([0-9.eE+-]+) s", p.stderr)
+    m = re.search(r"(?:rendered in|\) in) ([0-9.eE+-]+) s", p.stderr)  # before and after b1a67a4
     return {"cmd": " ".join(cmd), "frame_s": float(m.group(1)), "process_wall_s": wall,
             "process_cpu_s": cpu}
 
