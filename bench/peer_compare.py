@@ -254,6 +254,10 @@ def print_tables(results):
         print(f"{scene}: reference spp {r['ref_spp']} each; RMS(Mitsuba ref - dtracer ref) = {c['rms_diff']:.4g}, "
               f"expected from noise alone {c['rms_expected_from_noise']:.4g}; mean ratio Mitsuba/dtracer per channel "
               f"{', '.join(f'{x:.4f}' for x in c['mean_ratio'])}")
+        for key in ("edge_pixels", "interior_pixels"):
+            if key in c:
+                print(f"- {key.replace('_', ' ')} ({c[key]['pixels']}): mean |dRGB|^2 {c[key]['mean_sq_diff']:.3g}, "
+                      f"noise alone {c[key]['expected_from_noise']:.3g}")
         print()
         print("| region | pixels | dtracer mean RGB | Mitsuba/dtracer R, G, B (+- 1 sigma) |")
         print("| --- | --- | --- | --- |")
@@ -280,6 +284,8 @@ def main():
     ap.add_argument("--images", default=os.path.join(ROOT, "docs", "images"))
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--force-refs", action="store_true", help="re-render references that exist")
+    ap.add_argument("--analyse-only", action="store_true",
+                    help="render nothing: recompute the analysis and figures from OUT's files and results.json")
     ap.add_argument("--table", action="store_true", help="print the Markdown tables of OUT/results.json and exit")
     args = ap.parse_args()
     if args.table:
@@ -303,9 +309,12 @@ def main():
         subprocess.run([os.path.join(args.build, "dtracer_export"), f"scenes/{scene}/{scene}.3ds",
                         f"scenes/{scene}/{scene}.cfg", exp, str(SIZE[0]), str(SIZE[1])],
                        cwd=ROOT, check=True, capture_output=True)
-        r = {"refs": {}, "runs": [], "ref_spp": 2 * half}
+        if args.analyse_only:  # keep the recorded runs; recompute everything derived from the files
+            r = json.load(open(os.path.join(args.out, "results.json")))["scenes"][scene]
+        else:
+            r = {"refs": {}, "runs": [], "ref_spp": 2 * half}
         # References (untimed for the table; times kept for the record).
-        for h, seed in (("a", 100001), ("b", 100002)):
+        for h, seed in () if args.analyse_only else (("a", 100001), ("b", 100002)):
             path = os.path.join(args.out, f"{scene}-dt-ref-{h}.exr")
             if args.force_refs or not os.path.exists(path):
                 log(f"dtracer reference {h}: {half} spp, 2 local clients")
@@ -321,7 +330,7 @@ def main():
         ref_var = float(np.mean(sq_err(d_a, d_b)) / 4)  # mean over pixels of Var(ref) (|dRGB|^2)
         m_ref_var = float(np.mean(sq_err(m_a, m_b)) / 4)
         # Timed runs, alternating, one after the other.
-        for k in range(args.runs):
+        for k in range(0 if args.analyse_only else args.runs):
             seed = k + 1
             dpath = os.path.join(args.out, f"{scene}-dt-{SPP}-{seed}.exr")
             mpath = os.path.join(args.out, f"{scene}-mi-{SPP}-{seed}.exr")
@@ -380,7 +389,7 @@ def main():
         share = {}
         for who in ("dtracer", "mitsuba"):
             e = np.mean([sq_err(read_rgb(mi, os.path.join(args.out, f"{scene}-{who[:2]}-{SPP}-{k + 1}.exr")),
-                                d_ref) for k in range(args.runs)], axis=0)
+                                d_ref) for k in range(len(r["runs"]))], axis=0)
             for name, mask in [(names[i], labels == i) for i in range(len(names))] + [
                     ("edges, misses", labels < 0)]:
                 share.setdefault(name, {})[who] = float(e[mask].sum() / e.size)
@@ -395,6 +404,13 @@ def main():
             "mean_ratio": (m_ref.mean((0, 1)) / d_ref.mean((0, 1))).tolist(),
             "regions": region_stats(d_a, d_b, m_a, m_b, labels, names, extra),
         }
+        # Edge pixels would show a camera or pixel-grid mismatch first: there the
+        # difference must be noise, mean |dRGB|^2 = Var(ref_d) + Var(ref_m).
+        noise = sq_err(d_a, d_b) / 4 + sq_err(m_a, m_b) / 4
+        for key, mask in (("edge_pixels", labels < 0), ("interior_pixels", labels >= 0)):
+            r["convention"][key] = {"pixels": int(mask.sum()),
+                                    "mean_sq_diff": float(sq_err(m_ref, d_ref)[mask].mean()),
+                                    "expected_from_noise": float(noise[mask].mean())}
         r["figure"] = save_figures(scene, args.images, d_ref, m_ref,
                                    read_rgb(mi, os.path.join(args.out, f"{scene}-dt-{SPP}-1.exr")),
                                    read_rgb(mi, os.path.join(args.out, f"{scene}-mi-{SPP}-1.exr")),
