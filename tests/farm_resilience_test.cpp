@@ -38,6 +38,16 @@ RenderParams frame_params(const Scene& scene, uint32_t spp) {
   return p;
 }
 
+// A real client on a thread, until the server says QUIT or drops it.
+std::thread client_thread(uint16_t port) {
+  return std::thread([port] {
+    std::ostringstream client_log;
+    ClientOptions options;
+    options.port = port;
+    run_client(options, client_log);
+  });
+}
+
 FrameImage clean_render(const Scene& scene, const RenderParams& p) {
   return test::render_locally(scene, p);
 }
@@ -95,12 +105,7 @@ TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
       }
     });
     ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
-    good.emplace([port = server.port()] {
-      std::ostringstream client_log;
-      ClientOptions o;
-      o.port = port;
-      run_client(o, client_log);
-    });
+    good.emplace(client_thread(server.port()));
     ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
     const auto start = std::chrono::steady_clock::now();
     const FrameImage image = server.render_frame(p);
@@ -120,14 +125,7 @@ TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
   ServerOptions options;
   options.init = p;
   std::vector<std::thread> clients;
-  auto start_client = [&](uint16_t port) {
-    clients.emplace_back([port] {
-      std::ostringstream client_log;
-      ClientOptions o;
-      o.port = port;
-      run_client(o, client_log);
-    });
-  };
+  auto start_client = [&](uint16_t port) { clients.push_back(client_thread(port)); };
   {
     RenderServer server(scene, options, log);
     start_client(server.port());
@@ -157,12 +155,7 @@ TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {
     const uint32_t id = server.begin_frame(p);
     EXPECT_FALSE(server.wait_frame(id, 200ms).has_value());
     EXPECT_NE(log.str().find("no client is ready"), std::string::npos);
-    late.emplace([port = server.port()] {
-      std::ostringstream client_log;
-      ClientOptions o;
-      o.port = port;
-      run_client(o, client_log);
-    });
+    late.emplace(client_thread(server.port()));
     EXPECT_TRUE(server.wait_frame(id, 60s).has_value());
   }
   late->join();
