@@ -198,8 +198,10 @@ class ClientSession {
     };
     AdaptiveRenderer renderer(*scene_, *trace_, p);
     const BlockGrid grid = protocol::block_grid(p);
+    uint32_t jobs = 0;  // RENDERs taken: each is answered by a DONE
     auto take = [&](const Message& m) {
       if (m.code == Code::kRender) {
+        ++jobs;
         const uint32_t rank = protocol::parse_render(m).rank;
         for (uint32_t b = rank; b < grid.block_count(); b += job.client_count)
           renderer.add_block(b);
@@ -232,7 +234,7 @@ class ClientSession {
       }
     }
     for (uint32_t b : renderer.unfinished_blocks()) send_block(job.frame, b, renderer.result(b));
-    link_.write(protocol::make_done(job.frame));
+    for (uint32_t i = 0; i < jobs; ++i) link_.write(protocol::make_done(job.frame));
   }
 
   static bool is_frame_message(const Message& m, uint32_t frame) {

@@ -44,14 +44,10 @@ int run_interactive(const ServerCommand& command, const Scene& scene, RenderServ
 int serve_interactive(const ServerCommand& command, const Scene& scene,
                       const InteractiveOptions& options) {
   std::vector<ScriptCommand> script = load_script(options);  // before any client starts
-  ServerOptions server_options;
-  server_options.listen_address = command.listen_address;
-  server_options.port = command.port.value_or(0);
-  server_options.token = command.token;
-  server_options.init = command.params;
-  server_options.init.camera = initial_camera(scene, command.params.width, command.params.height);
+  const ServerOptions options_for_server = server_options(
+      command, initial_camera(scene, command.params.width, command.params.height));
   std::optional<LocalClients> local;  // declared first: reaped after the server says QUIT
-  RenderServer server(scene, server_options, std::cerr);
+  RenderServer server(scene, options_for_server, std::cerr);
   std::cerr << "dtracer_server: listening on " << command.listen_address << ":" << server.port()
             << "\n";
   if (command.local_clients > 0) {

@@ -82,12 +82,7 @@ int run(const ServerCommand& command) {
 
   RenderParams params = command.params;
   params.camera = initial_camera(scene, params.width, params.height);
-  ServerOptions options;
-  options.listen_address = command.listen_address;
-  options.port = command.port.value_or(0);
-  options.token = command.token;
-  options.client_timeout = command.client_timeout;
-  options.init = params;
+  const ServerOptions options = server_options(command, params.camera);
 
   std::optional<LocalClients> local;  // declared first: reaped after the server says QUIT
   RenderServer server(scene, options, std::cerr);

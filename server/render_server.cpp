@@ -90,6 +90,7 @@ class RenderServer::Impl {
   void on_ready(Connection& connection);
   void on_block(Connection& connection, const Message& message);
   void on_pilot(Connection& connection, const Message& message);
+  void on_done(Connection& connection, uint32_t frame);
   void on_lost(Connection& connection);
 
  private:
@@ -112,6 +113,8 @@ class RenderServer::Impl {
     uint32_t client_count = 1;                        // N of b mod N
     BlockCallback on_block;
     bool dispatched = false;  // N and ranks fixed (needs a ready client)
+    bool dynamic = false;     // one rank per block, handed out as clients finish
+    uint32_t next_rank = 0;   // dynamic: the next rank nobody has
     std::vector<double> pilot_metrics;  // adaptive snr/contrast: per block, NaN until it comes
     uint32_t pilots_missing = 0;
     MessagePtr minima;                  // sent to every client of the frame once all pilots are in
@@ -119,6 +122,7 @@ class RenderServer::Impl {
 
   void accept_next();
   void dispatch();                                          // mutex held
+  void hand_out_next(uint64_t connection_id);               // mutex held
   void send_to(uint64_t connection_id, MessagePtr message);  // mutex held
   struct Frame;
   Frame* frame_for(const Message& message);                 // mutex held
@@ -168,10 +172,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
   void send(MessagePtr message) {
     if (state_ == State::kClosed) return;
-    if (message->code == Code::kRender && !owes_work_) {
-      owes_work_ = true;  // until its DONE; ALIVE lines keep a slow client in the frame
-      last_heard_ = Clock::now();
-    }
+    if (message->code == Code::kRender) owe(*message);
     writes_.push_back(std::move(message));
     if (writes_.size() == 1) write_next();
   }
@@ -226,7 +227,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
         std::chrono::duration<double>(std::max(0.01, timeout / 4))));
     watchdog_.async_wait([self = shared_from_this(), timeout](boost::system::error_code error) {
       if (error || self->state_ == State::kClosed) return;
-      const bool owes = self->owes_work_ || self->state_ == State::kScene ||
+      const bool owes = self->outstanding_ > 0 || self->state_ == State::kScene ||
                         self->state_ == State::kInit || self->state_ == State::kHello;
       const double silent = std::chrono::duration<double>(Clock::now() - self->last_heard_).count();
       if (owes && silent > timeout) {
@@ -237,6 +238,15 @@ class Connection : public std::enable_shared_from_this<Connection> {
       }
       self->watch();
     });
+  }
+
+  void owe(const Message& render) {
+    const uint32_t frame = static_cast<uint32_t>(std::stoul(render.args.at(0)));  // ours: valid
+    if (frame != owed_frame_) {
+      owed_frame_ = frame;
+      outstanding_ = 0;
+    }
+    if (outstanding_++ == 0) last_heard_ = Clock::now();  // ALIVE lines keep a slow client in
   }
 
   void read_more() {
@@ -291,9 +301,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
         if (message.code == Code::kBlock) return server_.on_block(*this, message);
         if (message.code == Code::kPilot) return server_.on_pilot(*this, message);
         if (message.code == Code::kDone) {
-          protocol::parse_done(message);
-          owes_work_ = false;
-          return;
+          const uint32_t frame = protocol::parse_done(message);
+          if (frame == owed_frame_ && outstanding_ > 0) --outstanding_;
+          return server_.on_done(*this, frame);
         }
         if (message.code == Code::kAlive) return;  // its arrival is all it says
         throw ProtocolError(Code::kBadSequence, "unexpected " +
@@ -375,7 +385,10 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::string current_header_;
   bool close_after_writes_ = false;
   bool stop_reading_ = false;
-  bool owes_work_ = false;
+  // RENDER jobs of owed_frame_ not yet answered by a DONE (one DONE per
+  // RENDER). A newer frame's RENDER makes the older jobs moot.
+  uint32_t owed_frame_ = 0;
+  uint32_t outstanding_ = 0;
   Clock::time_point last_heard_;
   asio::steady_timer watchdog_;
 };
@@ -531,6 +544,11 @@ uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallba
   frame.received.assign(frame.grid.block_count(), 0);
   frame.remaining = frame.grid.block_count();
   frame.on_block = std::move(on_block);
+  // A work queue needs fixed-spp blocks that finish by themselves: adaptive
+  // minima wait for every block's pilot, and time-limited rounds hold all of
+  // a client's blocks until the end.
+  frame.dynamic = options_.dynamic_blocks && params.pilot == PilotMethod::kOff &&
+                  params.time_limit == 0.0;
   if (needs_block_minima(params.pilot)) {
     frame.pilot_metrics.assign(frame.grid.block_count(), std::nan(""));
     frame.pilots_missing = frame.grid.block_count();
@@ -549,9 +567,27 @@ void RenderServer::Impl::dispatch() {
   for (const auto& [id, peer] : peers_) {
     if (peer.ready) ready.push_back(id);
   }
-  frame_->client_count = static_cast<uint32_t>(ready.size());
   frame_->dispatched = true;
+  if (frame_->dynamic) {
+    // b mod N with N = the block count: a rank is one block. Two each keep
+    // a client busy while the next one is on its way.
+    frame_->client_count = frame_->grid.block_count();
+    for (int round = 0; round < 2; ++round) {
+      for (uint64_t id : ready) hand_out_next(id);
+    }
+    return;
+  }
+  frame_->client_count = static_cast<uint32_t>(ready.size());
   for (uint32_t rank = 0; rank < ready.size(); ++rank) assign_rank(ready[rank], rank);
+}
+
+void RenderServer::Impl::hand_out_next(uint64_t connection_id) {
+  if (frame_->next_rank < frame_->client_count) assign_rank(connection_id, frame_->next_rank++);
+}
+
+void RenderServer::Impl::on_done(Connection& connection, uint32_t frame) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  if (frame_ && frame_->id == frame && frame_->dynamic) hand_out_next(connection.id());
 }
 
 std::optional<FrameImage> RenderServer::Impl::wait_frame(uint32_t id,
@@ -580,9 +616,14 @@ void RenderServer::Impl::on_ready(Connection& connection) {
     dispatch();
   } else if (frame_) {
     // A client that arrives while ranks are orphaned takes them all; otherwise
-    // it joins from the next frame (N and ranks are fixed per frame).
+    // it joins from the next frame (N and ranks are fixed per frame), or, with
+    // the work queue, takes blocks from it at once.
     for (uint32_t rank : frame_->orphan_ranks) assign_rank(connection.id(), rank);
     frame_->orphan_ranks.clear();
+    if (frame_->dynamic) {
+      hand_out_next(connection.id());
+      hand_out_next(connection.id());
+    }
   }
   changed_.notify_all();
 }

@@ -50,6 +50,18 @@ void interpret_positionals(const std::vector<std::string>& words, ServerCommand&
 
 }  // namespace
 
+ServerOptions server_options(const ServerCommand& command, const CameraFrame& camera) {
+  ServerOptions options;
+  options.listen_address = command.listen_address;
+  options.port = command.port.value_or(0);
+  options.token = command.token;
+  options.client_timeout = command.client_timeout;
+  options.dynamic_blocks = command.dynamic_blocks;
+  options.init = command.params;
+  options.init.camera = camera;
+  return options;
+}
+
 std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& exit_code) {
   ServerCommand command;
   RenderParams& p = command.params;
@@ -96,6 +108,12 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("-o,--output", command.outputs,
                  "output image(s): .exr (linear), .png, .bmp; %04d in the name numbers the "
                  "frames of a sequence");
+  std::string balance = "mod";
+  app.add_option("--balance", balance,
+                 "block assignment: mod (block b to client b mod N, the thesis) or dynamic (a "
+                 "work queue: each client takes the next block as it finishes one; fixed spp "
+                 "without a time limit only, else mod)")
+      ->check(CLI::IsMember({"mod", "dynamic"}));
   app.add_option("--client-timeout", command.client_timeout,
                  "seconds a client that owes work may stay silent before it is dropped and its "
                  "blocks go to the others (default 30)")
@@ -138,6 +156,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
     }
+    command.dynamic_blocks = balance == "dynamic";
     command.mode = mode == "animation"  ? ServerCommand::Mode::kAnimation
                    : mode == "realtime" ? ServerCommand::Mode::kRealtime
                                         : ServerCommand::Mode::kFrames;

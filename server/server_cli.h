@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/render_params.h"
+#include "server/render_server.h"
 
 namespace dtracer {
 
@@ -23,6 +24,7 @@ struct ServerCommand {
   uint32_t local_clients = 0;
   uint32_t remote_clients = 0;  // --clients K: wait for K more clients to connect
   std::vector<std::filesystem::path> outputs;  // may hold %d-style frame numbers (%04d)
+  bool dynamic_blocks = false;   // --balance dynamic
   double client_timeout = 30.0;  // seconds a client that owes work may stay silent
   // Sequences (headless): a camera path, how to walk it, and whether to skip
   // frames whose files are already on disk.
@@ -37,6 +39,10 @@ struct ServerCommand {
   uint32_t window_width = 1280, window_height = 800;
   RenderParams params;  // camera filled in later from the scene
 };
+
+// The server's options as the command asks for them; `init` announces the
+// command's render size and `camera`.
+ServerOptions server_options(const ServerCommand& command, const CameraFrame& camera);
 
 // Parses argv. Returns nullopt after printing help or an error (the exit
 // code is then in `exit_code`).

@@ -143,6 +143,39 @@ TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
   for (auto& t : clients) t.join();
 }
 
+// --balance dynamic: a work queue of one-block ranks. Same pixels, and the
+// blocks go to whoever is free.
+TEST(FarmResilience, DynamicWorkQueueGivesTheSameFrameAndFeedsEveryClient) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 8);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  options.dynamic_blocks = true;
+  options.client_timeout = 5.0;
+  std::vector<std::thread> clients;
+  {
+    RenderServer server(scene, options, log);
+    for (int i = 0; i < 2; ++i) clients.push_back(client_thread(server.port()));
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    for (int frame = 0; frame < 2; ++frame) {
+      const FrameImage image = server.render_frame(p);
+      EXPECT_EQ(image.rgb(), clean.rgb());
+      EXPECT_EQ(image.samples(), clean.samples());
+    }
+    const std::vector<ClientStatus> status = server.clients();
+    ASSERT_EQ(status.size(), 2u);
+    EXPECT_EQ(status[0].blocks + status[1].blocks, 2ull * protocol::block_grid(p).block_count());
+    EXPECT_GT(status[0].blocks, 0u);
+    EXPECT_GT(status[1].blocks, 0u);
+    // Idle after their DONEs: nobody is taken for silent.
+    std::this_thread::sleep_for(200ms);
+    EXPECT_EQ(server.clients().size(), 2u);
+  }
+  for (auto& t : clients) t.join();
+}
+
 TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {
   const Scene scene = whitted();
   const RenderParams p = frame_params(scene, 1);
