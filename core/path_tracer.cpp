@@ -100,8 +100,7 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits,
     glm::vec3 contribution[kPacketWidth];
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       Path& path = paths[lane];
-      if (!hits.on_surface[lane] || path.scatterings >= bounces_) continue;
-      if (!scatters_diffusely(hits.weights[lane])) continue;
+      if (!takes_direct_light(path, hits, lane)) continue;
       const float u_face = path.rng.uniform();
       const LightPoint point = lights_.sample(light, u_face, path.rng.uniform2());
       const SurfaceHit& hit = hits.hit[lane];
@@ -125,6 +124,13 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits,
   }
 }
 
+// Next-event estimation happens where a path stands on a diffuse or glossy
+// surface and may still scatter (scatterings < B).
+bool PathTracer::takes_direct_light(const Path& path, const Hits& hits, int lane) const {
+  return hits.on_surface[lane] && path.scatterings < bounces_ &&
+         scatters_diffusely(hits.weights[lane]);
+}
+
 // Traces the shadow packet; each lane whose ray reaches the light adds its
 // contribution.
 void PathTracer::add_unblocked(RayPacket8& shadow, const glm::vec3* contribution,
@@ -143,8 +149,7 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits,
     glm::vec3 contribution[kPacketWidth];
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       const Path& path = paths[lane];
-      if (!hits.on_surface[lane] || path.scatterings >= bounces_) continue;
-      if (!scatters_diffusely(hits.weights[lane])) continue;
+      if (!takes_direct_light(path, hits, lane)) continue;
       const SurfaceHit& hit = hits.hit[lane];
       const glm::vec3 origin = offset_origin(hit, hit.side);
       const glm::vec3 to_light = light.position - origin;

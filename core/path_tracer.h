@@ -45,6 +45,7 @@ class PathTracer {
   bool intersect(Path* paths, bool coherent, Hits& hits, PacketRadiance& radiance) const;
   void add_area_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const;
   void add_point_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const;
+  bool takes_direct_light(const Path& path, const Hits& hits, int lane) const;
   void add_unblocked(RayPacket8& shadow, const glm::vec3* contribution,
                      PacketRadiance& radiance) const;
   void scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights) const;
