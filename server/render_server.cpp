@@ -91,6 +91,13 @@ class RenderServer::Impl {
   void on_block(Connection& connection, const Message& message);
   void on_pilot(Connection& connection, const Message& message);
   void on_done(Connection& connection, uint32_t frame);
+  // A peer address that broke the protocol: after max_failures of them it is
+  // turned away (Flamenco's blocklist: a client that keeps failing keeps
+  // costing the farm its blocks).
+  void count_failure(const std::string& address) {
+    boost::lock_guard<boost::mutex> lock(mutex_);
+    if (!address.empty()) ++failures_[address];
+  }
   void on_lost(Connection& connection);
 
  private:
@@ -144,6 +151,7 @@ class RenderServer::Impl {
   mutable boost::mutex mutex_;
   boost::condition_variable changed_;
   std::map<uint64_t, Peer> peers_;
+  std::map<std::string, uint32_t> failures_;  // protocol failures per peer address
   std::optional<Frame> frame_;
   uint32_t last_frame_id_ = 0;
 };
@@ -161,6 +169,11 @@ class Connection : public std::enable_shared_from_this<Connection> {
         watchdog_(socket_.get_executor()) {}
 
   uint64_t id() const { return id_; }
+  std::string address() const {
+    boost::system::error_code error;
+    const tcp::endpoint endpoint = socket_.remote_endpoint(error);
+    return error ? std::string() : endpoint.address().to_string();
+  }
   const std::string& peer() const { return peer_; }
 
   void start() {
@@ -180,6 +193,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   // Sends the error line, then closes once it is written.
   void fail(const ProtocolError& error) {
     server_.log().line(peer_ + ": " + error.what());
+    server_.count_failure(address());
     send(std::make_shared<const Message>(protocol::make_error(error)));
     close_after_writes_ = true;
     stop_reading_ = true;
@@ -443,16 +457,23 @@ void RenderServer::Impl::accept_next() {
       return;
     }
     auto connection = std::make_shared<Connection>(*this, std::move(socket), next_connection_id_++);
-    bool room = false;
+    std::string refusal;
     {
       boost::lock_guard<boost::mutex> lock(mutex_);
-      room = peers_.size() < options_.max_connections;
-      if (room) peers_[connection->id()] = Peer{connection, connection->peer(), false};
+      const auto failures = failures_.find(connection->address());
+      if (options_.max_failures > 0 && failures != failures_.end() &&
+          failures->second >= options_.max_failures) {
+        refusal = "blocklisted after " + std::to_string(failures->second) + " failures";
+      } else if (peers_.size() >= options_.max_connections) {
+        refusal = "too many connections (limit " + std::to_string(options_.max_connections) + ")";
+      } else {
+        peers_[connection->id()] = Peer{connection, connection->peer(), false};
+      }
     }
-    if (room) {
+    if (refusal.empty()) {
       connection->start();
     } else {
-      connection->refuse("too many connections (limit " + std::to_string(options_.max_connections) + ")");
+      connection->refuse(refusal);
     }
     accept_next();
   });

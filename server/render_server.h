@@ -27,6 +27,7 @@ struct ServerOptions {
   protocol::Limits limits;
   double client_timeout = 30.0;  // seconds a client owing an answer may stay silent
   size_t max_connections = 256;  // more are turned away with 506 LIMIT
+  uint32_t max_failures = 0;     // protocol failures before an address is refused; 0 = never
   // Blocks from a work queue (each client takes the next block as it
   // finishes one) instead of b mod N; only for fixed spp without a time limit.
   bool dynamic_blocks = false;

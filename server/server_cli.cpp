@@ -57,6 +57,7 @@ ServerOptions server_options(const ServerCommand& command, const CameraFrame& ca
   options.token = command.token;
   options.client_timeout = command.client_timeout;
   options.dynamic_blocks = command.dynamic_blocks;
+  options.max_failures = command.max_failures;
   options.init = command.params;
   options.init.camera = camera;
   return options;
@@ -114,6 +115,8 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
                  "work queue: each client takes the next block as it finishes one; fixed spp "
                  "without a time limit only, else mod)")
       ->check(CLI::IsMember({"mod", "dynamic"}));
+  app.add_option("--max-failures", command.max_failures,
+                 "refuse an address after N protocol failures from it (default 0: never)");
   app.add_option("--client-timeout", command.client_timeout,
                  "seconds a client that owes work may stay silent before it is dropped and its "
                  "blocks go to the others (default 30)")

@@ -176,6 +176,34 @@ TEST(FarmResilience, DynamicWorkQueueGivesTheSameFrameAndFeedsEveryClient) {
   for (auto& t : clients) t.join();
 }
 
+// --max-failures: an address that keeps breaking the protocol is turned away.
+TEST(FarmResilience, AddressThatKeepsFailingIsBlocklisted) {
+  const Scene scene = whitted();
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = frame_params(scene, 1);
+  options.max_failures = 2;
+  RenderServer server(scene, options, log);
+  auto exchange = [&](const std::string& bytes) {
+    asio::io_context io;
+    tcp::socket socket(io);
+    socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), server.port()));
+    asio::write(socket, asio::buffer(bytes));
+    protocol::MessageParser parser;
+    std::array<char, 4096> buffer;
+    boost::system::error_code error;
+    while (!error) {
+      const size_t n = socket.read_some(asio::buffer(buffer), error);
+      parser.feed(std::string_view(buffer.data(), n));
+    }
+    std::optional<protocol::Message> reply = parser.next();
+    return reply ? std::string(protocol::free_text(*reply)) : std::string();
+  };
+  EXPECT_FALSE(exchange("garbage\n").empty());  // a 5xx each time
+  EXPECT_FALSE(exchange("OK\n").empty());
+  EXPECT_NE(exchange("100 HELLO 1\n").find("blocklisted after 2 failures"), std::string::npos);
+}
+
 TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {
   const Scene scene = whitted();
   const RenderParams p = frame_params(scene, 1);
