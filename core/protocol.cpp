@@ -654,15 +654,26 @@ Message make_block(const BlockResult& result) {
       Code::kBlock, {std::to_string(result.frame), std::to_string(result.block)}, writer.take()};
 }
 
+namespace {
+
+// A block index as BLOCK and PILOT carry it: a number below the grid's count.
+uint32_t parse_block_index(const std::string& token, const std::string& word,
+                           const BlockGrid& grid) {
+  const uint32_t block = parse_u32(token, word + " block-index");
+  if (block >= grid.block_count())
+    bad_line(word + " block-index: " + token + " is not below the block count " +
+             std::to_string(grid.block_count()));
+  return block;
+}
+
+}  // namespace
+
 BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   expect_code(m, Code::kBlock);
   check_args(m, 2);
   BlockResult result;
   result.frame = parse_u32(m.args[0], "BLOCK frame");
-  result.block = parse_u32(m.args[1], "BLOCK block-index");
-  if (result.block >= grid.block_count())
-    bad_line("BLOCK block-index: " + m.args[1] + " is not below the block count " +
-             std::to_string(grid.block_count()));
+  result.block = parse_block_index(m.args[1], "BLOCK", grid);
   const Block block = grid.block(result.block);
   const std::string what = "BLOCK " + m.args[1];
   const uint64_t pixels = block.pixel_count();
@@ -696,10 +707,7 @@ PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {
   check_args(m, 3);
   PilotResult pilot;
   pilot.frame = parse_u32(m.args[0], "PILOT frame");
-  pilot.block = parse_u32(m.args[1], "PILOT block-index");
-  if (pilot.block >= grid.block_count())
-    bad_line("PILOT block-index: " + m.args[1] + " is not below the block count " +
-             std::to_string(grid.block_count()));
+  pilot.block = parse_block_index(m.args[1], "PILOT", grid);
   pilot.metric = parse_finite<double>(m.args[2], "PILOT metric");
   if (pilot.metric < 0) bad_line("PILOT metric: " + m.args[2] + " is negative");
   return pilot;
