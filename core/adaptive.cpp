@@ -65,10 +65,11 @@ std::vector<uint32_t> block_minima(std::span<const double> metrics, uint32_t spp
   return minima;
 }
 
-void PixelEstimate::add(const glm::vec3& radiance, float range, uint32_t sample_index) {
+void PixelEstimate::add(const glm::vec3& radiance, float stop_range, uint32_t sample_index) {
   radiance_sum += radiance;
-  const glm::dvec3 v(display_fraction(radiance.x, range), display_fraction(radiance.y, range),
-                     display_fraction(radiance.z, range));
+  const glm::dvec3 v(display_fraction(radiance.x, stop_range),
+                     display_fraction(radiance.y, stop_range),
+                     display_fraction(radiance.z, stop_range));
   display_sum += v;
   display_sum_sq += v * v;
   if (sample_index % 2 == 0) even_display_sum += v;

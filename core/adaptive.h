@@ -2,14 +2,17 @@
 // block's or a pixel's own samples, so that without a time limit the image
 // does not depend on the client count.
 //
+// Every statistic here is of stop values, clamp(L / stop_range) per channel:
+// RenderParams::stop_range, not the display's range, which only maps the
+// image for the viewer and the 8-bit files.
 // Phase 1 (pilot): every pixel of a block takes `pilot_samples`; the block's
-// metric (inverse SNR sigma/mu, or contrast max - min, of display values) is
+// metric (inverse SNR sigma/mu, or contrast max - min, of stop values) is
 // normalized against the worst block of the frame to the maximum spp
 // (thesis eq. 4.4): that is the block's minimum.
-// Phase 2: past its minimum a pixel stops once its estimate is as good as
-// the display can show: the Student-t confidence interval of its display
-// value maps to less than one 8-bit sRGB level (kSnr, kContrast), or
-// Cycles' half-buffer error falls below its threshold (kHalfBuffer).
+// Phase 2: past its minimum a pixel stops once the Student-t confidence
+// interval of its stop value maps to less than one 8-bit sRGB level (kSnr,
+// kContrast), or Cycles' half-buffer error falls below its threshold
+// (kHalfBuffer).
 #pragma once
 
 #include <cstdint>
@@ -21,7 +24,7 @@
 
 namespace dtracer {
 
-// Display value of one channel: clamp(L / range, 0, 1).
+// Display (or stop) value of one channel: clamp(L / range, 0, 1).
 float display_fraction(float radiance, float range);
 float srgb_encode(float linear);  // [0,1] -> [0,1], the sRGB transfer curve
 
@@ -32,8 +35,8 @@ uint32_t round_samples(uint32_t spp);
 // Whether the method needs the frame's worst block (a server round trip).
 bool needs_block_minima(PilotMethod method);
 
-// The block's metric from its pilot samples' grey display value (mean of
-// the three display values), given per pixel as (sum, sum of squares, count).
+// The block's metric from its pilot samples' grey stop value (mean of
+// the three stop values), given per pixel as (sum, sum of squares, count).
 struct PilotPixel {
   double sum = 0.0, sum_sq = 0.0;
   uint32_t count = 0;
@@ -46,14 +49,14 @@ std::vector<uint32_t> block_minima(std::span<const double> metrics, uint32_t spp
 // Running statistics of one pixel.
 struct PixelEstimate {
   glm::vec3 radiance_sum{0.0f};  // linear, for the output mean
-  glm::dvec3 display_sum{0.0};   // of display_fraction per channel
+  glm::dvec3 display_sum{0.0};   // of display_fraction(L, stop_range) per channel
   glm::dvec3 display_sum_sq{0.0};
   glm::dvec3 even_display_sum{0.0};          // samples 0, 2, 4, ... (half-buffer A)
-  double grey_sum = 0.0, grey_sum_sq = 0.0;  // of the mean of the three display values
+  double grey_sum = 0.0, grey_sum_sq = 0.0;  // of the mean of the three stop values
   uint32_t count = 0;
   bool done = false;
 
-  void add(const glm::vec3& radiance, float range, uint32_t sample_index);
+  void add(const glm::vec3& radiance, float stop_range, uint32_t sample_index);
   glm::vec3 mean() const { return count ? radiance_sum / float(count) : glm::vec3(0.0f); }
 };
 

@@ -16,7 +16,7 @@ void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>
   render_samples(
       scene_, trace_, state.block, params_, work, stats_,
       [&](uint32_t pixel, uint32_t sample, const glm::vec3& radiance) {
-        state.pixels[pixel].add(radiance, params_.range, sample);
+        state.pixels[pixel].add(radiance, params_.stop_range, sample);
       },
       out_of_time);
 }

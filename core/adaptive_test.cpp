@@ -69,6 +69,30 @@ TEST(Adaptive, HalfBufferErrorAgainstHandComputedCases) {
   EXPECT_FALSE(half_buffer_converged(estimate_of({0.5f, 0.5f, 0.5f}), 2));  // odd count
 }
 
+// The stop judges clamp(L / stop_range). Below 0.0031308 of the stop range
+// the sRGB curve is 12.92 x, so "less than one 8-bit level" is an absolute
+// bound on linear radiance: 2 h 12.92 / S < 1/255, i.e. h < S / 6589 (0.1554
+// at S = 1024). Brighter, a level is wider in radiance: the bound is relative.
+TEST(Adaptive, ConfidenceIntervalStopAtTheStopRangeAgainstHandComputedCases) {
+  auto alternating = [](float centre, float delta, int n, float stop_range) {
+    PixelEstimate p;
+    for (int i = 0; i < n; ++i)
+      p.add(glm::vec3(i % 2 ? centre + delta : centre - delta), stop_range, i);
+    return p;
+  };
+  // n = 100, L = 0.5 +- delta: s = 1.00504 delta, h = t_{0.99995, 99} s / 10 = 0.40737 delta.
+  // delta 0.35: h = 0.1426 < 0.1554, stops; delta 0.42: h = 0.1711, goes on.
+  EXPECT_TRUE(confidence_interval_converged(alternating(0.5f, 0.35f, 100, 1024), 0.9999, 4));
+  EXPECT_FALSE(confidence_interval_converged(alternating(0.5f, 0.42f, 100, 1024), 0.9999, 4));
+  // At a quarter of the stop range the bound is a quarter: 0.0389 < h = 0.1426, goes on.
+  EXPECT_FALSE(confidence_interval_converged(alternating(0.5f, 0.35f, 100, 256), 0.9999, 4));
+  // L = 100 is display value 0.09766, where the sRGB slope is
+  // 1.055/2.4 * 0.09766^(1/2.4 - 1) = 1.7075: h < 1024 / (2 255 1.7075) = 1.176.
+  // delta 2.6: h = 1.059, stops; delta 3.2: h = 1.304, goes on.
+  EXPECT_TRUE(confidence_interval_converged(alternating(100.0f, 2.6f, 100, 1024), 0.9999, 4));
+  EXPECT_FALSE(confidence_interval_converged(alternating(100.0f, 3.2f, 100, 1024), 0.9999, 4));
+}
+
 // A small lit scene for the renderer tests.
 struct Fixture {
   Scene scene;
@@ -162,6 +186,27 @@ TEST(AdaptiveRenderer, NoPixelStopsBeforeItsBlocksMinimum) {
     some_block_above_pilot |= minima[b] > pilot_samples(f.params.spp);
   }
   EXPECT_TRUE(some_block_above_pilot) << "no block left at the pilot only";
+}
+
+// The display range is the viewer's: only the stop range moves the samples.
+TEST(AdaptiveRenderer, TheStopRangeDecidesTheSamplesAndTheDisplayRangeDoesNot) {
+  for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kHalfBuffer}) {
+    Fixture f(method);
+    const std::vector<std::vector<uint32_t>> all = {{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11}};
+    f.params.range = 1.0f;
+    const auto shown_at_1 = render_split(f, all);
+    f.params.range = 64.0f;
+    const auto shown_at_64 = render_split(f, all);
+    f.params.stop_range = 1.0f;
+    const auto stopped_at_1 = render_split(f, all);
+    uint64_t differ = 0;
+    for (size_t b = 0; b < shown_at_1.size(); ++b) {
+      EXPECT_EQ(shown_at_1[b].rgb, shown_at_64[b].rgb) << "block " << b;
+      EXPECT_EQ(shown_at_1[b].samples, shown_at_64[b].samples) << "block " << b;
+      differ += shown_at_1[b].samples != stopped_at_1[b].samples;
+    }
+    EXPECT_GT(differ, 0u) << pilot_method_name(method);
+  }
 }
 
 // A clock that runs out after `packets` questions: the renderer asks before

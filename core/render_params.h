@@ -51,7 +51,12 @@ struct RenderParams {
   PilotMethod pilot = PilotMethod::kOff;
   double confidence = 0.9999;  // CI level for adaptive stopping
   double time_limit = 0.0;     // seconds per frame, 0 = none
-  float range = 1.0f;          // display range: adaptive decisions see clamp(L / range)
+  float range = 1.0f;          // display range of PNG/BMP and the viewer: clamp(L / range)
+  // The range the adaptive stop judges at: its statistics see clamp(L / stop_range),
+  // and a pixel stops once its interval spans less than one 8-bit sRGB level of that
+  // mapping. Much wider than the display range, so that the stop can fire within a
+  // few hundred samples and sees the radiance above 1 (docs/accuracy.md).
+  float stop_range = 1024.0f;
   uint64_t seed = 0;           // frame seed: same seed, same image
   CameraFrame camera;
 };
