@@ -56,10 +56,10 @@ constexpr std::array kSpecs = {
     Spec{Code::kTexture, "TEXTURE", kS, kPay, 3, 3, "209 TEXTURE <index> <W> <H> <LGT>"},
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
     Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 0, 0, "211 FACESMOOTH <LGT>"},
-    Spec{Code::kRender, "RENDER", kS, kArgs, 26, 26,
+    Spec{Code::kRender, "RENDER", kS, kArgs, 27, 27,
          "300 RENDER <frame> <N> <rank> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> "
          "<uy> <uz> <fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> "
-         "<seed>"},
+         "<stop-range> <seed>"},
     Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
     Spec{Code::kBlock, "BLOCK", kC, kPay, 2, 2, "400 BLOCK <frame> <block-index> <LGT>"},
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
@@ -601,13 +601,14 @@ Message make_render(const RenderJob& job) {
   args.push_back(float_text(p.confidence));
   args.push_back(float_text(p.time_limit));
   args.push_back(float_text(p.range));
+  args.push_back(float_text(p.stop_range));
   args.push_back(std::to_string(p.seed));
   return Message{Code::kRender, std::move(args), {}};
 }
 
 RenderJob parse_render(const Message& m) {
   expect_code(m, Code::kRender);
-  check_args(m, 26);
+  check_args(m, 27);
   const std::vector<std::string>& a = m.args;
   RenderJob job;
   RenderParams& p = job.params;
@@ -639,7 +640,9 @@ RenderJob parse_render(const Message& m) {
   if (p.time_limit < 0) bad_line("RENDER time-limit: " + a[23] + " is negative");
   p.range = parse_finite<float>(a[24], "RENDER range");
   if (!(p.range > 0)) bad_line("RENDER range: " + a[24] + " is not positive");
-  p.seed = parse_integer<uint64_t>(a[25], "RENDER seed", "an unsigned 64-bit integer");
+  p.stop_range = parse_finite<float>(a[25], "RENDER stop-range");
+  if (!(p.stop_range > 0)) bad_line("RENDER stop-range: " + a[25] + " is not positive");
+  p.seed = parse_integer<uint64_t>(a[26], "RENDER seed", "an unsigned 64-bit integer");
   check_camera_rays(p);
   return job;
 }

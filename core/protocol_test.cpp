@@ -34,6 +34,8 @@ RenderJob sample_job() {
   p.bounces = 6;
   p.confidence = 0.9999;
   p.time_limit = 1.0 / 3.0;
+  p.range = 0.7f;
+  p.stop_range = 1000.0f / 3.0f;
   p.seed = 18446744073709551615ull;
   p.camera.position = {0.1f, -0.0f, 1e-45f};  // decimal-unfriendly, negative zero, denormal
   p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
@@ -165,9 +167,12 @@ TEST(ProtocolFormat, RenderLineUsesShortestFloats) {
   job.params.camera.vertical_fov_degrees = 45.0f;
   job.params.time_limit = 0.0;
   job.params.confidence = 0.9999;
+  job.params.range = 1.0f;
+  job.params.stop_range = 1024.0f;
   job.params.seed = 42;
-  EXPECT_EQ(format(make_render(job)),
-            "300 RENDER 7 3 2 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 42\n");
+  EXPECT_EQ(
+      format(make_render(job)),
+      "300 RENDER 7 3 2 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42\n");
 }
 
 TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
@@ -234,6 +239,8 @@ void expect_same_job(const RenderJob& a, const RenderJob& b) {
   EXPECT_EQ(p.pilot, q.pilot);
   EXPECT_EQ(std::bit_cast<uint64_t>(p.confidence), std::bit_cast<uint64_t>(q.confidence));
   EXPECT_EQ(std::bit_cast<uint64_t>(p.time_limit), std::bit_cast<uint64_t>(q.time_limit));
+  expect_same_bits(p.range, q.range);
+  expect_same_bits(p.stop_range, q.stop_range);
   EXPECT_EQ(p.seed, q.seed);
   expect_same_bits(p.camera.position, q.camera.position);
   expect_same_bits(p.camera.target, q.camera.target);
@@ -271,6 +278,9 @@ TEST(ProtocolRoundTrip, RandomFloatBitPatternsSurviveRender) {
     job.params.confidence = std::uniform_real_distribution<double>(1e-300, 1.0)(rng);
     job.params.time_limit =
         std::bit_cast<double>((uint64_t{rng()} << 32 | rng()) & 0x7fefffffffffffffull);
+    do {  // any positive finite float, denormals included
+      job.params.stop_range = std::bit_cast<float>(static_cast<uint32_t>(rng()) & 0x7fffffffu);
+    } while (!(job.params.stop_range > 0.0f) || !std::isfinite(job.params.stop_range));
     expect_same_job(parse_render(parse_one(format(make_render(job)))), job);
   }
 }
@@ -479,7 +489,15 @@ TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(22, "1", Code::kBadLine, "RENDER ci: 1 is not in (0, 1)");
   expect_render_error(23, "-1", Code::kBadLine, "RENDER time-limit: -1 is negative");
   expect_render_error(24, "0", Code::kBadLine, "RENDER range: 0 is not positive");
-  expect_render_error(25, "18446744073709551616", Code::kBadLine, "RENDER seed");
+  expect_render_error(25, "nan", Code::kBadLine,
+                      "RENDER stop-range: \"nan\" is not a finite number");
+  expect_render_error(25, "inf", Code::kBadLine, "RENDER stop-range: \"inf\" is not a finite");
+  expect_render_error(25, "1e39", Code::kBadLine, "RENDER stop-range");  // beyond float
+  expect_render_error(25, "-1024", Code::kBadLine, "RENDER stop-range: -1024 is not positive");
+  expect_render_error(25, "0", Code::kBadLine, "RENDER stop-range: 0 is not positive");
+  expect_render_error(25, "-0", Code::kBadLine, "RENDER stop-range: -0 is not positive");
+  expect_render_error(25, "x", Code::kBadLine, "RENDER stop-range: \"x\" is not a finite number");
+  expect_render_error(26, "18446744073709551616", Code::kBadLine, "RENDER seed");
 }
 
 TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
@@ -487,9 +505,11 @@ TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
     RenderJob job = sample_job();
     job.params.pilot = method;
     job.params.range = 0.25f;
+    job.params.stop_range = 4096.0f;  // the stop's own range, apart from the display's
     const RenderJob back = parse_render(parse_one(format(make_render(job))));
     EXPECT_EQ(back.params.pilot, method) << name;
     EXPECT_EQ(back.params.range, 0.25f);
+    EXPECT_EQ(back.params.stop_range, 4096.0f);
   }
   const BlockGrid grid(64, 32, 16, 16);  // 8 blocks
   EXPECT_EQ(parse_pilot(make_pilot({2, 7, 0.5}), grid), (PilotResult{2, 7, 0.5}));

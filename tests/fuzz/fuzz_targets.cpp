@@ -256,6 +256,8 @@ void check_render_job(const protocol::RenderJob& job) {
   expect(p.spp >= 1, "render-range", "spp 0 accepted");
   expect(p.confidence > 0 && p.confidence < 1 && std::isfinite(p.time_limit) && p.time_limit >= 0,
          "render-range", "ci or time-limit out of range");
+  expect(std::isfinite(p.range) && p.range > 0 && std::isfinite(p.stop_range) && p.stop_range > 0,
+         "render-range", "range or stop-range out of range");
   expect(finite(p.camera.position) && finite(p.camera.target) && finite(p.camera.up) &&
              p.camera.vertical_fov_degrees > 0 && p.camera.vertical_fov_degrees < 180,
          "render-range", "camera out of range");
