@@ -66,7 +66,14 @@ void render_section(DisplaySettings& s) {
   ImGui::BeginDisabled(p.pilot != PilotMethod::kSnr && p.pilot != PilotMethod::kContrast);
   ImGui::InputDouble("CI level", &p.confidence, 0.0001, 0.001, "%.4f");
   tip("Confidence level of the Student-t stopping rule of snr and contrast\n"
-      "(0.5 .. 0.999999): a pixel stops once its interval is below one display level.");
+      "(0.5 .. 0.999999): a pixel stops once its interval is below one level at the stop range.");
+  ImGui::EndDisabled();
+  ImGui::BeginDisabled(p.pilot == PilotMethod::kOff);
+  ImGui::InputFloat("stop range", &p.stop_range, 256.0f, 1024.0f, "%.0f");
+  tip("The range the adaptive stop judges at: its statistics see clamp(radiance / stop range),\n"
+      "and snr and contrast stop a pixel once its interval spans less than one 8-bit sRGB\n"
+      "level of that. Larger stops sooner (noisier, faster); it sees radiance up to the stop\n"
+      "range, where the highlights' error is. The display range does not change it.");
   ImGui::EndDisabled();
   ImGui::InputDouble("time limit (s)", &p.time_limit, 1.0, 10.0, "%.1f");
   tip("Seconds per frame the clients may spend; 0 = no limit.");
@@ -88,9 +95,8 @@ void display_section(DisplaySettings& s) {
   if (!ImGui::CollapsingHeader("Display", ImGuiTreeNodeFlags_DefaultOpen)) return;
   ImGui::SliderFloat("range", &s.render.range, 0.01f, 100.0f, "%.3f", ImGuiSliderFlags_Logarithmic);
   tip("Shown value = clamp(radiance / range) with the sRGB curve (as PNG/BMP exports).\n"
-      "Applied on the GPU: instant, no re-render (with an adaptive pilot method the\n"
-      "frame is refined again, since its stopping rule looks at display values).\n"
-      "Keys + and -.");
+      "Applied on the GPU: instant, no re-render (the adaptive stop has its own\n"
+      "'stop range'). Keys + and -.");
   int zoom = s.zoom == Zoom::kActual ? 1 : 0;
   ImGui::RadioButton("fit window", &zoom, 0);
   tip("Scale the image to the window, keeping its aspect (letterbox). Key Z.");

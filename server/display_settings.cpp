@@ -57,7 +57,7 @@ bool same_settings(const RenderParams& a, const RenderParams& b) {
          a.block_height == b.block_height && a.algorithm == b.algorithm && a.depth == b.depth &&
          a.spp == b.spp && a.bounces == b.bounces && a.pilot == b.pilot &&
          a.confidence == b.confidence && a.time_limit == b.time_limit && a.seed == b.seed &&
-         (a.pilot == PilotMethod::kOff || a.range == b.range);
+         (a.pilot == PilotMethod::kOff || a.stop_range == b.stop_range);
 }
 
 void clamp_settings(DisplaySettings& s) {
@@ -70,6 +70,7 @@ void clamp_settings(DisplaySettings& s) {
   p.confidence = std::clamp(p.confidence, 0.5, 0.999999);
   p.time_limit = std::clamp(p.time_limit, 0.0, 86400.0);
   p.range = std::clamp(p.range, 1e-6f, 1e6f);
+  p.stop_range = std::clamp(p.stop_range, 1e-6f, 1e6f);
   s.speed = std::clamp(s.speed, 0.01f, 100.0f);
 }
 
@@ -102,6 +103,8 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     parse_block_size(value, p);
   } else if (name == "range") {
     p.range = parse<float>(name, value);
+  } else if (name == "stop_range") {
+    p.stop_range = parse<float>(name, value);
   } else if (name == "zoom") {
     if (value != "fit" && value != "1")
       throw InputError("zoom: '" + std::string(value) + "' is not fit or 1");
@@ -114,7 +117,7 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     throw InputError(
         "'" + std::string(name) +
         "' is not a setting (algorithm, depth, spp, bounces, pilot, ci, time_limit, seed, "
-        "block, range, zoom, preview, speed)");
+        "block, range, stop_range, zoom, preview, speed)");
   }
   clamp_settings(s);
 }

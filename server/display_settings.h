@@ -23,9 +23,9 @@ struct DisplaySettings {
 // refined frame, only noisier or with fewer reflections.
 RenderParams preview_params(const RenderParams& user);
 
-// The render settings of two frames agree (the camera aside). Range counts
-// only for adaptive pilot methods, whose stopping decisions look at display
-// values; otherwise it is the display's alone and needs no new frame.
+// The render settings of two frames agree (the camera aside). The display
+// range is the shader's alone and never needs a new frame; the stop range
+// counts only for adaptive pilot methods, whose stopping decisions use it.
 bool same_settings(const RenderParams& a, const RenderParams& b);
 
 // Keeps values in the ranges the protocol accepts (the panel's fields let a
@@ -34,8 +34,8 @@ void clamp_settings(DisplaySettings& settings);
 
 // `set NAME VALUE` of a GUI script. Names: algorithm (rt|pt), depth, spp,
 // bounces, pilot (off|snr|contrast|halfbuffer), ci, time_limit, seed, block
-// (WxH), range, zoom (fit|1), preview (on|off), speed. Throws InputError("NAME: problem") for an
-// unknown name or a bad value.
+// (WxH), range, stop_range, zoom (fit|1), preview (on|off), speed. Throws
+// InputError("NAME: problem") for an unknown name or a bad value.
 void apply_setting(DisplaySettings& settings, std::string_view name, std::string_view value);
 
 }  // namespace dtracer

@@ -93,7 +93,8 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)");
   app.add_option("--spp", p.spp, "samples per pixel (default 1)")->check(CLI::Range(1u, 1u << 20));
   app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
-  app.add_option("--range", p.range, "display range: shown value is clamp(L/range)")
+  app.add_option("--range", p.range,
+                 "display range of the window and PNG/BMP files: shown value is clamp(L/range)")
       ->check(CLI::PositiveNumber);
   app.add_option("--block", block, "block size WxH (default 32x32)");
   app.add_option("--seed", p.seed, "frame seed (same seed, same image)");
@@ -103,6 +104,12 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
       ->check(CLI::IsMember({"off", "snr", "contrast", "halfbuffer"}));
   app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
       ->check(CLI::Range(0.5, 0.999999));
+  app.add_option("--stop-range", p.stop_range,
+                 "range the adaptive stop judges at (default 1024): its statistics see "
+                 "clamp(L/stop-range), and snr/contrast stop a pixel once its confidence "
+                 "interval spans less than one 8-bit sRGB level of that; larger stops sooner. "
+                 "The display's --range is not affected")
+      ->check(CLI::PositiveNumber);
   app.add_option("--time-limit", p.time_limit,
                  "seconds per frame; each client returns what it has then (0 = none)")
       ->check(CLI::NonNegativeNumber);

@@ -189,13 +189,22 @@ TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {
   EXPECT_TRUE(same_settings(moved, user));  // the camera is not a setting
 }
 
-TEST(GuiSettings, RangeNeedsANewFrameOnlyWhenAdaptive) {
+TEST(GuiSettings, OnlyTheStopRangeOfAnAdaptiveFrameNeedsANewFrame) {
   RenderParams a, b;
   b.range = 4.0f;
   EXPECT_TRUE(same_settings(a, b));  // the shader alone applies it
   a.pilot = b.pilot = PilotMethod::kSnr;
-  EXPECT_FALSE(same_settings(a, b));  // the stopping rule sees display values
+  EXPECT_TRUE(same_settings(a, b));  // the stop has a range of its own
+  b.stop_range = 256.0f;
+  EXPECT_FALSE(same_settings(a, b));
+  a.pilot = b.pilot = PilotMethod::kOff;
+  EXPECT_TRUE(same_settings(a, b));  // fixed sampling has no stop
   DisplaySettings s;
+  apply_setting(s, "stop_range", "4096");
+  EXPECT_EQ(s.render.stop_range, 4096.0f);
+  EXPECT_THROW(apply_setting(s, "stop_range", "nan"), InputError);
+  apply_setting(s, "stop_range", "-5");  // clamped, as the panel's field is
+  EXPECT_GT(s.render.stop_range, 0.0f);
   apply_setting(s, "pilot", "halfbuffer");
   EXPECT_EQ(s.render.pilot, PilotMethod::kHalfBuffer);
   EXPECT_THROW(apply_setting(s, "pilot", "magic"), InputError);
