@@ -23,7 +23,7 @@
 // Studies (--study, comma-separated; default all):
 //   fixed       RMSE vs spp for fixed sampling (Fig. 6.2); fits the log-log slope.
 //   adaptive    RMSE vs average spp for each --methods x --max-spp x --ci x
-//               --range (Fig. 6.3), with the checks (pixels below their block's
+//               --stop-range (Fig. 6.3), with the checks (pixels below their block's
 //               minimum, blocks left at the pilot) and per-pixel maps.
 //   equal-time  for each adaptive run of --max-spp in --equal-time-spp, a fixed
 //               render whose spp matches the adaptive run's time (interpolated
@@ -424,7 +424,7 @@ struct Options {
   std::vector<std::string> methods{"snr", "contrast", "halfbuffer"};
   std::vector<uint32_t> max_spp{16, 64, 256};
   std::vector<double> ci{0.9999};
-  std::vector<float> ranges{1.0f};
+  std::vector<float> stop_ranges{RenderParams{}.stop_range};
   std::vector<uint32_t> equal_time_spp;  // default: the largest --max-spp
   bool plot = true;
   std::string python = "python3";
@@ -523,28 +523,28 @@ const std::vector<std::string> kFixedColumns = {
     "rmse", "rmse_raw", "p99", "p999", "max_err", "hot_share", "display_rmse", "display_p999",
     "ref_noise"};
 const std::vector<std::string> kAdaptiveColumns = {
-    "scene", "width", "height", "threads", "repeat", "method", "max_spp", "ci", "range", "pilot",
+    "scene", "width", "height", "threads", "repeat", "method", "max_spp", "ci", "stop_range", "pilot",
     "avg_spp", "median_spp", "frac_at_max", "frac_at_min", "wall_s", "cpu_s", "rounds",
     "rmse", "rmse_raw", "p99", "p999", "max_err", "hot_share", "display_rmse", "display_p999",
     "below_min_pixels", "pilot_only_blocks",
     "pilot_only_blocks_min_above_pilot", "min_block_min", "max_block_min", "mean_block_min",
     "overhead_cpu_s", "stop_checks", "overhead_us_per_check", "run_id"};
 const std::vector<std::string> kEqualColumns = {
-    "scene", "method", "max_spp", "ci", "range", "adaptive_wall_s", "adaptive_cpu_s",
+    "scene", "method", "max_spp", "ci", "stop_range", "adaptive_wall_s", "adaptive_cpu_s",
     "adaptive_avg_spp", "adaptive_rmse", "adaptive_p999", "adaptive_max",
     "adaptive_display_rmse", "adaptive_display_p999", "fixed_spp", "fixed_wall_s", "fixed_cpu_s",
     "fixed_rmse", "fixed_p999", "fixed_max", "fixed_display_rmse", "fixed_display_p999",
     "rmse_ratio", "run_id"};
 const std::vector<std::string> kTimeColumns = {
-    "scene", "method", "max_spp", "ci", "range", "avg_spp", "wall_s", "cpu_s", "rmse",
+    "scene", "method", "max_spp", "ci", "stop_range", "avg_spp", "wall_s", "cpu_s", "rmse",
     "fixed_rmse_at_wall", "ratio_wall", "fixed_rmse_at_cpu", "ratio_cpu", "fixed_rmse_at_spp",
     "ratio_spp"};
 
-std::string run_id(const std::string& method, uint32_t spp, double ci, float range) {
+std::string run_id(const std::string& method, uint32_t spp, double ci, float stop_range) {
   std::ostringstream s;
   s << method << "-" << spp;
   if (method == "snr" || method == "contrast") s << "-ci" << ci;
-  s << "-r" << range;
+  s << "-s" << stop_range;
   return s.str();
 }
 
@@ -645,7 +645,7 @@ struct AdaptiveRun {
   std::string method, id;
   uint32_t max_spp;
   double ci;
-  float range;
+  float stop_range;
   Frame frame;
   ErrorStats error;
 };
@@ -663,14 +663,14 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
     const bool uses_ci = method == PilotMethod::kSnr || method == PilotMethod::kContrast;
     for (uint32_t max_spp : o.max_spp) {
       for (double ci : uses_ci ? o.ci : std::vector<double>{RenderParams{}.confidence}) {
-        for (float range : o.ranges) {
+        for (float stop_range : o.stop_ranges) {
           RenderParams p = base_params(o, s.scene);
           p.spp = max_spp;
           p.pilot = method;
           p.confidence = ci;
-          p.range = range;
-          AdaptiveRun run{method_name, run_id(method_name, max_spp, ci, range), max_spp, ci,
-                          range, repeated(o, [&] { return render_adaptive(s, p, o.threads); }), {}};
+          p.stop_range = stop_range;
+          AdaptiveRun run{method_name, run_id(method_name, max_spp, ci, stop_range), max_spp, ci,
+                          stop_range, repeated(o, [&] { return render_adaptive(s, p, o.threads); }), {}};
           const Frame& f = run.frame;
           run.error = error_against(f.image, ref);
           const ErrorStats& e = run.error;
@@ -708,9 +708,9 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
           const double mean_min =
               std::accumulate(f.minima.begin(), f.minima.end(), 0.0) / double(f.minima.size());
           const double overhead = f.cpu - double(f.samples) * cpu_per_sample;
-          // Stopping tests the rounds make (AdaptiveRenderer::run_round checks an
-          // unstopped pixel before and after each round it samples in, and once
-          // when its pilot ends); those at n >= minimum reach the statistics.
+          // Stopping tests the rounds make (AdaptiveRenderer::run_round judges an
+          // unstopped pixel once per sample count it reaches: when its pilot ends,
+          // then after each round); those at n >= minimum reach the statistics.
           const uint32_t step = round_samples(max_spp);
           uint64_t checks = 0;
           for (uint32_t b = 0; b < grid.block_count(); ++b) {
@@ -720,9 +720,9 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
                 const uint32_t n = f.image.samples()[size_t{y} * p.width + x];
                 const uint32_t m = std::max(f.minima[b], 2u);
                 // counts pilot, pilot + step, ..., n; at spp a pixel stops
-                // without statistics; the last count is checked once
+                // without statistics
                 for (uint32_t c = pilot; c < max_spp; c = std::min(c + step, max_spp)) {
-                  if (c >= m) checks += c == n ? 1 : 2;
+                  if (c >= m) ++checks;
                   if (c >= n) break;
                 }
               }
@@ -740,7 +740,7 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
                      {"method", method_name},
                      {"max_spp", std::to_string(max_spp)},
                      {"ci", uses_ci ? num(ci, 8) : ""},
-                     {"range", num(range)},
+                     {"stop_range", num(stop_range)},
                      {"pilot", std::to_string(pilot)},
                      {"avg_spp", num(double(f.samples) / pixels)},
                      {"median_spp", std::to_string(counts[counts.size() / 2])},
@@ -811,7 +811,7 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
                {"method", run.method},
                {"max_spp", std::to_string(run.max_spp)},
                {"ci", run.method == "halfbuffer" ? "" : num(run.ci, 8)},
-               {"range", num(run.range)},
+               {"stop_range", num(run.stop_range)},
                {"adaptive_wall_s", num(run.frame.wall)},
                {"adaptive_cpu_s", num(run.frame.cpu)},
                {"adaptive_avg_spp", num(double(run.frame.samples) / (double(o.width) * o.height))},
@@ -860,7 +860,7 @@ void write_time_table(const Options& o) {
   const auto by_wall = column_pairs(curve, &FixedPoint::wall, &FixedPoint::rmse);
   const auto by_cpu = column_pairs(curve, &FixedPoint::cpu, &FixedPoint::rmse);
   CsvTable table(o.out / "accuracy_time.csv", kTimeColumns,
-                 {"scene", "method", "max_spp", "ci", "range"});
+                 {"scene", "method", "max_spp", "ci", "stop_range"});
   for (const auto& row : read_csv(o.out / "accuracy_adaptive.csv")) {
     if (row.at("scene") != o.name) continue;
     const double wall = std::stod(row.at("wall_s")), cpu = std::stod(row.at("cpu_s"));
@@ -872,7 +872,7 @@ void write_time_table(const Options& o) {
                {"method", row.at("method")},
                {"max_spp", row.at("max_spp")},
                {"ci", row.at("ci")},
-               {"range", row.at("range")},
+               {"stop_range", row.at("stop_range")},
                {"avg_spp", row.at("avg_spp")},
                {"wall_s", row.at("wall_s")},
                {"cpu_s", row.at("cpu_s")},
@@ -976,7 +976,7 @@ int main(int argc, char** argv) {
       "Usage: dtracer_accuracy SCENE.3ds [CONFIG] (--reference REF.exr | --reference-spp N) "
       "--out DIR [options]"};
   std::vector<std::string> positionals;
-  std::string size, block = "32x32", reference, studies, fixed_spp, methods, max_spp, ci, ranges,
+  std::string size, block = "32x32", reference, studies, fixed_spp, methods, max_spp, ci, stop_ranges,
                                      equal_spp;
   app.add_option("words", positionals, "SCENE.3ds [CONFIG]")->required()->expected(1, 2);
   app.add_option("--reference", reference, "reference image (EXR, linear radiance)");
@@ -1000,7 +1000,8 @@ int main(int argc, char** argv) {
   app.add_option("--methods", methods, "adaptive methods (default snr,contrast,halfbuffer)");
   app.add_option("--max-spp", max_spp, "maximum spp of the adaptive runs (default 16,64,256)");
   app.add_option("--ci", ci, "confidence levels of snr/contrast (default 0.9999)");
-  app.add_option("--range", ranges, "display ranges the adaptive stop judges (default 1)");
+  app.add_option("--stop-range", stop_ranges,
+                 "stop ranges the adaptive stop judges at (default: RenderParams's)");
   app.add_option("--equal-time-spp", equal_spp,
                  "max spp of the adaptive runs that get an equal-time fixed render (default: the "
                  "largest --max-spp)");
@@ -1037,9 +1038,9 @@ int main(int argc, char** argv) {
     for (double level : o.ci) {
       if (!(level > 0.0 && level < 1.0)) throw CLI::ValidationError("--ci", "levels are in (0, 1)");
     }
-    if (!ranges.empty()) o.ranges = parse_list<float>(ranges);
-    for (float r : o.ranges) {
-      if (!(r > 0.0f)) throw CLI::ValidationError("--range", "ranges are positive");
+    if (!stop_ranges.empty()) o.stop_ranges = parse_list<float>(stop_ranges);
+    for (float r : o.stop_ranges) {
+      if (!(r > 0.0f)) throw CLI::ValidationError("--stop-range", "stop ranges are positive");
     }
     if (!equal_spp.empty()) o.equal_time_spp = parse_list<uint32_t>(equal_spp);
     for (uint32_t v : o.fixed_spp)

@@ -35,9 +35,13 @@ METHOD_STYLE = {
 }
 
 
-# The defaults at max 256, and the stop judged at range 1024 (what docs/accuracy.md recommends).
-DEFAULT_MAP_RUNS = ["snr-256-ci0.9999-r1", "contrast-256-ci0.9999-r1", "halfbuffer-256-r1",
-                    "snr-256-ci0.9999-r1024", "contrast-256-ci0.9999-r1024"]
+DEFAULT_STOP_RANGE = 1024.0  # RenderParams::stop_range
+LEGACY_STOP_RANGE = 1.0  # the stop judged at the display range, as before stop_range existed
+
+# The three methods at max 256 with the default stop range, and the shipped
+# default (snr) with the stop at the display range, as it was.
+DEFAULT_MAP_RUNS = ["snr-256-ci0.9999-s1024", "contrast-256-ci0.9999-s1024", "halfbuffer-256-s1024",
+                    "snr-256-ci0.9999-s1"]
 
 
 def read_csv(path):
@@ -57,18 +61,21 @@ def loglog_slope(xs, ys):
     return np.polyfit(lx, ly, 1)[0]
 
 
-def default_setting(row):
-    """The default CI level and range (what the server sends without flags)."""
+def default_ci(row):
     ci = row.get("ci", "")
-    ok_ci = ci == "" or abs(float(ci) - 0.9999) < 1e-9
-    return ok_ci and abs(fnum(row, "range") - 1.0) < 1e-9
+    return ci == "" or abs(float(ci) - 0.9999) < 1e-9
+
+
+def default_setting(row):
+    """The default CI level and stop range (what the server sends without flags)."""
+    return default_ci(row) and abs(fnum(row, "stop_range") - DEFAULT_STOP_RANGE) < 1e-9
 
 
 def setting_label(row):
-    """Short label of a run's non-default settings: r<range>, ci<level>, m<max spp>."""
+    """Short label of a run's non-default settings: s<stop range>, ci<level>, m<max spp>."""
     parts = []
-    if abs(fnum(row, "range") - 1.0) > 1e-9:
-        parts.append(f"r{fnum(row, 'range'):g}")
+    if abs(fnum(row, "stop_range") - DEFAULT_STOP_RANGE) > 1e-9:
+        parts.append(f"s{fnum(row, 'stop_range'):g}")
     ci = row.get("ci", "")
     if ci and abs(float(ci) - 0.9999) > 1e-9:
         parts.append(f"ci{float(ci):g}")
@@ -106,22 +113,17 @@ def plot_fixed(scenes, out):
     plt.close(fig)
 
 
-HIGHLIGHT_RANGE = 1024.0  # the stop range docs/accuracy.md proposes
-
-
-def is_highlight(row):
-    ci = row.get("ci", "")
-    ok_ci = ci == "" or abs(float(ci) - 0.9999) < 1e-9
-    return ok_ci and abs(fnum(row, "range") - HIGHLIGHT_RANGE) < 1e-9
+def is_legacy(row):
+    return default_ci(row) and abs(fnum(row, "stop_range") - LEGACY_STOP_RANGE) < 1e-9
 
 
 def adaptive_series(rows):
-    """Per method: default-setting runs and range-1024 runs, each sorted by max spp; the rest."""
+    """Per method: default-setting runs and stop-range-1 runs, each sorted by max spp; the rest."""
     series, highlight, extras = {}, {}, []
     for r in rows:
         if default_setting(r):
             series.setdefault(r["method"], []).append(r)
-        elif is_highlight(r):
+        elif is_legacy(r):
             highlight.setdefault(r["method"], []).append(r)
         else:
             extras.append(r)
@@ -141,14 +143,15 @@ def plot_vs(scenes, out, x_fixed, x_adaptive, xlabel, filename, title):
         series, highlight, extras = adaptive_series(data["adaptive"])
         for method, rows in series.items():
             style = METHOD_STYLE.get(method, {})
-            setting = "range 1" if method == "halfbuffer" else "ci 0.9999, range 1"
+            setting = (f"stop range {DEFAULT_STOP_RANGE:g}" if method == "halfbuffer"
+                       else f"ci 0.9999, stop range {DEFAULT_STOP_RANGE:g}")
             ax.loglog([fnum(r, x_adaptive) for r in rows], [fnum(r, "rmse") for r in rows], "-",
                       label=f"{method} ({setting}), max " +
                       "/".join(r["max_spp"] for r in rows), **style)
         for method, rows in highlight.items():
             style = METHOD_STYLE.get(method, {})
             ax.loglog([fnum(r, x_adaptive) for r in rows], [fnum(r, "rmse") for r in rows], "--",
-                      markersize=8, label=f"{method}, range {HIGHLIGHT_RANGE:g}, max " +
+                      markersize=8, label=f"{method}, stop range {LEGACY_STOP_RANGE:g}, max " +
                       "/".join(r["max_spp"] for r in rows), **style)
         labelled = set()
         for r in extras:
@@ -158,7 +161,8 @@ def plot_vs(scenes, out, x_fixed, x_adaptive, xlabel, filename, title):
             key = r["method"]
             x, y = fnum(r, x_adaptive), fnum(r, "rmse")
             ax.loglog([x], [y], linestyle="none", alpha=0.8,
-                      label=None if key in labelled else f"{key}, other ci/range", **style)
+                      label=None if key in labelled else f"{key}, other ci/stop range",
+                      **style)
             ax.annotate(setting_label(r), (x, y), textcoords="offset points", xytext=(3, 2),
                         fontsize=5.5, color=style.get("color", "k"))
             labelled.add(key)
@@ -187,7 +191,7 @@ def plot_maps(name, dirname, data, out, crop, runs, data_out):
     order = ["snr", "contrast", "halfbuffer"]
     equal.sort(key=lambda r: (not default_setting(r),
                               order.index(r["method"]) if r["method"] in order else 9,
-                              fnum(r, "range"), fnum(r, "max_spp")))
+                              fnum(r, "stop_range"), fnum(r, "max_spp")))
     rows = []
     for r in equal:
         run = r["run_id"]
