@@ -52,9 +52,16 @@ class AreaLights {
   bool emits(uint32_t face) const {
     return !emitter_of_face_.empty() && emitter_of_face_[face] >= 0;
   }
+  // The light a face belongs to; only for faces that emit.
+  uint32_t light_of(uint32_t face) const { return static_cast<uint32_t>(emitter_of_face_[face]); }
   // A uniform point on light `light`; its area density is 1 / area(light).
   LightPoint sample(uint32_t light, float u_face, glm::vec2 u_point) const;
   float area(uint32_t light) const { return lights_[light].area; }
+  // That density as seen from a point at squared distance `distance2`, the
+  // light's surface at `cos_light` to the line between: d^2 / (A cos).
+  float solid_angle_pdf(uint32_t light, float distance2, float cos_light) const {
+    return distance2 / (lights_[light].area * cos_light);
+  }
 
  private:
   struct Light {

@@ -1,8 +1,10 @@
 #include "core/path_tracer.h"
 
 #include <cmath>
+#include <limits>
 
 #include "core/ray_packet.h"
+#include "core/sampling.h"
 #include "core/texture.h"
 
 namespace dtracer {
@@ -28,7 +30,11 @@ bool scatters_diffusely(const EventWeights& w) {
 
 PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
                        TraceStats& stats)
-    : scene_(scene), trace_(trace), lights_(trace.area_lights()), bounces_(bounces), stats_(stats) {}
+    : scene_(scene),
+      trace_(trace),
+      lights_(trace.area_lights()),
+      bounces_(bounces),
+      stats_(stats) {}
 
 void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) const {
   Path paths[kPacketWidth];
@@ -47,7 +53,9 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
     add_area_lights(paths, hits, radiance);
     add_point_lights(paths, hits, radiance);
     for (int lane = 0; lane < kPacketWidth; ++lane) {
-      if (hits.on_surface[lane]) scatter(paths[lane], hits.hit[lane], hits.weights[lane]);
+      if (hits.on_surface[lane]) {
+        scatter(paths[lane], hits.hit[lane], hits.weights[lane], hits.probabilities[lane]);
+      }
     }
   }
 }
@@ -55,8 +63,7 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
 // Traces the active paths. Emitters count where the path may see them and
 // end it (lights reflect nothing); misses end it (black beyond). Returns
 // whether any path stands on a scattering surface.
-bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
-                           PacketRadiance& radiance) const {
+bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits, PacketRadiance& radiance) const {
   RayPacket8 packet;
   for (int lane = 0; lane < kPacketWidth; ++lane) {
     if (paths[lane].active) packet.set(lane, paths[lane].origin, paths[lane].direction);
@@ -71,11 +78,11 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
       path.active = false;
       continue;
     }
-    const SurfaceHit hit = make_surface_hit(scene_, packet.face(lane), packet.u(lane),
-                                            packet.v(lane), path.direction);
+    const SurfaceHit hit =
+        make_surface_hit(scene_, packet.face(lane), packet.u(lane), packet.v(lane), path.direction);
     if (lights_.emits(hit.face)) {
-      if (path.count_emission && hit.front_side) {
-        radiance[lane] += path.throughput * lights_.emitted(hit.face);
+      if (hit.front_side) {
+        radiance[lane] += path.throughput * lights_.emitted(hit.face) * emission_weight(path, hit);
       }
       path.active = false;
       continue;
@@ -84,17 +91,45 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits,
     hits.hit[lane] = hit;
     hits.weights[lane] = phong_event_weights({diffuse_at(scene_, m, hit), m.specular, m.exponent},
                                              m.reflection, m.refraction);
+    hits.probabilities[lane] = event_probabilities(hits.weights[lane]);
     hits.on_surface[lane] = true;
     any = true;
   }
   return any;
 }
 
+// The MIS weight of an emitter the path's last ray hit, against the shadow
+// ray the last hit sent to a point on the same light.
+float PathTracer::emission_weight(const Path& path, const SurfaceHit& light_hit) const {
+  if (std::isinf(path.scatter_pdf)) return 1.0f;
+  const glm::vec3 to_light = light_hit.point - path.origin;
+  const float cos_light = -glm::dot(path.direction, light_hit.geometric_normal);
+  const float light_pdf = lights_.solid_angle_pdf(lights_.light_of(light_hit.face),
+                                                  glm::dot(to_light, to_light), cos_light);
+  return power_heuristic(path.scatter_pdf, light_pdf);
+}
+
+// f_r for a light sample towards wi, each Phong part weighed against its own
+// sampling. Where the path cannot scatter again (scatterings + 2 > B) no
+// lobe ray is traced and the light sample stands alone.
+glm::vec3 PathTracer::light_sample_brdf(const Path& path, const Hits& hits, int lane,
+                                        const glm::vec3& wi, float light_pdf) const {
+  const SurfaceHit& hit = hits.hit[lane];
+  const Material& m = scene_.materials[scene_.face_materials[hit.face]];
+  const PhongLobes f =
+      phong_lobes(phong_of(m, hits.weights[lane]), hit.normal, wi, -path.direction);
+  if (path.scatterings + 2 > bounces_) return f.diffuse + f.glossy;
+  const EventProbabilities& p = hits.probabilities[lane];
+  const float diffuse_pdf = p[static_cast<size_t>(Event::kDiffuse)] * f.diffuse_pdf;
+  const float glossy_pdf = p[static_cast<size_t>(Event::kGlossy)] * f.glossy_pdf;
+  return f.diffuse * power_heuristic(light_pdf, diffuse_pdf) +
+         f.glossy * power_heuristic(light_pdf, glossy_pdf);
+}
+
 // Next-event estimation: where this hit may still scatter (scatterings < B),
-// one shadow ray per area light to a uniform point on it. Emitters reached
-// by the next diffuse or glossy ray are then not counted again.
-void PathTracer::add_area_lights(Path* paths, const Hits& hits,
-                                 PacketRadiance& radiance) const {
+// one shadow ray per area light to a uniform point on it, MIS-weighted
+// against the diffuse or glossy ray that may find the same light.
+void PathTracer::add_area_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const {
   for (uint32_t light = 0; light < lights_.count(); ++light) {
     RayPacket8 shadow;
     glm::vec3 contribution[kPacketWidth];
@@ -111,12 +146,10 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits,
       const float cos_surface = glm::dot(wi, hit.normal);
       const float cos_light = -glm::dot(wi, point.normal);  // front side only
       if (cos_surface <= 0.0f || cos_light <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) continue;
-      const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-      const glm::vec3 f = phong_eval(phong_of(m, hits.weights[lane]), hit.normal, wi,
-                                     -path.direction);
-      // Area sampling: pdf = 1/A, so the estimate is f L_e cos cos' / d^2 * A.
-      contribution[lane] = path.throughput * f * point.radiance *
-                           (cos_surface * cos_light / distance2 * lights_.area(light));
+      // Area sampling: pdf = 1/A, in solid angle d^2 / (A cos').
+      const float light_pdf = lights_.solid_angle_pdf(light, distance2, cos_light);
+      contribution[lane] = path.throughput * light_sample_brdf(path, hits, lane, wi, light_pdf) *
+                           point.radiance * (cos_surface / light_pdf);
       if (is_black(contribution[lane])) continue;
       shadow.set(lane, origin, to_light, shadow_ray_end(to_light, point, cos_light));
     }
@@ -142,8 +175,7 @@ void PathTracer::add_unblocked(RayPacket8& shadow, const glm::vec3* contribution
   }
 }
 
-void PathTracer::add_point_lights(Path* paths, const Hits& hits,
-                                  PacketRadiance& radiance) const {
+void PathTracer::add_point_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const {
   for (const PointLight& light : scene_.lights) {
     RayPacket8 shadow;
     glm::vec3 contribution[kPacketWidth];
@@ -158,8 +190,8 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits,
       const float cos_surface = glm::dot(wi, hit.normal);
       if (cos_surface <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) continue;
       const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-      const glm::vec3 f = phong_eval(phong_of(m, hits.weights[lane]), hit.normal, wi,
-                                     -path.direction);
+      const glm::vec3 f =
+          phong_eval(phong_of(m, hits.weights[lane]), hit.normal, wi, -path.direction);
       contribution[lane] = path.throughput * f * light.intensity * (cos_surface / distance2);
       if (is_black(contribution[lane])) continue;
       shadow.set(lane, origin, to_light, kShadowRayEnd);
@@ -169,11 +201,13 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits,
 }
 
 // Picks the next event (Russian roulette: absorption ends the path) and
-// turns the path. A diffuse or glossy ray only helps if its hit can still
-// scatter towards a light (scatterings + 2 <= B); a specular ray, if its hit
-// can show an emitter (scatterings + 1 <= B).
-void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights) const {
-  const EventChoice choice = choose_event(weights, path.rng.uniform());
+// turns the path. A diffuse or glossy ray is traced only if its hit can still
+// scatter towards a light (scatterings + 2 <= B): at the last event the
+// light samples stand alone (see light_sample_brdf). A specular ray is
+// traced if its hit can show an emitter (scatterings + 1 <= B).
+void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights,
+                         const EventProbabilities& probabilities) const {
+  const EventChoice choice = choose_event(probabilities, path.rng.uniform());
   const glm::vec2 u = path.rng.uniform2();
   const glm::vec3 wo = -path.direction;
   const Material& m = scene_.materials[scene_.face_materials[hit.face]];
@@ -187,14 +221,14 @@ void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& 
       if (after + 1 > bounces_) break;
       wi = sample_phong_diffuse(hit.normal, u);
       weight = weights[static_cast<size_t>(Event::kDiffuse)];
-      path.count_emission = false;
+      path.scatter_pdf = choice.probability * phong_diffuse_pdf(hit.normal, wi);
       break;
     case Event::kGlossy:
       if (after + 1 > bounces_) break;
       wi = sample_phong_glossy(m.exponent, hit.normal, wo, u);
       weight = weights[static_cast<size_t>(Event::kGlossy)] *
                phong_glossy_weight(m.exponent, glm::dot(wi, hit.normal));
-      path.count_emission = false;
+      path.scatter_pdf = choice.probability * phong_glossy_pdf(m.exponent, hit.normal, wi, wo);
       break;
     case Event::kMirror:
     case Event::kTransmission: {
@@ -204,7 +238,7 @@ void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& 
       if (choice.event == Event::kMirror || !refract(path.direction, hit.normal, eta, wi)) {
         wi = mirror_direction(hit.normal, wo);  // total internal reflection reflects
       }
-      path.count_emission = true;
+      path.scatter_pdf = std::numeric_limits<float>::infinity();
       break;
     }
   }
@@ -212,6 +246,8 @@ void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& 
     path.active = false;
     return;
   }
+  // Through the surface no shadow ray went: whatever emitter it meets counts fully.
+  if (glm::dot(wi, hit.side) <= 0.0f) path.scatter_pdf = std::numeric_limits<float>::infinity();
   path.throughput *= weight / choice.probability;
   path.origin = leave(hit, wi);
   path.direction = wi;

@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "core/frame_image.h"
+#include "core/phong.h"
 #include "core/render.h"
 #include "tests/test_scenes.h"
 
@@ -218,6 +219,71 @@ TEST(PathTracer, ShadowRaysToALightSeenEdgeOnAreNotBlockedByTheLight) {
     }
   }
   EXPECT_EQ(blocked, 0) << "of " << tested;
+}
+
+}  // namespace
+}  // namespace dtracer
+
+namespace dtracer {
+namespace {
+
+// Direct light off a glossy floor from a small area light in its mirror
+// direction, where light samples and lobe samples both matter and MIS
+// weighs them. With B = 2 the floor's lobe rays reach the light (or miss:
+// nothing else is there), so the pixel is exactly
+//   L = sum over the light of f_r cos cos' / d^2 L_e dA,
+// computed here by midpoint quadrature. Double counting (weights summing
+// past 1) or dropping a technique would miss it by far more than 1 %.
+TEST(PathTracer, MisDirectLightOffAGlossyFloorMatchesQuadrature) {
+  const glm::vec3 centre{4.0f, 0.0f, 2.0f};  // the floor origin's mirror direction from the camera
+  const float half = 0.25f, emitted = 10.0f;
+  const glm::vec3 camera{-2.0f, 0.0f, 1.0f};
+  for (const float exponent : {10.0f, 1000.0f}) {
+    Scene scene;
+    Material glossy = test::diffuse_material(glm::vec3(0.1f));
+    glossy.specular = glm::vec3(0.8f);
+    glossy.exponent = exponent;
+    test::add_floor(scene, 0.0f, 0.0f, 1.0f, 0.0f, test::add_material(scene, glossy));
+    const uint32_t light_face = static_cast<uint32_t>(scene.faces.size());
+    const uint32_t white = test::add_material(scene, test::diffuse_material(glm::vec3(1.0f)));
+    const glm::vec3 a = centre + glm::vec3(-half, -half, 0), b = centre + glm::vec3(half, -half, 0),
+                    c = centre + glm::vec3(half, half, 0), d = centre + glm::vec3(-half, half, 0);
+    test::add_triangle(scene, a, c, b, white);  // faces down
+    test::add_triangle(scene, a, d, c, white);
+    const float area = 4.0f * half * half;
+    scene.area_lights.push_back({"light", emitted * kPi * area, {light_face, light_face + 1}});
+
+    const PhongParams phong{glossy.diffuse, glossy.specular, exponent};
+    const glm::vec3 wo = glm::normalize(camera);
+    const int cells = 1000;
+    const double cell = 2.0 * half / cells;
+    double want = 0.0;
+    for (int i = 0; i < cells; ++i) {
+      for (int j = 0; j < cells; ++j) {
+        const glm::vec3 y = centre + glm::vec3(float(-half + (i + 0.5) * cell),
+                                               float(-half + (j + 0.5) * cell), 0.0f);
+        const glm::vec3 wi = glm::normalize(y);
+        const double d2 = glm::dot(y, y), cos_s = wi.z, cos_l = wi.z;
+        want += phong_eval(phong, {0, 0, 1}, wi, wo).x * cos_s * cos_l / d2 * emitted * cell * cell;
+      }
+    }
+
+    RenderParams p = params(Algorithm::kPathTracing, 4, 4096);
+    p.bounces = 2;
+    p.camera = {camera, glm::vec3(0.0f), {0.0f, 0.0f, 1.0f}, 0.01f};
+    const Rendered r = render(scene, p);
+    ASSERT_EQ(r.non_finite, 0u);
+    // The 16 pixels see the same point: their spread gives the standard error.
+    double sum = 0.0, sum_sq = 0.0;
+    for (size_t i = 0; i < r.rgb.size(); i += 3) {
+      sum += r.rgb[i];
+      sum_sq += double(r.rgb[i]) * r.rgb[i];
+    }
+    const double n = double(r.rgb.size() / 3), mean = sum / n;
+    const double standard_error = std::sqrt((sum_sq / n - mean * mean) / (n - 1.0));
+    EXPECT_LT(standard_error, 0.003 * want) << "n = " << exponent;
+    EXPECT_NEAR(mean, want, 0.01 * want) << "n = " << exponent;
+  }
 }
 
 }  // namespace

@@ -40,6 +40,21 @@ glm::vec3 phong_eval(const PhongParams& p, const glm::vec3& normal, const glm::v
   return p.kd * kInvPi + p.ks * lobe;
 }
 
+PhongLobes phong_lobes(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
+                       const glm::vec3& wo) {
+  PhongLobes out;
+  const float cos_i = glm::dot(normal, wi);
+  if (!(cos_i > 0.0f) || !(glm::dot(normal, wo) > 0.0f)) return out;
+  out.diffuse = p.kd * kInvPi;
+  out.diffuse_pdf = cosine_hemisphere_pdf(cos_i);
+  if (p.ks.x <= 0.0f && p.ks.y <= 0.0f && p.ks.z <= 0.0f) return out;
+  const float n = std::max(p.exponent, 0.0f);
+  const float cos_n = cos_power(phong_one_minus_cos_alpha(normal, wi, wo), n);
+  out.glossy = p.ks * ((n + 2.0f) * kInv2Pi * cos_n);
+  out.glossy_pdf = (n + 1.0f) * kInv2Pi * cos_n;
+  return out;
+}
+
 glm::vec3 mirror_direction(const glm::vec3& normal, const glm::vec3& wo) {
   return glm::normalize(2.0f * glm::dot(normal, wo) * normal - wo);
 }
@@ -91,8 +106,7 @@ EventProbabilities event_probabilities(const EventWeights& weights) {
   return p;
 }
 
-EventChoice choose_event(const EventWeights& weights, float u) {
-  const EventProbabilities p = event_probabilities(weights);
+EventChoice choose_event(const EventProbabilities& p, float u) {
   float cumulative = 0.0f;
   size_t last = kScatterEvents;
   for (size_t e = 0; e < kScatterEvents; ++e) {

@@ -24,6 +24,18 @@ struct PhongParams {
 glm::vec3 phong_eval(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
                      const glm::vec3& wo);
 
+// f_r split into its two parts, each with the solid-angle density its own
+// sampling routine (below) gives wi: multiple importance sampling weighs a
+// light sample against each part's sampling separately.
+struct PhongLobes {
+  glm::vec3 diffuse{0.0f};  // kd / pi
+  glm::vec3 glossy{0.0f};   // ks (n+2) / (2 pi) cos^n alpha
+  float diffuse_pdf = 0.0f;
+  float glossy_pdf = 0.0f;
+};
+PhongLobes phong_lobes(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
+                       const glm::vec3& wo);
+
 // 1 - cos(alpha), accurate for tiny alpha and exactly symmetric in (wi, wo).
 float phong_one_minus_cos_alpha(const glm::vec3& normal, const glm::vec3& wi, const glm::vec3& wo);
 
@@ -64,6 +76,9 @@ struct EventChoice {
   Event event;
   float probability;  // of the chosen event (> 0)
 };
-EventChoice choose_event(const EventWeights& weights, float u);
+EventChoice choose_event(const EventProbabilities& probabilities, float u);
+inline EventChoice choose_event(const EventWeights& weights, float u) {
+  return choose_event(event_probabilities(weights), u);
+}
 
 }  // namespace dtracer

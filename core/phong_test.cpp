@@ -277,5 +277,26 @@ TEST(EventChoice, AbsorbsEverythingWithoutWeights) {
   EXPECT_EQ(c.probability, 1.0f);
 }
 
+// The parts MIS weighs separately add up to f_r, and their densities are
+// the ones their sampling routines draw with.
+TEST(Phong, LobesSumToTheBrdfWithTheirSamplingDensities) {
+  SampleRng rng(12, 0, 0, 0);
+  for (const float n : kExponents) {
+    const PhongParams p{{0.2f, 0.3f, 0.1f}, {0.7f, 0.6f, 0.8f}, n};
+    for (int i = 0; i < 5000; ++i) {
+      const glm::vec3 normal = random_unit(rng);
+      const glm::vec3 wo = Frame(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
+      const glm::vec3 wi =
+          i % 2 ? random_unit(rng) : sample_phong_glossy(n, normal, wo, rng.uniform2());
+      const PhongLobes lobes = phong_lobes(p, normal, wi, wo);
+      const glm::vec3 f = phong_eval(p, normal, wi, wo);
+      ASSERT_NEAR(glm::distance(lobes.diffuse + lobes.glossy, f), 0.0f, 1e-6f * glm::length(f));
+      const bool above = glm::dot(normal, wi) > 0.0f;
+      ASSERT_FLOAT_EQ(lobes.diffuse_pdf, above ? phong_diffuse_pdf(normal, wi) : 0.0f);
+      ASSERT_FLOAT_EQ(lobes.glossy_pdf, above ? phong_glossy_pdf(n, normal, wi, wo) : 0.0f);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dtracer

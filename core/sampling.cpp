@@ -98,4 +98,12 @@ glm::vec3 sample_uniform_triangle(glm::vec2 u) {
   return {b0, b1, std::max(0.0f, 1.0f - b0 - b1)};
 }
 
+float power_heuristic(float own, float other) {
+  if (std::isinf(own)) return 1.0f;
+  if (!(own > 0.0f)) return 0.0f;
+  // As a ratio, so no square overflows: an infinite `other` gives 0.
+  const float ratio = other / own;
+  return 1.0f / (1.0f + ratio * ratio);
+}
+
 }  // namespace dtracer

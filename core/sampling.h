@@ -43,4 +43,10 @@ float phong_lobe_pdf(float cos_alpha, float n);
 // linear, so exactly uniform, and neighbouring u stay neighbours.
 glm::vec3 sample_uniform_triangle(glm::vec2 u);
 
+// Veach's power heuristic (beta = 2): the weight of a sample drawn with
+// density `own` where another technique draws the same point with density
+// `other`. An infinite `own` marks a sample no other technique can draw
+// (weight 1); the two weights of a point sum to 1.
+float power_heuristic(float own, float other);
+
 }  // namespace dtracer

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <glm/geometric.hpp>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -328,6 +329,25 @@ TEST(DiscreteCdf, AreaChoiceThenUniformPointIsUniformOverTheLight) {
   };
   chi2::expect_accepted(chi2::test_planar(point, [](glm::dvec2) { return 1.0; }, {32, 32}),
                         "tiled light, area + point");
+}
+
+// The two weights of a point sum to 1 for densities across 40 decades and
+// the limits: a density of 0 draws nothing, an infinite one is alone.
+TEST(PowerHeuristic, WeightsSumToOneAndHandleTheLimits) {
+  EXPECT_FLOAT_EQ(power_heuristic(1.0f, 1.0f), 0.5f);
+  EXPECT_FLOAT_EQ(power_heuristic(3.0f, 1.0f), 0.9f);  // 9 / (9 + 1)
+  for (float a : {1e-20f, 1e-3f, 1.0f, 7.0f, 1e5f, 1e20f}) {
+    for (float b : {1e-20f, 1e-3f, 1.0f, 7.0f, 1e5f, 1e20f}) {
+      EXPECT_NEAR(power_heuristic(a, b) + power_heuristic(b, a), 1.0f, 1e-6f) << a << " " << b;
+    }
+  }
+  const float inf = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(power_heuristic(0.0f, 1.0f), 0.0f);
+  EXPECT_EQ(power_heuristic(0.0f, 0.0f), 0.0f);
+  EXPECT_EQ(power_heuristic(2.0f, 0.0f), 1.0f);
+  EXPECT_EQ(power_heuristic(inf, 5.0f), 1.0f);
+  EXPECT_EQ(power_heuristic(inf, inf), 1.0f);
+  EXPECT_EQ(power_heuristic(5.0f, inf), 0.0f);
 }
 
 }  // namespace
