@@ -910,7 +910,8 @@ void study_stop_cost(const Options& o) {
     const double ci = time_us(
         [&](int) { return double(confidence_interval_converged(pixel, 0.9999, 2)); }, 20000);
     const double hb =
-        time_us([&](int) { return double(half_buffer_converged(pixel, 2)); }, 200000);
+        time_us([&](int) { return double(half_buffer_converged(BlockPixels{{&pixel, 1}, 1}, 0, 2)); },
+                200000);
     out << n << "," << num(t) << "," << num(ci) << "," << num(hb) << "\n";
     std::cerr << "stop-cost n=" << n << ": student_t_quantile " << num(t, 3)
               << " us, confidence_interval_converged " << num(ci, 3)

@@ -4,6 +4,7 @@
 #include <boost/math/distributions/students_t.hpp>
 #include <cmath>
 #include <glm/geometric.hpp>
+#include <limits>
 
 namespace dtracer {
 
@@ -113,19 +114,34 @@ bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_
   return true;
 }
 
-bool half_buffer_converged(const PixelEstimate& p, uint32_t minimum) {
-  if (p.count < std::max(minimum, 2u) || p.count % 2 != 0) return false;
-  const double half = p.count / 2.0;
+double half_buffer_error(const PixelEstimate& p) {
+  if (p.count < 2) return std::numeric_limits<double>::infinity();
+  // Samples 0..n-1: ceil(n/2) even ones. An odd count must not block the
+  // stop: an odd pilot (spp 80: 5) would keep every count odd.
+  const double even = (p.count + 1) / 2, odd = p.count / 2;
   const glm::dvec3 all = p.display_sum / double(p.count);
-  const glm::dvec3 a = p.even_display_sum / half;
-  const glm::dvec3 b = (p.display_sum - p.even_display_sum) / half;
-  // Cycles: |A - B| summed over channels, relative to sqrt of the brightness.
+  const glm::dvec3 a = p.even_display_sum / even;
+  const glm::dvec3 b = (p.display_sum - p.even_display_sum) / odd;
   const glm::dvec3 d = glm::abs(a - b);
-  const double error = (d.x + d.y + d.z) / std::sqrt(1e-4 + all.x + all.y + all.z);
-  return error < kHalfBufferThreshold;
+  return (d.x + d.y + d.z) / std::sqrt(1e-4 + all.x + all.y + all.z);
 }
 
-bool pixel_converged(const PixelEstimate& p, const RenderParams& params, uint32_t minimum) {
+bool half_buffer_converged(BlockPixels block, uint32_t pixel, uint32_t minimum) {
+  if (block.pixels[pixel].count < std::max(minimum, 2u)) return false;
+  const uint32_t width = block.width;
+  const uint32_t height = static_cast<uint32_t>(block.pixels.size()) / width;
+  const uint32_t x = pixel % width, y = pixel / width;
+  for (uint32_t ny = y > 0 ? y - 1 : 0; ny <= std::min(y + 1, height - 1); ++ny) {
+    for (uint32_t nx = x > 0 ? x - 1 : 0; nx <= std::min(x + 1, width - 1); ++nx) {
+      if (!(half_buffer_error(block.pixels[ny * width + nx]) < kHalfBufferThreshold)) return false;
+    }
+  }
+  return true;
+}
+
+bool pixel_converged(BlockPixels block, uint32_t pixel, const RenderParams& params,
+                     uint32_t minimum) {
+  const PixelEstimate& p = block.pixels[pixel];
   if (p.count >= params.spp) return true;
   switch (params.pilot) {
     case PilotMethod::kOff:
@@ -134,7 +150,7 @@ bool pixel_converged(const PixelEstimate& p, const RenderParams& params, uint32_
     case PilotMethod::kContrast:
       return confidence_interval_converged(p, params.confidence, minimum);
     case PilotMethod::kHalfBuffer:
-      return half_buffer_converged(p, minimum);
+      return half_buffer_converged(block, pixel, minimum);
   }
   return true;
 }

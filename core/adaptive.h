@@ -11,8 +11,8 @@
 // (thesis eq. 4.4): that is the block's minimum.
 // Phase 2: past its minimum a pixel stops once the Student-t confidence
 // interval of its stop value maps to less than one 8-bit sRGB level (kSnr,
-// kContrast), or Cycles' half-buffer error falls below its threshold
-// (kHalfBuffer).
+// kContrast), or Cycles' half-buffer error, filtered over the pixel's 3x3
+// neighbourhood, falls below its threshold (kHalfBuffer).
 #pragma once
 
 #include <cstdint>
@@ -65,7 +65,21 @@ double student_t_quantile(double level, uint32_t n);
 // The stopping rules; both require n >= minimum.
 bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum);
 inline constexpr double kHalfBufferThreshold = 0.01;  // Cycles' default noise threshold
-bool half_buffer_converged(const PixelEstimate& p, uint32_t minimum);
-bool pixel_converged(const PixelEstimate& p, const RenderParams& params, uint32_t minimum);
+// Cycles' error: |A - B| summed over channels, relative to the square root of
+// the brightness, A and B the means of the even and the odd samples; infinite
+// before two samples.
+double half_buffer_error(const PixelEstimate& p);
+// A block's pixels, row-major, `width` to a row.
+struct BlockPixels {
+  std::span<const PixelEstimate> pixels;
+  uint32_t width = 0;
+};
+// The largest half-buffer error of the pixel's 3x3 neighbourhood within its
+// block is below the threshold. As Cycles filters its error: one pixel whose
+// two halves agree by chance does not stop alone. Within the block, so that
+// the image does not depend on which client renders which block.
+bool half_buffer_converged(BlockPixels block, uint32_t pixel, uint32_t minimum);
+bool pixel_converged(BlockPixels block, uint32_t pixel, const RenderParams& params,
+                     uint32_t minimum);
 
 }  // namespace dtracer

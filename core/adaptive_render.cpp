@@ -48,9 +48,11 @@ uint32_t AdaptiveRenderer::minimum(uint32_t block_index) const {
 
 bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_index) {
   state.judged = true;
+  const BlockPixels block{state.pixels, state.block.width};
   bool all = true;
-  for (PixelEstimate& p : state.pixels) {
-    if (!p.done) p.done = pixel_converged(p, params_, minimum(block_index));
+  for (uint32_t i = 0; i < state.pixels.size(); ++i) {
+    PixelEstimate& p = state.pixels[i];
+    if (!p.done) p.done = pixel_converged(block, i, params_, minimum(block_index));
     all = all && p.done;
   }
   return all;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "core/adaptive_render.h"
 #include "tests/test_scenes.h"
@@ -62,11 +63,34 @@ TEST(Adaptive, PilotMetricsAndMinimaAgainstHandComputedBlocks) {
 
 TEST(Adaptive, HalfBufferErrorAgainstHandComputedCases) {
   // Even samples 0.50, odd 0.52 (grey): |A - B| summed = 0.06, brightness
-  // sum 1.53: error = 0.06 / sqrt(1.5301) = 0.0485 > 0.01: goes on.
-  EXPECT_FALSE(half_buffer_converged(estimate_of({0.50f, 0.52f, 0.50f, 0.52f}), 4));
-  // 0.500 / 0.501: error = 0.003 / sqrt(1.5016) = 0.00245: stops.
-  EXPECT_TRUE(half_buffer_converged(estimate_of({0.500f, 0.501f, 0.500f, 0.501f}), 4));
-  EXPECT_FALSE(half_buffer_converged(estimate_of({0.5f, 0.5f, 0.5f}), 2));  // odd count
+  // sum 1.53: error = 0.06 / sqrt(1.5301) = 0.0485 > 0.01.
+  EXPECT_NEAR(half_buffer_error(estimate_of({0.50f, 0.52f, 0.50f, 0.52f})), 0.048505, 1e-5);
+  // 0.500 / 0.501: error = 0.003 / sqrt(1.5016) = 0.00245 < 0.01.
+  EXPECT_NEAR(half_buffer_error(estimate_of({0.500f, 0.501f, 0.500f, 0.501f})), 0.0024482, 1e-6);
+  // An odd count: A holds two samples, B one. 0.06 / sqrt(1.5201) = 0.04866.
+  EXPECT_NEAR(half_buffer_error(estimate_of({0.50f, 0.52f, 0.50f})), 0.048665, 1e-5);
+  EXPECT_EQ(half_buffer_error(estimate_of({0.5f, 0.5f, 0.5f})), 0.0);
+  EXPECT_EQ(half_buffer_error(estimate_of({0.5f})), std::numeric_limits<double>::infinity());
+}
+
+// The error is filtered: a pixel stops only when its whole 3x3 neighbourhood
+// within the block is below the threshold.
+TEST(Adaptive, HalfBufferStopLooksAtTheNeighbourhoodWithinTheBlock) {
+  const PixelEstimate calm = estimate_of({0.500f, 0.501f, 0.500f, 0.501f});  // 0.00245
+  const PixelEstimate noisy = estimate_of({0.50f, 0.52f, 0.50f, 0.52f});     // 0.0485
+  // 3 x 3, the top-left corner noisy.
+  std::vector<PixelEstimate> pixels(9, calm);
+  pixels[0] = noisy;
+  const BlockPixels block{pixels, 3};
+  const std::vector<bool> stops = {false, false, true, false, false, true, true, true, true};
+  for (uint32_t i = 0; i < 9; ++i)
+    EXPECT_EQ(half_buffer_converged(block, i, 4), stops[i]) << "pixel " << i;
+  for (uint32_t i = 0; i < 9; ++i)
+    EXPECT_FALSE(half_buffer_converged(block, i, 8)) << "pixel " << i << " below its minimum";
+  // A 3 x 1 block: its rows have no pixels above or below.
+  const std::vector<PixelEstimate> row = {noisy, calm, calm};
+  EXPECT_FALSE(half_buffer_converged(BlockPixels{row, 3}, 1, 4));
+  EXPECT_TRUE(half_buffer_converged(BlockPixels{row, 3}, 2, 4));  // 0 is two pixels away
 }
 
 // The stop judges clamp(L / stop_range). Below 0.0031308 of the stop range
