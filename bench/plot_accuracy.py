@@ -35,12 +35,12 @@ METHOD_STYLE = {
 }
 
 
-DEFAULT_STOP_RANGE = 1024.0  # RenderParams::stop_range
+DEFAULT_STOP_RANGE = 512.0  # RenderParams::stop_range
 LEGACY_STOP_RANGE = 1.0  # the stop judged at the display range, as before stop_range existed
 
 # The three methods at max 256 with the default stop range, and the shipped
 # default (snr) with the stop at the display range, as it was.
-DEFAULT_MAP_RUNS = ["snr-256-ci0.9999-s1024", "contrast-256-ci0.9999-s1024", "halfbuffer-256-s1024",
+DEFAULT_MAP_RUNS = ["snr-256-ci0.9999-s512", "contrast-256-ci0.9999-s512", "halfbuffer-256-s512",
                     "snr-256-ci0.9999-s1"]
 
 

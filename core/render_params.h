@@ -55,8 +55,9 @@ struct RenderParams {
   // The range the adaptive stop judges at: its statistics see clamp(L / stop_range),
   // and a pixel stops once its interval spans less than one 8-bit sRGB level of that
   // mapping. Much wider than the display range, so that the stop can fire within a
-  // few hundred samples and sees the radiance above 1 (docs/accuracy.md).
-  float stop_range = 1024.0f;
+  // few hundred samples and sees the radiance above 1; 512 measured best with snr
+  // (docs/accuracy.md).
+  float stop_range = 512.0f;
   uint64_t seed = 0;           // frame seed: same seed, same image
   CameraFrame camera;
 };

@@ -69,7 +69,8 @@ void render_section(DisplaySettings& s) {
       "(0.5 .. 0.999999): a pixel stops once its interval is below one level at the stop range.");
   ImGui::EndDisabled();
   ImGui::BeginDisabled(p.pilot == PilotMethod::kOff);
-  ImGui::InputFloat("stop range", &p.stop_range, 256.0f, 1024.0f, "%.0f");
+  ImGui::SliderFloat("stop range", &p.stop_range, 1.0f, 65536.0f, "%.0f",
+                     ImGuiSliderFlags_Logarithmic);
   tip("The range the adaptive stop judges at: its statistics see clamp(radiance / stop range),\n"
       "and snr and contrast stop a pixel once its interval spans less than one 8-bit sRGB\n"
       "level of that. Larger stops sooner (noisier, faster); it sees radiance up to the stop\n"

@@ -105,7 +105,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
       ->check(CLI::Range(0.5, 0.999999));
   app.add_option("--stop-range", p.stop_range,
-                 "range the adaptive stop judges at (default 1024): its statistics see "
+                 "range the adaptive stop judges at (default 512): its statistics see "
                  "clamp(L/stop-range), and snr/contrast stop a pixel once its confidence "
                  "interval spans less than one 8-bit sRGB level of that; larger stops sooner. "
                  "The display's --range is not affected")
