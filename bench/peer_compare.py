@@ -63,7 +63,7 @@ def children_cpu():
 def dtracer(build, scene, out, spp, seed, clients=1):
     cmd = [os.path.join(build, "dtracer_server"), f"scenes/{scene}/{scene}.3ds",
            f"scenes/{scene}/{scene}.cfg", str(SIZE[0]), str(SIZE[1]), "--headless",
-           "--local-clients", str(clients), "--algorithm", "pt", "--spp", str(spp),
+           "--local-clients", str(clients), "--algorithm", "pt", "--spp", str(spp), "--psm", "off",
            "--bounces", str(BOUNCES), "--seed", str(seed), "-o", out]
     c0, t0 = children_cpu(), time.perf_counter()
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)

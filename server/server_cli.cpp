@@ -1,6 +1,7 @@
 #include "server/server_cli.h"
 
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 
 #include <CLI/CLI.hpp>
@@ -48,6 +49,16 @@ void interpret_positionals(const std::vector<std::string>& words, ServerCommand&
   }
 }
 
+// CLI::PositiveNumber lets "nan" and "inf" through, which RENDER refuses.
+const CLI::Validator kFinitePositive(
+    [](const std::string& text) -> std::string {
+      float value = 0.0f;
+      if (!CLI::detail::lexical_cast(text, value) || !std::isfinite(value) || !(value > 0.0f))
+        return "'" + text + "' is not a finite positive number";
+      return {};
+    },
+    "POSITIVE");
+
 }  // namespace
 
 ServerOptions server_options(const ServerCommand& command, const CameraFrame& camera) {
@@ -74,7 +85,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
       "Usage: dtracer_server [PORT] SCENE.3ds [CONFIG] [W H] [options]"};
   std::vector<std::string> positionals;
   app.add_option("words", positionals, "[PORT] SCENE.3ds [CONFIG] [W H]")->required();
-  std::string size, block = "32x32", algorithm = "rt", psm = "off";
+  std::string size, block = "32x32", algorithm = "rt", psm = "snr";
   uint32_t port = 0;
   app.add_option("--size", size, "render size WxH (the flag form of W H; default 640x480)");
   app.add_option("--port", port, "TCP port to listen on (default: PORT, else an ephemeral one)")
@@ -95,12 +106,13 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
   app.add_option("--range", p.range,
                  "display range of the window and PNG/BMP files: shown value is clamp(L/range)")
-      ->check(CLI::PositiveNumber);
+      ->check(kFinitePositive);
   app.add_option("--block", block, "block size WxH (default 32x32)");
   app.add_option("--seed", p.seed, "frame seed (same seed, same image)");
   app.add_option("--psm", psm,
-                 "adaptive sampling: off (exactly --spp per pixel), snr or contrast (thesis "
-                 "pilot + Student-t stop), halfbuffer (Cycles' noise threshold)")
+                 "adaptive sampling: snr (default) or contrast (thesis pilot + Student-t stop), "
+                 "halfbuffer (Cycles' noise threshold), off (exactly --spp per pixel); --spp is "
+                 "the maximum when adaptive")
       ->check(CLI::IsMember({"off", "snr", "contrast", "halfbuffer"}));
   app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
       ->check(CLI::Range(0.5, 0.999999));
@@ -109,7 +121,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
                  "clamp(L/stop-range), and snr/contrast stop a pixel once its confidence "
                  "interval spans less than one 8-bit sRGB level of that; larger stops sooner. "
                  "The display's --range is not affected")
-      ->check(CLI::PositiveNumber);
+      ->check(kFinitePositive);
   app.add_option("--time-limit", p.time_limit,
                  "seconds per frame; each client returns what it has then (0 = none)")
       ->check(CLI::NonNegativeNumber);
@@ -119,8 +131,8 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   std::string balance = "mod";
   app.add_option("--balance", balance,
                  "block assignment: mod (block b to client b mod N, the thesis) or dynamic (a "
-                 "work queue: each client takes the next block as it finishes one; fixed spp "
-                 "without a time limit only, else mod)")
+                 "work queue: each client takes the next block as it finishes one; with --psm off "
+                 "and no time limit only, else mod)")
       ->check(CLI::IsMember({"mod", "dynamic"}));
   app.add_option("--max-failures", command.max_failures,
                  "refuse an address after N protocol failures from it (default 0: never)");

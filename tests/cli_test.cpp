@@ -6,9 +6,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 
 #include "core/image_io.h"
+#include "server/server_cli.h"
 
 namespace dtracer {
 namespace {
@@ -81,6 +83,10 @@ TEST(Cli, ErrorsNameTheProblemAndExitNonZero) {
       {kWhitted + " --headless", "-o"},
       {kWhitted + " --algorithm xx --headless -o x.png", "--algorithm"},
       {kWhitted + " --block 0x8 --headless -o x.png", "--block"},
+      {kWhitted + " --stop-range 0 --headless -o x.png", "--stop-range"},
+      {kWhitted + " --stop-range -512 --headless -o x.png", "--stop-range"},
+      {kWhitted + " --stop-range nan --headless -o x.png", "--stop-range"},
+      {kWhitted + " --range inf --headless -o x.png", "--range"},
   };
   for (const Case& c : cases) {
     const Outcome r = run(c.arguments);
@@ -88,6 +94,28 @@ TEST(Cli, ErrorsNameTheProblemAndExitNonZero) {
     EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.arguments << "\n" << r.output;
   }
   fs::remove_all(dir);
+}
+
+std::optional<ServerCommand> parse(std::vector<std::string> words) {
+  std::vector<char*> argv = {const_cast<char*>("dtracer_server")};
+  for (std::string& w : words) argv.push_back(w.data());
+  int exit_code = 0;
+  return parse_server_command(int(argv.size()), argv.data(), exit_code);
+}
+
+// The measured best (docs/accuracy.md) is the default; fixed sampling stays a flag away.
+TEST(Cli, AdaptiveSnrIsTheDefaultAndOffStaysAvailable) {
+  const std::optional<ServerCommand> plain = parse({"scene.3ds"});
+  ASSERT_TRUE(plain);
+  EXPECT_EQ(plain->params.pilot, PilotMethod::kSnr);
+  EXPECT_EQ(plain->params.stop_range, 512.0f);
+  EXPECT_EQ(plain->params.range, 1.0f);
+  const std::optional<ServerCommand> fixed =
+      parse({"scene.3ds", "--psm", "off", "--stop-range", "2048", "--range", "4"});
+  ASSERT_TRUE(fixed);
+  EXPECT_EQ(fixed->params.pilot, PilotMethod::kOff);
+  EXPECT_EQ(fixed->params.stop_range, 2048.0f);
+  EXPECT_EQ(fixed->params.range, 4.0f);
 }
 
 TEST(Cli, EveryBinaryHasHelp) {
