@@ -8,7 +8,9 @@
 #include <chrono>
 #include <filesystem>
 
+#include "core/pixel_sampler.h"
 #include "core/render.h"
+#include "core/rng.h"
 #include "core/scene_loader.h"
 
 namespace dtracer {
@@ -76,8 +78,8 @@ double ceiling_ratio(LoadedScene& s, const RenderParams& p, uint32_t stride) {
   return raw_seconds / kernel_seconds;
 }
 
-void run_frame(benchmark::State& state, const std::string& name, Algorithm algorithm,
-               uint32_t w, uint32_t h, uint32_t spp, uint32_t ceiling_stride) {
+void run_frame(benchmark::State& state, const std::string& name, Algorithm algorithm, uint32_t w,
+               uint32_t h, uint32_t spp, uint32_t ceiling_stride) {
   LoadedScene& s = scene_named(name);
   const RenderParams p = frame_params(s.scene, w, h, algorithm, spp);
   TraceStats stats;
@@ -122,9 +124,29 @@ void BM_PrimaryPackets(benchmark::State& state) {
       });
     }
   }
-  state.counters["rays/s"] = benchmark::Counter(static_cast<double>(stats.rays),
-                                                benchmark::Counter::kIsRate);
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(stats.rays), benchmark::Counter::kIsRate);
 }
+
+// What a path's random numbers cost: one camera sample's first draws
+// (pixel, light point, lobe direction), stratified vs independent pcg32.
+template <class Sampler>
+void BM_SampleDraws(benchmark::State& state) {
+  uint32_t sample = 0;
+  float sum = 0.0f;
+  for (auto _ : state) {
+    Sampler sampler(1, sample & 255u, sample >> 8, sample);
+    ++sample;
+    for (int vertex = 0; vertex < 4; ++vertex) {
+      const glm::vec2 a = sampler.uniform2();
+      sum += a.x + a.y + sampler.uniform();
+    }
+  }
+  benchmark::DoNotOptimize(sum);
+  state.SetItemsProcessed(state.iterations() * 12);  // dimensions drawn
+}
+BENCHMARK_TEMPLATE(BM_SampleDraws, PixelSampler);
+BENCHMARK_TEMPLATE(BM_SampleDraws, SampleRng);
 
 BENCHMARK(BM_PrimaryPackets)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WhittedFrame640x480)->Unit(benchmark::kMillisecond);

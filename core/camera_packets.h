@@ -5,13 +5,12 @@
 
 #include <array>
 #include <cstdint>
-#include <span>
-
 #include <glm/geometric.hpp>
+#include <span>
 
 #include "core/block_grid.h"
 #include "core/camera_ray.h"
-#include "core/rng.h"
+#include "core/pixel_sampler.h"
 
 namespace dtracer {
 
@@ -19,10 +18,10 @@ inline constexpr int kPacketWidth = 8;
 
 struct CameraPacket {
   glm::vec3 origin{0.0f};
-  glm::vec3 direction[kPacketWidth];  // unit
-  uint32_t pixel[kPacketWidth];       // index of the pixel within the block
-  uint32_t sample[kPacketWidth];      // the pixel's sample index
-  SampleRng rng[kPacketWidth];        // each sample's stream, past the camera's two dimensions
+  glm::vec3 direction[kPacketWidth];   // unit
+  uint32_t pixel[kPacketWidth];        // index of the pixel within the block
+  uint32_t sample[kPacketWidth];       // the pixel's sample index
+  PixelSampler sampler[kPacketWidth];  // each sample's numbers, past the camera's two dimensions
   int count = 0;
 };
 
@@ -36,9 +35,9 @@ struct PixelSamples {
 // Radiance of each lane's camera sample, filled by an integrator.
 using PacketRadiance = std::array<glm::vec3, kPacketWidth>;
 
-// Each sample is uniform over its pixel's square (a box filter), drawn from
-// the sample's own random stream (dimensions 0 and 1), so it is the same
-// whoever renders it; integrators draw the rest of the path from that stream.
+// Each sample is uniform over its pixel's square (a box filter), from the
+// sample's own sequence (dimensions 0 and 1), so it is the same whoever
+// renders it; integrators draw the rest of the path from that sequence.
 template <class Visit>
 void for_each_camera_packet(const Block& block, std::span<const PixelSamples> work, uint64_t seed,
                             const CameraRays& camera, Visit&& visit) {
@@ -49,8 +48,8 @@ void for_each_camera_packet(const Block& block, std::span<const PixelSamples> wo
     const uint32_t y = block.y + item.pixel / block.width;
     for (uint32_t s = item.first; s < item.first + item.count; ++s) {
       const int lane = packet.count++;
-      SampleRng& rng = packet.rng[lane] = SampleRng(seed, x, y, s);
-      const glm::vec2 jitter = rng.uniform2();
+      PixelSampler& sampler = packet.sampler[lane] = PixelSampler(seed, x, y, s);
+      const glm::vec2 jitter = sampler.uniform2();
       packet.direction[lane] = glm::normalize(
           camera.direction(static_cast<float>(x) + jitter.x, static_cast<float>(y) + jitter.y));
       packet.pixel[lane] = item.pixel;

@@ -42,7 +42,7 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
     Path& p = paths[lane];
     p.origin = camera.origin;
     p.direction = camera.direction[lane];
-    p.rng = camera.rng[lane];
+    p.sampler = camera.sampler[lane];
     p.active = true;
   }
   for (bool coherent = true;; coherent = false) {
@@ -136,8 +136,8 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits, PacketRadiance& 
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       Path& path = paths[lane];
       if (!takes_direct_light(path, hits, lane)) continue;
-      const float u_face = path.rng.uniform();
-      const LightPoint point = lights_.sample(light, u_face, path.rng.uniform2());
+      const float u_face = path.sampler.uniform();
+      const LightPoint point = lights_.sample(light, u_face, path.sampler.uniform2());
       const SurfaceHit& hit = hits.hit[lane];
       const glm::vec3 origin = offset_origin(hit, hit.side);
       const glm::vec3 to_light = point.point - origin;
@@ -207,8 +207,8 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits, PacketRadiance&
 // traced if its hit can show an emitter (scatterings + 1 <= B).
 void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights,
                          const EventProbabilities& probabilities) const {
-  const EventChoice choice = choose_event(probabilities, path.rng.uniform());
-  const glm::vec2 u = path.rng.uniform2();
+  const EventChoice choice = choose_event(probabilities, path.sampler.uniform());
+  const glm::vec2 u = path.sampler.uniform2();
   const glm::vec3 wo = -path.direction;
   const Material& m = scene_.materials[scene_.face_materials[hit.face]];
   const uint32_t after = path.scatterings + 1;

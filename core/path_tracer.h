@@ -41,7 +41,7 @@ class PathTracer {
     // mirror and transmission rays; a ray through the surface): full weight.
     float scatter_pdf = std::numeric_limits<float>::infinity();
     bool active = false;
-    SampleRng rng;
+    PixelSampler sampler;
   };
   // Where the packet's active paths landed on scattering surfaces.
   struct Hits {

@@ -1,6 +1,11 @@
 // Unbiasedness in the manner of Mitsuba 3's test_renders: the path tracer at
-// 4096 spp against our own 65536-spp render of cornell (other seed), a
+// 4096 spp against our own 65536-spp render of cornell (other seeds), a
 // per-pixel Z-test on the mean and on the variance, and a global test.
+// The Z-tests assume independent samples, and a pixel's samples are
+// stratified on purpose (core/pixel_sampler.h), so each sample here is
+// sample 0 of its own frame seed: one uniform point of the scrambled
+// sequence, independent of the others. (That every stratified point is
+// uniform, so the stratified mean is unbiased, pixel_sampler_test checks.)
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -29,17 +34,21 @@ Moments render_moments(const Scene& scene, const TraceScene& trace, const Render
     for (uint32_t b = first_block; b < grid.block_count(); b += step) {
       const Block block = grid.block(b);
       std::vector<PixelSamples> work;
-      for (uint32_t i = 0; i < block.pixel_count(); ++i) work.push_back({i, 0, p.spp});
-      render_samples(scene, trace, block, p, work, stats,
-                     [&](uint32_t pixel, uint32_t, const glm::vec3& l) {
-                       const size_t i = size_t{block.y + pixel / block.width} * p.width +
-                                        block.x + pixel % block.width;
-                       const double x = (double(l.x) + l.y + l.z) / 3.0;
-                       s1[i] += x;
-                       s2[i] += x * x;
-                       s3[i] += x * x * x;
-                       s4[i] += x * x * x * x;
-                     });
+      for (uint32_t i = 0; i < block.pixel_count(); ++i) work.push_back({i, 0, 1});
+      RenderParams one = p;
+      for (uint32_t k = 0; k < p.spp; ++k) {
+        one.seed = p.seed + k;
+        render_samples(scene, trace, block, one, work, stats,
+                       [&](uint32_t pixel, uint32_t, const glm::vec3& l) {
+                         const size_t i = size_t{block.y + pixel / block.width} * p.width +
+                                          block.x + pixel % block.width;
+                         const double x = (double(l.x) + l.y + l.z) / 3.0;
+                         s1[i] += x;
+                         s2[i] += x * x;
+                         s3[i] += x * x * x;
+                         s4[i] += x * x * x * x;
+                       });
+      }
     }
   };
   std::thread other(render_some, 1, 2);  // blocks are independent: two cores
@@ -69,10 +78,10 @@ TEST(Unbiased, CornellAt4096SppAgreesWithA65536SppReference) {
   p.bounces = 5;
   p.camera = initial_camera(scene, p.width, p.height);
   p.spp = 4096;
-  p.seed = 1;
+  p.seed = 1;  // seeds 1 ... 4096
   const Moments test = render_moments(scene, trace, p);
   p.spp = 65536;
-  p.seed = 2;
+  p.seed = 1u << 20;  // seeds 2^20 ... 2^20 + 65535
   const Moments reference = render_moments(scene, trace, p);
 
   // Two-sided per-pixel threshold 3.89 (alpha = 1e-4): under no bias ~0.08 of
@@ -93,12 +102,16 @@ TEST(Unbiased, CornellAt4096SppAgreesWithA65536SppReference) {
     const double z_var = se_var > 0 ? (test.m2[i] - reference.m2[i]) / se_var : 0.0;
     mean_failures += std::fabs(z_mean) > threshold;
     variance_failures += std::fabs(z_var) > threshold;
+    if (std::fabs(z_var) > threshold || std::fabs(z_mean) > threshold) {
+      std::cout << "pixel " << i % p.width << "," << i / p.width << ": z mean " << z_mean
+                << ", z variance " << z_var << "\n";
+    }
     z_sum += z_mean;
   }
   const double pass_mean = 1.0 - double(mean_failures) / pixels;
   const double pass_variance = 1.0 - double(variance_failures) / pixels;
-  std::cout << "pixels passing: mean " << 100 * pass_mean << " %, variance "
-            << 100 * pass_variance << " %; global z " << z_sum / std::sqrt(double(pixels)) << "\n";
+  std::cout << "pixels passing: mean " << 100 * pass_mean << " %, variance " << 100 * pass_variance
+            << " %; global z " << z_sum / std::sqrt(double(pixels)) << "\n";
   EXPECT_GE(pass_mean, 0.9975);
   EXPECT_GE(pass_variance, 0.9975);
   // All pixels together: the mean z of unbiased pixels is N(0, 1/pixels).
