@@ -8,11 +8,12 @@
 //   build/shadow_probe scenes/cornell/cornell.3ds scenes/cornell/cornell.cfg
 #include <cstdio>
 #include <random>
+
 #include "core/area_lights.h"
-#include "core/scene_loader.h"
-#include "core/trace_scene.h"
 #include "core/ray_packet.h"
+#include "core/scene_loader.h"
 #include "core/surface.h"
+#include "core/trace_scene.h"
 using namespace dtracer;
 int main(int argc, char** argv) {
   const std::filesystem::path cfg = argv[2];
@@ -38,7 +39,7 @@ int main(int argc, char** argv) {
       SurfaceHit hit = make_surface_hit(scene, cam.face(0), cam.u(0), cam.v(0), target - eye);
       if (!(hit.geometric_normal.y > 0.9f)) continue;  // back wall only
       for (int k = 0; k < 64; ++k) {
-        LightPoint p = lights.sample(0, U(rng), {U(rng), U(rng)});
+        LightPoint p = lights.sample(0, {U(rng), U(rng)});
         glm::vec3 origin = offset_origin(hit, hit.side);
         glm::vec3 to_light = p.point - origin;
         glm::vec3 wi = glm::normalize(to_light);
@@ -52,7 +53,10 @@ int main(int argc, char** argv) {
         RayPacket8 c;
         c.set(0, origin, to_light, end);
         c.intersect(trace.handle(), false, stats);
-        if (c.hit(0) && lights.emits(c.face(0))) ++by_light; else ++by_other;
+        if (c.hit(0) && lights.emits(c.face(0)))
+          ++by_light;
+        else
+          ++by_other;
         // the same ray ended short of the light by the point's own rounding scale p.offset
         // measured along the light's normal (a scale-aware end)
         const float cos_l = -glm::dot(wi, p.normal);
@@ -63,10 +67,11 @@ int main(int argc, char** argv) {
         if (!f.blocked(0)) ++unblocked_fixed;
       }
     }
-    std::printf("back wall z %3.0f..%3.0f: %6ld shadow rays, %5.2f%% blocked (%5.2f%% by the light's own "
-                "triangles, %5.2f%% by other faces); with an end 4*offset/cos short of the light: "
-                "%5.2f%% of those unblocked\n", z - 25, z + 25, total, 100.0 * blocked / total,
-                100.0 * by_light / total, 100.0 * by_other / total,
-                blocked ? 100.0 * unblocked_fixed / blocked : 0.0);
+    std::printf(
+        "back wall z %3.0f..%3.0f: %6ld shadow rays, %5.2f%% blocked (%5.2f%% by the light's own "
+        "triangles, %5.2f%% by other faces); with an end 4*offset/cos short of the light: "
+        "%5.2f%% of those unblocked\n",
+        z - 25, z + 25, total, 100.0 * blocked / total, 100.0 * by_light / total,
+        100.0 * by_other / total, blocked ? 100.0 * unblocked_fixed / blocked : 0.0);
   }
 }

@@ -1,9 +1,8 @@
 #include "core/area_lights.h"
 
 #include <cmath>
-#include <numbers>
-
 #include <glm/geometric.hpp>
+#include <numbers>
 
 #include "core/sampling.h"
 #include "core/surface.h"
@@ -61,9 +60,11 @@ AreaLights::AreaLights(const Scene& scene) : scene_(scene) {
   }
 }
 
-LightPoint AreaLights::sample(uint32_t light, float u_face, glm::vec2 u_point) const {
+LightPoint AreaLights::sample(uint32_t light, glm::vec2 u) const {
   const Light& l = lights_[light];
-  const uint32_t face = l.faces[l.by_area.sample(u_face).index];
+  const DiscreteCdf::Sample pick = l.by_area.sample(u.x);
+  const uint32_t face = l.faces[pick.index];
+  const glm::vec2 u_point{pick.remapped_u, u.y};
   const glm::uvec3 f = scene_.faces[face];
   const glm::vec3 a = scene_.vertices[f.x], b = scene_.vertices[f.y], c = scene_.vertices[f.z];
   const glm::vec3 bary = sample_uniform_triangle(u_point);

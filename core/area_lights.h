@@ -55,7 +55,9 @@ class AreaLights {
   // The light a face belongs to; only for faces that emit.
   uint32_t light_of(uint32_t face) const { return static_cast<uint32_t>(emitter_of_face_[face]); }
   // A uniform point on light `light`; its area density is 1 / area(light).
-  LightPoint sample(uint32_t light, float u_face, glm::vec2 u_point) const;
+  // u.x picks the triangle by area and, rescaled, places the point with u.y,
+  // so a stratified u gives points stratified over the whole light.
+  LightPoint sample(uint32_t light, glm::vec2 u) const;
   float area(uint32_t light) const { return lights_[light].area; }
   // That density as seen from a point at squared distance `distance2`, the
   // light's surface at `cos_light` to the line between: d^2 / (A cos).

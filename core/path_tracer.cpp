@@ -136,8 +136,7 @@ void PathTracer::add_area_lights(Path* paths, const Hits& hits, PacketRadiance& 
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       Path& path = paths[lane];
       if (!takes_direct_light(path, hits, lane)) continue;
-      const float u_face = path.sampler.uniform();
-      const LightPoint point = lights_.sample(light, u_face, path.sampler.uniform2());
+      const LightPoint point = lights_.sample(light, path.sampler.uniform2());
       const SurfaceHit& hit = hits.hit[lane];
       const glm::vec3 origin = offset_origin(hit, hit.side);
       const glm::vec3 to_light = point.point - origin;
@@ -207,8 +206,11 @@ void PathTracer::add_point_lights(Path* paths, const Hits& hits, PacketRadiance&
 // traced if its hit can show an emitter (scatterings + 1 <= B).
 void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights,
                          const EventProbabilities& probabilities) const {
-  const EventChoice choice = choose_event(probabilities, path.sampler.uniform());
-  const glm::vec2 u = path.sampler.uniform2();
+  // One pair picks the event and, rescaled, the direction: the directions of
+  // each event stay stratified.
+  glm::vec2 u = path.sampler.uniform2();
+  const EventChoice choice = choose_event(probabilities, u.x);
+  u.x = choice.remapped_u;
   const glm::vec3 wo = -path.direction;
   const Material& m = scene_.materials[scene_.face_materials[hit.face]];
   const uint32_t after = path.scatterings + 1;

@@ -207,7 +207,7 @@ TEST(PathTracer, ShadowRaysToALightSeenEdgeOnAreNotBlockedByTheLight) {
       RayPacket8 shadow;
       for (int lane = 0; lane < kPacketWidth; ++lane) {
         const glm::vec3 origin{0.0f, -280.0f, h - below};  // a back-wall point, in front of it
-        const LightPoint point = trace.area_lights().sample(0, rng.uniform(), rng.uniform2());
+        const LightPoint point = trace.area_lights().sample(0, rng.uniform2());
         const glm::vec3 to_light = point.point - origin;
         const float cos_light = -glm::dot(glm::normalize(to_light), point.normal);
         ASSERT_GT(cos_light, 0.0f);

@@ -106,6 +106,15 @@ EventProbabilities event_probabilities(const EventWeights& weights) {
   return p;
 }
 
+namespace {
+
+// u's place within [start, start + width), rescaled to [0, 1).
+float remap(float u, float start, float width) {
+  return std::clamp((u - start) / width, 0.0f, 0x1.fffffep-1f);
+}
+
+}  // namespace
+
 EventChoice choose_event(const EventProbabilities& p, float u) {
   float cumulative = 0.0f;
   size_t last = kScatterEvents;
@@ -113,13 +122,14 @@ EventChoice choose_event(const EventProbabilities& p, float u) {
     if (p[e] <= 0.0f) continue;
     last = e;
     cumulative += p[e];
-    if (u < cumulative) return {static_cast<Event>(e), p[e]};
+    if (u < cumulative) return {static_cast<Event>(e), p[e], remap(u, cumulative - p[e], p[e])};
   }
   // Without absorption a u past the rounded sum still belongs to the last event.
   if (p[kScatterEvents] > 0.0f || last == kScatterEvents) {
-    return {Event::kAbsorbed, std::max(p[kScatterEvents], 1.0f - cumulative)};
+    const float absorbed = std::max(p[kScatterEvents], 1.0f - cumulative);
+    return {Event::kAbsorbed, absorbed, remap(u, cumulative, absorbed)};
   }
-  return {static_cast<Event>(last), p[last]};
+  return {static_cast<Event>(last), p[last], remap(u, cumulative - p[last], p[last])};
 }
 
 }  // namespace dtracer

@@ -75,6 +75,7 @@ EventProbabilities event_probabilities(const EventWeights& weights);
 struct EventChoice {
   Event event;
   float probability;  // of the chosen event (> 0)
+  float remapped_u;   // u rescaled within the event's interval: uniform in [0, 1) again
 };
 EventChoice choose_event(const EventProbabilities& probabilities, float u);
 inline EventChoice choose_event(const EventWeights& weights, float u) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <boost/math/quadrature/gauss_kronrod.hpp>
 #include <cmath>
 #include <glm/geometric.hpp>
@@ -296,6 +297,27 @@ TEST(Phong, LobesSumToTheBrdfWithTheirSamplingDensities) {
       ASSERT_FLOAT_EQ(lobes.glossy_pdf, above ? phong_glossy_pdf(n, normal, wi, wo) : 0.0f);
     }
   }
+}
+
+// The rescaled u of a choice is uniform again within each event, so one
+// stratified number can pick the event and then the direction.
+TEST(EventChoice, RemappedUIsUniformWithinEachEvent) {
+  const EventWeights w = weights_of(glm::vec3(0.3f), glm::vec3(0.5f), 0.0f, 0.0f);  // 0.2 absorbed
+  const int steps = 10000;
+  std::array<std::vector<float>, kScatterEvents + 1> remapped;
+  for (int k = 0; k < steps; ++k) {
+    const EventChoice c = choose_event(w, (k + 0.5f) / steps);
+    ASSERT_GE(c.remapped_u, 0.0f);
+    ASSERT_LT(c.remapped_u, 1.0f);
+    remapped[static_cast<size_t>(c.event)].push_back(c.remapped_u);
+  }
+  for (const auto& us : remapped) {
+    for (size_t i = 0; i < us.size(); ++i) {  // evenly spread u stay evenly spread
+      ASSERT_NEAR(us[i], (i + 0.5f) / us.size(), 1e-3f);
+    }
+  }
+  EXPECT_EQ(remapped[size_t(Event::kDiffuse)].size(), 3000u);
+  EXPECT_EQ(remapped[size_t(Event::kAbsorbed)].size(), 2000u);
 }
 
 }  // namespace

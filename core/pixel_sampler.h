@@ -55,10 +55,11 @@ uint32_t reversed_sobol_dimension1(
 class PixelSampler {
  public:
   // Draws (uniform or uniform2 calls) that are stratified; the rest are
-  // independent. Eight cover the pixel position and the whole first
-  // scattering event (light points for up to two area lights, the event,
-  // the direction), where stratification pays; past them it costs more
-  // time than it saves variance (measured in docs/performance.md).
+  // independent. A path draws the pixel position, then per scattering event
+  // one light point per area light and one (event, direction) pair, so with
+  // one area light eight cover the first three events and a half; the first
+  // event alone brings nearly all the gain, and later draws would only cost
+  // time (measured in docs/performance.md).
   static constexpr uint32_t kStratifiedDraws = 8;
 
   PixelSampler() = default;
