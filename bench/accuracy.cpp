@@ -14,10 +14,12 @@
 // Timing is the wall clock (and the process CPU time) of the render only.
 //
 // Error is the thesis' RMS (eq. 6.1) on linear radiance against the
-// reference: an EXR, or a fixed render of --reference-spp samples with a
-// different seed (independent of every measured frame), cached in DIR. The
-// cached reference also stores its own per-pixel variance of the mean, so the
-// reference's noise can be taken out of the measured error:
+// reference: an EXR, or --reference-passes fixed renders of --reference-spp
+// samples in all, with other seeds (independent of every measured frame),
+// cached in DIR. The cached reference also stores its own per-pixel variance
+// of the mean (from the spread of the passes: a pixel's samples are a
+// scrambled Sobol sequence, not independent), so the reference's noise can
+// be taken out of the measured error:
 // E|img - ref|^2 = E|img - truth|^2 + E|ref - truth|^2 for independent images.
 //
 // Studies (--study, comma-separated; default all):
@@ -132,13 +134,18 @@ Frame render_fixed(const Loaded& s, const RenderParams& p, uint32_t threads) {
   return out;
 }
 
-// The reference: like render_fixed, but also the variance of each pixel's mean.
-Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t threads) {
+// The reference: `passes` independent fixed renders (seeds p.seed + k) of
+// p.spp / passes samples each, averaged, with the variance of each pixel's
+// mean from the spread of the pass means. A pixel's samples are one
+// scrambled Sobol sequence, not independent draws, so the samples' own
+// variance over n would overstate the error of their mean.
+Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, uint32_t threads) {
   const BlockGrid grid(p.width, p.height, p.block_width, p.block_height);
   threads = std::clamp(threads, 1u, grid.block_count());
   Frame out(p.width, p.height);
   out.variance.assign(size_t{p.width} * p.height * 3, 0.0f);
   std::vector<BlockRadiance> blocks(grid.block_count());
+  const uint32_t per_pass = p.spp / passes;
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
   std::vector<std::thread> pool;
@@ -147,26 +154,35 @@ Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t threads)
       for (uint32_t b = rank; b < grid.block_count(); b += threads) {
         const Block block = grid.block(b);
         std::vector<PixelSamples> work(block.pixel_count());
-        for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, p.spp};
+        for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, per_pass};
+        // Per pixel, the sum and the sum of squares of the pass means.
         std::vector<glm::dvec3> sum(block.pixel_count(), glm::dvec3(0.0)), sq = sum;
-        TraceStats stats;
-        render_samples(s.scene, *s.trace, block, p, work, stats,
-                       [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) {
-                         const glm::dvec3 r(radiance);
-                         sum[pixel] += r;
-                         sq[pixel] += r * r;
-                       });
+        for (uint32_t k = 0; k < passes; ++k) {
+          RenderParams pass = p;
+          pass.seed = p.seed + k;
+          std::vector<glm::dvec3> pass_sum(block.pixel_count(), glm::dvec3(0.0));
+          TraceStats stats;
+          render_samples(s.scene, *s.trace, block, pass, work, stats,
+                         [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) {
+                           pass_sum[pixel] += glm::dvec3(radiance);
+                         });
+          for (uint32_t i = 0; i < block.pixel_count(); ++i) {
+            const glm::dvec3 mean = pass_sum[i] / double(per_pass);
+            sum[i] += mean;
+            sq[i] += mean * mean;
+          }
+        }
         BlockRadiance& br = blocks[b];
         br.rgb.resize(size_t{block.pixel_count()} * 3);
-        br.samples.assign(block.pixel_count(), p.spp);
-        const double n = p.spp;
+        br.samples.assign(block.pixel_count(), per_pass * passes);
+        const double k = passes;
         for (uint32_t i = 0; i < block.pixel_count(); ++i) {
           const uint32_t x = block.x + i % block.width, y = block.y + i / block.width;
           for (int c = 0; c < 3; ++c) {
-            const double mean = sum[i][c] / n;
+            const double mean = sum[i][c] / k;
             br.rgb[3 * i + c] = static_cast<float>(mean);
-            const double var = n > 1 ? std::max(0.0, (sq[i][c] - n * mean * mean) / (n - 1)) : 0.0;
-            out.variance[(size_t{y} * p.width + x) * 3 + c] = static_cast<float>(var / n);
+            const double var = k > 1 ? std::max(0.0, (sq[i][c] - k * mean * mean) / (k - 1)) : 0.0;
+            out.variance[(size_t{y} * p.width + x) * 3 + c] = static_cast<float>(var / k);
           }
         }
       }
@@ -410,6 +426,7 @@ struct Options {
   std::optional<fs::path> config;
   std::optional<fs::path> reference_file;
   uint32_t reference_spp = 0;
+  uint32_t reference_passes = 16;
   uint64_t reference_seed = 0x5eedf00dULL;
   uint32_t width = 320, height = 240;
   uint32_t block_width = 32, block_height = 32;
@@ -487,7 +504,7 @@ Reference load_or_render_reference(const Options& o, const Loaded& s) {
   }
   std::ostringstream key;
   key << "reference-" << o.name << "-" << o.width << "x" << o.height << "-b" << o.bounces << "-"
-      << o.reference_spp << "spp-seed" << o.reference_seed;
+      << o.reference_spp << "spp-" << o.reference_passes << "passes-seed" << o.reference_seed;
   const fs::path image_path = o.out / (key.str() + ".exr");
   const fs::path var_path = o.out / (key.str() + "-variance.exr");
   if (fs::exists(image_path) && fs::exists(var_path)) {
@@ -499,8 +516,9 @@ Reference load_or_render_reference(const Options& o, const Loaded& s) {
     RenderParams p = base_params(o, s.scene);
     p.spp = o.reference_spp;
     p.seed = o.reference_seed;
-    std::cerr << "reference: rendering " << o.reference_spp << " spp (seed " << p.seed << ") ...\n";
-    Frame f = render_reference(s, p, o.threads);
+    std::cerr << "reference: rendering " << o.reference_spp << " spp in " << o.reference_passes
+              << " passes (seeds " << p.seed << " + k) ...\n";
+    Frame f = render_reference(s, p, o.reference_passes, o.threads);
     std::cerr << "reference: " << num(f.wall, 4) << " s wall, " << num(f.cpu, 4) << " s CPU\n";
     write_image(image_path, f.image, 1.0f);
     FrameImage var(o.width, o.height);
@@ -983,7 +1001,10 @@ int main(int argc, char** argv) {
   app.add_option("--reference", reference, "reference image (EXR, linear radiance)");
   app.add_option("--reference-spp", o.reference_spp,
                  "render the reference with N spp (another seed), cached in DIR");
-  app.add_option("--reference-seed", o.reference_seed, "seed of the rendered reference");
+  app.add_option("--reference-passes", o.reference_passes,
+                 "independent passes of the rendered reference, for its noise (default 16)")
+      ->check(CLI::Range(2u, 1u << 16));
+  app.add_option("--reference-seed", o.reference_seed, "seed of the rendered reference's first pass");
   app.add_option("--size", size, "render size WxH (default 320x240)");
   app.add_option("--block", block, "block size WxH (default 32x32)");
   app.add_option("--bounces", o.bounces, "path tracing scattering events B (default 5)");
@@ -1013,6 +1034,8 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
     o.scene_file = positionals[0];
     if (positionals.size() > 1) o.config = fs::path(positionals[1]);
+    if (o.reference_spp % o.reference_passes != 0)
+      throw CLI::ValidationError("--reference-spp", "must be a multiple of --reference-passes");
     if (reference.empty() == (o.reference_spp == 0))
       throw CLI::ValidationError("give exactly one of --reference REF.exr and --reference-spp N");
     if (!reference.empty()) o.reference_file = fs::path(reference);
