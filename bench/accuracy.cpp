@@ -28,8 +28,9 @@
 //               --stop-range (Fig. 6.3), with the checks (pixels below their block's
 //               minimum, blocks left at the pilot) and per-pixel maps.
 //   equal-time  for each adaptive run of --max-spp in --equal-time-spp, a fixed
-//               render whose spp matches the adaptive run's time (interpolated
-//               on the fixed study's curve), with its error maps: equal-time
+//               render whose spp matches the adaptive run's CPU time (interpolated
+//               on the fixed study's curve, then rescaled once by the render's own
+//               time if it missed by more than 5 %), with its error maps: equal-time
 //               RMSE, 99.9th percentile and max of the per-pixel error.
 //   stop-cost   microseconds per call of the stopping tests (not in the default).
 //   tables      renders nothing: rewrites accuracy_time.csv from DIR's CSVs.
@@ -820,7 +821,18 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
     RenderParams p = base_params(o, s.scene);
     p.spp = std::max<uint32_t>(
         1, static_cast<uint32_t>(std::lround(interpolate_loglog(spp_of_cpu, run.frame.cpu))));
-    const Frame f = repeated(o, [&] { return render_fixed(s, p, o.threads); });
+    Frame f = repeated(o, [&] { return render_fixed(s, p, o.threads); });
+    // The machine's speed drifts between the fixed study and now: if the
+    // render missed the adaptive run's CPU time by more than 5 %, scale its
+    // spp by the miss (CPU time is linear in spp) and render once more.
+    if (std::abs(f.cpu / run.frame.cpu - 1.0) > 0.05) {
+      const auto again = std::max<uint32_t>(
+          1, static_cast<uint32_t>(std::lround(p.spp * run.frame.cpu / f.cpu)));
+      if (again != p.spp) {
+        p.spp = again;
+        f = repeated(o, [&] { return render_fixed(s, p, o.threads); });
+      }
+    }
     const ErrorStats e = error_against(f.image, ref);
     std::cerr << "equal-time " << run.id << ": fixed " << p.spp << " spp, " << num(f.cpu, 4)
               << " s CPU (adaptive " << num(run.frame.cpu, 4) << "), RMSE " << num(e.rmse, 5)
