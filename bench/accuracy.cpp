@@ -553,7 +553,7 @@ const std::vector<std::string> kEqualColumns = {
     "adaptive_avg_spp", "adaptive_rmse", "adaptive_p999", "adaptive_max",
     "adaptive_display_rmse", "adaptive_display_p999", "fixed_spp", "fixed_wall_s", "fixed_cpu_s",
     "fixed_rmse", "fixed_p999", "fixed_max", "fixed_display_rmse", "fixed_display_p999",
-    "rmse_ratio", "run_id"};
+    "rmse_ratio", "ratio_at_cpu", "ratio_at_wall", "run_id"};
 const std::vector<std::string> kTimeColumns = {
     "scene", "method", "max_spp", "ci", "stop_range", "avg_spp", "wall_s", "cpu_s", "rmse",
     "fixed_rmse_at_wall", "ratio_wall", "fixed_rmse_at_cpu", "ratio_cpu", "fixed_rmse_at_spp",
@@ -867,21 +867,55 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
 // Least-squares power law log y = a + b log x through the points with
 // x >= x_min, evaluated at x: timings on a shared machine are noisy, and a
 // fit over the whole curve is steadier than a segment between two of them.
-double power_law_at(const std::vector<std::pair<double, double>>& pts, double x) {
+struct PowerLaw {
+  double a = std::nan(""), b = std::nan("");  // log y = a + b log x
+  double at(double x) const { return std::exp(a + b * std::log(x)); }
+};
+
+PowerLaw fit_power_law(const std::vector<std::pair<double, double>>& pts) {
   double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
   for (const auto& [px, py] : pts) {
     const double lx = std::log(px), ly = std::log(py);
     sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly, n += 1;
   }
-  if (n < 2) return std::nan("");
-  const double b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
-  const double a = (sy - b * sx) / n;
-  return std::exp(a + b * std::log(x));
+  if (n < 2) return {};
+  PowerLaw law;
+  law.b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  law.a = (sy - law.b * sx) / n;
+  return law;
+}
+
+double power_law_at(const std::vector<std::pair<double, double>>& pts, double x) {
+  return fit_power_law(pts).at(x);
+}
+
+// accuracy_equal_time.csv's ratio_at_cpu and ratio_at_wall: the direct fixed
+// render rarely takes exactly the adaptive run's time (the VM's speed drifts
+// by 10 % from one render to the next), so its RMSE is carried to that time
+// along the slope b of the fixed runs' power law, RMSE ~ time^b.
+void write_matched_ratios(const Options& o, double cpu_slope, double wall_slope) {
+  const fs::path path = o.out / "accuracy_equal_time.csv";
+  if (!fs::exists(path)) return;
+  CsvTable table(path, kEqualColumns, {"scene", "run_id"});
+  auto matched = [](const std::map<std::string, std::string>& row, const std::string& time,
+                    double slope) {
+    const double fixed_at_adaptive_time =
+        std::stod(row.at("fixed_rmse")) *
+        std::pow(std::stod(row.at("adaptive_" + time)) / std::stod(row.at("fixed_" + time)), slope);
+    return num(std::stod(row.at("adaptive_rmse")) / fixed_at_adaptive_time);
+  };
+  const std::vector<std::map<std::string, std::string>> rows = table.rows();  // put() reorders
+  for (std::map<std::string, std::string> row : rows) {
+    row["ratio_at_cpu"] = matched(row, "cpu_s", cpu_slope);
+    row["ratio_at_wall"] = matched(row, "wall_s", wall_slope);
+    table.put(std::move(row));
+  }
 }
 
 // accuracy_time.csv: every adaptive run of DIR against the fixed curve at the
 // same wall time and CPU time (power law fitted to the fixed runs of >= 16
-// spp) and at the same average spp (piecewise log-log, deterministic).
+// spp) and at the same average spp (piecewise log-log, deterministic); and
+// the equal-time rows' ratio_at_cpu.
 void write_time_table(const Options& o) {
   std::vector<FixedPoint> curve = fixed_curve(o);
   if (curve.size() < 2 || !fs::exists(o.out / "accuracy_adaptive.csv")) return;
@@ -889,6 +923,7 @@ void write_time_table(const Options& o) {
   std::erase_if(curve, [](const FixedPoint& p) { return p.spp < 16; });
   const auto by_wall = column_pairs(curve, &FixedPoint::wall, &FixedPoint::rmse);
   const auto by_cpu = column_pairs(curve, &FixedPoint::cpu, &FixedPoint::rmse);
+  write_matched_ratios(o, fit_power_law(by_cpu).b, fit_power_law(by_wall).b);
   CsvTable table(o.out / "accuracy_time.csv", kTimeColumns,
                  {"scene", "method", "max_spp", "ci", "stop_range"});
   for (const auto& row : read_csv(o.out / "accuracy_adaptive.csv")) {
