@@ -5,7 +5,8 @@
 
 Each DIR is a dtracer_accuracy --out directory (one scene each). Without
 --images the PNGs go to the first DIR's plots/; with --data the CSVs of all
-DIRs are concatenated into DATADIR/accuracy_*.csv (what docs/ keeps).
+DIRs are concatenated into DATADIR/accuracy_*.csv (what docs/ keeps), and
+--seeds SEED=DIR ... adds the equal-time rows of repeats with other seeds.
 
 Figures: accuracy_fixed.png (RMSE vs spp, log-log, fitted slope),
 accuracy_adaptive.png (RMSE vs average spp per method), accuracy_time.png and
@@ -281,6 +282,25 @@ def concatenate(dirs, out):
                 w.writerows(rows)
 
 
+def seed_table(items, out):
+    """Concatenates the equal-time rows of SEED=DIR items, with a seed column."""
+    header, rows = None, []
+    for item in items:
+        seed, d = item.split("=", 1)
+        path = os.path.join(d, "accuracy_equal_time.csv")
+        if not os.path.exists(path):
+            continue
+        with open(path, newline="") as f:
+            reader = csv.reader(f)
+            header = ["seed"] + next(reader)
+            rows += [[seed] + row for row in reader]
+    if header:
+        with open(os.path.join(out, "accuracy_equal_time_seeds.csv"), "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows(rows)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -289,6 +309,9 @@ def main():
     parser.add_argument("--data", help="concatenate the CSVs of all DIRs here")
     parser.add_argument("--crop", default="cornell:30,150,290,240;cornell-mirror:30,150,290,240",
                         help="SCENE:x0,y0,x1,y1 penumbra crops, ';'-separated")
+    parser.add_argument("--seeds", nargs="*", default=[], metavar="SEED=DIR",
+                        help="--out directories rendered with --seed SEED: their equal-time rows "
+                             "go to DATADIR/accuracy_equal_time_seeds.csv (needs --data)")
     parser.add_argument("--map-runs", default=",".join(DEFAULT_MAP_RUNS),
                         help="run ids of the equal-time runs shown in the maps ('' for all)")
     args = parser.parse_args()
@@ -322,6 +345,7 @@ def main():
             shutil.copyfile(reference, os.path.join(out, f"accuracy_reference_{name}.png"))
     if args.data:
         concatenate(args.dirs, args.data)
+        seed_table(args.seeds, args.data)
     print(f"plot_accuracy: wrote {out}", file=sys.stderr)
 
 
