@@ -29,6 +29,10 @@ bool needs_block_minima(PilotMethod method) {
   return method == PilotMethod::kSnr || method == PilotMethod::kContrast;
 }
 
+PilotMethod effective_pilot(const RenderParams& params) {
+  return pilot_samples(params.spp) < params.spp ? params.pilot : PilotMethod::kOff;
+}
+
 double block_metric(PilotMethod method, std::span<const PilotPixel> pixels) {
   if (method == PilotMethod::kContrast) {
     double lo = 1.0, hi = 0.0;

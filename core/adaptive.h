@@ -34,6 +34,10 @@ uint32_t pilot_samples(uint32_t spp);
 uint32_t round_samples(uint32_t spp);
 // Whether the method needs the frame's worst block (a server round trip).
 bool needs_block_minima(PilotMethod method);
+// The method a frame really renders with: kOff where the pilot already
+// takes every sample (spp <= 4), since nothing is left to adapt and the
+// pilot round trip would only cost time.
+PilotMethod effective_pilot(const RenderParams& params);
 
 // The block's metric from its pilot samples' grey stop value (mean of
 // the three stop values), given per pixel as (sum, sum of squares, count).

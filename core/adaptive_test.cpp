@@ -270,3 +270,26 @@ TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
 
 }  // namespace
 }  // namespace dtracer
+
+namespace dtracer {
+namespace {
+
+// With spp <= 4 the pilot takes every sample: the frame renders as fixed.
+TEST(Adaptive, NothingAdaptsWhereThePilotTakesEverySample) {
+  RenderParams p;
+  p.pilot = PilotMethod::kSnr;
+  for (uint32_t spp : {1u, 2u, 4u}) {
+    p.spp = spp;
+    EXPECT_EQ(effective_pilot(p), PilotMethod::kOff) << spp;
+  }
+  for (uint32_t spp : {5u, 64u}) {
+    p.spp = spp;
+    EXPECT_EQ(effective_pilot(p), PilotMethod::kSnr) << spp;
+    EXPECT_LT(pilot_samples(spp), spp);
+  }
+  p.pilot = PilotMethod::kOff;
+  EXPECT_EQ(effective_pilot(p), PilotMethod::kOff);
+}
+
+}  // namespace
+}  // namespace dtracer

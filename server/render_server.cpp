@@ -140,6 +140,7 @@ class RenderServer::Impl {
 
   ServerOptions options_;
   Logger log_;
+  bool said_not_dynamic_ = false;  // logged once, not per frame of a sequence; mutex held
   std::vector<MessagePtr> scene_messages_;  // encoded once, shared by every connection
   asio::io_context io_;
   asio::executor_work_guard<asio::io_context::executor_type> work_;
@@ -560,6 +561,7 @@ uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallba
   Frame& frame = frame_.emplace();  // replaces a frame in progress: its late blocks are dropped
   frame.id = ++last_frame_id_;
   frame.params = params;
+  frame.params.pilot = effective_pilot(params);  // what the clients are told, too
   frame.grid = protocol::block_grid(params);
   frame.image.emplace(params.width, params.height);
   frame.received.assign(frame.grid.block_count(), 0);
@@ -568,9 +570,14 @@ uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallba
   // A work queue needs fixed-spp blocks that finish by themselves: adaptive
   // minima wait for every block's pilot, and time-limited rounds hold all of
   // a client's blocks until the end.
-  frame.dynamic = options_.dynamic_blocks && params.pilot == PilotMethod::kOff &&
+  frame.dynamic = options_.dynamic_blocks && frame.params.pilot == PilotMethod::kOff &&
                   params.time_limit == 0.0;
-  if (needs_block_minima(params.pilot)) {
+  if (options_.dynamic_blocks && !frame.dynamic && !said_not_dynamic_) {
+    log_.line("--balance dynamic applies to fixed sampling without a time limit (--psm off); "
+              "this frame's blocks go by b mod N");
+    said_not_dynamic_ = true;
+  }
+  if (needs_block_minima(frame.params.pilot)) {
     frame.pilot_metrics.assign(frame.grid.block_count(), std::nan(""));
     frame.pilots_missing = frame.grid.block_count();
   }
