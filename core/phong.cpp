@@ -30,16 +30,6 @@ float phong_one_minus_cos_alpha(const glm::vec3& normal, const glm::vec3& wi, co
   return 0.5f * (glm::dot(tangential, tangential) + along * along);
 }
 
-glm::vec3 phong_eval(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
-                     const glm::vec3& wo) {
-  if (!(glm::dot(normal, wi) > 0.0f) || !(glm::dot(normal, wo) > 0.0f)) return glm::vec3(0.0f);
-  // A purely diffuse material (most of them) skips the lobe's log/exp.
-  if (p.ks.x <= 0.0f && p.ks.y <= 0.0f && p.ks.z <= 0.0f) return p.kd * kInvPi;
-  const float n = std::max(p.exponent, 0.0f);
-  const float lobe = (n + 2.0f) * kInv2Pi * cos_power(phong_one_minus_cos_alpha(normal, wi, wo), n);
-  return p.kd * kInvPi + p.ks * lobe;
-}
-
 PhongLobes phong_lobes(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
                        const glm::vec3& wo) {
   PhongLobes out;
@@ -47,12 +37,19 @@ PhongLobes phong_lobes(const PhongParams& p, const glm::vec3& normal, const glm:
   if (!(cos_i > 0.0f) || !(glm::dot(normal, wo) > 0.0f)) return out;
   out.diffuse = p.kd * kInvPi;
   out.diffuse_pdf = cosine_hemisphere_pdf(cos_i);
+  // A purely diffuse material (most of them) skips the lobe's log/exp.
   if (p.ks.x <= 0.0f && p.ks.y <= 0.0f && p.ks.z <= 0.0f) return out;
   const float n = std::max(p.exponent, 0.0f);
   const float cos_n = cos_power(phong_one_minus_cos_alpha(normal, wi, wo), n);
   out.glossy = p.ks * ((n + 2.0f) * kInv2Pi * cos_n);
   out.glossy_pdf = (n + 1.0f) * kInv2Pi * cos_n;
   return out;
+}
+
+glm::vec3 phong_eval(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
+                     const glm::vec3& wo) {
+  const PhongLobes lobes = phong_lobes(p, normal, wi, wo);
+  return lobes.diffuse + lobes.glossy;
 }
 
 glm::vec3 mirror_direction(const glm::vec3& normal, const glm::vec3& wo) {
