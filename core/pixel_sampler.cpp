@@ -5,7 +5,7 @@
 namespace dtracer {
 namespace {
 
-// sobol_dimension1 one index byte at a time: entry [k][b] is the XOR of the
+// reversed_sobol_dimension1 one index byte at a time: entry [k][b] is the XOR of the
 // direction numbers of the bits set in byte b at byte position k.
 using ByteTables = std::array<std::array<uint32_t, 256>, 4>;
 
@@ -15,7 +15,7 @@ constexpr uint32_t constexpr_reverse(uint32_t v) {
   return r;
 }
 
-constexpr ByteTables make_byte_tables(bool reversed) {
+constexpr ByteTables make_byte_tables() {
   std::array<uint32_t, 32> direction{};
   direction[0] = 0x80000000u;
   for (int k = 1; k < 32; ++k) direction[k] = direction[k - 1] ^ (direction[k - 1] >> 1);
@@ -26,27 +26,20 @@ constexpr ByteTables make_byte_tables(bool reversed) {
       for (int bit = 0; bit < 8; ++bit) {
         if (byte & (1u << bit)) v ^= direction[position * 8 + bit];
       }
-      tables[position][byte] = reversed ? constexpr_reverse(v) : v;
+      tables[position][byte] = constexpr_reverse(v);
     }
   }
   return tables;
 }
 
-constexpr ByteTables kSobol1 = make_byte_tables(false);
-constexpr ByteTables kReversedSobol1 = make_byte_tables(true);
-
-uint32_t lookup(const ByteTables& t, uint32_t index) {
-  return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^ t[2][(index >> 16) & 0xffu] ^
-         t[3][index >> 24];
-}
+constexpr ByteTables kReversedSobol1 = make_byte_tables();
 
 }  // namespace
 
-uint32_t sobol_dimension1(uint32_t index) {
-  return lookup(kSobol1, index);
-}
 uint32_t reversed_sobol_dimension1(uint32_t index) {
-  return lookup(kReversedSobol1, index);
+  const ByteTables& t = kReversedSobol1;
+  return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^ t[2][(index >> 16) & 0xffu] ^
+         t[3][index >> 24];
 }
 
 }  // namespace dtracer

@@ -39,18 +39,10 @@ inline uint32_t laine_karras_permutation(uint32_t v, uint32_t seed) {
   return v;
 }
 
-inline uint32_t nested_uniform_scramble(uint32_t v, uint32_t seed) {
-  return reverse_bits(laine_karras_permutation(reverse_bits(v), seed));
-}
-
-// The first two dimensions of Sobol's sequence as 0.32 fixed point: van der
-// Corput, and the generator whose direction numbers are v_k = v_{k-1} ^ (v_{k-1} >> 1).
-inline uint32_t sobol_dimension0(uint32_t index) {
-  return reverse_bits(index);
-}
-uint32_t sobol_dimension1(uint32_t index);
-uint32_t reversed_sobol_dimension1(
-    uint32_t index);  // reverse_bits(sobol_dimension1(index)), faster
+// Sobol's second dimension (direction numbers v_k = v_{k-1} ^ (v_{k-1} >> 1)),
+// bit-reversed: the form Owen scrambling takes. (The first dimension, van
+// der Corput, is reverse_bits(index), so its reversed form is the index.)
+uint32_t reversed_sobol_dimension1(uint32_t index);
 
 class PixelSampler {
  public:
@@ -68,14 +60,10 @@ class PixelSampler {
         reversed_index_(reverse_bits(sample_index)) {}
 
   // Uniform in [0, 1), 24 bits: the next dimension.
-  // (Written out with the bit reversals that cancel taken away: the
-  // shuffled index is nested_uniform_scramble(sample index), and
-  // nested_uniform_scramble(sobol_dimension0(i)) = reverse(permutation(i)).)
   float uniform() {
     if (dimension_ >= kStratifiedDraws) return to_unit(static_cast<uint32_t>(independent()));
     const Seeds seeds = next_dimension();
-    const uint32_t index = reverse_bits(laine_karras_permutation(reversed_index_, seeds.shuffle));
-    return to_unit(reverse_bits(laine_karras_permutation(index, seeds.x)));
+    return owen_scrambled(shuffled_index(seeds), seeds.x);
   }
   // The next two dimensions, as one stratified pair.
   glm::vec2 uniform2() {
@@ -84,10 +72,9 @@ class PixelSampler {
       return {to_unit(static_cast<uint32_t>(h)), to_unit(static_cast<uint32_t>(h >> 32))};
     }
     const Seeds seeds = next_dimension();
-    const uint32_t index = reverse_bits(laine_karras_permutation(reversed_index_, seeds.shuffle));
-    return {
-        to_unit(reverse_bits(laine_karras_permutation(index, seeds.x))),
-        to_unit(reverse_bits(laine_karras_permutation(reversed_sobol_dimension1(index), seeds.y)))};
+    const uint32_t index = shuffled_index(seeds);
+    return {owen_scrambled(index, seeds.x),
+            owen_scrambled(reversed_sobol_dimension1(index), seeds.y)};
   }
 
  private:
@@ -103,6 +90,16 @@ class PixelSampler {
   // Past the stratified draws: a counter-based hash of (pixel, sample, dimension).
   uint64_t independent() {
     return mix_bits(mix_bits(pixel_key_ + 0x9e3779b97f4a7c15ull * ++dimension_) ^ reversed_index_);
+  }
+  // The sample's place in this draw's shuffled order: Owen scrambling of the
+  // index (Burley's shuffle), which maps each aligned block of 2^k indices
+  // onto another, so the first 2^k samples are still a net.
+  uint32_t shuffled_index(const Seeds& seeds) const {
+    return reverse_bits(laine_karras_permutation(reversed_index_, seeds.shuffle));
+  }
+  // Owen's scramble of a Sobol value given bit-reversed, as a [0, 1) float.
+  static float owen_scrambled(uint32_t reversed_value, uint32_t seed) {
+    return to_unit(reverse_bits(laine_karras_permutation(reversed_value, seed)));
   }
   static float to_unit(uint32_t v) { return static_cast<float>(v >> 8) * 0x1p-24f; }
 

@@ -117,12 +117,11 @@ TEST(PixelSampler, SobolSecondDimensionMatchesItsDirectionNumbers) {
     for (uint32_t i = index; i != 0; i >>= 1, direction ^= direction >> 1) {
       if (i & 1u) want ^= direction;
     }
-    EXPECT_EQ(sobol_dimension1(index), want) << index;
     EXPECT_EQ(reversed_sobol_dimension1(index), reverse_bits(want)) << index;
   }
-  EXPECT_EQ(sobol_dimension1(1), 0x80000000u);
-  EXPECT_EQ(sobol_dimension1(2), 0xc0000000u);  // 0.75
-  EXPECT_EQ(sobol_dimension1(3), 0x40000000u);  // 0.25
+  EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(1)), 0x80000000u);
+  EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(2)), 0xc0000000u);  // 0.75
+  EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(3)), 0x40000000u);  // 0.25
 }
 
 }  // namespace
