@@ -574,9 +574,22 @@ void save_maps(const Options& o, const std::string& id, const Frame& f, const Er
   write_npy(dir / (id + "-err.npy"), e.per_pixel, o.width, o.height);
 }
 
+// The error columns every measured frame's row carries.
+void put_error_columns(std::map<std::string, std::string>& row, const ErrorStats& e) {
+  row.insert({{"rmse", num(e.rmse)},
+              {"rmse_raw", num(e.rmse_raw)},
+              {"p99", num(e.p99)},
+              {"p999", num(e.p999)},
+              {"max_err", num(e.max)},
+              {"hot_share", num(e.hot_share)},
+              {"display_rmse", num(e.display_rmse)},
+              {"display_p999", num(e.display_p999)}});
+}
+
 std::map<std::string, std::string> fixed_row(const Options& o, uint32_t spp, const Frame& f,
                                              const ErrorStats& e, const Reference& ref) {
-  return {{"scene", o.name},
+  std::map<std::string, std::string> row{
+          {"scene", o.name},
           {"width", std::to_string(o.width)},
           {"height", std::to_string(o.height)},
           {"threads", std::to_string(o.threads)},
@@ -585,15 +598,9 @@ std::map<std::string, std::string> fixed_row(const Options& o, uint32_t spp, con
           {"avg_spp", num(double(f.samples) / (double(o.width) * o.height))},
           {"wall_s", num(f.wall)},
           {"cpu_s", num(f.cpu)},
-          {"rmse", num(e.rmse)},
-          {"rmse_raw", num(e.rmse_raw)},
-          {"p99", num(e.p99)},
-          {"p999", num(e.p999)},
-          {"max_err", num(e.max)},
-          {"hot_share", num(e.hot_share)},
-          {"display_rmse", num(e.display_rmse)},
-          {"display_p999", num(e.display_p999)},
           {"ref_noise", num(std::sqrt(ref.noise_ms))}};
+  put_error_columns(row, e);
+  return row;
 }
 
 void study_fixed(const Options& o, const Loaded& s, const Reference& ref) {
@@ -751,7 +758,8 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
                     << num(f.wall, 4) << " s wall, " << num(f.cpu, 4) << " s CPU, "
                     << f.rounds << " rounds, RMSE " << num(e.rmse, 5) << ", below-min "
                     << below << ", pilot-only blocks " << pilot_only << "\n";
-          table.put({{"scene", o.name},
+          std::map<std::string, std::string> row{
+                     {"scene", o.name},
                      {"width", std::to_string(o.width)},
                      {"height", std::to_string(o.height)},
                      {"threads", std::to_string(o.threads)},
@@ -768,14 +776,6 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
                      {"wall_s", num(f.wall)},
                      {"cpu_s", num(f.cpu)},
                      {"rounds", std::to_string(f.rounds)},
-                     {"rmse", num(e.rmse)},
-                     {"rmse_raw", num(e.rmse_raw)},
-                     {"p99", num(e.p99)},
-                     {"p999", num(e.p999)},
-                     {"max_err", num(e.max)},
-                     {"hot_share", num(e.hot_share)},
-                     {"display_rmse", num(e.display_rmse)},
-                     {"display_p999", num(e.display_p999)},
                      {"below_min_pixels", std::to_string(below)},
                      {"pilot_only_blocks", std::to_string(pilot_only)},
                      {"pilot_only_blocks_min_above_pilot", std::to_string(pilot_only_min_above)},
@@ -785,7 +785,9 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
                      {"overhead_cpu_s", num(overhead)},
                      {"stop_checks", std::to_string(checks)},
                      {"overhead_us_per_check", num(checks ? 1e6 * overhead / double(checks) : 0.0)},
-                     {"run_id", run.id}});
+                     {"run_id", run.id}};
+          put_error_columns(row, e);
+          table.put(row);
           save_maps(o, run.id, f, e);
           {
             std::ofstream minima_file(o.out / "maps" / (run.id + "-minima.csv"));
