@@ -9,6 +9,24 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra)
 
+# Link-time optimisation: a path's per-lane shading calls small functions in
+# other files (sampling, Phong lobes, light sampling, the sampler), which only
+# the linker can inline. Measured: path-traced frames 6-20 % faster, images bit
+# for bit the same (docs/performance.md). Off for the fuzzing build.
+option(DTRACER_LTO "Link-time optimisation of Release builds" ON)
+if(DTRACER_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DTRACER_FUZZ)
+  include(CheckIPOSupported)
+  check_ipo_supported(RESULT lto_supported OUTPUT lto_message LANGUAGES CXX)
+  if(lto_supported)
+    set(CMAKE_INTERPROCEDURAL_OPTIMIZATION ON)
+    # GCC 12 reports a false -Wstringop-overflow in std::string's copy once
+    # the test binary is inlined whole (a known false positive of GCC 12).
+    add_link_options($<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overflow>)
+  else()
+    message(STATUS "dtracer: no link-time optimisation: ${lto_message}")
+  endif()
+endif()
+
 find_package(embree 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(PkgConfig REQUIRED)
