@@ -1,6 +1,7 @@
 // Render throughput on one single-threaded client, as Google Benchmark cases:
 //   build/dtracer_bench [--benchmark_filter=...]
-// Counters: rays/s (closest + shadow), paths/s, and `ceiling_ratio`: the
+// Counters: rays/s (closest + shadow), camera_rays/s (= paths/s),
+// `occupancy` (active lanes per traced packet), and `ceiling_ratio`: the
 // kernel's rays/s over raw Embree's on the very same rays (recorded packets
 // traced again with nothing else done).
 #include <benchmark/benchmark.h>
@@ -90,6 +91,10 @@ void run_frame(benchmark::State& state, const std::string& name, Algorithm algor
   state.counters["camera_rays/s"] = double(w) * h * spp * frames / seconds;
   state.counters["shadow_share"] =
       static_cast<double>(stats.shadow_rays) / static_cast<double>(stats.rays + stats.shadow_rays);
+  // Lanes in use per traced packet: paths end at different bounces.
+  state.counters["occupancy"] =
+      static_cast<double>(stats.rays + stats.shadow_rays) /
+      (static_cast<double>(kPacketWidth) * static_cast<double>(stats.packets));
   state.counters["ceiling_ratio"] = ceiling_ratio(s, p, ceiling_stride);
 }
 

@@ -26,6 +26,7 @@ struct RecordedPacket {
 struct TraceStats {
   uint64_t rays = 0;         // closest-hit rays
   uint64_t shadow_rays = 0;  // occlusion rays
+  uint64_t packets = 0;      // rtcIntersect8 and rtcOccluded8 calls
   std::vector<RecordedPacket>* record = nullptr;
 };
 
@@ -68,6 +69,7 @@ class RayPacket8 {
   // Closest hit of every active lane.
   void intersect(RTCScene scene, bool coherent, TraceStats& stats) {
     stats.rays += active_count();
+    ++stats.packets;
     if (stats.record) stats.record->push_back(recorded(coherent, false));
     RTCIntersectContext context = make_context(coherent);
     rtcIntersect8(valid_, scene, &context, &ray_hit_);
@@ -80,6 +82,7 @@ class RayPacket8 {
   // Whether anything lies on each active lane's segment [0, tfar).
   void occluded(RTCScene scene, bool coherent, TraceStats& stats) {
     stats.shadow_rays += active_count();
+    ++stats.packets;
     if (stats.record) stats.record->push_back(recorded(coherent, true));
     RTCIntersectContext context = make_context(coherent);
     rtcOccluded8(valid_, scene, &context, &ray_hit_.ray);
