@@ -23,18 +23,22 @@ struct LoadedScene {
   std::unique_ptr<TraceScene> trace;
 };
 
-LoadedScene& scene_named(const std::string& name) {
-  static std::map<std::string, std::unique_ptr<LoadedScene>> cache;
-  auto& slot = cache[name];
+// A model and its config (none if `config` is empty), loaded once.
+LoadedScene& scene_at(const std::filesystem::path& model, const std::filesystem::path& config) {
+  static std::map<std::filesystem::path, std::unique_ptr<LoadedScene>> cache;
+  auto& slot = cache[model];
   if (!slot) {
     slot = std::make_unique<LoadedScene>();
-    const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes" / name;
-    const std::filesystem::path config = dir / (name + ".cfg");
     LoadReport report;
-    slot->scene = load_scene(dir / (name + ".3ds"), &config, report);
+    slot->scene = load_scene(model, config.empty() ? nullptr : &config, report);
     slot->trace = std::make_unique<TraceScene>(slot->device, slot->scene);
   }
   return *slot;
+}
+
+LoadedScene& scene_named(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes" / name;
+  return scene_at(dir / (name + ".3ds"), dir / (name + ".cfg"));
 }
 
 RenderParams frame_params(const Scene& scene, uint32_t w, uint32_t h, Algorithm algorithm,
@@ -79,9 +83,8 @@ double ceiling_ratio(LoadedScene& s, const RenderParams& p, uint32_t stride) {
   return raw_seconds / kernel_seconds;
 }
 
-void run_frame(benchmark::State& state, const std::string& name, Algorithm algorithm, uint32_t w,
-               uint32_t h, uint32_t spp, uint32_t ceiling_stride) {
-  LoadedScene& s = scene_named(name);
+void run_frame(benchmark::State& state, LoadedScene& s, Algorithm algorithm, uint32_t w, uint32_t h,
+               uint32_t spp, uint32_t ceiling_stride) {
   const RenderParams p = frame_params(s.scene, w, h, algorithm, spp);
   TraceStats stats;
   double seconds = 0.0;
@@ -99,13 +102,27 @@ void run_frame(benchmark::State& state, const std::string& name, Algorithm algor
 }
 
 void BM_WhittedFrame640x480(benchmark::State& state) {
-  run_frame(state, "whitted", Algorithm::kRayTracing, 640, 480, 1, 1);
+  run_frame(state, scene_named("whitted"), Algorithm::kRayTracing, 640, 480, 1, 1);
 }
 void BM_PathTraceCornell320x240x64(benchmark::State& state) {
-  run_frame(state, "cornell", Algorithm::kPathTracing, 320, 240, 64, 8);
+  run_frame(state, scene_named("cornell"), Algorithm::kPathTracing, 320, 240, 64, 8);
 }
 void BM_PathTraceGlossy320x240x64(benchmark::State& state) {
-  run_frame(state, "glossy", Algorithm::kPathTracing, 320, 240, 64, 8);
+  run_frame(state, scene_named("glossy"), Algorithm::kPathTracing, 320, 240, 64, 8);
+}
+// A real model of production size: Sponza (66 k triangles, 11 textures, its
+// own point light and camera) from ../shared/real3ds, where Embree's share
+// of a frame is larger than in the 32- and 15 k-triangle test scenes.
+void BM_PathTraceSponza320x240x16(benchmark::State& state) {
+  const std::filesystem::path model =
+      std::filesystem::path(DTRACER_SOURCE_DIR) / "../shared/real3ds/sponza-dabrovic/sponza.3ds";
+  if (!std::filesystem::exists(model)) {
+    state.SkipWithError("../shared/real3ds/sponza-dabrovic/sponza.3ds is not here");
+    for (auto _ : state) {
+    }
+    return;
+  }
+  run_frame(state, scene_at(model, {}), Algorithm::kPathTracing, 320, 240, 16, 4);
 }
 
 // Primary rays alone: the camera packets of a 640x480 frame, closest hit only.
@@ -157,6 +174,7 @@ BENCHMARK(BM_PrimaryPackets)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WhittedFrame640x480)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PathTraceCornell320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
 BENCHMARK(BM_PathTraceGlossy320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PathTraceSponza320x240x16)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
 }  // namespace dtracer
