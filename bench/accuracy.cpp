@@ -736,7 +736,7 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
           const double overhead = f.cpu - double(f.samples) * cpu_per_sample;
           // Stopping tests the rounds make (AdaptiveRenderer::run_round judges an
           // unstopped pixel once per sample count it reaches: when its pilot ends,
-          // then after each round); those at n >= minimum reach the statistics.
+          // then after each round); those at n >= stop_minimum reach the statistics.
           const uint32_t step = round_samples(max_spp);
           uint64_t checks = 0;
           for (uint32_t b = 0; b < grid.block_count(); ++b) {
@@ -744,7 +744,7 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
             for (uint32_t y = block.y; y < block.y + block.height; ++y) {
               for (uint32_t x = block.x; x < block.x + block.width; ++x) {
                 const uint32_t n = f.image.samples()[size_t{y} * p.width + x];
-                const uint32_t m = std::max(f.minima[b], 2u);
+                const uint32_t m = std::max(stop_minimum(f.minima[b], max_spp), 2u);
                 // counts pilot, pilot + step, ..., n; at spp a pixel stops
                 // without statistics
                 for (uint32_t c = pilot; c < max_spp; c = std::min(c + step, max_spp)) {

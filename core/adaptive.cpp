@@ -25,6 +25,10 @@ uint32_t round_samples(uint32_t spp) {
   return std::min(spp, std::clamp(spp / 16, 4u, 16u));
 }
 
+uint32_t stop_minimum(uint32_t minimum, uint32_t spp) {
+  return std::max(minimum, std::min(spp, pilot_samples(spp) + round_samples(spp)));
+}
+
 bool needs_block_minima(PilotMethod method) {
   return method == PilotMethod::kSnr || method == PilotMethod::kContrast;
 }
@@ -103,17 +107,51 @@ double student_t_quantile(double level, uint32_t n) {
   return t;
 }
 
-bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum) {
+double ci_tolerance_levels(uint32_t n, uint32_t spp) {
+  return spp > 0 ? std::sqrt(std::min(1.0, double(n) / double(spp))) : 1.0;
+}
+
+glm::dvec3 sample_variance(const PixelEstimate& p) {
+  if (p.count < 2) return glm::dvec3(0.0);
+  const double n = p.count;
+  glm::dvec3 v;
+  for (int c = 0; c < 3; ++c) {
+    const double mean = p.display_sum[c] / n;
+    v[c] = std::max(0.0, (p.display_sum_sq[c] - n * mean * mean) / (n - 1.0));
+  }
+  return v;
+}
+
+glm::dvec3 neighbourhood_variance(BlockPixels block, uint32_t pixel) {
+  const uint32_t width = block.width;
+  const uint32_t height = static_cast<uint32_t>(block.pixels.size()) / width;
+  const uint32_t x = pixel % width, y = pixel / width;
+  glm::dvec3 sum(0.0);
+  double count = 0.0;
+  for (uint32_t ny = y > 0 ? y - 1 : 0; ny <= std::min(y + 1, height - 1); ++ny) {
+    for (uint32_t nx = x > 0 ? x - 1 : 0; nx <= std::min(x + 1, width - 1); ++nx) {
+      const PixelEstimate& q = block.pixels[ny * width + nx];
+      if (q.count < 2) continue;
+      sum += sample_variance(q);
+      count += 1.0;
+    }
+  }
+  return count > 0.0 ? sum / count : glm::dvec3(0.0);
+}
+
+bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum,
+                                   double levels, const glm::dvec3& pooled_variance) {
   if (p.count < std::max(minimum, 2u)) return false;
   const double n = p.count;
   const double t = student_t_quantile(level, p.count);
+  const glm::dvec3 own = sample_variance(p);
   for (int c = 0; c < 3; ++c) {
     const double mean = p.display_sum[c] / n;
-    const double variance = std::max(0.0, (p.display_sum_sq[c] - n * mean * mean) / (n - 1.0));
+    const double variance = std::max(own[c], pooled_variance[c]);
     const double half_width = t * std::sqrt(variance / n);
     const double lo = srgb_encode(static_cast<float>(std::max(0.0, mean - half_width)));
     const double hi = srgb_encode(static_cast<float>(std::min(1.0, mean + half_width)));
-    if (hi - lo >= 1.0 / 255.0) return false;
+    if (hi - lo >= levels / 255.0) return false;
   }
   return true;
 }
@@ -152,7 +190,10 @@ bool pixel_converged(BlockPixels block, uint32_t pixel, const RenderParams& para
       return false;
     case PilotMethod::kSnr:
     case PilotMethod::kContrast:
-      return confidence_interval_converged(p, params.confidence, minimum);
+      if (p.count < std::max(minimum, 2u)) return false;
+      return confidence_interval_converged(p, params.confidence, minimum,
+                                           ci_tolerance_levels(p.count, params.spp),
+                                           neighbourhood_variance(block, pixel));
     case PilotMethod::kHalfBuffer:
       return half_buffer_converged(block, pixel, minimum);
   }

@@ -9,10 +9,11 @@
 // metric (inverse SNR sigma/mu, or contrast max - min, of stop values) is
 // normalized against the worst block of the frame to the maximum spp
 // (thesis eq. 4.4): that is the block's minimum.
-// Phase 2: past its minimum a pixel stops once the Student-t confidence
-// interval of its stop value maps to less than one 8-bit sRGB level (kSnr,
-// kContrast), or Cycles' half-buffer error, filtered over the pixel's 3x3
-// neighbourhood, falls below its threshold (kHalfBuffer).
+// Phase 2: past its minimum, and never on its pilot alone (stop_minimum), a
+// pixel stops once the Student-t confidence interval of its stop value maps
+// to less than sqrt(n / spp) 8-bit sRGB levels (kSnr, kContrast; see
+// ci_tolerance_levels), or Cycles' half-buffer error, filtered over the
+// pixel's 3x3 neighbourhood, falls below its threshold (kHalfBuffer).
 #pragma once
 
 #include <cstdint>
@@ -32,6 +33,10 @@ float srgb_encode(float linear);  // [0,1] -> [0,1], the sRGB transfer curve
 uint32_t pilot_samples(uint32_t spp);
 // Samples added to each unconverged pixel per round after the pilot.
 uint32_t round_samples(uint32_t spp);
+// The fewest samples a pixel of a block with eq. 4.4 minimum `minimum` may
+// stop at: the minimum, and at least one round past the pilot, so that no
+// block stops on the samples that only measured its metric.
+uint32_t stop_minimum(uint32_t minimum, uint32_t spp);
 // Whether the method needs the frame's worst block (a server round trip).
 bool needs_block_minima(PilotMethod method);
 // The method a frame really renders with: kOff where the pilot already
@@ -64,20 +69,39 @@ struct PixelEstimate {
   glm::vec3 mean() const { return count ? radiance_sum / float(count) : glm::vec3(0.0f); }
 };
 
-// Student-t quantile t_{(1+level)/2, n-1} (Boost.Math).
-double student_t_quantile(double level, uint32_t n);
-// The stopping rules; both require n >= minimum.
-bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum);
-inline constexpr double kHalfBufferThreshold = 0.01;  // Cycles' default noise threshold
-// Cycles' error: |A - B| summed over channels, relative to the square root of
-// the brightness, A and B the means of the even and the odd samples; infinite
-// before two samples.
-double half_buffer_error(const PixelEstimate& p);
 // A block's pixels, row-major, `width` to a row.
 struct BlockPixels {
   std::span<const PixelEstimate> pixels;
   uint32_t width = 0;
 };
+
+// Student-t quantile t_{(1+level)/2, n-1} (Boost.Math).
+double student_t_quantile(double level, uint32_t n);
+// How many 8-bit levels the interval of a pixel of n samples may span:
+// sqrt(n / spp), one at the maximum. Stopping once the variance of the mean
+// is below a budget proportional to n gives n proportional to the samples'
+// standard deviation, the allocation of least total squared error for a
+// given number of samples (a budget fixed in n, as one level, gives every
+// pixel the same error and spends too much on the noisiest ones).
+double ci_tolerance_levels(uint32_t n, uint32_t spp);
+// The stopping rules; both require n >= minimum. The CI uses, per channel,
+// the larger of the pixel's own sample variance and `pooled_variance` (the
+// mean over its neighbourhood, or 0 for its own alone), and stops once the
+// interval spans less than `levels` 8-bit levels.
+bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum,
+                                   double levels = 1.0,
+                                   const glm::dvec3& pooled_variance = glm::dvec3(0.0));
+// A pixel's sample variance of its stop values, per channel (0 below two samples).
+glm::dvec3 sample_variance(const PixelEstimate& p);
+// The mean sample variance of the pixel's 3x3 neighbourhood within its block
+// (pixels of at least two samples). One pixel's variance from a few samples is
+// itself noisy; its neighbours' are mostly of the same surface.
+glm::dvec3 neighbourhood_variance(BlockPixels block, uint32_t pixel);
+inline constexpr double kHalfBufferThreshold = 0.01;  // Cycles' default noise threshold
+// Cycles' error: |A - B| summed over channels, relative to the square root of
+// the brightness, A and B the means of the even and the odd samples; infinite
+// before two samples.
+double half_buffer_error(const PixelEstimate& p);
 // The largest half-buffer error of the pixel's 3x3 neighbourhood within its
 // block is below the threshold. As Cycles filters its error: one pixel whose
 // two halves agree by chance does not stop alone. Within the block, so that

@@ -43,7 +43,7 @@ double AdaptiveRenderer::pilot_metric(const BlockState& state) const {
 }
 
 uint32_t AdaptiveRenderer::minimum(uint32_t block_index) const {
-  return minima_.empty() ? pilot_ : minima_[block_index];
+  return stop_minimum(minima_.empty() ? pilot_ : minima_[block_index], params_.spp);
 }
 
 bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_index) {

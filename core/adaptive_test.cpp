@@ -47,6 +47,55 @@ TEST(Adaptive, ConfidenceIntervalStopAgainstHandComputedCases) {
   EXPECT_TRUE(confidence_interval_converged(estimate_of({5, 9, 2, 7}), 0.9999, 4));
 }
 
+// The interval may span sqrt(n / spp) levels: at n = 100 of 400 half a level.
+// alternating(0.5, 0.001, 100) above spans 5.3e-4 of display value, 0.136 levels.
+TEST(Adaptive, ConfidenceIntervalToleranceGrowsAsTheSquareRootOfTheSamples) {
+  EXPECT_DOUBLE_EQ(ci_tolerance_levels(64, 256), 0.5);
+  EXPECT_DOUBLE_EQ(ci_tolerance_levels(16, 256), 0.25);
+  EXPECT_DOUBLE_EQ(ci_tolerance_levels(256, 256), 1.0);
+  EXPECT_DOUBLE_EQ(ci_tolerance_levels(300, 256), 1.0);
+  PixelEstimate p;
+  for (int i = 0; i < 100; ++i) p.add(glm::vec3(i % 2 ? 0.501f : 0.499f), 1, i);
+  EXPECT_TRUE(confidence_interval_converged(p, 0.9999, 4, 0.2));
+  EXPECT_FALSE(confidence_interval_converged(p, 0.9999, 4, 0.1));
+}
+
+// The CI takes the larger of the pixel's own variance and its neighbourhood's.
+TEST(Adaptive, PooledVarianceAgainstHandComputedCases) {
+  // {0.1, 0.1, 0.3, 0.3}: mean 0.2, s^2 = 4 0.01 / 3.
+  const PixelEstimate spread = estimate_of({0.1f, 0.1f, 0.3f, 0.3f});
+  EXPECT_NEAR(sample_variance(spread).x, 0.04 / 3.0, 1e-7);
+  EXPECT_EQ(sample_variance(estimate_of({0.3f})).x, 0.0);
+  // A pixel without spread stops on its own, but not with a neighbourhood of
+  // s^2 = 0.01: h = t_{0.99995, 3} 0.1 / 2 = 28.0 * 0.05 = 1.4.
+  const PixelEstimate calm = estimate_of({0.3f, 0.3f, 0.3f, 0.3f});
+  EXPECT_TRUE(confidence_interval_converged(calm, 0.9999, 4, 1.0, glm::dvec3(0.0)));
+  EXPECT_FALSE(confidence_interval_converged(calm, 0.9999, 4, 1.0, glm::dvec3(0.01)));
+  // A pooled variance below its own does not loosen a noisy pixel.
+  EXPECT_FALSE(confidence_interval_converged(spread, 0.9999, 4, 1.0, glm::dvec3(0.0)));
+  // 3 x 3, the centre `spread`, the rest calm, the bottom-right corner with
+  // one sample (not counted). The corner 0's neighbourhood is {0, 1, 3, 4}:
+  // s^2 / 4; the centre's all nine but 8: s^2 / 8; pixel 2's {1, 2, 4, 5}: s^2 / 4.
+  std::vector<PixelEstimate> pixels(9, calm);
+  pixels[4] = spread;
+  pixels[8] = estimate_of({0.9f});
+  const BlockPixels block{pixels, 3};
+  const double s2 = 0.04 / 3.0;
+  EXPECT_NEAR(neighbourhood_variance(block, 0).x, s2 / 4.0, 1e-7);
+  EXPECT_NEAR(neighbourhood_variance(block, 4).x, s2 / 8.0, 1e-7);
+  EXPECT_NEAR(neighbourhood_variance(block, 2).x, s2 / 4.0, 1e-7);
+  // Pixel 5's {1, 2, 4, 5, 7, 8}, 8 not counted: s^2 / 5.
+  EXPECT_NEAR(neighbourhood_variance(block, 5).x, s2 / 5.0, 1e-7);
+}
+
+// No pixel stops on its pilot alone: the least stop is one round past it.
+TEST(Adaptive, StopMinimumIsAtLeastOneRoundPastThePilot) {
+  EXPECT_EQ(stop_minimum(16, 256), 32u);    // pilot 16, rounds of 16
+  EXPECT_EQ(stop_minimum(100, 256), 100u);  // the eq. 4.4 minimum above that
+  EXPECT_EQ(stop_minimum(4, 64), 8u);       // pilot 4, rounds of 4
+  EXPECT_EQ(stop_minimum(4, 5), 5u);        // never past the maximum
+}
+
 TEST(Adaptive, PilotMetricsAndMinimaAgainstHandComputedBlocks) {
   // Contrast: pixel means 0.2, 0.7, 0.5 -> 0.7 - 0.2.
   const std::vector<PilotPixel> pixels = {{0.4, 0.08, 2}, {1.4, 0.98, 2}, {1.0, 0.5, 2}};
@@ -206,7 +255,10 @@ TEST(AdaptiveRenderer, NoPixelStopsBeforeItsBlocksMinimum) {
   while (!renderer.finished()) renderer.run_round();
   bool some_block_above_pilot = false;
   for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    for (uint32_t n : renderer.result(b).samples) ASSERT_GE(n, minima[b]) << "block " << b;
+    for (uint32_t n : renderer.result(b).samples) {
+      ASSERT_GE(n, minima[b]) << "block " << b;
+      ASSERT_GT(n, pilot_samples(f.params.spp)) << "block " << b << " stopped at the pilot";
+    }
     some_block_above_pilot |= minima[b] > pilot_samples(f.params.spp);
   }
   EXPECT_TRUE(some_block_above_pilot) << "no block left at the pilot only";

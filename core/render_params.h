@@ -54,10 +54,11 @@ struct RenderParams {
   float range = 1.0f;          // display range of PNG/BMP and the viewer: clamp(L / range)
   // The range the adaptive stop judges at: its statistics see clamp(L / stop_range),
   // and a pixel stops once its interval spans less than one 8-bit sRGB level of that
-  // mapping. Much wider than the display range, so that the stop can fire within a
-  // few hundred samples and sees the radiance above 1; 512 measured best with snr
-  // (docs/accuracy.md).
-  float stop_range = 512.0f;
+  // mapping (sqrt(n / spp) levels at n samples, core/adaptive.h). Much wider than
+  // the display range, so that the stop can fire within a few hundred samples and
+  // sees the radiance above 1; 1024 measured best with contrast, the server's
+  // default method (docs/accuracy.md).
+  float stop_range = 1024.0f;
   uint64_t seed = 0;           // frame seed: same seed, same image
   CameraFrame camera;
 };

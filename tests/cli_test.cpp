@@ -104,11 +104,11 @@ std::optional<ServerCommand> parse(std::vector<std::string> words) {
 }
 
 // The measured best (docs/accuracy.md) is the default; fixed sampling stays a flag away.
-TEST(Cli, AdaptiveSnrIsTheDefaultAndOffStaysAvailable) {
+TEST(Cli, AdaptiveContrastIsTheDefaultAndOffStaysAvailable) {
   const std::optional<ServerCommand> plain = parse({"scene.3ds"});
   ASSERT_TRUE(plain);
-  EXPECT_EQ(plain->params.pilot, PilotMethod::kSnr);
-  EXPECT_EQ(plain->params.stop_range, 512.0f);
+  EXPECT_EQ(plain->params.pilot, PilotMethod::kContrast);
+  EXPECT_EQ(plain->params.stop_range, 1024.0f);
   EXPECT_EQ(plain->params.range, 1.0f);
   const std::optional<ServerCommand> fixed =
       parse({"scene.3ds", "--psm", "off", "--stop-range", "2048", "--range", "4"});

@@ -96,7 +96,8 @@ TEST(Farm, AdaptiveFramesAreBitIdenticalForOneTwoAndThreeClients) {
       EXPECT_EQ(more.samples(), one.samples()) << clients << " clients";
     }
     const auto [lo, hi] = std::minmax_element(one.samples().begin(), one.samples().end());
-    EXPECT_EQ(*lo, pilot_samples(p.spp));  // the black sky stops at the pilot
+    // The black sky stops as early as any pixel may: one round past the pilot.
+    EXPECT_EQ(*lo, stop_minimum(pilot_samples(p.spp), p.spp));
     EXPECT_GT(*hi, *lo);
   }
 }
