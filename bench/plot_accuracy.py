@@ -36,13 +36,12 @@ METHOD_STYLE = {
 }
 
 
-DEFAULT_STOP_RANGE = 512.0  # RenderParams::stop_range
+DEFAULT_STOP_RANGE = 1024.0  # RenderParams::stop_range
 LEGACY_STOP_RANGE = 1.0  # the stop judged at the display range, as before stop_range existed
 
-# The three methods at max 256 with the default stop range, and the shipped
-# default (snr) with the stop at the display range, as it was.
-DEFAULT_MAP_RUNS = ["snr-256-ci0.9999-s512", "contrast-256-ci0.9999-s512", "halfbuffer-256-s512",
-                    "snr-256-ci0.9999-s1"]
+# The default (contrast at the default stop range), halfbuffer at the same
+# stop range and snr at its previous default, 512, all at max 256 (docs/accuracy.md §8).
+DEFAULT_MAP_RUNS = ["contrast-256-ci0.9999-s1024", "snr-256-ci0.9999-s512", "halfbuffer-256-s1024"]
 
 
 def read_csv(path):

@@ -53,8 +53,8 @@ struct RenderParams {
   double time_limit = 0.0;     // seconds per frame, 0 = none
   float range = 1.0f;          // display range of PNG/BMP and the viewer: clamp(L / range)
   // The range the adaptive stop judges at: its statistics see clamp(L / stop_range),
-  // and a pixel stops once its interval spans less than one 8-bit sRGB level of that
-  // mapping (sqrt(n / spp) levels at n samples, core/adaptive.h). Much wider than
+  // and a pixel of n samples stops once its interval spans less than sqrt(n / spp)
+  // 8-bit sRGB levels of that mapping (core/adaptive.h). Much wider than
   // the display range, so that the stop can fire within a few hundred samples and
   // sees the radiance above 1; 1024 measured best with contrast, the server's
   // default method (docs/accuracy.md).

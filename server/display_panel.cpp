@@ -66,15 +66,17 @@ void render_section(DisplaySettings& s) {
   ImGui::BeginDisabled(p.pilot != PilotMethod::kSnr && p.pilot != PilotMethod::kContrast);
   ImGui::InputDouble("CI level", &p.confidence, 0.0001, 0.001, "%.4f");
   tip("Confidence level of the Student-t stopping rule of snr and contrast\n"
-      "(0.5 .. 0.999999): a pixel stops once its interval is below one level at the stop range.");
+      "(0.5 .. 0.999999): a pixel of n samples stops once its interval is below sqrt(n / spp)\n"
+      "levels at the stop range.");
   ImGui::EndDisabled();
   ImGui::BeginDisabled(p.pilot == PilotMethod::kOff);
   ImGui::SliderFloat("stop range", &p.stop_range, 1.0f, 65536.0f, "%.0f",
                      ImGuiSliderFlags_Logarithmic);
   tip("The range the adaptive stop judges at: its statistics see clamp(radiance / stop range),\n"
-      "and snr and contrast stop a pixel once its interval spans less than one 8-bit sRGB\n"
-      "level of that. Larger stops sooner (noisier, faster); it sees radiance up to the stop\n"
-      "range, where the highlights' error is. The display range does not change it.");
+      "and snr and contrast stop a pixel of n samples once its interval spans less than\n"
+      "sqrt(n / spp) 8-bit sRGB levels of that. Larger stops sooner (noisier, faster); it\n"
+      "sees radiance up to the stop range, where the highlights' error is. The display range\n"
+      "does not change it.");
   ImGui::EndDisabled();
   ImGui::InputDouble("time limit (s)", &p.time_limit, 1.0, 10.0, "%.1f");
   tip("Seconds per frame the clients may spend; 0 = no limit.");
