@@ -11,7 +11,7 @@ add_compile_options(-Wall -Wextra)
 
 # Link-time optimisation: a path's per-lane shading calls small functions in
 # other files (sampling, Phong lobes, light sampling, the sampler), which only
-# the linker can inline. Measured: path-traced frames 6-20 % faster, images bit
+# the linker can inline. Measured: path-traced frames 7-10 % faster, images bit
 # for bit the same (docs/performance.md). Off for the fuzzing build.
 option(DTRACER_LTO "Link-time optimisation of Release builds" ON)
 if(DTRACER_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DTRACER_FUZZ)
