@@ -190,6 +190,8 @@ bool pixel_converged(BlockPixels block, uint32_t pixel, const RenderParams& para
       return false;
     case PilotMethod::kSnr:
     case PilotMethod::kContrast:
+      // The interval checks this too; checked first so that a pixel below
+      // its minimum does not pay for its neighbourhood's variance.
       if (p.count < std::max(minimum, 2u)) return false;
       return confidence_interval_converged(p, params.confidence, minimum,
                                            ci_tolerance_levels(p.count, params.spp),
