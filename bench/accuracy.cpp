@@ -5,7 +5,7 @@
 //                    [--size WxH] [--threads T] --out DIR [--study LIST] [options]
 //
 // Every frame goes block by block through render_block (fixed, --psm off) or
-// through AdaptiveRenderer rounds (snr, contrast, halfbuffer) with the
+// through AdaptiveRenderer rounds (snr, contrast, halfbuffer, interval) with the
 // RenderParams a server would send (path tracing, block 32x32, B = 5, one
 // fixed seed). T threads play T clients of ranks 0..T-1 (block b belongs to
 // rank b mod T); for snr/contrast the threads meet once every block has its
@@ -30,8 +30,9 @@
 //   equal-time  for each adaptive run of --max-spp in --equal-time-spp, a fixed
 //               render whose spp matches the adaptive run's CPU time (interpolated
 //               on the fixed study's curve, then rescaled once by the render's own
-//               time if it missed by more than 5 %), with its error maps: equal-time
-//               RMSE, 99.9th percentile and max of the per-pixel error.
+//               time if it missed by more than 5 %), the two timed --repeat times in
+//               alternation, with its error maps: equal-time RMSE, 99.9th
+//               percentile and max of the per-pixel error.
 //   stop-cost   microseconds per call of the stopping tests (not in the default).
 //   tables      renders nothing: rewrites accuracy_time.csv from DIR's CSVs.
 // accuracy_time.csv (Fig. 6.5/6.6) is written whenever fixed and adaptive data
@@ -102,6 +103,7 @@ struct Frame {
   FrameImage image;
   double wall = 0.0, cpu = 0.0;  // seconds, render only
   uint64_t samples = 0;
+  uint64_t rays = 0;                   // closest-hit and shadow rays traced
   uint32_t rounds = 0;                 // adaptive: rounds of the slowest rank
   std::vector<uint32_t> minima;        // adaptive: per block
   std::vector<double> metrics;         // adaptive snr/contrast: per block pilot metric
@@ -118,16 +120,18 @@ Frame render_fixed(const Loaded& s, const RenderParams& p, uint32_t threads) {
   threads = std::clamp(threads, 1u, grid.block_count());
   Frame out(p.width, p.height);
   std::vector<BlockRadiance> blocks(grid.block_count());
+  std::vector<TraceStats> stats(threads);
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
   std::vector<std::thread> pool;
   for (uint32_t rank = 0; rank < threads; ++rank) {
     pool.emplace_back([&, rank] {
       for (uint32_t b = rank; b < grid.block_count(); b += threads)
-        blocks[b] = render_block(s.scene, *s.trace, grid.block(b), p);
+        blocks[b] = render_block(s.scene, *s.trace, grid.block(b), p, &stats[rank]);
     });
   }
   for (std::thread& t : pool) t.join();
+  for (const TraceStats& t : stats) out.rays += t.rays + t.shadow_rays;
   out.wall = std::chrono::duration<double>(Clock::now() - start).count();
   out.cpu = cpu_seconds() - cpu0;
   for (uint32_t b = 0; b < grid.block_count(); ++b) out.image.set_block(grid.block(b), blocks[b]);
@@ -212,6 +216,7 @@ Frame render_adaptive(const Loaded& s, const RenderParams& p, uint32_t threads) 
   std::barrier meet(static_cast<std::ptrdiff_t>(threads), server);
   std::vector<BlockRadiance> blocks(grid.block_count());
   std::vector<uint32_t> rounds(threads, 0);
+  std::vector<uint64_t> rays(threads, 0);
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
   std::vector<std::thread> pool;
@@ -231,6 +236,7 @@ Frame render_adaptive(const Loaded& s, const RenderParams& p, uint32_t threads) 
         }
       }
       if (!met) meet.arrive_and_drop();
+      rays[rank] = renderer.stats().rays + renderer.stats().shadow_rays;
       for (uint32_t b = rank; b < grid.block_count(); b += threads) blocks[b] = renderer.result(b);
     });
   }
@@ -240,6 +246,7 @@ Frame render_adaptive(const Loaded& s, const RenderParams& p, uint32_t threads) 
   for (uint32_t b = 0; b < grid.block_count(); ++b) out.image.set_block(grid.block(b), blocks[b]);
   out.samples = total_samples(out.image);
   out.rounds = *std::max_element(rounds.begin(), rounds.end());
+  out.rays = std::accumulate(rays.begin(), rays.end(), uint64_t{0});
   out.minima = needs_minima ? minima
                             : std::vector<uint32_t>(grid.block_count(), pilot_samples(p.spp));
   if (!needs_minima) out.metrics.clear();
@@ -439,7 +446,7 @@ struct Options {
   std::string name;
   std::vector<std::string> studies{"fixed", "adaptive", "equal-time"};
   std::vector<uint32_t> fixed_spp{1, 2, 4, 8, 16, 32, 64, 128, 256};
-  std::vector<std::string> methods{"snr", "contrast", "halfbuffer"};
+  std::vector<std::string> methods{"snr", "contrast", "halfbuffer", "interval"};
   std::vector<uint32_t> max_spp{16, 64, 256};
   std::vector<double> ci{0.9999};
   std::vector<float> stop_ranges{RenderParams{}.stop_range};
@@ -484,14 +491,15 @@ RenderParams base_params(const Options& o, const Scene& scene) {
 
 // Renders --repeat times (the same image every time: same seed) and keeps
 // the smallest wall and CPU times, the usual estimate on a shared machine.
+void keep_least_time(Frame& f, const Frame& again) {
+  f.wall = std::min(f.wall, again.wall);
+  f.cpu = std::min(f.cpu, again.cpu);
+}
+
 template <class Render>
 Frame repeated(const Options& o, Render&& render) {
   Frame f = render();
-  for (uint32_t i = 1; i < o.repeat; ++i) {
-    const Frame again = render();
-    f.wall = std::min(f.wall, again.wall);
-    f.cpu = std::min(f.cpu, again.cpu);
-  }
+  for (uint32_t i = 1; i < o.repeat; ++i) keep_least_time(f, render());
   return f;
 }
 
@@ -553,7 +561,8 @@ const std::vector<std::string> kEqualColumns = {
     "adaptive_avg_spp", "adaptive_rmse", "adaptive_p999", "adaptive_max",
     "adaptive_display_rmse", "adaptive_display_p999", "fixed_spp", "fixed_wall_s", "fixed_cpu_s",
     "fixed_rmse", "fixed_p999", "fixed_max", "fixed_display_rmse", "fixed_display_p999",
-    "rmse_ratio", "ratio_at_cpu", "ratio_at_wall", "run_id"};
+    "rmse_ratio", "ratio_at_cpu", "ratio_at_wall", "run_id", "adaptive_rays", "rays_fixed_spp",
+    "rays_fixed_rmse", "ratio_at_rays"};
 const std::vector<std::string> kTimeColumns = {
     "scene", "method", "max_spp", "ci", "stop_range", "avg_spp", "wall_s", "cpu_s", "rmse",
     "fixed_rmse_at_wall", "ratio_wall", "fixed_rmse_at_cpu", "ratio_cpu", "fixed_rmse_at_spp",
@@ -562,7 +571,7 @@ const std::vector<std::string> kTimeColumns = {
 std::string run_id(const std::string& method, uint32_t spp, double ci, float stop_range) {
   std::ostringstream s;
   s << method << "-" << spp;
-  if (method == "snr" || method == "contrast") s << "-ci" << ci;
+  if (method != "halfbuffer") s << "-ci" << ci;
   s << "-s" << stop_range;
   return s.str();
 }
@@ -674,6 +683,7 @@ struct AdaptiveRun {
   float stop_range;
   Frame frame;
   ErrorStats error;
+  RenderParams params;
 };
 
 void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
@@ -686,7 +696,7 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
                     : curve.back().cpu / (curve.back().spp * double(o.width) * o.height);
   for (const std::string& method_name : o.methods) {
     const PilotMethod method = *pilot_method_from_name(method_name);
-    const bool uses_ci = method == PilotMethod::kSnr || method == PilotMethod::kContrast;
+    const bool uses_ci = method != PilotMethod::kHalfBuffer;
     for (uint32_t max_spp : o.max_spp) {
       for (double ci : uses_ci ? o.ci : std::vector<double>{RenderParams{}.confidence}) {
         for (float stop_range : o.stop_ranges) {
@@ -695,8 +705,9 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
           p.pilot = method;
           p.confidence = ci;
           p.stop_range = stop_range;
-          AdaptiveRun run{method_name, run_id(method_name, max_spp, ci, stop_range), max_spp, ci,
-                          stop_range, repeated(o, [&] { return render_adaptive(s, p, o.threads); }), {}};
+          AdaptiveRun run{method_name, run_id(method_name, max_spp, ci, stop_range), max_spp,
+                          ci, stop_range,
+                          repeated(o, [&] { return render_adaptive(s, p, o.threads); }), {}, p};
           const Frame& f = run.frame;
           run.error = error_against(f.image, ref);
           const ErrorStats& e = run.error;
@@ -823,29 +834,53 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
     RenderParams p = base_params(o, s.scene);
     p.spp = std::max<uint32_t>(
         1, static_cast<uint32_t>(std::lround(interpolate_loglog(spp_of_cpu, run.frame.cpu))));
-    Frame f = repeated(o, [&] { return render_fixed(s, p, o.threads); });
+    // Both are timed --repeat times in alternation, so that the VM's drift
+    // (several per cent over seconds, more when its host is busy) hits them
+    // alike; each keeps its least time of the alternation.
+    Frame adaptive = run.frame;
+    auto time_alternately = [&] {
+      adaptive = render_adaptive(s, run.params, o.threads);
+      Frame fixed = render_fixed(s, p, o.threads);
+      for (uint32_t i = 1; i < o.repeat; ++i) {
+        keep_least_time(adaptive, render_adaptive(s, run.params, o.threads));
+        keep_least_time(fixed, render_fixed(s, p, o.threads));
+      }
+      return fixed;
+    };
+    Frame f = time_alternately();
     // The machine's speed drifts between the fixed study and now: if the
-    // render missed the adaptive run's CPU time by more than 5 %, scale its
-    // spp by the miss (CPU time is linear in spp) and render once more.
-    if (std::abs(f.cpu / run.frame.cpu - 1.0) > 0.05) {
-      const auto again = std::max<uint32_t>(
-          1, static_cast<uint32_t>(std::lround(p.spp * run.frame.cpu / f.cpu)));
+    // fixed render missed the adaptive run's CPU time by more than 5 %, scale
+    // its spp by the miss (CPU time is linear in spp) and time both again.
+    if (std::abs(f.cpu / adaptive.cpu - 1.0) > 0.05) {
+      const auto again =
+          std::max<uint32_t>(1, static_cast<uint32_t>(std::lround(p.spp * adaptive.cpu / f.cpu)));
       if (again != p.spp) {
         p.spp = again;
-        f = repeated(o, [&] { return render_fixed(s, p, o.threads); });
+        f = time_alternately();
       }
     }
     const ErrorStats e = error_against(f.image, ref);
     std::cerr << "equal-time " << run.id << ": fixed " << p.spp << " spp, " << num(f.cpu, 4)
-              << " s CPU (adaptive " << num(run.frame.cpu, 4) << "), RMSE " << num(e.rmse, 5)
+              << " s CPU (adaptive " << num(adaptive.cpu, 4) << "), RMSE " << num(e.rmse, 5)
               << " vs adaptive " << num(run.error.rmse, 5) << "\n";
+    // Equal work counted in rays instead of seconds: the fixed spp that
+    // traces as many rays as the adaptive frame (fixed sampling's rays grow
+    // in proportion to spp). Deterministic, so a busy host cannot move it; it
+    // leaves out what the adaptive rounds cost besides tracing.
+    RenderParams by_rays = p;
+    by_rays.spp = std::max<uint32_t>(
+        1, static_cast<uint32_t>(std::lround(p.spp * double(adaptive.rays) / double(f.rays))));
+    const ErrorStats e_rays =
+        by_rays.spp == p.spp ? e : error_against(render_fixed(s, by_rays, o.threads).image, ref);
+    std::cerr << "equal-rays " << run.id << ": fixed " << by_rays.spp << " spp, RMSE "
+              << num(e_rays.rmse, 5) << " (" << adaptive.rays << " rays)\n";
     table.put({{"scene", o.name},
                {"method", run.method},
                {"max_spp", std::to_string(run.max_spp)},
                {"ci", run.method == "halfbuffer" ? "" : num(run.ci, 8)},
                {"stop_range", num(run.stop_range)},
-               {"adaptive_wall_s", num(run.frame.wall)},
-               {"adaptive_cpu_s", num(run.frame.cpu)},
+               {"adaptive_wall_s", num(adaptive.wall)},
+               {"adaptive_cpu_s", num(adaptive.cpu)},
                {"adaptive_avg_spp", num(double(run.frame.samples) / (double(o.width) * o.height))},
                {"adaptive_rmse", num(run.error.rmse)},
                {"adaptive_p999", num(run.error.p999)},
@@ -861,7 +896,11 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
                {"fixed_display_rmse", num(e.display_rmse)},
                {"fixed_display_p999", num(e.display_p999)},
                {"rmse_ratio", num(run.error.rmse / e.rmse)},
-               {"run_id", run.id}});
+               {"run_id", run.id},
+               {"adaptive_rays", std::to_string(adaptive.rays)},
+               {"rays_fixed_spp", std::to_string(by_rays.spp)},
+               {"rays_fixed_rmse", num(e_rays.rmse)},
+               {"ratio_at_rays", num(run.error.rmse / e_rays.rmse)}});
     save_maps(o, "equal-" + run.id + "-fixed", f, e);
   }
 }
@@ -1068,7 +1107,8 @@ int main(int argc, char** argv) {
                  "fixed,adaptive,equal-time,stop-cost,tables (default fixed,adaptive,equal-time; "
                  "tables only rewrites accuracy_time.csv and plots)");
   app.add_option("--fixed-spp", fixed_spp, "spp of the fixed study (default 1,2,4,...,256)");
-  app.add_option("--methods", methods, "adaptive methods (default snr,contrast,halfbuffer)");
+  app.add_option("--methods", methods,
+                 "adaptive methods (default snr,contrast,halfbuffer,interval)");
   app.add_option("--max-spp", max_spp, "maximum spp of the adaptive runs (default 16,64,256)");
   app.add_option("--ci", ci, "confidence levels of snr/contrast (default 0.9999)");
   app.add_option("--stop-range", stop_ranges,
@@ -1104,7 +1144,8 @@ int main(int argc, char** argv) {
     for (const std::string& m : o.methods) {
       const auto method = pilot_method_from_name(m);
       if (!method || *method == PilotMethod::kOff)
-        throw CLI::ValidationError("--methods", "'" + m + "' is not snr, contrast or halfbuffer");
+        throw CLI::ValidationError("--methods",
+                                   "'" + m + "' is not snr, contrast, halfbuffer or interval");
     }
     if (!max_spp.empty()) o.max_spp = parse_list<uint32_t>(max_spp);
     if (!ci.empty()) o.ci = parse_list<double>(ci);

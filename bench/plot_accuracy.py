@@ -33,15 +33,18 @@ METHOD_STYLE = {
     "snr": dict(color="tab:blue", marker="o"),
     "contrast": dict(color="tab:orange", marker="s"),
     "halfbuffer": dict(color="tab:green", marker="^"),
+    "interval": dict(color="tab:red", marker="D"),
 }
 
 
 DEFAULT_STOP_RANGE = 1024.0  # RenderParams::stop_range
 LEGACY_STOP_RANGE = 1.0  # the stop judged at the display range, as before stop_range existed
 
-# The default (contrast at the default stop range), halfbuffer at the same
-# stop range and snr at its previous default, 512, all at max 256 (docs/accuracy.md §8).
-DEFAULT_MAP_RUNS = ["contrast-256-ci0.9999-s1024", "snr-256-ci0.9999-s512", "halfbuffer-256-s1024"]
+# The default (interval at the default stop range), contrast and halfbuffer at
+# the same stop range and snr at its previous default, 512, all at max 256
+# (docs/accuracy.md §8, §9).
+DEFAULT_MAP_RUNS = ["interval-256-ci0.9999-s1024", "contrast-256-ci0.9999-s1024",
+                    "snr-256-ci0.9999-s512", "halfbuffer-256-s1024"]
 
 
 def read_csv(path):
@@ -188,7 +191,7 @@ def plot_maps(name, dirname, data, out, crop, runs, data_out):
     equal = [r for r in data["equal"] if not runs or r["run_id"] in runs]
     if not equal:
         return
-    order = ["snr", "contrast", "halfbuffer"]
+    order = ["interval", "snr", "contrast", "halfbuffer"]
     equal.sort(key=lambda r: (not default_setting(r),
                               order.index(r["method"]) if r["method"] in order else 9,
                               fnum(r, "stop_range"), fnum(r, "max_spp")))

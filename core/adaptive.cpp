@@ -113,13 +113,14 @@ double ci_tolerance_levels(uint32_t n, uint32_t spp) {
 
 glm::dvec3 sample_variance(const PixelEstimate& p) {
   if (p.count < 2) return glm::dvec3(0.0);
+  if (p.variance_count == p.count) return p.variance;
   const double n = p.count;
-  glm::dvec3 v;
   for (int c = 0; c < 3; ++c) {
     const double mean = p.display_sum[c] / n;
-    v[c] = std::max(0.0, (p.display_sum_sq[c] - n * mean * mean) / (n - 1.0));
+    p.variance[c] = std::max(0.0, (p.display_sum_sq[c] - n * mean * mean) / (n - 1.0));
   }
-  return v;
+  p.variance_count = p.count;
+  return p.variance;
 }
 
 glm::dvec3 neighbourhood_variance(BlockPixels block, uint32_t pixel) {
@@ -190,6 +191,7 @@ bool pixel_converged(BlockPixels block, uint32_t pixel, const RenderParams& para
       return false;
     case PilotMethod::kSnr:
     case PilotMethod::kContrast:
+    case PilotMethod::kInterval:
       // The interval checks this too; checked first so that a pixel below
       // its minimum does not pay for its neighbourhood's variance.
       if (p.count < std::max(minimum, 2u)) return false;

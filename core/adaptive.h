@@ -5,14 +5,15 @@
 // Every statistic here is of stop values, clamp(L / stop_range) per channel:
 // RenderParams::stop_range, not the display's range, which only maps the
 // image for the viewer and the 8-bit files.
-// Phase 1 (pilot): every pixel of a block takes `pilot_samples`; the block's
-// metric (inverse SNR sigma/mu, or contrast max - min, of stop values) is
-// normalized against the worst block of the frame to the maximum spp
-// (thesis eq. 4.4): that is the block's minimum.
+// Phase 1 (pilot): every pixel of a block takes `pilot_samples`; for kSnr
+// and kContrast the block's metric (inverse SNR sigma/mu, or contrast
+// max - min, of stop values) is normalized against the worst block of the
+// frame to the maximum spp (thesis eq. 4.4): that is the block's minimum.
+// kInterval and kHalfBuffer set no minimum beyond the pilot.
 // Phase 2: past its minimum, and never on its pilot alone (stop_minimum), a
 // pixel stops once the Student-t confidence interval of its stop value maps
-// to less than sqrt(n / spp) 8-bit sRGB levels (kSnr, kContrast; see
-// ci_tolerance_levels), or Cycles' half-buffer error, filtered over the
+// to less than sqrt(n / spp) 8-bit sRGB levels (kSnr, kContrast, kInterval;
+// see ci_tolerance_levels), or Cycles' half-buffer error, filtered over the
 // pixel's 3x3 neighbourhood, falls below its threshold (kHalfBuffer).
 #pragma once
 
@@ -63,7 +64,10 @@ struct PixelEstimate {
   glm::dvec3 even_display_sum{0.0};          // samples 0, 2, 4, ... (half-buffer A)
   double grey_sum = 0.0, grey_sum_sq = 0.0;  // of the mean of the three stop values
   uint32_t count = 0;
-  bool done = false;
+  // sample_variance's result at `variance_count` samples: the stop judges
+  // each pixel's variance for nine neighbourhoods per round.
+  mutable glm::dvec3 variance{0.0};
+  mutable uint32_t variance_count = 0;
 
   void add(const glm::vec3& radiance, float stop_range, uint32_t sample_index);
   glm::vec3 mean() const { return count ? radiance_sum / float(count) : glm::vec3(0.0f); }

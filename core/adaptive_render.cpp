@@ -25,6 +25,16 @@ void AdaptiveRenderer::add_block(uint32_t block_index) {
   BlockState& state = blocks_[block_index];
   state.block = grid_.block(block_index);
   state.pixels.assign(state.block.pixel_count(), PixelEstimate{});
+  state.open.resize(state.pixels.size());
+  for (uint32_t i = 0; i < state.open.size(); ++i) state.open[i] = i;
+}
+
+// Under a time limit the pilot goes one sample per pixel per round, so that
+// a cut leaves every block within one sample of the others. Without one it
+// goes in a single round: packets of one pixel's samples, which Embree
+// traces faster than packets across eight pixels (a few per cent of the frame).
+uint32_t AdaptiveRenderer::pilot_round_end(uint32_t pilot_taken) const {
+  return params_.time_limit > 0.0 ? pilot_taken + 1 : pilot_;
 }
 
 bool AdaptiveRenderer::all_piloted() const {
@@ -49,13 +59,11 @@ uint32_t AdaptiveRenderer::minimum(uint32_t block_index) const {
 bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_index) {
   state.judged = true;
   const BlockPixels block{state.pixels, state.block.width};
-  bool all = true;
-  for (uint32_t i = 0; i < state.pixels.size(); ++i) {
-    PixelEstimate& p = state.pixels[i];
-    if (!p.done) p.done = pixel_converged(block, i, params_, minimum(block_index));
-    all = all && p.done;
-  }
-  return all;
+  const uint32_t least = minimum(block_index);
+  // Only the open pixels are judged: a stopped pixel stays stopped.
+  std::erase_if(state.open,
+                [&](uint32_t pixel) { return pixel_converged(block, pixel, params_, least); });
+  return state.open.empty();
 }
 
 AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_of_time) {
@@ -65,22 +73,26 @@ AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_o
     if (state.complete) continue;
     std::vector<PixelSamples> work;
     if (state.pilot_taken < pilot_) {
+      const uint32_t target = pilot_round_end(state.pilot_taken);
       for (uint32_t i = 0; i < state.pixels.size(); ++i) {
-        if (state.pixels[i].count == state.pilot_taken) work.push_back({i, state.pilot_taken, 1});
+        const uint32_t count = state.pixels[i].count;
+        if (count < target) work.push_back({i, count, target - count});
       }
       sample(state, work, out_of_time);
       // Counted only if every pixel got it: a time limit may cut a round short.
       bool whole = true;
-      for (const PixelEstimate& p : state.pixels) whole = whole && p.count > state.pilot_taken;
+      for (const PixelEstimate& p : state.pixels) whole = whole && p.count >= target;
       if (!whole) continue;
-      if (++state.pilot_taken == pilot_) result.piloted.emplace_back(index, pilot_metric(state));
+      state.pilot_taken = target;
+      if (state.pilot_taken == pilot_) result.piloted.emplace_back(index, pilot_metric(state));
       if (state.pilot_taken < pilot_ || !has_minima()) continue;
     } else if (!has_minima()) {
       continue;  // waiting for the frame's minima
     } else if (state.judged ? !state.complete : !update_convergence(state, index)) {
-      for (uint32_t i = 0; i < state.pixels.size(); ++i) {
-        const PixelEstimate& p = state.pixels[i];
-        if (!p.done) work.push_back({i, p.count, std::min(step, params_.spp - p.count)});
+      work.reserve(state.open.size());
+      for (uint32_t pixel : state.open) {
+        const uint32_t count = state.pixels[pixel].count;
+        work.push_back({pixel, count, std::min(step, params_.spp - count)});
       }
       sample(state, work, out_of_time);
     }

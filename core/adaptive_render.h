@@ -1,8 +1,9 @@
 // A client's share of an adaptive or time-limited frame: its blocks are
 // sampled in rounds over every unconverged pixel of every block, so when
 // time runs out no block is starved, and each pixel's samples and stopping
-// decision depend on that pixel alone. The pilot itself goes one sample per
-// pixel per round across all blocks, for the same reason.
+// decision depend on that pixel alone. Under a time limit the pilot itself
+// goes one sample per pixel per round across all blocks, for the same
+// reason; without one, a block's pilot is a single round.
 #pragma once
 
 #include <functional>
@@ -39,16 +40,20 @@ class AdaptiveRenderer {
   bool finished() const;
   std::vector<uint32_t> unfinished_blocks() const;
   BlockRadiance result(uint32_t block_index) const;
+  // What the renderer has traced so far.
+  const TraceStats& stats() const { return stats_; }
 
  private:
   struct BlockState {
     Block block;
     std::vector<PixelEstimate> pixels;
+    std::vector<uint32_t> open;  // pixels that have not stopped, in index order
     uint32_t pilot_taken = 0;  // pilot samples every pixel has
     bool complete = false;
-    bool judged = false;       // every pixel's `done` reflects its current samples
+    bool judged = false;  // `open` reflects every pixel's current samples
   };
   uint32_t minimum(uint32_t block_index) const;
+  uint32_t pilot_round_end(uint32_t pilot_taken) const;
   void sample(BlockState& state, const std::vector<PixelSamples>& work,
               const OutOfTime& out_of_time);
   double pilot_metric(const BlockState& state) const;

@@ -223,7 +223,8 @@ std::vector<BlockRadiance> render_split(Fixture& f,
 }
 
 TEST(AdaptiveRenderer, WithoutATimeLimitTheImageIgnoresHowBlocksAreShared) {
-  for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kContrast, PilotMethod::kHalfBuffer}) {
+  for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kContrast, PilotMethod::kHalfBuffer,
+                             PilotMethod::kInterval}) {
     Fixture f(method);
     const auto one = render_split(f, {{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11}});
     const auto three = render_split(f, {{0, 3, 6, 9}, {1, 4, 7, 10}, {2, 5, 8, 11}});
@@ -264,6 +265,34 @@ TEST(AdaptiveRenderer, NoPixelStopsBeforeItsBlocksMinimum) {
   EXPECT_TRUE(some_block_above_pilot) << "no block left at the pilot only";
 }
 
+// interval is the per-pixel Student-t stop of snr and contrast with no eq.
+// 4.4 minimum: the frame contrast renders when every block's minimum is the
+// pilot, with no MINIMA round trip.
+TEST(AdaptiveRenderer, IntervalIsTheStudentTStopWithoutBlockMinima) {
+  EXPECT_FALSE(needs_block_minima(PilotMethod::kInterval));
+  const BlockGrid grid(40, 30, 10, 10);
+  auto render = [&](PilotMethod method) {
+    Fixture f(method);
+    AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
+    for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b);
+    std::vector<double> metrics(grid.block_count());
+    pilot(renderer, metrics);
+    if (!renderer.has_minima()) {
+      renderer.set_minima(std::vector<uint32_t>(grid.block_count(), pilot_samples(f.params.spp)));
+    }
+    while (!renderer.finished()) renderer.run_round();
+    std::vector<BlockRadiance> out;
+    for (uint32_t b = 0; b < grid.block_count(); ++b) out.push_back(renderer.result(b));
+    return out;
+  };
+  const auto interval = render(PilotMethod::kInterval);
+  const auto contrast = render(PilotMethod::kContrast);
+  for (uint32_t b = 0; b < grid.block_count(); ++b) {
+    EXPECT_EQ(interval[b].rgb, contrast[b].rgb) << "block " << b;
+    EXPECT_EQ(interval[b].samples, contrast[b].samples) << "block " << b;
+  }
+}
+
 // The display range is the viewer's: only the stop range moves the samples.
 TEST(AdaptiveRenderer, TheStopRangeDecidesTheSamplesAndTheDisplayRangeDoesNot) {
   for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kHalfBuffer}) {
@@ -289,6 +318,7 @@ TEST(AdaptiveRenderer, TheStopRangeDecidesTheSamplesAndTheDisplayRangeDoesNot) {
 // each packet of eight samples, so it stops within one packet's work.
 TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
   Fixture f(PilotMethod::kOff);
+  f.params.time_limit = 3600.0;  // there is a limit; the clock below decides when it is reached
   const BlockGrid grid(40, 30, 10, 10);
   for (const int packets : {1, 50, 400}) {
     int asked = 0;
@@ -325,6 +355,27 @@ TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
 
 namespace dtracer {
 namespace {
+
+// Without a time limit a block's pilot is one round (packets of one pixel's
+// samples); with one it is a sample per pixel per round, so that a cut
+// leaves no block more than a sample behind.
+TEST(AdaptiveRenderer, ThePilotTakesOneRoundUnlessTimeIsLimited) {
+  for (const double time_limit : {0.0, 3600.0}) {
+    Fixture f(PilotMethod::kContrast);
+    f.params.time_limit = time_limit;
+    ASSERT_GT(pilot_samples(f.params.spp), 1u);  // else the two cases are one
+    const BlockGrid grid(40, 30, 10, 10);
+    AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
+    for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b);
+    const AdaptiveRenderer::RoundResult round = renderer.run_round();
+    const uint32_t expected = time_limit > 0.0 ? 1u : pilot_samples(f.params.spp);
+    for (uint32_t b = 0; b < grid.block_count(); ++b) {
+      for (uint32_t n : renderer.result(b).samples) ASSERT_EQ(n, expected) << "block " << b;
+    }
+    EXPECT_EQ(renderer.all_piloted(), time_limit == 0.0);
+    EXPECT_EQ(round.piloted.size(), time_limit == 0.0 ? grid.block_count() : 0u);
+  }
+}
 
 // With spp <= 4 the pilot takes every sample: the frame renders as fixed.
 TEST(Adaptive, NothingAdaptsWhereThePilotTakesEverySample) {

@@ -15,14 +15,16 @@ enum class Algorithm : uint8_t { kRayTracing, kPathTracing };
 
 // Adaptive sampling method (thesis "PSM", extended; see core/adaptive.h):
 // kOff takes exactly spp samples per pixel.
-enum class PilotMethod : uint8_t { kOff, kSnr, kContrast, kHalfBuffer };
+enum class PilotMethod : uint8_t { kOff, kSnr, kContrast, kHalfBuffer, kInterval };
 
-// The names the command line and the protocol use: off, snr, contrast, halfbuffer.
-inline constexpr std::array<std::pair<std::string_view, PilotMethod>, 4> kPilotMethodNames = {{
+// The names the command line and the protocol use: off, snr, contrast,
+// halfbuffer, interval.
+inline constexpr std::array<std::pair<std::string_view, PilotMethod>, 5> kPilotMethodNames = {{
     {"off", PilotMethod::kOff},
     {"snr", PilotMethod::kSnr},
     {"contrast", PilotMethod::kContrast},
     {"halfbuffer", PilotMethod::kHalfBuffer},
+    {"interval", PilotMethod::kInterval},
 }};
 
 inline std::string_view pilot_method_name(PilotMethod method) {

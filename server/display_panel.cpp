@@ -23,9 +23,9 @@ bool input_u32(const char* label, uint32_t* value, const char* help) {
 
 void pilot_combo(RenderParams& p) {
   // Labels in the order of kPilotMethodNames.
-  static constexpr const char* kLabels[] = {"off (fixed spp)", "snr (pilot + Student-t)",
-                                            "contrast (pilot + Student-t)",
-                                            "halfbuffer (noise threshold)"};
+  static constexpr const char* kLabels[] = {
+      "off (fixed spp)", "snr (pilot + Student-t)", "contrast (pilot + Student-t)",
+      "halfbuffer (noise threshold)", "interval (pilot + Student-t, no minima)"};
   static_assert(std::size(kLabels) == kPilotMethodNames.size());
   int current = 0;
   for (size_t i = 0; i < kPilotMethodNames.size(); ++i) {
@@ -35,8 +35,9 @@ void pilot_combo(RenderParams& p) {
     p.pilot = kPilotMethodNames[size_t(current)].second;
   }
   tip("Adaptive sampling. off: every pixel takes exactly 'samples / pixel'.\n"
-      "snr, contrast: a pilot pass ranks blocks by noise (sigma/mu) or contrast and sets\n"
-      "each block's minimum (thesis eq. 4.4); pixels stop at the CI level below.\n"
+      "interval (default): after a pilot pass, each pixel stops at the CI level below.\n"
+      "snr, contrast: the pilot also ranks blocks by noise (sigma/mu) or contrast and sets\n"
+      "each block's minimum (thesis eq. 4.4).\n"
       "halfbuffer: Cycles' half-buffer noise threshold. 'samples / pixel' is the maximum.");
 }
 
@@ -63,9 +64,9 @@ void render_section(DisplaySettings& s) {
             "Camera samples per pixel (box filter); the maximum with an adaptive pilot\n"
             "method. Keys [ and ] halve and double it.");
   pilot_combo(p);
-  ImGui::BeginDisabled(p.pilot != PilotMethod::kSnr && p.pilot != PilotMethod::kContrast);
+  ImGui::BeginDisabled(p.pilot == PilotMethod::kOff || p.pilot == PilotMethod::kHalfBuffer);
   ImGui::InputDouble("CI level", &p.confidence, 0.0001, 0.001, "%.4f");
-  tip("Confidence level of the Student-t stopping rule of snr and contrast\n"
+  tip("Confidence level of the Student-t stopping rule of interval, snr and contrast\n"
       "(0.5 .. 0.999999): a pixel of n samples stops once its interval is below sqrt(n / spp)\n"
       "levels at the stop range.");
   ImGui::EndDisabled();
@@ -73,7 +74,7 @@ void render_section(DisplaySettings& s) {
   ImGui::SliderFloat("stop range", &p.stop_range, 1.0f, 65536.0f, "%.0f",
                      ImGuiSliderFlags_Logarithmic);
   tip("The range the adaptive stop judges at: its statistics see clamp(radiance / stop range),\n"
-      "and snr and contrast stop a pixel of n samples once its interval spans less than\n"
+      "and interval, snr and contrast stop a pixel of n samples once its interval spans less than\n"
       "sqrt(n / spp) 8-bit sRGB levels of that. Larger stops sooner (noisier, faster); it\n"
       "sees radiance up to the stop range, where the highlights' error is. The display range\n"
       "does not change it.");

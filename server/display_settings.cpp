@@ -90,7 +90,7 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     const std::optional<PilotMethod> method = pilot_method_from_name(value);
     if (!method) {
       throw InputError("pilot: '" + std::string(value) +
-                       "' is not off, snr, contrast or halfbuffer");
+                       "' is not off, snr, contrast, halfbuffer or interval");
     }
     p.pilot = *method;
   } else if (name == "ci") {

@@ -85,7 +85,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
       "Usage: dtracer_server [PORT] SCENE.3ds [CONFIG] [W H] [options]"};
   std::vector<std::string> positionals;
   app.add_option("words", positionals, "[PORT] SCENE.3ds [CONFIG] [W H]")->required();
-  std::string size, block = "32x32", algorithm = "rt", psm = "contrast";
+  std::string size, block = "32x32", algorithm = "rt", psm = "interval";
   uint32_t port = 0;
   app.add_option("--size", size, "render size WxH (the flag form of W H; default 640x480)");
   app.add_option("--port", port, "TCP port to listen on (default: PORT, else an ephemeral one)")
@@ -110,16 +110,18 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--block", block, "block size WxH (default 32x32)");
   app.add_option("--seed", p.seed, "frame seed (same seed, same image)");
   app.add_option("--psm", psm,
-                 "adaptive sampling: contrast (default) or snr (thesis pilot + Student-t stop), "
+                 "adaptive sampling: interval (default: pilot, then each pixel's Student-t "
+                 "stop), snr or contrast (the same with the thesis' per-block minima), "
                  "halfbuffer (Cycles' noise threshold), off (exactly --spp per pixel); --spp is "
                  "the maximum when adaptive")
-      ->check(CLI::IsMember({"off", "snr", "contrast", "halfbuffer"}));
+      ->check(CLI::IsMember({"off", "snr", "contrast", "halfbuffer", "interval"}));
   app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
       ->check(CLI::Range(0.5, 0.999999));
   app.add_option("--stop-range", p.stop_range,
                  "range the adaptive stop judges at (default 1024): its statistics see "
-                 "clamp(L/stop-range), and snr/contrast stop a pixel of n samples once its "
-                 "confidence interval spans less than sqrt(n/spp) 8-bit sRGB levels of that; "
+                 "clamp(L/stop-range), and interval/snr/contrast stop a pixel of n samples "
+                 "once its confidence interval spans less than sqrt(n/spp) 8-bit sRGB levels "
+                 "of that; "
                  "larger stops sooner. "
                  "The display's --range is not affected")
       ->check(kFinitePositive);

@@ -104,10 +104,10 @@ std::optional<ServerCommand> parse(std::vector<std::string> words) {
 }
 
 // The measured best (docs/accuracy.md) is the default; fixed sampling stays a flag away.
-TEST(Cli, AdaptiveContrastIsTheDefaultAndOffStaysAvailable) {
+TEST(Cli, AdaptiveIntervalIsTheDefaultAndOffStaysAvailable) {
   const std::optional<ServerCommand> plain = parse({"scene.3ds"});
   ASSERT_TRUE(plain);
-  EXPECT_EQ(plain->params.pilot, PilotMethod::kContrast);
+  EXPECT_EQ(plain->params.pilot, PilotMethod::kInterval);
   EXPECT_EQ(plain->params.stop_range, 1024.0f);
   EXPECT_EQ(plain->params.range, 1.0f);
   const std::optional<ServerCommand> fixed =

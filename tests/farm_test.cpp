@@ -84,7 +84,8 @@ FrameImage render_over_tcp(const Scene& scene, const RenderParams& p, int client
 // alone, and the eq. 4.4 minima on every block's pilot, gathered by the server.
 TEST(Farm, AdaptiveFramesAreBitIdenticalForOneTwoAndThreeClients) {
   const Scene scene = whitted_scene();
-  for (const PilotMethod method : {PilotMethod::kSnr, PilotMethod::kHalfBuffer}) {
+  for (const PilotMethod method :
+       {PilotMethod::kSnr, PilotMethod::kHalfBuffer, PilotMethod::kInterval}) {
     RenderParams p = small_frame(scene);
     p.algorithm = Algorithm::kPathTracing;
     p.spp = 32;
