@@ -334,8 +334,8 @@ Algorithm parse_algorithm(std::string_view token) {
 
 PilotMethod parse_pilot_method(std::string_view token) {
   if (const std::optional<PilotMethod> method = pilot_method_from_name(token)) return *method;
-  bad_line("RENDER psm: " + quote(token) +
-           " is not a sampling method (off, snr, contrast, halfbuffer, interval)");
+  bad_line("RENDER psm: " + quote(token) + " is not a sampling method (" + pilot_method_list() +
+           ")");
 }
 
 }  // namespace

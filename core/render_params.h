@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <utility>
 
@@ -39,6 +40,16 @@ inline std::optional<PilotMethod> pilot_method_from_name(std::string_view name) 
     if (n == name) return m;
   }
   return std::nullopt;
+}
+
+// "off, snr, contrast, halfbuffer or interval", for error messages.
+inline std::string pilot_method_list() {
+  std::string out;
+  for (size_t i = 0; i < kPilotMethodNames.size(); ++i) {
+    if (i > 0) out += i + 1 < kPilotMethodNames.size() ? ", " : " or ";
+    out += kPilotMethodNames[i].first;
+  }
+  return out;
 }
 
 struct RenderParams {

@@ -89,8 +89,7 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
   } else if (name == "pilot") {
     const std::optional<PilotMethod> method = pilot_method_from_name(value);
     if (!method) {
-      throw InputError("pilot: '" + std::string(value) +
-                       "' is not off, snr, contrast, halfbuffer or interval");
+      throw InputError("pilot: '" + std::string(value) + "' is not " + pilot_method_list());
     }
     p.pilot = *method;
   } else if (name == "ci") {

@@ -50,6 +50,12 @@ void interpret_positionals(const std::vector<std::string>& words, ServerCommand&
 }
 
 // CLI::PositiveNumber lets "nan" and "inf" through, which RENDER refuses.
+std::vector<std::string> pilot_method_names() {
+  std::vector<std::string> names;
+  for (const auto& [name, method] : kPilotMethodNames) names.emplace_back(name);
+  return names;
+}
+
 const CLI::Validator kFinitePositive(
     [](const std::string& text) -> std::string {
       float value = 0.0f;
@@ -114,7 +120,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
                  "stop), snr or contrast (the same with the thesis' per-block minima), "
                  "halfbuffer (Cycles' noise threshold), off (exactly --spp per pixel); --spp is "
                  "the maximum when adaptive")
-      ->check(CLI::IsMember({"off", "snr", "contrast", "halfbuffer", "interval"}));
+      ->check(CLI::IsMember(pilot_method_names()));
   app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
       ->check(CLI::Range(0.5, 0.999999));
   app.add_option("--stop-range", p.stop_range,
