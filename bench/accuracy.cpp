@@ -489,13 +489,13 @@ RenderParams base_params(const Options& o, const Scene& scene) {
 
 // ------------------------------------------------------------------ studies
 
-// Renders --repeat times (the same image every time: same seed) and keeps
-// the smallest wall and CPU times, the usual estimate on a shared machine.
 void keep_least_time(Frame& f, const Frame& again) {
   f.wall = std::min(f.wall, again.wall);
   f.cpu = std::min(f.cpu, again.cpu);
 }
 
+// Renders --repeat times (the same image every time: same seed) and keeps
+// the smallest wall and CPU times, the usual estimate on a shared machine.
 template <class Render>
 Frame repeated(const Options& o, Render&& render) {
   Frame f = render();
@@ -571,7 +571,7 @@ const std::vector<std::string> kTimeColumns = {
 std::string run_id(const std::string& method, uint32_t spp, double ci, float stop_range) {
   std::ostringstream s;
   s << method << "-" << spp;
-  if (method != "halfbuffer") s << "-ci" << ci;
+  if (uses_confidence_interval(*pilot_method_from_name(method))) s << "-ci" << ci;
   s << "-s" << stop_range;
   return s.str();
 }
@@ -696,7 +696,7 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
                     : curve.back().cpu / (curve.back().spp * double(o.width) * o.height);
   for (const std::string& method_name : o.methods) {
     const PilotMethod method = *pilot_method_from_name(method_name);
-    const bool uses_ci = method != PilotMethod::kHalfBuffer;
+    const bool uses_ci = uses_confidence_interval(method);
     for (uint32_t max_spp : o.max_spp) {
       for (double ci : uses_ci ? o.ci : std::vector<double>{RenderParams{}.confidence}) {
         for (float stop_range : o.stop_ranges) {
@@ -877,7 +877,7 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
     table.put({{"scene", o.name},
                {"method", run.method},
                {"max_spp", std::to_string(run.max_spp)},
-               {"ci", run.method == "halfbuffer" ? "" : num(run.ci, 8)},
+               {"ci", uses_confidence_interval(run.params.pilot) ? num(run.ci, 8) : ""},
                {"stop_range", num(run.stop_range)},
                {"adaptive_wall_s", num(adaptive.wall)},
                {"adaptive_cpu_s", num(adaptive.cpu)},
@@ -1110,7 +1110,7 @@ int main(int argc, char** argv) {
   app.add_option("--methods", methods,
                  "adaptive methods (default snr,contrast,halfbuffer,interval)");
   app.add_option("--max-spp", max_spp, "maximum spp of the adaptive runs (default 16,64,256)");
-  app.add_option("--ci", ci, "confidence levels of snr/contrast (default 0.9999)");
+  app.add_option("--ci", ci, "confidence levels of snr/contrast/interval (default 0.9999)");
   app.add_option("--stop-range", stop_ranges,
                  "stop ranges the adaptive stop judges at (default: RenderParams's)");
   app.add_option("--equal-time-spp", equal_spp,

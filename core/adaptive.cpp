@@ -29,6 +29,11 @@ uint32_t stop_minimum(uint32_t minimum, uint32_t spp) {
   return std::max(minimum, std::min(spp, pilot_samples(spp) + round_samples(spp)));
 }
 
+bool uses_confidence_interval(PilotMethod method) {
+  return method == PilotMethod::kSnr || method == PilotMethod::kContrast ||
+         method == PilotMethod::kInterval;
+}
+
 bool needs_block_minima(PilotMethod method) {
   return method == PilotMethod::kSnr || method == PilotMethod::kContrast;
 }

@@ -40,6 +40,8 @@ uint32_t round_samples(uint32_t spp);
 uint32_t stop_minimum(uint32_t minimum, uint32_t spp);
 // Whether the method needs the frame's worst block (a server round trip).
 bool needs_block_minima(PilotMethod method);
+// Whether the method stops on the Student-t interval (so `confidence` applies).
+bool uses_confidence_interval(PilotMethod method);
 // The method a frame really renders with: kOff where the pilot already
 // takes every sample (spp <= 4), since nothing is left to adapt and the
 // pilot round trip would only cost time.

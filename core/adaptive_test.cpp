@@ -270,6 +270,11 @@ TEST(AdaptiveRenderer, NoPixelStopsBeforeItsBlocksMinimum) {
 // pilot, with no MINIMA round trip.
 TEST(AdaptiveRenderer, IntervalIsTheStudentTStopWithoutBlockMinima) {
   EXPECT_FALSE(needs_block_minima(PilotMethod::kInterval));
+  for (const auto& [name, method] : kPilotMethodNames) {
+    const bool student_t = method == PilotMethod::kSnr || method == PilotMethod::kContrast ||
+                           method == PilotMethod::kInterval;
+    EXPECT_EQ(uses_confidence_interval(method), student_t) << name;
+  }
   const BlockGrid grid(40, 30, 10, 10);
   auto render = [&](PilotMethod method) {
     Fixture f(method);

@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <iterator>
 
+#include "core/adaptive.h"
+
 namespace dtracer {
 namespace {
 
@@ -64,7 +66,7 @@ void render_section(DisplaySettings& s) {
             "Camera samples per pixel (box filter); the maximum with an adaptive pilot\n"
             "method. Keys [ and ] halve and double it.");
   pilot_combo(p);
-  ImGui::BeginDisabled(p.pilot == PilotMethod::kOff || p.pilot == PilotMethod::kHalfBuffer);
+  ImGui::BeginDisabled(!uses_confidence_interval(p.pilot));
   ImGui::InputDouble("CI level", &p.confidence, 0.0001, 0.001, "%.4f");
   tip("Confidence level of the Student-t stopping rule of interval, snr and contrast\n"
       "(0.5 .. 0.999999): a pixel of n samples stops once its interval is below sqrt(n / spp)\n"

@@ -49,13 +49,13 @@ void interpret_positionals(const std::vector<std::string>& words, ServerCommand&
   }
 }
 
-// CLI::PositiveNumber lets "nan" and "inf" through, which RENDER refuses.
 std::vector<std::string> pilot_method_names() {
   std::vector<std::string> names;
   for (const auto& [name, method] : kPilotMethodNames) names.emplace_back(name);
   return names;
 }
 
+// CLI::PositiveNumber lets "nan" and "inf" through, which RENDER refuses.
 const CLI::Validator kFinitePositive(
     [](const std::string& text) -> std::string {
       float value = 0.0f;
