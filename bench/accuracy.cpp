@@ -105,6 +105,7 @@ struct Frame {
   uint64_t samples = 0;
   uint64_t rays = 0;                   // closest-hit and shadow rays traced
   uint32_t rounds = 0;                 // adaptive: rounds of the slowest rank
+  uint64_t stop_checks = 0;            // adaptive: stopping tests on a pixel's statistics
   std::vector<uint32_t> minima;        // adaptive: per block
   std::vector<double> metrics;         // adaptive snr/contrast: per block pilot metric
   std::vector<float> variance;         // reference only: variance of the mean, 3 per pixel
@@ -217,6 +218,7 @@ Frame render_adaptive(const Loaded& s, const RenderParams& p, uint32_t threads) 
   std::vector<BlockRadiance> blocks(grid.block_count());
   std::vector<uint32_t> rounds(threads, 0);
   std::vector<uint64_t> rays(threads, 0);
+  std::vector<uint64_t> checks(threads, 0);
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
   std::vector<std::thread> pool;
@@ -237,6 +239,7 @@ Frame render_adaptive(const Loaded& s, const RenderParams& p, uint32_t threads) 
       }
       if (!met) meet.arrive_and_drop();
       rays[rank] = renderer.stats().rays + renderer.stats().shadow_rays;
+      checks[rank] = renderer.stop_checks();
       for (uint32_t b = rank; b < grid.block_count(); b += threads) blocks[b] = renderer.result(b);
     });
   }
@@ -247,6 +250,7 @@ Frame render_adaptive(const Loaded& s, const RenderParams& p, uint32_t threads) 
   out.samples = total_samples(out.image);
   out.rounds = *std::max_element(rounds.begin(), rounds.end());
   out.rays = std::accumulate(rays.begin(), rays.end(), uint64_t{0});
+  out.stop_checks = std::accumulate(checks.begin(), checks.end(), uint64_t{0});
   out.minima = needs_minima ? minima
                             : std::vector<uint32_t>(grid.block_count(), pilot_samples(p.spp));
   if (!needs_minima) out.metrics.clear();
@@ -745,26 +749,7 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
           const double mean_min =
               std::accumulate(f.minima.begin(), f.minima.end(), 0.0) / double(f.minima.size());
           const double overhead = f.cpu - double(f.samples) * cpu_per_sample;
-          // Stopping tests the rounds make (AdaptiveRenderer::run_round judges an
-          // unstopped pixel once per sample count it reaches: when its pilot ends,
-          // then after each round); those at n >= stop_minimum reach the statistics.
-          const uint32_t step = round_samples(max_spp);
-          uint64_t checks = 0;
-          for (uint32_t b = 0; b < grid.block_count(); ++b) {
-            const Block block = grid.block(b);
-            for (uint32_t y = block.y; y < block.y + block.height; ++y) {
-              for (uint32_t x = block.x; x < block.x + block.width; ++x) {
-                const uint32_t n = f.image.samples()[size_t{y} * p.width + x];
-                const uint32_t m = std::max(stop_minimum(f.minima[b], max_spp), 2u);
-                // counts pilot, pilot + step, ..., n; at spp a pixel stops
-                // without statistics
-                for (uint32_t c = pilot; c < max_spp; c = std::min(c + step, max_spp)) {
-                  if (c >= m) ++checks;
-                  if (c >= n) break;
-                }
-              }
-            }
-          }
+          const uint64_t checks = f.stop_checks;
           std::cerr << run.id << ": avg " << num(double(f.samples) / pixels, 4) << " spp, "
                     << num(f.wall, 4) << " s wall, " << num(f.cpu, 4) << " s CPU, "
                     << f.rounds << " rounds, RMSE " << num(e.rmse, 5) << ", below-min "

@@ -21,8 +21,13 @@ float srgb_encode(float x) {
 uint32_t pilot_samples(uint32_t spp) {
   return std::min(spp, std::clamp(spp / 16, 4u, 16u));
 }
+// A sixty-fourth of the maximum, 4..16 samples. A pixel stops at the first
+// round end past the count its noise needs, so a round's size is what it may
+// overshoot by: at max 256, rounds of 16 put a quarter of the pixels at the
+// least stop (32) and the rest up to 15 samples past their need. Rounds of
+// 4 cost nothing per ray (docs/accuracy.md §10).
 uint32_t round_samples(uint32_t spp) {
-  return std::min(spp, std::clamp(spp / 16, 4u, 16u));
+  return std::min(spp, std::clamp(spp / 64, 4u, 16u));
 }
 
 uint32_t stop_minimum(uint32_t minimum, uint32_t spp) {
@@ -145,21 +150,37 @@ glm::dvec3 neighbourhood_variance(BlockPixels block, uint32_t pixel) {
   return count > 0.0 ? sum / count : glm::dvec3(0.0);
 }
 
-bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum,
-                                   double levels, const glm::dvec3& pooled_variance) {
-  if (p.count < std::max(minimum, 2u)) return false;
+double interval_excess(const PixelEstimate& p, double level, double levels,
+                       const glm::dvec3& pooled_variance) {
+  if (p.count < 2) return std::numeric_limits<double>::infinity();
   const double n = p.count;
   const double t = student_t_quantile(level, p.count);
   const glm::dvec3 own = sample_variance(p);
+  double widest = 0.0;
   for (int c = 0; c < 3; ++c) {
     const double mean = p.display_sum[c] / n;
     const double variance = std::max(own[c], pooled_variance[c]);
     const double half_width = t * std::sqrt(variance / n);
     const double lo = srgb_encode(static_cast<float>(std::max(0.0, mean - half_width)));
     const double hi = srgb_encode(static_cast<float>(std::min(1.0, mean + half_width)));
-    if (hi - lo >= levels / 255.0) return false;
+    widest = std::max(widest, hi - lo);
   }
-  return true;
+  return widest * 255.0 / levels;
+}
+
+bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum,
+                                   double levels, const glm::dvec3& pooled_variance) {
+  return p.count >= std::max(minimum, 2u) &&
+         interval_excess(p, level, levels, pooled_variance) < 1.0;
+}
+
+uint32_t next_round_samples(uint32_t n, double excess, const RenderParams& params) {
+  const uint32_t round = round_samples(params.spp);
+  const uint32_t left = params.spp - std::min(n, params.spp);
+  if (params.time_limit > 0.0) return std::min(round, left);
+  const double halfway = 0.5 * double(n) * (excess - 1.0);
+  const double step = std::clamp(std::ceil(halfway), double(round), double(left));
+  return std::min(static_cast<uint32_t>(step), left);
 }
 
 double half_buffer_error(const PixelEstimate& p) {
@@ -187,26 +208,31 @@ bool half_buffer_converged(BlockPixels block, uint32_t pixel, uint32_t minimum) 
   return true;
 }
 
-bool pixel_converged(BlockPixels block, uint32_t pixel, const RenderParams& params,
-                     uint32_t minimum) {
+uint32_t next_samples(BlockPixels block, uint32_t pixel, const RenderParams& params,
+                      uint32_t minimum) {
   const PixelEstimate& p = block.pixels[pixel];
-  if (p.count >= params.spp) return true;
+  if (p.count >= params.spp) return 0;
+  // Below its minimum a pixel is not judged: it takes what it lacks.
+  const uint32_t least = std::min(std::max(minimum, 2u), params.spp);
+  if (p.count < least)
+    return params.time_limit > 0.0 ? next_round_samples(p.count, 1.0, params) : least - p.count;
   switch (params.pilot) {
     case PilotMethod::kOff:
-      return false;
+      return next_round_samples(p.count, 1.0, params);
     case PilotMethod::kSnr:
     case PilotMethod::kContrast:
-    case PilotMethod::kInterval:
-      // The interval checks this too; checked first so that a pixel below
-      // its minimum does not pay for its neighbourhood's variance.
-      if (p.count < std::max(minimum, 2u)) return false;
-      return confidence_interval_converged(p, params.confidence, minimum,
-                                           ci_tolerance_levels(p.count, params.spp),
-                                           neighbourhood_variance(block, pixel));
+    case PilotMethod::kInterval: {
+      const double excess =
+          interval_excess(p, params.confidence, ci_tolerance_levels(p.count, params.spp),
+                          neighbourhood_variance(block, pixel));
+      return excess < 1.0 ? 0 : next_round_samples(p.count, excess, params);
+    }
     case PilotMethod::kHalfBuffer:
-      return half_buffer_converged(block, pixel, minimum);
+      return half_buffer_converged(block, pixel, minimum)
+                 ? 0
+                 : next_round_samples(p.count, 1.0, params);
   }
-  return true;
+  return 0;
 }
 
 }  // namespace dtracer

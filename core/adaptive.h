@@ -15,6 +15,8 @@
 // to less than sqrt(n / spp) 8-bit sRGB levels (kSnr, kContrast, kInterval;
 // see ci_tolerance_levels), or Cycles' half-buffer error, filtered over the
 // pixel's 3x3 neighbourhood, falls below its threshold (kHalfBuffer).
+// Between two tests a pixel takes next_samples: half the way to where its
+// interval predicts the stop, at least round_samples.
 #pragma once
 
 #include <cstdint>
@@ -97,6 +99,10 @@ double ci_tolerance_levels(uint32_t n, uint32_t spp);
 bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_t minimum,
                                    double levels = 1.0,
                                    const glm::dvec3& pooled_variance = glm::dvec3(0.0));
+// How far the interval is from the stop: the largest, over channels, of the
+// 8-bit levels it spans over the `levels` it may span (below 1: stopped).
+double interval_excess(const PixelEstimate& p, double level, double levels,
+                       const glm::dvec3& pooled_variance);
 // A pixel's sample variance of its stop values, per channel (0 below two samples).
 glm::dvec3 sample_variance(const PixelEstimate& p);
 // The mean sample variance of the pixel's 3x3 neighbourhood within its block
@@ -113,7 +119,17 @@ double half_buffer_error(const PixelEstimate& p);
 // two halves agree by chance does not stop alone. Within the block, so that
 // the image does not depend on which client renders which block.
 bool half_buffer_converged(BlockPixels block, uint32_t pixel, uint32_t minimum);
-bool pixel_converged(BlockPixels block, uint32_t pixel, const RenderParams& params,
-                     uint32_t minimum);
+// The samples a pixel takes before it is judged again: 0 once it has
+// stopped; below its minimum, what it lacks; else a round (see next_round_samples).
+uint32_t next_samples(BlockPixels block, uint32_t pixel, const RenderParams& params,
+                      uint32_t minimum);
+// A pixel of n samples whose interval spans `excess` times what it may stop
+// at would stop near n * excess samples (the interval narrows as 1/sqrt(n)
+// and its budget widens as sqrt(n)). Its next round goes half the way there,
+// at least round_samples and at most to the maximum: a pixel is judged a few
+// times instead of once per round_samples, and overshoots its stop by a
+// fraction of a round. Under a time limit every round is round_samples, so
+// that a cut leaves no block far behind.
+uint32_t next_round_samples(uint32_t n, double excess, const RenderParams& params);
 
 }  // namespace dtracer

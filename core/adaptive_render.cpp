@@ -26,6 +26,7 @@ void AdaptiveRenderer::add_block(uint32_t block_index) {
   state.block = grid_.block(block_index);
   state.pixels.assign(state.block.pixel_count(), PixelEstimate{});
   state.open.resize(state.pixels.size());
+  state.next.assign(state.pixels.size(), 0);
   for (uint32_t i = 0; i < state.open.size(); ++i) state.open[i] = i;
 }
 
@@ -61,14 +62,16 @@ bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_inde
   const BlockPixels block{state.pixels, state.block.width};
   const uint32_t least = minimum(block_index);
   // Only the open pixels are judged: a stopped pixel stays stopped.
-  std::erase_if(state.open,
-                [&](uint32_t pixel) { return pixel_converged(block, pixel, params_, least); });
+  std::erase_if(state.open, [&](uint32_t pixel) {
+    stop_checks_ += state.pixels[pixel].count >= least;
+    state.next[pixel] = next_samples(block, pixel, params_, least);
+    return state.next[pixel] == 0;
+  });
   return state.open.empty();
 }
 
 AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_of_time) {
   RoundResult result;
-  const uint32_t step = round_samples(params_.spp);
   for (auto& [index, state] : blocks_) {
     if (state.complete) continue;
     std::vector<PixelSamples> work;
@@ -91,8 +94,7 @@ AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_o
     } else if (state.judged ? !state.complete : !update_convergence(state, index)) {
       work.reserve(state.open.size());
       for (uint32_t pixel : state.open) {
-        const uint32_t count = state.pixels[pixel].count;
-        work.push_back({pixel, count, std::min(step, params_.spp - count)});
+        work.push_back({pixel, state.pixels[pixel].count, state.next[pixel]});
       }
       sample(state, work, out_of_time);
     }

@@ -35,19 +35,22 @@ class AdaptiveRenderer {
     std::vector<uint32_t> completed;                   // blocks whose every pixel has stopped
   };
   // One round: a pilot sample for every pixel of blocks still in their pilot;
-  // once the minima are known, round_samples more for every unconverged pixel.
+  // once the minima are known, next_samples more for every unconverged pixel.
   RoundResult run_round(const OutOfTime& out_of_time = {});
   bool finished() const;
   std::vector<uint32_t> unfinished_blocks() const;
   BlockRadiance result(uint32_t block_index) const;
   // What the renderer has traced so far.
   const TraceStats& stats() const { return stats_; }
+  // Stopping tests made on a pixel's statistics (at or past its minimum).
+  uint64_t stop_checks() const { return stop_checks_; }
 
  private:
   struct BlockState {
     Block block;
     std::vector<PixelEstimate> pixels;
     std::vector<uint32_t> open;  // pixels that have not stopped, in index order
+    std::vector<uint32_t> next;  // per pixel: its next_samples when last judged
     uint32_t pilot_taken = 0;  // pilot samples every pixel has
     bool complete = false;
     bool judged = false;  // `open` reflects every pixel's current samples
@@ -67,6 +70,7 @@ class AdaptiveRenderer {
   std::map<uint32_t, BlockState> blocks_;  // ordered: rounds visit blocks in index order
   std::vector<uint32_t> minima_;
   TraceStats stats_;
+  uint64_t stop_checks_ = 0;
 };
 
 }  // namespace dtracer

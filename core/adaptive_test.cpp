@@ -90,10 +90,59 @@ TEST(Adaptive, PooledVarianceAgainstHandComputedCases) {
 
 // No pixel stops on its pilot alone: the least stop is one round past it.
 TEST(Adaptive, StopMinimumIsAtLeastOneRoundPastThePilot) {
-  EXPECT_EQ(stop_minimum(16, 256), 32u);    // pilot 16, rounds of 16
+  EXPECT_EQ(stop_minimum(16, 256), 20u);    // pilot 16, rounds of 4
   EXPECT_EQ(stop_minimum(100, 256), 100u);  // the eq. 4.4 minimum above that
+  EXPECT_EQ(stop_minimum(16, 1024), 32u);   // pilot 16, rounds of 16
   EXPECT_EQ(stop_minimum(4, 64), 8u);       // pilot 4, rounds of 4
   EXPECT_EQ(stop_minimum(4, 5), 5u);        // never past the maximum
+}
+
+// A round goes half the way to where the interval would stop (n * excess),
+// at least round_samples, never past the maximum; fixed rounds under a time limit.
+TEST(Adaptive, NextRoundGoesHalfTheWayToThePredictedStop) {
+  RenderParams params;
+  params.spp = 256;                                     // rounds of 4
+  EXPECT_EQ(next_round_samples(20, 3.0, params), 20u);  // stop near 60: 20 of the 40
+  EXPECT_EQ(next_round_samples(40, 1.5, params), 10u);  // stop near 60 still
+  EXPECT_EQ(next_round_samples(50, 1.05, params), 4u);  // 1.25: a round at least
+  EXPECT_EQ(next_round_samples(250, 3.0, params), 6u);  // the maximum is 6 away
+  EXPECT_EQ(next_round_samples(256, 3.0, params), 0u);
+  params.time_limit = 10.0;
+  EXPECT_EQ(next_round_samples(20, 3.0, params), 4u);
+}
+
+// The interval of alternating(0.5, 0.01, 100) spans 5.3e-3 of display value,
+// 1.37 levels: excess 1.37 at one level, 2.74 at half a level.
+TEST(Adaptive, IntervalExcessAgainstHandComputedCases) {
+  PixelEstimate p;
+  for (int i = 0; i < 100; ++i) p.add(glm::vec3(i % 2 ? 0.51f : 0.49f), 1, i);
+  EXPECT_NEAR(interval_excess(p, 0.9999, 1.0, glm::dvec3(0.0)), 1.37, 0.01);
+  EXPECT_NEAR(interval_excess(p, 0.9999, 0.5, glm::dvec3(0.0)), 2.74, 0.02);
+  EXPECT_EQ(interval_excess(estimate_of({0.3f, 0.3f}), 0.9999, 1.0, glm::dvec3(0.0)), 0.0);
+  EXPECT_TRUE(std::isinf(interval_excess(estimate_of({0.3f}), 0.9999, 1.0, glm::dvec3(0.0))));
+}
+
+// next_samples: 0 once stopped or at the maximum; below the minimum what is
+// lacking (a round under a time limit); else a round towards the stop.
+TEST(Adaptive, NextSamplesAgainstHandComputedPixels) {
+  RenderParams params;
+  params.spp = 256;
+  params.pilot = PilotMethod::kInterval;
+  auto block_of = [](const PixelEstimate& p) { return BlockPixels{{&p, 1}, 1}; };
+  const PixelEstimate calm = estimate_of({0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3f});
+  EXPECT_EQ(next_samples(block_of(calm), 0, params, 4), 0u);
+  EXPECT_EQ(next_samples(block_of(calm), 0, params, 20), 12u);
+  params.time_limit = 10.0;
+  EXPECT_EQ(next_samples(block_of(calm), 0, params, 20), 4u);
+  params.time_limit = 0.0;
+  PixelEstimate noisy;
+  for (int i = 0; i < 100; ++i) noisy.add(glm::vec3(i % 2 ? 0.51f : 0.49f), 1, i);
+  // Tolerance sqrt(100/256) = 0.625 levels, excess 1.37 / 0.625 = 2.19:
+  // stop near 219, half the way 60.
+  EXPECT_NEAR(next_samples(block_of(noisy), 0, params, 20), 60.0, 1.0);
+  PixelEstimate full = noisy;
+  full.count = 256;
+  EXPECT_EQ(next_samples(block_of(full), 0, params, 20), 0u);
 }
 
 TEST(Adaptive, PilotMetricsAndMinimaAgainstHandComputedBlocks) {
