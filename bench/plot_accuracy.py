@@ -319,6 +319,8 @@ def main():
     args = parser.parse_args()
     out = args.images or os.path.join(args.dirs[0], "plots")
     os.makedirs(out, exist_ok=True)
+    if args.data:
+        os.makedirs(args.data, exist_ok=True)
     crops = {}
     for item in filter(None, args.crop.split(";")):
         scene, box = item.split(":")

@@ -30,8 +30,11 @@ uint32_t round_samples(uint32_t spp) {
   return std::min(spp, std::clamp(spp / 64, 4u, 16u));
 }
 
+// Twice the pilot, not the pilot plus a round: with rounds of 4 a least stop
+// of 20 left cornell's dim pixels at 20 samples and its 8-bit image 8 % noisier
+// than fixed sampling's at the same spp, for 0.7 % of RMSE (docs/accuracy.md §10).
 uint32_t stop_minimum(uint32_t minimum, uint32_t spp) {
-  return std::max(minimum, std::min(spp, pilot_samples(spp) + round_samples(spp)));
+  return std::max(minimum, std::min(spp, 2 * pilot_samples(spp)));
 }
 
 bool uses_confidence_interval(PilotMethod method) {

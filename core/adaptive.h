@@ -37,8 +37,8 @@ uint32_t pilot_samples(uint32_t spp);
 // Samples added to each unconverged pixel per round after the pilot.
 uint32_t round_samples(uint32_t spp);
 // The fewest samples a pixel of a block with eq. 4.4 minimum `minimum` may
-// stop at: the minimum, and at least one round past the pilot, so that no
-// block stops on the samples that only measured its metric.
+// stop at: the minimum, and at least twice the pilot, so that no block stops
+// on the samples that only measured its metric.
 uint32_t stop_minimum(uint32_t minimum, uint32_t spp);
 // Whether the method needs the frame's worst block (a server round trip).
 bool needs_block_minima(PilotMethod method);

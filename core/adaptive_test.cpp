@@ -88,12 +88,12 @@ TEST(Adaptive, PooledVarianceAgainstHandComputedCases) {
   EXPECT_NEAR(neighbourhood_variance(block, 5).x, s2 / 5.0, 1e-7);
 }
 
-// No pixel stops on its pilot alone: the least stop is one round past it.
-TEST(Adaptive, StopMinimumIsAtLeastOneRoundPastThePilot) {
-  EXPECT_EQ(stop_minimum(16, 256), 20u);    // pilot 16, rounds of 4
+// No pixel stops on its pilot alone: the least stop is twice the pilot.
+TEST(Adaptive, StopMinimumIsAtLeastTwiceThePilot) {
+  EXPECT_EQ(round_samples(256), 4u);
+  EXPECT_EQ(stop_minimum(16, 256), 32u);    // pilot 16, not 16 + a round of 4
   EXPECT_EQ(stop_minimum(100, 256), 100u);  // the eq. 4.4 minimum above that
-  EXPECT_EQ(stop_minimum(16, 1024), 32u);   // pilot 16, rounds of 16
-  EXPECT_EQ(stop_minimum(4, 64), 8u);       // pilot 4, rounds of 4
+  EXPECT_EQ(stop_minimum(4, 64), 8u);       // pilot 4
   EXPECT_EQ(stop_minimum(4, 5), 5u);        // never past the maximum
 }
 
@@ -131,9 +131,9 @@ TEST(Adaptive, NextSamplesAgainstHandComputedPixels) {
   auto block_of = [](const PixelEstimate& p) { return BlockPixels{{&p, 1}, 1}; };
   const PixelEstimate calm = estimate_of({0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3f});
   EXPECT_EQ(next_samples(block_of(calm), 0, params, 4), 0u);
-  EXPECT_EQ(next_samples(block_of(calm), 0, params, 20), 12u);
+  EXPECT_EQ(next_samples(block_of(calm), 0, params, 32), 24u);
   params.time_limit = 10.0;
-  EXPECT_EQ(next_samples(block_of(calm), 0, params, 20), 4u);
+  EXPECT_EQ(next_samples(block_of(calm), 0, params, 32), 4u);
   params.time_limit = 0.0;
   PixelEstimate noisy;
   for (int i = 0; i < 100; ++i) noisy.add(glm::vec3(i % 2 ? 0.51f : 0.49f), 1, i);

@@ -97,7 +97,7 @@ TEST(Farm, AdaptiveFramesAreBitIdenticalForOneTwoAndThreeClients) {
       EXPECT_EQ(more.samples(), one.samples()) << clients << " clients";
     }
     const auto [lo, hi] = std::minmax_element(one.samples().begin(), one.samples().end());
-    // The black sky stops as early as any pixel may: one round past the pilot.
+    // The black sky stops as early as any pixel may: twice the pilot.
     EXPECT_EQ(*lo, stop_minimum(pilot_samples(p.spp), p.spp));
     EXPECT_GT(*hi, *lo);
   }
