@@ -22,10 +22,9 @@ uint32_t pilot_samples(uint32_t spp) {
   return std::min(spp, std::clamp(spp / 16, 4u, 16u));
 }
 // A sixty-fourth of the maximum, 4..16 samples. A pixel stops at the first
-// round end past the count its noise needs, so a round's size is what it may
-// overshoot by: at max 256, rounds of 16 put a quarter of the pixels at the
-// least stop (32) and the rest up to 15 samples past their need. Rounds of
-// 4 cost nothing per ray (docs/accuracy.md §10).
+// test past the count its noise needs, so the least round is what it may
+// overshoot by (rounds of 16 at max 256 left pixels up to 15 samples past
+// their need). Rounds of 4 cost nothing per ray (docs/accuracy.md §10).
 uint32_t round_samples(uint32_t spp) {
   return std::min(spp, std::clamp(spp / 64, 4u, 16u));
 }
