@@ -180,9 +180,9 @@ uint32_t next_round_samples(uint32_t n, double excess, const RenderParams& param
   const uint32_t round = round_samples(params.spp);
   const uint32_t left = params.spp - std::min(n, params.spp);
   if (params.time_limit > 0.0) return std::min(round, left);
-  const double halfway = 0.5 * double(n) * (excess - 1.0);
-  const double step = std::clamp(std::ceil(halfway), double(round), double(left));
-  return std::min(static_cast<uint32_t>(step), left);
+  // Near the maximum `left` may be below a round: min after max, not a clamp.
+  const double halfway = std::ceil(0.5 * double(n) * (excess - 1.0));
+  return static_cast<uint32_t>(std::min(std::max(halfway, double(round)), double(left)));
 }
 
 double half_buffer_error(const PixelEstimate& p) {

@@ -63,7 +63,8 @@ bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_inde
   const uint32_t least = minimum(block_index);
   // Only the open pixels are judged: a stopped pixel stays stopped.
   std::erase_if(state.open, [&](uint32_t pixel) {
-    stop_checks_ += state.pixels[pixel].count >= least;
+    const uint32_t count = state.pixels[pixel].count;
+    stop_checks_ += count >= least && count < params_.spp;  // at the maximum it just stops
     state.next[pixel] = next_samples(block, pixel, params_, least);
     return state.next[pixel] == 0;
   });

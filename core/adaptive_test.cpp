@@ -106,6 +106,7 @@ TEST(Adaptive, NextRoundGoesHalfTheWayToThePredictedStop) {
   EXPECT_EQ(next_round_samples(40, 1.5, params), 10u);  // stop near 60 still
   EXPECT_EQ(next_round_samples(50, 1.05, params), 4u);  // 1.25: a round at least
   EXPECT_EQ(next_round_samples(250, 3.0, params), 6u);  // the maximum is 6 away
+  EXPECT_EQ(next_round_samples(254, 1.01, params), 2u);  // less than a round left
   EXPECT_EQ(next_round_samples(256, 3.0, params), 0u);
   params.time_limit = 10.0;
   EXPECT_EQ(next_round_samples(20, 3.0, params), 4u);
