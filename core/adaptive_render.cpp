@@ -26,8 +26,7 @@ void AdaptiveRenderer::add_block(uint32_t block_index) {
   state.block = grid_.block(block_index);
   state.pixels.assign(state.block.pixel_count(), PixelEstimate{});
   state.open.resize(state.pixels.size());
-  state.next.assign(state.pixels.size(), 0);
-  for (uint32_t i = 0; i < state.open.size(); ++i) state.open[i] = i;
+  for (uint32_t i = 0; i < state.open.size(); ++i) state.open[i] = {i, 0};
 }
 
 // Under a time limit the pilot goes one sample per pixel per round, so that
@@ -62,11 +61,11 @@ bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_inde
   const BlockPixels block{state.pixels, state.block.width};
   const uint32_t least = minimum(block_index);
   // Only the open pixels are judged: a stopped pixel stays stopped.
-  std::erase_if(state.open, [&](uint32_t pixel) {
-    const uint32_t count = state.pixels[pixel].count;
+  std::erase_if(state.open, [&](OpenPixel& open) {
+    const uint32_t count = state.pixels[open.pixel].count;
     stop_checks_ += count >= least && count < params_.spp;  // at the maximum it just stops
-    state.next[pixel] = next_samples(block, pixel, params_, least);
-    return state.next[pixel] == 0;
+    open.next = next_samples(block, open.pixel, params_, least);
+    return open.next == 0;
   });
   return state.open.empty();
 }
@@ -94,8 +93,8 @@ AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_o
       continue;  // waiting for the frame's minima
     } else if (state.judged ? !state.complete : !update_convergence(state, index)) {
       work.reserve(state.open.size());
-      for (uint32_t pixel : state.open) {
-        work.push_back({pixel, state.pixels[pixel].count, state.next[pixel]});
+      for (const OpenPixel& open : state.open) {
+        work.push_back({open.pixel, state.pixels[open.pixel].count, open.next});
       }
       sample(state, work, out_of_time);
     }

@@ -46,11 +46,16 @@ class AdaptiveRenderer {
   uint64_t stop_checks() const { return stop_checks_; }
 
  private:
+  // A pixel that has not stopped, and the samples it takes next (its
+  // next_samples when last judged).
+  struct OpenPixel {
+    uint32_t pixel;
+    uint32_t next;
+  };
   struct BlockState {
     Block block;
     std::vector<PixelEstimate> pixels;
-    std::vector<uint32_t> open;  // pixels that have not stopped, in index order
-    std::vector<uint32_t> next;  // per pixel: its next_samples when last judged
+    std::vector<OpenPixel> open;  // in pixel index order
     uint32_t pilot_taken = 0;  // pilot samples every pixel has
     bool complete = false;
     bool judged = false;  // `open` reflects every pixel's current samples
