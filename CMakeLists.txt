@@ -8,6 +8,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 add_compile_options(-Wall -Wextra)
+# Every program in build/ itself: the server starts its local clients from
+# beside its own executable, and the scripts and docs name build/dtracer_*.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 # Link-time optimisation: a path's per-lane shading calls small functions in
 # other files (sampling, Phong lobes, light sampling, the sampler), which only
@@ -27,52 +30,72 @@ if(DTRACER_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DTRACER_FUZZ)
   endif()
 endif()
 
-find_package(embree 3 REQUIRED)
-find_package(assimp REQUIRED)
+# What each role needs: a compute client only Embree, Boost and GLM
+# (scripts/install-deps.sh client, then -DDTRACER_SERVER=OFF); the server, the
+# tests and the benchmarks also assimp, OpenImageIO, CLI11, GLFW, OpenGL and
+# Dear ImGui.
+option(DTRACER_SERVER "Build the display server, the tests and the benchmarks" ON)
 find_package(PkgConfig REQUIRED)
-# Debian 12's OpenImageIOConfig.cmake names OpenCV and PyImath paths that its
-# package does not depend on; its pkg-config file is correct.
-pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(embree 3 REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS thread chrono)
 find_package(glm REQUIRED)
-find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(CLI11 REQUIRED)
+if(DTRACER_SERVER)
+  find_package(assimp REQUIRED)
+  # Debian 12's OpenImageIOConfig.cmake names OpenCV and PyImath paths that its
+  # package does not depend on; its pkg-config file is correct.
+  pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+  find_package(glfw3 REQUIRED)
+  find_package(OpenGL REQUIRED)
+  # Dear ImGui with its GLFW + OpenGL3 backends, which Debian's libimgui.a carries.
+  pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+endif()
 
-# core: everything but the processes. Unit tests live beside the code as *_test.cpp.
-file(GLOB core_sources CONFIGURE_DEPENDS core/*.cpp)
-list(FILTER core_sources EXCLUDE REGEX "_test\\.cpp$")
-add_library(core STATIC ${core_sources})
-target_include_directories(core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(core PUBLIC embree assimp::assimp PkgConfig::OIIO Boost::thread Boost::chrono
-                                  glm::glm Threads::Threads)
+# The shared data (../shared: the scene contract, real-world 3DS files) is
+# optional: tests and benchmarks that read it skip when it is absent.
+set(DTRACER_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
+    "Where the project's shared data is (tests and benchmarks skip without it)")
 
-file(GLOB server_sources CONFIGURE_DEPENDS server/*.cpp)
-list(FILTER server_sources EXCLUDE REGEX "(_test|main)\\.cpp$")
-file(GLOB client_sources CONFIGURE_DEPENDS client/*.cpp)
-list(FILTER client_sources EXCLUDE REGEX "(_test|main)\\.cpp$")
-add_library(farm STATIC ${server_sources} ${client_sources})
-# The display (GLFW window, OpenGL 3.3, Dear ImGui with its GLFW + OpenGL3
-# backends, which Debian's libimgui.a carries) is part of the server.
-find_package(glfw3 REQUIRED)
-find_package(OpenGL REQUIRED)
-pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
-target_link_libraries(farm PUBLIC core CLI11::CLI11 glfw OpenGL::GL PkgConfig::IMGUI ${CMAKE_DL_LIBS})
+# One static library per layer, each folder listing its own sources and unit
+# tests (*_test.cpp beside the code). Dependencies point one way only:
+#   util <- scene <- frame <- image, protocol, adaptive
+#   scene <- loader (assimp, OIIO);  sampling, frame, adaptive <- render (Embree)
+#   render, protocol <- client/session <- client/net
+#   protocol, adaptive <- server/farm <- server/app <- server/display (GLFW, GL, ImGui)
+# Test sources are collected in this list by each folder (dtracer_add_tests).
+set_property(GLOBAL PROPERTY DTRACER_TEST_SOURCES)
+function(dtracer_add_tests)
+  foreach(source ${ARGN})
+    set_property(GLOBAL APPEND PROPERTY DTRACER_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${source})
+  endforeach()
+endfunction()
+# dtracer_layer(NAME sources...): library dtracer_NAME, alias dtracer::NAME.
+function(dtracer_layer name)
+  add_library(dtracer_${name} STATIC ${ARGN})
+  add_library(dtracer::${name} ALIAS dtracer_${name})
+  target_include_directories(dtracer_${name} PUBLIC ${PROJECT_SOURCE_DIR})
+endfunction()
 
-add_executable(dtracer_server server/main.cpp)
-target_link_libraries(dtracer_server PRIVATE farm)
-add_executable(dtracer_client client/main.cpp)
-target_link_libraries(dtracer_client PRIVATE farm)
+add_subdirectory(core)
+add_subdirectory(client)
+if(DTRACER_SERVER)
+  add_subdirectory(server)
+  add_subdirectory(bench)
+endif()
 
 option(DTRACER_TESTS "Build the test suite" ON)
-if(DTRACER_TESTS)
+if(DTRACER_TESTS AND DTRACER_SERVER)
   find_package(GTest REQUIRED)
   enable_testing()
-  file(GLOB test_sources CONFIGURE_DEPENDS core/*_test.cpp server/*_test.cpp client/*_test.cpp
-       tests/*_test.cpp tests/fuzz/*_targets.cpp)
+  add_subdirectory(tests)
+  get_property(test_sources GLOBAL PROPERTY DTRACER_TEST_SOURCES)
   add_executable(dtracer_tests ${test_sources})
-  target_link_libraries(dtracer_tests PRIVATE farm GTest::gtest GTest::gtest_main)
+  target_link_libraries(dtracer_tests PRIVATE dtracer::display dtracer::client_net dtracer::loader
+                                              dtracer::image GTest::gtest GTest::gtest_main)
   target_compile_definitions(dtracer_tests PRIVATE
     DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}"
     DTRACER_CLIENT_EXE="$<TARGET_FILE:dtracer_client>"
     DTRACER_SERVER_EXE="$<TARGET_FILE:dtracer_server>")
   add_dependencies(dtracer_tests dtracer_server dtracer_client)
@@ -81,31 +104,14 @@ if(DTRACER_TESTS)
                        DISCOVERY_TIMEOUT 60)
 endif()
 
-find_package(benchmark QUIET)
-if(benchmark_FOUND)
-  add_executable(dtracer_bench bench/render_bench.cpp)
-  target_link_libraries(dtracer_bench PRIVATE core benchmark::benchmark)
-  target_compile_definitions(dtracer_bench PRIVATE DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-endif()
-add_executable(dtracer_export bench/export_scene.cpp)
-target_link_libraries(dtracer_export PRIVATE core)
-add_executable(dtracer_load_balance bench/load_balance.cpp)
-target_link_libraries(dtracer_load_balance PRIVATE core)
-add_executable(dtracer_accuracy bench/accuracy.cpp)
-target_link_libraries(dtracer_accuracy PRIVATE core CLI11::CLI11)
-target_compile_definitions(dtracer_accuracy PRIVATE DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-
 # libFuzzer targets (tests/fuzz/*_fuzz.cpp), built only with clang:
 #   CXX=clang++ cmake -S . -B build-fuzz -DDTRACER_FUZZ=ON
 option(DTRACER_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 if(DTRACER_FUZZ)
-  file(GLOB fuzz_mains CONFIGURE_DEPENDS tests/fuzz/*_fuzz.cpp)
-  file(GLOB fuzz_support CONFIGURE_DEPENDS tests/fuzz/*_targets.cpp)
-  foreach(fuzz_main ${fuzz_mains})
-    get_filename_component(name ${fuzz_main} NAME_WE)
-    add_executable(${name} ${fuzz_main} ${fuzz_support})
+  foreach(name protocol_fuzz config_fuzz scene_decoder_fuzz)
+    add_executable(${name} tests/fuzz/${name}.cpp tests/fuzz/fuzz_targets.cpp)
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_libraries(${name} PRIVATE core)
+    target_link_libraries(${name} PRIVATE dtracer::loader dtracer::protocol dtracer::render)
   endforeach()
 endif()

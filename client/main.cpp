@@ -4,7 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "client/render_client.h"
+#include "client/net/render_client.h"
 
 int main(int argc, char** argv) {
   dtracer::ClientOptions options;

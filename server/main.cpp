@@ -4,14 +4,14 @@
 #include <iostream>
 #include <optional>
 
-#include "core/error.h"
-#include "core/image_io.h"
-#include "core/scene_loader.h"
-#include "server/interactive.h"
-#include "server/local_clients.h"
-#include "server/render_server.h"
-#include "server/sequence.h"
-#include "server/server_cli.h"
+#include "core/util/error.h"
+#include "core/image/image_io.h"
+#include "core/loader/scene_loader.h"
+#include "server/display/interactive.h"
+#include "server/farm/local_clients.h"
+#include "server/farm/render_server.h"
+#include "server/app/sequence.h"
+#include "server/app/server_cli.h"
 
 namespace dtracer {
 namespace {
@@ -33,7 +33,7 @@ bool wait_for_clients(RenderServer& server, const ServerCommand& command,
   return true;
 }
 
-void describe_scene(const Scene& scene, const CameraFrame& camera, std::ostream& out) {
+void describe_scene(const Scene& scene, const CameraView& camera, std::ostream& out) {
   out << scene.vertices.size() << " vertices, " << scene.faces.size() << " faces, "
       << (scene.face_smooth.empty() ? "all flat" : "some smooth") << ", "
       << scene.textures.size() << " texture(s)\n";

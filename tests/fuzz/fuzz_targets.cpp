@@ -8,15 +8,15 @@
 #include <optional>
 #include <set>
 
-#include "core/area_lights.h"
-#include "core/camera_ray.h"
-#include "core/error.h"
-#include "core/scene_codec.h"
-#include "core/scene_config.h"
-#include "core/scene_loader.h"
-#include "core/scene_validate.h"
-#include "core/trace_scene.h"
-#include "tests/test_scenes.h"
+#include "core/render/area_lights.h"
+#include "core/scene/camera_ray.h"
+#include "core/util/error.h"
+#include "core/protocol/scene_codec.h"
+#include "core/loader/scene_config.h"
+#include "core/loader/scene_loader.h"
+#include "core/scene/scene_validate.h"
+#include "core/render/trace_scene.h"
+#include "tests/support/test_scenes.h"
 
 namespace dtracer {
 namespace {
@@ -353,7 +353,7 @@ class SessionModel {
   void on_render(const Message& m) {
     const protocol::RenderJob job = protocol::parse_render(m);
     check_render_job(job);
-    grid_ = protocol::block_grid(job.params);
+    grid_ = block_grid(job.params);
   }
 
   SceneDecoder decoder_;
@@ -697,7 +697,7 @@ protocol::RenderJob seed_job(Algorithm algorithm) {
   job.params.algorithm = algorithm;
   job.params.spp = 16;
   job.params.seed = 42;
-  job.params.camera = CameraFrame{{0.5f, -3, 1}, {0.5f, 0.5f, 0}, {0, 0, 1}, 40};
+  job.params.camera = CameraView{{0.5f, -3, 1}, {0.5f, 0.5f, 0}, {0, 0, 1}, 40};
   return job;
 }
 
@@ -712,7 +712,7 @@ std::string session_stream(const Scene& scene, Algorithm algorithm) {
   const protocol::RenderJob job = seed_job(algorithm);
   session.push_back(protocol::make_init(job.params));
   session.push_back(protocol::make_render(job));
-  const BlockGrid grid = protocol::block_grid(job.params);
+  const BlockGrid grid = block_grid(job.params);
   for (uint32_t b = 0; b < grid.block_count(); b += job.client_count) {
     const uint32_t pixels = grid.block(b).pixel_count();
     session.push_back(protocol::make_block(

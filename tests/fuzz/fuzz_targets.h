@@ -4,7 +4,7 @@
 // (InputError and its ProtocolError / PeerError), and checks invariants on
 // what the code accepted. Anything else escaping, or a broken invariant, is a
 // finding. The libFuzzer mains (tests/fuzz/*_fuzz.cpp) and the seeded smoke
-// run in the gtest suite (tests/fuzz_smoke_test.cpp) share these targets.
+// run in the gtest suite (tests/fuzz/fuzz_smoke_test.cpp) share these targets.
 #pragma once
 
 #include <cstddef>
@@ -14,7 +14,7 @@
 #include <string_view>
 #include <vector>
 
-#include "core/protocol.h"
+#include "core/protocol/protocol.h"
 
 namespace dtracer {
 

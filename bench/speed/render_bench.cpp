@@ -1,0 +1,183 @@
+// Render throughput on one single-threaded client, as Google Benchmark cases:
+//   build/dtracer_bench [--benchmark_filter=...]
+// Counters: rays/s (closest + shadow), camera_rays/s (= paths/s),
+// `occupancy` (active lanes per traced packet), and `ceiling_ratio`: the
+// kernel's rays/s over raw Embree's on the very same rays (recorded packets
+// traced again with nothing else done).
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "core/sampling/pixel_sampler.h"
+#include "core/render/render.h"
+#include "core/sampling/rng.h"
+#include "core/loader/scene_loader.h"
+#include "tests/support/shared_data.h"
+
+namespace dtracer {
+namespace {
+
+struct LoadedScene {
+  Scene scene;
+  EmbreeDevice device;
+  std::unique_ptr<TraceScene> trace;
+};
+
+// A model and its config (none if `config` is empty), loaded once.
+LoadedScene& scene_at(const std::filesystem::path& model, const std::filesystem::path& config) {
+  static std::map<std::filesystem::path, std::unique_ptr<LoadedScene>> cache;
+  auto& slot = cache[model];
+  if (!slot) {
+    slot = std::make_unique<LoadedScene>();
+    LoadReport report;
+    slot->scene = load_scene(model, config.empty() ? nullptr : &config, report);
+    slot->trace = std::make_unique<TraceScene>(slot->device, slot->scene);
+  }
+  return *slot;
+}
+
+LoadedScene& scene_named(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes" / name;
+  return scene_at(dir / (name + ".3ds"), dir / (name + ".cfg"));
+}
+
+RenderParams frame_params(const Scene& scene, uint32_t w, uint32_t h, Algorithm algorithm,
+                          uint32_t spp) {
+  RenderParams p;
+  p.width = w;
+  p.height = h;
+  p.algorithm = algorithm;
+  p.spp = spp;
+  p.depth = 5;
+  p.bounces = 5;
+  p.camera = initial_camera(scene, w, h);
+  return p;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Renders every `stride`-th block; returns seconds and fills `stats`.
+double render_blocks(LoadedScene& s, const RenderParams& p, uint32_t stride, TraceStats& stats) {
+  const BlockGrid grid = block_grid(p);
+  const auto start = std::chrono::steady_clock::now();
+  for (uint32_t b = 0; b < grid.block_count(); b += stride) {
+    benchmark::DoNotOptimize(render_block(s.scene, *s.trace, grid.block(b), p, &stats));
+  }
+  return seconds_since(start);
+}
+
+// Kernel rays/s divided by raw Embree rays/s on the same recorded rays.
+double ceiling_ratio(LoadedScene& s, const RenderParams& p, uint32_t stride) {
+  TraceStats plain;
+  const double kernel_seconds = render_blocks(s, p, stride, plain);
+  std::vector<RecordedPacket> packets;
+  TraceStats recording;
+  recording.record = &packets;
+  render_blocks(s, p, stride, recording);
+  ScopedFlushDenormals flush;
+  const auto start = std::chrono::steady_clock::now();
+  for (RecordedPacket& packet : packets) RayPacket8::replay(s.trace->handle(), packet);
+  const double raw_seconds = seconds_since(start);
+  return raw_seconds / kernel_seconds;
+}
+
+void run_frame(benchmark::State& state, LoadedScene& s, Algorithm algorithm, uint32_t w, uint32_t h,
+               uint32_t spp, uint32_t ceiling_stride) {
+  const RenderParams p = frame_params(s.scene, w, h, algorithm, spp);
+  TraceStats stats;
+  double seconds = 0.0;
+  for (auto _ : state) seconds += render_blocks(s, p, 1, stats);
+  const double frames = static_cast<double>(state.iterations());
+  state.counters["rays/s"] = static_cast<double>(stats.rays + stats.shadow_rays) / seconds;
+  state.counters["camera_rays/s"] = double(w) * h * spp * frames / seconds;
+  state.counters["shadow_share"] =
+      static_cast<double>(stats.shadow_rays) / static_cast<double>(stats.rays + stats.shadow_rays);
+  // Lanes in use per traced packet: paths end at different bounces.
+  state.counters["occupancy"] =
+      static_cast<double>(stats.rays + stats.shadow_rays) /
+      (static_cast<double>(kPacketWidth) * static_cast<double>(stats.packets));
+  state.counters["ceiling_ratio"] = ceiling_ratio(s, p, ceiling_stride);
+}
+
+void BM_WhittedFrame640x480(benchmark::State& state) {
+  run_frame(state, scene_named("whitted"), Algorithm::kRayTracing, 640, 480, 1, 1);
+}
+void BM_PathTraceCornell320x240x64(benchmark::State& state) {
+  run_frame(state, scene_named("cornell"), Algorithm::kPathTracing, 320, 240, 64, 8);
+}
+void BM_PathTraceGlossy320x240x64(benchmark::State& state) {
+  run_frame(state, scene_named("glossy"), Algorithm::kPathTracing, 320, 240, 64, 8);
+}
+// A real model of production size: Sponza (66 k triangles, 11 textures, its
+// own point light and camera) from ../shared/real3ds, where Embree's share
+// of a frame is larger than in the 32- and 15 k-triangle test scenes.
+void BM_PathTraceSponza320x240x16(benchmark::State& state) {
+  const std::optional<std::filesystem::path> model =
+      shared_data("real3ds/sponza-dabrovic/sponza.3ds");
+  if (!model) {
+    state.SkipWithError("../shared/real3ds/sponza-dabrovic/sponza.3ds is not here");
+    for (auto _ : state) {
+    }
+    return;
+  }
+  run_frame(state, scene_at(*model, {}), Algorithm::kPathTracing, 320, 240, 16, 4);
+}
+
+// Primary rays alone: the camera packets of a 640x480 frame, closest hit only.
+void BM_PrimaryPackets(benchmark::State& state) {
+  LoadedScene& s = scene_named("whitted");
+  const RenderParams p = frame_params(s.scene, 640, 480, Algorithm::kRayTracing, 1);
+  const CameraRays camera(p.camera, p.width, p.height);
+  const BlockGrid grid = block_grid(p);
+  ScopedFlushDenormals flush;
+  TraceStats stats;
+  for (auto _ : state) {
+    for (uint32_t b = 0; b < grid.block_count(); ++b) {
+      const Block block = grid.block(b);
+      std::vector<PixelSamples> work;
+      for (uint32_t i = 0; i < block.pixel_count(); ++i) work.push_back({i, 0, 1});
+      for_each_camera_packet(block, work, 0, camera, [&](const CameraPacket& c) {
+        RayPacket8 packet;
+        for (int lane = 0; lane < c.count; ++lane) packet.set(lane, c.origin, c.direction[lane]);
+        packet.intersect(s.trace->handle(), true, stats);
+        benchmark::DoNotOptimize(packet.hit(0));
+      });
+    }
+  }
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(stats.rays), benchmark::Counter::kIsRate);
+}
+
+// What a path's random numbers cost: one camera sample's first draws
+// (pixel, light point, lobe direction), stratified vs independent pcg32.
+template <class Sampler>
+void BM_SampleDraws(benchmark::State& state) {
+  uint32_t sample = 0;
+  float sum = 0.0f;
+  for (auto _ : state) {
+    Sampler sampler(1, sample & 255u, sample >> 8, sample);
+    ++sample;
+    for (int vertex = 0; vertex < 4; ++vertex) {
+      const glm::vec2 a = sampler.uniform2();
+      sum += a.x + a.y + sampler.uniform();
+    }
+  }
+  benchmark::DoNotOptimize(sum);
+  state.SetItemsProcessed(state.iterations() * 12);  // dimensions drawn
+}
+BENCHMARK_TEMPLATE(BM_SampleDraws, PixelSampler);
+BENCHMARK_TEMPLATE(BM_SampleDraws, SampleRng);
+
+BENCHMARK(BM_PrimaryPackets)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WhittedFrame640x480)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PathTraceCornell320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PathTraceGlossy320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PathTraceSponza320x240x16)->Unit(benchmark::kSecond)->Iterations(1);
+
+}  // namespace
+}  // namespace dtracer
+
+BENCHMARK_MAIN();

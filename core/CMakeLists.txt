@@ -1,0 +1,51 @@
+# The layers under the processes, in dependency order (each folder's header
+# comments say what it holds; docs/architecture.md has the map).
+
+# util: errors, the sRGB curve, atomic file writes, the Asio include.
+dtracer_layer(util util/atomic_file.cpp)
+
+# scene: the flat arrays the thesis ships, cameras and camera paths, validation.
+dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)
+target_link_libraries(dtracer_scene PUBLIC dtracer::util glm::glm)
+dtracer_add_tests(scene/camera_path_test.cpp)
+
+# sampling: per-(seed, pixel, sample) numbers, warps with their pdfs, discrete CDFs.
+dtracer_layer(sampling sampling/pixel_sampler.cpp sampling/warps.cpp sampling/discrete_cdf.cpp)
+target_link_libraries(dtracer_sampling PUBLIC glm::glm)
+dtracer_add_tests(sampling/pixel_sampler_test.cpp sampling/rng_test.cpp sampling/warps_test.cpp)
+
+# frame: what one frame is: its parameters, its block grid, block pixels, the assembled image.
+dtracer_layer(frame frame/frame_image.cpp)
+target_link_libraries(dtracer_frame PUBLIC dtracer::scene)
+dtracer_add_tests(frame/block_grid_test.cpp)
+
+# adaptive: the thesis's pilot metrics and minima, the Student-t and half-buffer stops.
+dtracer_layer(adaptive adaptive/adaptive.cpp)
+target_link_libraries(dtracer_adaptive PUBLIC dtracer::frame Boost::headers)
+dtracer_add_tests(adaptive/adaptive_test.cpp)
+
+# protocol: the sans-IO line/payload codec, typed messages, scene <-> messages.
+dtracer_layer(protocol protocol/protocol.cpp protocol/scene_codec.cpp)
+target_link_libraries(dtracer_protocol PUBLIC dtracer::frame)
+dtracer_add_tests(protocol/protocol_test.cpp protocol/scene_codec_test.cpp)
+
+# render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
+# tracing) and the adaptive block renderer.
+dtracer_layer(render render/trace_scene.cpp render/phong.cpp render/area_lights.cpp
+              render/texture.cpp render/whitted.cpp render/path_tracer.cpp render/render.cpp
+              render/adaptive_render.cpp)
+target_link_libraries(dtracer_render PUBLIC dtracer::sampling dtracer::frame dtracer::adaptive
+                                            embree)
+dtracer_add_tests(render/phong_test.cpp render/texture_test.cpp render/whitted_test.cpp
+                  render/path_tracer_test.cpp)
+
+if(DTRACER_SERVER)
+  # image: frames as EXR / PNG / BMP files through OpenImageIO.
+  dtracer_layer(image image/image_io.cpp)
+  target_link_libraries(dtracer_image PUBLIC dtracer::frame PkgConfig::OIIO)
+
+  # loader: 3DS through assimp, the config grammar, diffuse maps through OpenImageIO.
+  dtracer_layer(loader loader/scene_loader.cpp loader/scene_config.cpp loader/texture_loader.cpp)
+  target_link_libraries(dtracer_loader PUBLIC dtracer::scene assimp::assimp PkgConfig::OIIO)
+  dtracer_add_tests(loader/scene_loader_test.cpp loader/scene_config_test.cpp)
+endif()

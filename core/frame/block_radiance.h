@@ -1,0 +1,15 @@
+// One block's pixels as the render kernel produces them, the protocol ships
+// them and the frame assembles them.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace dtracer {
+
+struct BlockRadiance {
+  std::vector<float> rgb;          // block pixels row-major, 3 floats each
+  std::vector<uint32_t> samples;   // camera samples taken per pixel
+};
+
+}  // namespace dtracer

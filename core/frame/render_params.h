@@ -1,0 +1,85 @@
+// What one frame is rendered with: everything the 300 RENDER line carries.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "core/frame/block_grid.h"
+#include "core/scene/camera_ray.h"
+
+namespace dtracer {
+
+enum class Algorithm : uint8_t { kRayTracing, kPathTracing };
+
+// Adaptive sampling method (thesis "PSM", extended; see core/adaptive/adaptive.h):
+// kOff takes exactly spp samples per pixel.
+enum class PilotMethod : uint8_t { kOff, kSnr, kContrast, kHalfBuffer, kInterval };
+
+// The names the command line and the protocol use: off, snr, contrast,
+// halfbuffer, interval.
+inline constexpr std::array<std::pair<std::string_view, PilotMethod>, 5> kPilotMethodNames = {{
+    {"off", PilotMethod::kOff},
+    {"snr", PilotMethod::kSnr},
+    {"contrast", PilotMethod::kContrast},
+    {"halfbuffer", PilotMethod::kHalfBuffer},
+    {"interval", PilotMethod::kInterval},
+}};
+
+inline std::string_view pilot_method_name(PilotMethod method) {
+  for (const auto& [name, m] : kPilotMethodNames) {
+    if (m == method) return name;
+  }
+  return "off";
+}
+
+inline std::optional<PilotMethod> pilot_method_from_name(std::string_view name) {
+  for (const auto& [n, m] : kPilotMethodNames) {
+    if (n == name) return m;
+  }
+  return std::nullopt;
+}
+
+// "off, snr, contrast, halfbuffer or interval", for error messages.
+inline std::string pilot_method_list() {
+  std::string out;
+  for (size_t i = 0; i < kPilotMethodNames.size(); ++i) {
+    if (i > 0) out += i + 1 < kPilotMethodNames.size() ? ", " : " or ";
+    out += kPilotMethodNames[i].first;
+  }
+  return out;
+}
+
+struct RenderParams {
+  uint32_t width = 320;
+  uint32_t height = 240;
+  uint32_t block_width = 32;
+  uint32_t block_height = 32;
+  Algorithm algorithm = Algorithm::kRayTracing;
+  uint32_t depth = 5;     // Whitted branching depth D
+  uint32_t spp = 1;       // samples per pixel (the maximum once adaptive)
+  uint32_t bounces = 5;   // path tracing scattering events B
+  PilotMethod pilot = PilotMethod::kOff;
+  double confidence = 0.9999;  // CI level for adaptive stopping
+  double time_limit = 0.0;     // seconds per frame, 0 = none
+  float range = 1.0f;          // display range of PNG/BMP and the viewer: clamp(L / range)
+  // The range the adaptive stop judges at: its statistics see clamp(L / stop_range),
+  // and a pixel of n samples stops once its interval spans less than sqrt(n / spp)
+  // 8-bit sRGB levels of that mapping (core/adaptive/adaptive.h). Much wider than
+  // the display range, so that the stop can fire within a few hundred samples and
+  // sees the radiance above 1; 1024 measured best with contrast, the server's
+  // default method (docs/accuracy.md).
+  float stop_range = 1024.0f;
+  uint64_t seed = 0;           // frame seed: same seed, same image
+  CameraView camera;
+};
+
+// The frame's blocks for these parameters: the one place a frame's grid is built.
+inline BlockGrid block_grid(const RenderParams& p) {
+  return BlockGrid(p.width, p.height, p.block_width, p.block_height);
+}
+
+}  // namespace dtracer

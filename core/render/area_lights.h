@@ -1,0 +1,75 @@
+// Area lights as the path tracer sees them: which faces emit what, and how
+// to pick a uniform point on a light (triangle by area, then uniform in it).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+#include <string>
+#include <vector>
+
+#include "core/sampling/discrete_cdf.h"
+#include "core/scene/scene.h"
+
+namespace dtracer {
+
+struct LightPoint {
+  glm::vec3 point;
+  glm::vec3 normal;    // front (emitting) side: the geometric normal
+  glm::vec3 radiance;  // L_e
+  float offset;        // rounding scale of the point, for ending shadow rays short of it
+};
+
+// Where a shadow ray (origin + t * to_light, t = 1 at the light point) must
+// end to stop short of the light's own triangle: the sampled point is
+// rounded by about `offset`, and what counts is the distance from the
+// light's plane, which shrinks with the cosine at the light. Seen edge-on, a
+// fixed fraction of the length would end on the far side of the plane.
+inline float shadow_ray_end(const glm::vec3& to_light, const LightPoint& point, float cos_light) {
+  const float length =
+      std::sqrt(to_light.x * to_light.x + to_light.y * to_light.y + to_light.z * to_light.z);
+  const float margin = 4.0f * point.offset / (length * std::max(cos_light, 1e-6f));
+  return std::max(0.0f, std::min(1.0f - 0x1p-20f, 1.0f - margin));
+}
+
+class AreaLights {
+ public:
+  explicit AreaLights(const Scene& scene);
+
+  size_t count() const { return lights_.size(); }
+  // L_e of a face seen from its front side; zero for faces that do not emit.
+  glm::vec3 emitted(uint32_t face) const {
+    return emitter_of_face_.empty() || emitter_of_face_[face] < 0 ? glm::vec3(0.0f)
+                                                                  : face_radiance_[face];
+  }
+  bool emits(uint32_t face) const {
+    return !emitter_of_face_.empty() && emitter_of_face_[face] >= 0;
+  }
+  // The light a face belongs to; only for faces that emit.
+  uint32_t light_of(uint32_t face) const { return static_cast<uint32_t>(emitter_of_face_[face]); }
+  // A uniform point on light `light`; its area density is 1 / area(light).
+  // u.x picks the triangle by area and, rescaled, places the point with u.y,
+  // so a stratified u gives points stratified over the whole light.
+  LightPoint sample(uint32_t light, glm::vec2 u) const;
+  float area(uint32_t light) const { return lights_[light].area; }
+  // That density as seen from a point at squared distance `distance2`, the
+  // light's surface at `cos_light` to the line between: d^2 / (A cos).
+  float solid_angle_pdf(uint32_t light, float distance2, float cos_light) const {
+    return distance2 / (lights_[light].area * cos_light);
+  }
+
+ private:
+  struct Light {
+    std::vector<uint32_t> faces;
+    DiscreteCdf by_area;
+    float area;
+  };
+  const Scene& scene_;
+  std::vector<Light> lights_;
+  std::vector<int32_t> emitter_of_face_;  // light index per face, -1 none; empty: no area lights
+  std::vector<glm::vec3> face_radiance_;
+};
+
+}  // namespace dtracer

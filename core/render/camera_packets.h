@@ -1,0 +1,66 @@
+// The block loop, written once for every integrator: a block's camera
+// samples (pixels row-major, samples inner), eight at a time, as the coherent
+// packets Embree traces fastest.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <glm/geometric.hpp>
+#include <span>
+
+#include "core/frame/block_grid.h"
+#include "core/scene/camera_ray.h"
+#include "core/sampling/pixel_sampler.h"
+
+namespace dtracer {
+
+inline constexpr int kPacketWidth = 8;
+
+struct CameraPacket {
+  glm::vec3 origin{0.0f};
+  glm::vec3 direction[kPacketWidth];   // unit
+  uint32_t pixel[kPacketWidth];        // index of the pixel within the block
+  uint32_t sample[kPacketWidth];       // the pixel's sample index
+  PixelSampler sampler[kPacketWidth];  // each sample's numbers, past the camera's two dimensions
+  int count = 0;
+};
+
+// Which camera samples of a block pixel to take: [first, first + count).
+struct PixelSamples {
+  uint32_t pixel;  // index within the block, row-major
+  uint32_t first;
+  uint32_t count;
+};
+
+// Radiance of each lane's camera sample, filled by an integrator.
+using PacketRadiance = std::array<glm::vec3, kPacketWidth>;
+
+// Each sample is uniform over its pixel's square (a box filter), from the
+// sample's own sequence (dimensions 0 and 1), so it is the same whoever
+// renders it; integrators draw the rest of the path from that sequence.
+template <class Visit>
+void for_each_camera_packet(const Block& block, std::span<const PixelSamples> work, uint64_t seed,
+                            const CameraRays& camera, Visit&& visit) {
+  CameraPacket packet;
+  packet.origin = camera.origin();
+  for (const PixelSamples& item : work) {
+    const uint32_t x = block.x + item.pixel % block.width;
+    const uint32_t y = block.y + item.pixel / block.width;
+    for (uint32_t s = item.first; s < item.first + item.count; ++s) {
+      const int lane = packet.count++;
+      PixelSampler& sampler = packet.sampler[lane] = PixelSampler(seed, x, y, s);
+      const glm::vec2 jitter = sampler.uniform2();
+      packet.direction[lane] = glm::normalize(
+          camera.direction(static_cast<float>(x) + jitter.x, static_cast<float>(y) + jitter.y));
+      packet.pixel[lane] = item.pixel;
+      packet.sample[lane] = s;
+      if (packet.count == kPacketWidth) {
+        visit(packet);
+        packet.count = 0;
+      }
+    }
+  }
+  if (packet.count > 0) visit(packet);
+}
+
+}  // namespace dtracer

@@ -1,0 +1,129 @@
+// Eight rays in Embree's SoA layout with their valid mask: the unit every
+// integrator traces in (closest hit) or tests for occlusion (shadow rays).
+#pragma once
+
+#include <algorithm>
+#include <limits>
+#include <vector>
+
+#include <embree3/rtcore.h>
+#include <glm/vec3.hpp>
+
+#include "core/render/camera_packets.h"
+
+namespace dtracer {
+
+// A traced packet exactly as Embree saw it, kept by the benchmark to trace
+// the same rays again with nothing else done (the throughput ceiling).
+struct RecordedPacket {
+  RTCRayHit8 ray_hit;
+  int valid[kPacketWidth];
+  bool coherent;
+  bool shadow;
+};
+
+// What a render traced: counts always, the rays themselves only on request.
+struct TraceStats {
+  uint64_t rays = 0;         // closest-hit rays
+  uint64_t shadow_rays = 0;  // occlusion rays
+  uint64_t packets = 0;      // rtcIntersect8 and rtcOccluded8 calls
+  std::vector<RecordedPacket>* record = nullptr;
+};
+
+class RayPacket8 {
+ public:
+  RayPacket8() {
+    for (int lane = 0; lane < kPacketWidth; ++lane) {
+      valid_[lane] = 0;
+      ray_hit_.ray.tnear[lane] = 0.0f;
+      ray_hit_.ray.time[lane] = 0.0f;
+      ray_hit_.ray.mask[lane] = 0xffffffffu;
+      ray_hit_.ray.id[lane] = static_cast<unsigned>(lane);
+      ray_hit_.ray.flags[lane] = 0;
+      ray_hit_.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+    }
+  }
+
+  // `direction` need not be unit: t is measured in its lengths.
+  void set(int lane, const glm::vec3& origin, const glm::vec3& direction,
+           float tfar = std::numeric_limits<float>::infinity()) {
+    RTCRay8& r = ray_hit_.ray;
+    r.org_x[lane] = origin.x;
+    r.org_y[lane] = origin.y;
+    r.org_z[lane] = origin.z;
+    r.dir_x[lane] = direction.x;
+    r.dir_y[lane] = direction.y;
+    r.dir_z[lane] = direction.z;
+    r.tfar[lane] = tfar;
+    valid_[lane] = -1;
+  }
+
+  bool active(int lane) const { return valid_[lane] != 0; }
+  bool any() const {
+    for (int lane = 0; lane < kPacketWidth; ++lane) {
+      if (valid_[lane] != 0) return true;
+    }
+    return false;
+  }
+
+  // Closest hit of every active lane.
+  void intersect(RTCScene scene, bool coherent, TraceStats& stats) {
+    stats.rays += active_count();
+    ++stats.packets;
+    if (stats.record) stats.record->push_back(recorded(coherent, false));
+    RTCIntersectContext context = make_context(coherent);
+    rtcIntersect8(valid_, scene, &context, &ray_hit_);
+  }
+  bool hit(int lane) const { return ray_hit_.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID; }
+  uint32_t face(int lane) const { return ray_hit_.hit.primID[lane]; }
+  float u(int lane) const { return ray_hit_.hit.u[lane]; }
+  float v(int lane) const { return ray_hit_.hit.v[lane]; }
+
+  // Whether anything lies on each active lane's segment [0, tfar).
+  void occluded(RTCScene scene, bool coherent, TraceStats& stats) {
+    stats.shadow_rays += active_count();
+    ++stats.packets;
+    if (stats.record) stats.record->push_back(recorded(coherent, true));
+    RTCIntersectContext context = make_context(coherent);
+    rtcOccluded8(valid_, scene, &context, &ray_hit_.ray);
+  }
+
+  // Traces a recorded packet again, as it was traced the first time.
+  static void replay(RTCScene scene, RecordedPacket& packet) {
+    RTCIntersectContext context = make_context(packet.coherent);
+    if (packet.shadow) {
+      rtcOccluded8(packet.valid, scene, &context, &packet.ray_hit.ray);
+    } else {
+      rtcIntersect8(packet.valid, scene, &context, &packet.ray_hit);
+    }
+  }
+  // Embree marks an occluded ray by setting its tfar to -inf.
+  bool blocked(int lane) const { return ray_hit_.ray.tfar[lane] < 0.0f; }
+
+ private:
+  uint64_t active_count() const {
+    uint64_t n = 0;
+    for (int lane = 0; lane < kPacketWidth; ++lane) n += valid_[lane] != 0;
+    return n;
+  }
+  RecordedPacket recorded(bool coherent, bool shadow) const {
+    RecordedPacket r;
+    r.ray_hit = ray_hit_;
+    std::copy_n(valid_, kPacketWidth, r.valid);
+    r.coherent = coherent;
+    r.shadow = shadow;
+    return r;
+  }
+  static RTCIntersectContext make_context(bool coherent) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags =
+        coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    return context;
+  }
+
+  alignas(32) RTCRayHit8 ray_hit_;
+  alignas(32) int valid_[kPacketWidth];
+};
+
+}  // namespace dtracer

@@ -1,0 +1,62 @@
+#include "core/render/render.h"
+
+#include "core/render/camera_packets.h"
+#include "core/render/path_tracer.h"
+#include "core/render/whitted.h"
+
+namespace dtracer {
+
+void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
+                    const RenderParams& params, std::span<const PixelSamples> work,
+                    TraceStats& stats, const SampleVisitor& visit,
+                    const std::function<bool()>& stop) {
+  ScopedFlushDenormals flush_denormals;
+  const CameraRays camera(params.camera, params.width, params.height);
+  auto run = [&](auto&& integrator) {
+    bool stopped = false;
+    for_each_camera_packet(block, work, params.seed, camera, [&](const CameraPacket& packet) {
+      if (stopped || (stop && (stopped = stop()))) return;
+      PacketRadiance radiance;
+      radiance.fill(glm::vec3(0.0f));
+      integrator.trace(packet, radiance);
+      for (int lane = 0; lane < packet.count; ++lane) {
+        visit(packet.pixel[lane], packet.sample[lane], radiance[lane]);
+      }
+    });
+  };
+  switch (params.algorithm) {
+    case Algorithm::kRayTracing:
+      run(WhittedIntegrator(scene, trace, params.depth, stats));
+      break;
+    case Algorithm::kPathTracing:
+      run(PathTracer(scene, trace, params.bounces, stats));
+      break;
+  }
+}
+
+BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Block& block,
+                           const RenderParams& params, TraceStats* stats,
+                           const std::function<void()>& between_packets) {
+  TraceStats local_stats;
+  std::vector<PixelSamples> work(block.pixel_count());
+  for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, params.spp};
+  std::vector<glm::vec3> sum(block.pixel_count(), glm::vec3(0.0f));
+  render_samples(scene, trace, block, params, work, stats != nullptr ? *stats : local_stats,
+                 [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) { sum[pixel] += radiance; },
+                 [&] {
+                   if (between_packets) between_packets();
+                   return false;
+                 });
+  BlockRadiance out;
+  out.rgb.resize(size_t{block.pixel_count()} * 3);
+  out.samples.assign(block.pixel_count(), params.spp);
+  const float inverse_spp = 1.0f / static_cast<float>(params.spp);
+  for (uint32_t i = 0; i < block.pixel_count(); ++i) {
+    out.rgb[3 * i + 0] = sum[i].x * inverse_spp;
+    out.rgb[3 * i + 1] = sum[i].y * inverse_spp;
+    out.rgb[3 * i + 2] = sum[i].z * inverse_spp;
+  }
+  return out;
+}
+
+}  // namespace dtracer

@@ -1,0 +1,94 @@
+// What a ray hit, in the terms shading needs: point, normals turned to the
+// side the ray came from, and a scale for offsetting new rays off it.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+
+#include "core/scene/scene.h"
+
+namespace dtracer {
+
+struct SurfaceHit {
+  glm::vec3 point;
+  glm::vec3 geometric_normal;  // unit, (v1-v0)x(v2-v0) direction, unflipped
+  glm::vec3 side;              // geometric normal turned to the incoming ray: offset along it
+  glm::vec3 normal;            // unit shading normal on the side of the incoming ray
+  float offset;                // distance that clears the point's rounding error
+  bool front_side;             // the ray arrived against the geometric normal
+  uint32_t face;
+  float u, v;                  // barycentrics of vertices 1 and 2
+};
+
+// A new ray leaves `point` from `side` (a unit normal) without hitting the
+// surface it starts on. The point is rebuilt from barycentrics, so its error
+// is a few ULPs of the triangle's largest coordinate, whatever the scene
+// scale; offsetting by a fixed multiple of that magnitude is scale-free
+// (scaling the scene by 2^k gives bit-identical images).
+inline constexpr float kRelativeOffset = 0x1p-18f;  // 64 ULPs of float
+
+inline glm::vec3 offset_origin(const SurfaceHit& hit, const glm::vec3& side) {
+  return hit.point + side * hit.offset;
+}
+
+inline float max_abs_component(const glm::vec3& v) {
+  return std::max({std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+}
+
+// A shadow ray spans origin to light (or light sample), so t = 1 is the light
+// itself: it stops just short of it, whatever the distance.
+inline constexpr float kShadowRayEnd = 1.0f - 0x1p-20f;
+
+inline bool is_black(const glm::vec3& c) { return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f; }
+
+// Mirror direction of `direction` about `normal` (unit).
+inline glm::vec3 reflect(const glm::vec3& direction, const glm::vec3& normal) {
+  return glm::normalize(direction - 2.0f * glm::dot(direction, normal) * normal);
+}
+
+// Snell's law about `normal` (unit, on the incoming side) with eta = n_from /
+// n_to. Returns false under total internal reflection.
+inline bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta,
+                    glm::vec3& out) {
+  const float cos_i = -glm::dot(direction, normal);
+  const float sin2_t = eta * eta * std::max(0.0f, 1.0f - cos_i * cos_i);
+  if (sin2_t >= 1.0f) return false;
+  out = glm::normalize(eta * direction + (eta * cos_i - std::sqrt(1.0f - sin2_t)) * normal);
+  return true;
+}
+
+inline SurfaceHit make_surface_hit(const Scene& scene, uint32_t face, float u, float v,
+                                   const glm::vec3& ray_direction) {
+  const glm::uvec3 index = scene.faces[face];
+  const glm::vec3& a = scene.vertices[index.x];
+  const glm::vec3& b = scene.vertices[index.y];
+  const glm::vec3& c = scene.vertices[index.z];
+  SurfaceHit hit;
+  hit.face = face;
+  hit.u = u;
+  hit.v = v;
+  hit.point = a * (1.0f - u - v) + b * u + c * v;
+  hit.offset =
+      kRelativeOffset * std::max({max_abs_component(a), max_abs_component(b), max_abs_component(c)});
+  hit.geometric_normal = scene.face_normals[face];
+  hit.front_side = glm::dot(ray_direction, hit.geometric_normal) < 0.0f;
+  const glm::vec3 facing = hit.front_side ? hit.geometric_normal : -hit.geometric_normal;
+  hit.side = facing;
+  hit.normal = facing;
+  if (!scene.face_smooth.empty() && scene.face_smooth[face] != 0) {
+    const glm::vec3 interpolated = scene.vertex_normals[index.x] * (1.0f - u - v) +
+                                   scene.vertex_normals[index.y] * u +
+                                   scene.vertex_normals[index.z] * v;
+    const float length = glm::length(interpolated);
+    if (length > 0.0f) {
+      const glm::vec3 shading = interpolated / length;
+      hit.normal = glm::dot(shading, facing) < 0.0f ? -shading : shading;
+    }
+  }
+  return hit;
+}
+
+}  // namespace dtracer

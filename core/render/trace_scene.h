@@ -1,0 +1,62 @@
+// Embree in one RAII place: a single-threaded device and the scene's
+// triangles committed to it. Clients build one per INIT; kernels only read it.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <embree3/rtcore.h>
+
+#include "core/render/area_lights.h"
+#include "core/scene/scene.h"
+
+namespace dtracer {
+
+// One device per process is plenty; `threads=1` because a client is
+// single-threaded by design (the farm scales by clients, not threads).
+class EmbreeDevice {
+ public:
+  EmbreeDevice();
+  ~EmbreeDevice();
+  EmbreeDevice(const EmbreeDevice&) = delete;
+  EmbreeDevice& operator=(const EmbreeDevice&) = delete;
+
+  RTCDevice handle() const { return device_; }
+  // Throws std::runtime_error with Embree's message if an error was reported.
+  void throw_if_failed(const char* what) const;
+
+ private:
+  static void on_error(void* self, RTCError code, const char* message);
+  RTCDevice device_ = nullptr;
+  mutable std::string last_error_;
+};
+
+// Everything a client derives from a scene before rendering: the Embree BVH
+// of its triangles and the area lights' sampling tables.
+class TraceScene {
+ public:
+  TraceScene(const EmbreeDevice& device, const Scene& scene);
+  ~TraceScene();
+  TraceScene(const TraceScene&) = delete;
+  TraceScene& operator=(const TraceScene&) = delete;
+
+  RTCScene handle() const { return scene_; }
+  const AreaLights& area_lights() const { return area_lights_; }
+
+ private:
+  RTCScene scene_ = nullptr;
+  AreaLights area_lights_;
+};
+
+// Flushes denormals to zero for the current thread while alive (Embree's
+// recommendation: denormal arithmetic is slow and never needed here).
+class ScopedFlushDenormals {
+ public:
+  ScopedFlushDenormals();
+  ~ScopedFlushDenormals();
+
+ private:
+  unsigned int saved_csr_;
+};
+
+}  // namespace dtracer

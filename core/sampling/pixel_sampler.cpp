@@ -1,0 +1,45 @@
+#include "core/sampling/pixel_sampler.h"
+
+#include <array>
+
+namespace dtracer {
+namespace {
+
+// reversed_sobol_dimension1 one index byte at a time: entry [k][b] is the XOR of the
+// direction numbers of the bits set in byte b at byte position k.
+using ByteTables = std::array<std::array<uint32_t, 256>, 4>;
+
+constexpr uint32_t constexpr_reverse(uint32_t v) {
+  uint32_t r = 0;
+  for (int bit = 0; bit < 32; ++bit) r |= ((v >> bit) & 1u) << (31 - bit);
+  return r;
+}
+
+constexpr ByteTables make_byte_tables() {
+  std::array<uint32_t, 32> direction{};
+  direction[0] = 0x80000000u;
+  for (int k = 1; k < 32; ++k) direction[k] = direction[k - 1] ^ (direction[k - 1] >> 1);
+  ByteTables tables{};
+  for (int position = 0; position < 4; ++position) {
+    for (uint32_t byte = 0; byte < 256; ++byte) {
+      uint32_t v = 0;
+      for (int bit = 0; bit < 8; ++bit) {
+        if (byte & (1u << bit)) v ^= direction[position * 8 + bit];
+      }
+      tables[position][byte] = constexpr_reverse(v);
+    }
+  }
+  return tables;
+}
+
+constexpr ByteTables kReversedSobol1 = make_byte_tables();
+
+}  // namespace
+
+uint32_t reversed_sobol_dimension1(uint32_t index) {
+  const ByteTables& t = kReversedSobol1;
+  return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^ t[2][(index >> 16) & 0xffu] ^
+         t[3][index >> 24];
+}
+
+}  // namespace dtracer

@@ -1,0 +1,111 @@
+// The random numbers of one camera sample: an Owen-scrambled, shuffled
+// Sobol sequence per pixel (Burley 2020, "Practical Hash-based Owen
+// Scrambling"), padded: each of a sample's first draws is its own 1-D or
+// 2-D Sobol (0,2)-sequence, scrambled and shuffled with a hash of (frame
+// seed, pixel, draw). So the first 2^k samples of a pixel stratify each
+// such pair into every 2^a x 2^(k-a) grid (pixel position, light point,
+// lobe direction), any count of samples is a good prefix (the adaptive
+// sampler stops anywhere), and each number still depends only on (seed,
+// pixel, sample index, dimension): replayable, and the same whoever
+// renders it. Later draws are independent hashes of the same key.
+//
+// Measured against independent pcg32 streams in docs/performance.md.
+#pragma once
+
+#include <cstdint>
+#include <glm/vec2.hpp>
+
+#include "core/sampling/rng.h"
+
+namespace dtracer {
+
+inline uint32_t reverse_bits(uint32_t v) {
+  v = __builtin_bswap32(v);
+  v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
+  v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
+  return ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
+}
+
+// A random permutation of 32-bit words in which each bit depends only on
+// itself and the bits below it (Laine-Karras; the constants are Vegdahl's
+// 2021 improvement). On bit-reversed values that is Owen's nested uniform
+// scramble: a digit's flip depends on the digits before it.
+inline uint32_t laine_karras_permutation(uint32_t v, uint32_t seed) {
+  v ^= v * 0x3d20adeau;
+  v += seed;
+  v *= (seed >> 16) | 1u;
+  v ^= v * 0x05526c56u;
+  v ^= v * 0x53a22864u;
+  return v;
+}
+
+// Sobol's second dimension (direction numbers v_k = v_{k-1} ^ (v_{k-1} >> 1)),
+// bit-reversed: the form Owen scrambling takes. (The first dimension, van
+// der Corput, is reverse_bits(index), so its reversed form is the index.)
+uint32_t reversed_sobol_dimension1(uint32_t index);
+
+class PixelSampler {
+ public:
+  // Draws (uniform or uniform2 calls) that are stratified; the rest are
+  // independent. A path draws the pixel position, then per scattering event
+  // one light point per area light and one (event, direction) pair, so with
+  // one area light eight cover the first three events and a half; the first
+  // event alone brings nearly all the gain, and later draws would only cost
+  // time (measured in docs/performance.md).
+  static constexpr uint32_t kStratifiedDraws = 8;
+
+  PixelSampler() = default;
+  PixelSampler(uint64_t frame_seed, uint32_t pixel_x, uint32_t pixel_y, uint32_t sample_index)
+      : pixel_key_(mix_bits(frame_seed ^ mix_bits((uint64_t{pixel_y} << 32) | pixel_x))),
+        reversed_index_(reverse_bits(sample_index)) {}
+
+  // Uniform in [0, 1), 24 bits: the next dimension.
+  float uniform() {
+    if (dimension_ >= kStratifiedDraws) return to_unit(static_cast<uint32_t>(independent()));
+    const Seeds seeds = next_dimension();
+    return owen_scrambled(shuffled_index(seeds), seeds.x);
+  }
+  // The next two dimensions, as one stratified pair.
+  glm::vec2 uniform2() {
+    if (dimension_ >= kStratifiedDraws) {
+      const uint64_t h = independent();
+      return {to_unit(static_cast<uint32_t>(h)), to_unit(static_cast<uint32_t>(h >> 32))};
+    }
+    const Seeds seeds = next_dimension();
+    const uint32_t index = shuffled_index(seeds);
+    return {owen_scrambled(index, seeds.x),
+            owen_scrambled(reversed_sobol_dimension1(index), seeds.y)};
+  }
+
+ private:
+  // Independent hashes for shuffling the sample order and scrambling each axis.
+  struct Seeds {
+    uint32_t shuffle, x, y;
+  };
+  Seeds next_dimension() {
+    const uint64_t h = mix_bits(pixel_key_ + 0x9e3779b97f4a7c15ull * ++dimension_);
+    const uint32_t x = static_cast<uint32_t>(h >> 32);
+    return {static_cast<uint32_t>(h), x, x * 0x9e3779b9u + 0x7f4a7c15u};
+  }
+  // Past the stratified draws: a counter-based hash of (pixel, sample, dimension).
+  uint64_t independent() {
+    return mix_bits(mix_bits(pixel_key_ + 0x9e3779b97f4a7c15ull * ++dimension_) ^ reversed_index_);
+  }
+  // The sample's place in this draw's shuffled order: Owen scrambling of the
+  // index (Burley's shuffle), which maps each aligned block of 2^k indices
+  // onto another, so the first 2^k samples are still a net.
+  uint32_t shuffled_index(const Seeds& seeds) const {
+    return reverse_bits(laine_karras_permutation(reversed_index_, seeds.shuffle));
+  }
+  // Owen's scramble of a Sobol value given bit-reversed, as a [0, 1) float.
+  static float owen_scrambled(uint32_t reversed_value, uint32_t seed) {
+    return to_unit(reverse_bits(laine_karras_permutation(reversed_value, seed)));
+  }
+  static float to_unit(uint32_t v) { return static_cast<float>(v >> 8) * 0x1p-24f; }
+
+  uint64_t pixel_key_ = 0;
+  uint32_t reversed_index_ = 0;  // the sample index, bit-reversed once
+  uint32_t dimension_ = 0;       // draws so far
+};
+
+}  // namespace dtracer

@@ -1,0 +1,128 @@
+#include "core/sampling/pixel_sampler.h"
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "tests/support/chi2.h"
+
+namespace dtracer {
+namespace {
+
+[[maybe_unused]] const int kChi2Tests = chi2::register_tests(3);
+
+// Where a [0,1) number falls among `cells` equal intervals.
+uint32_t cell_of(float u, uint32_t cells) {
+  return static_cast<uint32_t>(u * float(cells));
+}
+
+// The first 2^m samples of a pixel put exactly one point of every dimension
+// pair into every elementary interval of area 2^-m (every 2^a x 2^(m-a)
+// grid): Sobol's (0,m,2)-net property, which Owen scrambling and the
+// shuffle keep.
+TEST(PixelSampler, FirstPowerOfTwoSamplesFormANetInEveryDimensionPair) {
+  for (uint32_t m : {2u, 5u, 8u}) {
+    const uint32_t n = 1u << m;
+    for (uint32_t draw = 0; draw < PixelSampler::kStratifiedDraws;
+         ++draw) {  // the 1st, 2nd, ... uniform2 of each sample
+      std::vector<glm::vec2> points;
+      for (uint32_t s = 0; s < n; ++s) {
+        PixelSampler sampler(42, 7, 9, s);
+        for (uint32_t d = 0; d < draw; ++d) sampler.uniform2();
+        points.push_back(sampler.uniform2());
+      }
+      for (uint32_t a = 0; a <= m; ++a) {
+        const uint32_t columns = 1u << a, rows = n / columns;
+        std::vector<int> count(n, 0);
+        for (const glm::vec2& p : points)
+          ++count[cell_of(p.y, rows) * columns + cell_of(p.x, columns)];
+        for (uint32_t c = 0; c < n; ++c) {
+          ASSERT_EQ(count[c], 1) << "n " << n << " draw " << draw << " grid " << columns << "x"
+                                 << rows;
+        }
+      }
+    }
+  }
+}
+
+// A 1-D draw's first 2^m samples fill each of 2^m equal intervals once.
+TEST(PixelSampler, OneDimensionalDrawsAreStratified) {
+  const uint32_t n = 64;
+  for (uint32_t draw = 0; draw < 4; ++draw) {
+    std::vector<int> count(n, 0);
+    for (uint32_t s = 0; s < n; ++s) {
+      PixelSampler sampler(3, 100, 200, s);
+      sampler.uniform2();  // the camera pair
+      for (uint32_t d = 0; d < draw; ++d) sampler.uniform();
+      ++count[cell_of(sampler.uniform(), n)];
+    }
+    for (uint32_t c = 0; c < n; ++c) ASSERT_EQ(count[c], 1) << "draw " << draw << " cell " << c;
+  }
+}
+
+// Different dimension pairs of one sample are independent: within a pixel
+// the x of draw 1 against the x of draw 2 (same Sobol dimension, different
+// scrambles and shuffles) fills a grid uniformly; so do pixels against each
+// other. Without the shuffle the pair would fill half the cells of a 2x2 grid.
+TEST(PixelSampler, DimensionPairsAndPixelsAreDecorrelated) {
+  const uint32_t n = 1024, cells = 8;
+  std::vector<double> across_dims(cells * cells, 0.0), across_pixels(cells * cells, 0.0);
+  for (uint32_t s = 0; s < n; ++s) {
+    PixelSampler sampler(5, 17, 0, s);
+    const float first = sampler.uniform2().x, second = sampler.uniform2().x;
+    ++across_dims[cell_of(first, cells) * cells + cell_of(second, cells)];
+  }
+  for (uint32_t s = 0; s < n; ++s) {
+    const float a = PixelSampler(5, 2 * s, 1, 0).uniform(),
+                b = PixelSampler(5, 2 * s + 1, 1, 0).uniform();
+    ++across_pixels[cell_of(a, cells) * cells + cell_of(b, cells)];
+  }
+  const std::vector<double> expected(cells * cells, double(n) / (cells * cells));
+  chi2::expect_accepted(chi2::from_counts(across_dims, expected), "sampler: draw 1 x draw 2");
+  chi2::expect_accepted(chi2::from_counts(across_pixels, expected), "sampler: pixel x neighbour");
+}
+
+// Past the stratified draws the numbers are still uniform (no net: nothing
+// to assert but the histogram).
+TEST(PixelSampler, DrawsPastTheStratifiedOnesAreUniform) {
+  const uint32_t n = 4096, cells = 64;
+  std::vector<double> count(cells, 0.0);
+  for (uint32_t s = 0; s < n; ++s) {
+    PixelSampler sampler(8, 3, 4, s);
+    for (uint32_t d = 0; d < PixelSampler::kStratifiedDraws + 2; ++d) sampler.uniform();
+    ++count[cell_of(sampler.uniform2().y, cells)];
+  }
+  chi2::expect_accepted(chi2::from_counts(count, std::vector<double>(cells, double(n) / cells)),
+                        "sampler: a late draw");
+}
+
+TEST(PixelSampler, ReplaysTheSameSampleAndStaysInTheUnitInterval) {
+  PixelSampler a(9, 1, 2, 3), b(9, 1, 2, 3);
+  for (int d = 0; d < 200; ++d) {
+    const glm::vec2 u = a.uniform2();
+    ASSERT_EQ(u, b.uniform2());
+    ASSERT_GE(u.x, 0.0f);
+    ASSERT_LT(u.x, 1.0f);
+    ASSERT_GE(u.y, 0.0f);
+    ASSERT_LT(u.y, 1.0f);
+  }
+  EXPECT_NE(PixelSampler(9, 1, 2, 3).uniform(), PixelSampler(10, 1, 2, 3).uniform());
+  EXPECT_NE(PixelSampler(9, 1, 2, 3).uniform(), PixelSampler(9, 2, 1, 3).uniform());
+}
+
+// The byte tables give the generator matrix's product bit for bit.
+TEST(PixelSampler, SobolSecondDimensionMatchesItsDirectionNumbers) {
+  for (uint32_t index : {0u, 1u, 2u, 3u, 255u, 256u, 65535u, 0x12345678u, 0xffffffffu}) {
+    uint32_t want = 0, direction = 0x80000000u;
+    for (uint32_t i = index; i != 0; i >>= 1, direction ^= direction >> 1) {
+      if (i & 1u) want ^= direction;
+    }
+    EXPECT_EQ(reversed_sobol_dimension1(index), reverse_bits(want)) << index;
+  }
+  EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(1)), 0x80000000u);
+  EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(2)), 0xc0000000u);  // 0.75
+  EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(3)), 0x40000000u);  // 0.25
+}
+
+}  // namespace
+}  // namespace dtracer

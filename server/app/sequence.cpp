@@ -1,0 +1,228 @@
+#include "server/app/sequence.h"
+
+#include <unistd.h>
+
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <sstream>
+
+#include "core/util/error.h"
+#include "core/image/image_io.h"
+
+namespace dtracer {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::string clock_text(double seconds) {
+  const long s = std::lround(std::max(0.0, seconds));
+  char text[32];
+  std::snprintf(text, sizeof text, "%02ld:%02ld:%02ld", s / 3600, s / 60 % 60, s % 60);
+  return text;
+}
+
+// One line on stderr: redrawn in place on a terminal (at most 10 times a
+// second, from whichever thread reports), a plain line per frame otherwise.
+class Progress {
+ public:
+  Progress(size_t frames, RenderServer& server)
+      : frames_(frames), server_(server), tty_(isatty(STDERR_FILENO) == 1), start_(Clock::now()) {}
+
+  // Called on the main thread; block_done runs on the network thread under
+  // the server's frame lock, so it must not ask the server anything.
+  void frame_started(uint32_t blocks) {
+    const size_t clients = server_.clients().size();
+    std::lock_guard<std::mutex> lock(mutex_);
+    blocks_total_ = blocks;
+    blocks_done_ = 0;
+    clients_ = clients;
+  }
+
+  void block_done(uint64_t samples) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++blocks_done_;
+    samples_ += samples;
+    if (tty_ && Clock::now() - last_draw_ > std::chrono::milliseconds(100)) draw();
+  }
+
+  void frame_done(const SequenceFrame& frame, double seconds) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++frames_done_;
+    if (tty_) {
+      draw();
+      if (frames_done_ == frames_) std::cerr << "\n";
+    } else {
+      std::cerr << "dtracer_server: frame " << frame.index << " (" << frames_done_ << "/"
+                << frames_ << ") in " << seconds << " s, " << clients_ << " client(s), " << rate() << " samples/s, ETA " << clock_text(eta()) << "\n";
+    }
+  }
+
+  void frame_skipped() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++frames_done_;
+    ++skipped_;
+  }
+
+ private:
+  double rate() const { return samples_ / std::max(1e-9, seconds_since(start_)); }
+  double eta() const {
+    const size_t rendered = frames_done_ - skipped_;
+    if (rendered == 0) return 0.0;
+    return seconds_since(start_) / rendered * double(frames_ - frames_done_);
+  }
+  void draw() {
+    last_draw_ = Clock::now();
+    std::ostringstream line;
+    line << "\r[frames " << frames_done_;
+    if (frames_ > 0) line << "/" << frames_;  // real time: not known in advance
+    line << "] [blocks " << blocks_done_ << "/"
+         << blocks_total_ << "] [clients " << clients_ << "] "
+         << static_cast<uint64_t>(rate()) << " samples/s  ETA " << clock_text(eta()) << "   ";
+    std::cerr << line.str() << std::flush;
+  }
+
+  const size_t frames_;
+  RenderServer& server_;
+  const bool tty_;
+  const Clock::time_point start_;
+  std::mutex mutex_;
+  size_t frames_done_ = 0, skipped_ = 0;
+  uint32_t blocks_total_ = 0, blocks_done_ = 0;
+  size_t clients_ = 0;
+  double samples_ = 0.0;
+  Clock::time_point last_draw_{};
+};
+
+bool all_exist(const std::vector<std::filesystem::path>& files) {
+  for (const auto& f : files) {
+    if (!std::filesystem::exists(f)) return false;
+  }
+  return true;
+}
+
+std::vector<std::filesystem::path> files_of(const ServerCommand& command, uint32_t index) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& pattern : command.outputs) files.push_back(frame_file(pattern, index));
+  return files;
+}
+
+FrameImage render_one(RenderServer& server, RenderParams params, const CameraView& camera,
+                      Progress& progress) {
+  params.camera = camera;
+  progress.frame_started(block_grid(params).block_count());
+  return server.render_frame(params, [&progress](const Block& block, const FrameImage& image) {
+    uint64_t samples = 0;
+    for (uint32_t y = block.y; y < block.y + block.height; ++y) {
+      for (uint32_t x = block.x; x < block.x + block.width; ++x) {
+        samples += image.samples()[size_t{y} * image.width() + x];
+      }
+    }
+    progress.block_done(samples);
+  });
+}
+
+void write_all(const std::vector<std::filesystem::path>& files, const FrameImage& image,
+               float range) {
+  for (const auto& file : files) {
+    if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
+    write_image(file, image, range);
+  }
+}
+
+}  // namespace
+
+std::vector<SequenceFrame> plan_sequence(const CameraPath& path, ServerCommand::Mode mode,
+                                         double fps, const glm::vec3& up) {
+  std::vector<SequenceFrame> frames;
+  if (mode == ServerCommand::Mode::kFrames) {
+    for (const ControlPoint& point : path.points) {
+      frames.push_back({static_cast<uint32_t>(frames.size()),
+                        {point.position, point.target, up, point.fov_degrees}});
+    }
+    return frames;
+  }
+  // Frame k shows time start + k / fps; a hair of slack keeps the end frame
+  // when (end - start) * fps is a whole number rounded down in floating point.
+  const double span = path.end() - path.start();
+  const auto count = static_cast<uint32_t>(std::floor(span * fps + 1e-9)) + 1;
+  for (uint32_t k = 0; k < count; ++k) {
+    frames.push_back({k, camera_at(path, path.start() + k / fps, up)});
+  }
+  return frames;
+}
+
+std::filesystem::path frame_file(const std::filesystem::path& pattern, uint32_t index) {
+  const std::string text = pattern.string();
+  const size_t percent = text.find('%');
+  if (percent == std::string::npos) return pattern;
+  size_t end = percent + 1;
+  while (end < text.size() && std::isdigit(static_cast<unsigned char>(text[end]))) ++end;
+  if (end >= text.size() || text[end] != 'd' || text.find('%', end) != std::string::npos) {
+    throw InputError(text + ": the only % conversion an output name may hold is one %d (e.g. %04d)");
+  }
+  const std::string width = text.substr(percent + 1, end - percent - 1);
+  char number[32];
+  std::snprintf(number, sizeof number, ("%" + width + "u").c_str(), index);
+  return text.substr(0, percent) + number + text.substr(end + 1);
+}
+
+int run_headless(const ServerCommand& command, RenderServer& server, const RenderParams& params) {
+  if (!command.camera_path) {
+    Progress progress(1, server);
+    const auto start = Clock::now();
+    const FrameImage image = render_one(server, params, params.camera, progress);
+    progress.frame_done({0, params.camera}, seconds_since(start));
+    write_all(files_of(command, 0), image, params.range);
+    for (const auto& file : files_of(command, 0)) {
+      std::cerr << "dtracer_server: wrote " << file.string() << "\n";
+    }
+    return 0;
+  }
+  const CameraPath path = load_camera_path(*command.camera_path);
+  if (path.points.empty()) throw InputError(command.camera_path->string() + ": no control points");
+  const glm::vec3 up = params.camera.up;
+  if (command.mode == ServerCommand::Mode::kRealtime) {
+    // Real time: each frame shows the path at the wall-clock time it starts,
+    // so a slow farm skips through the path rather than falling behind.
+    Progress progress(0, server);
+    const auto start = Clock::now();
+    uint32_t index = 0;
+    for (double t = 0.0; t <= path.end() - path.start(); t = seconds_since(start), ++index) {
+      const auto frame_start = Clock::now();
+      const SequenceFrame frame{index, camera_at(path, path.start() + t, up)};
+      write_all(files_of(command, index), render_one(server, params, frame.camera, progress),
+                params.range);
+      progress.frame_done(frame, seconds_since(frame_start));
+    }
+    return 0;
+  }
+  const std::vector<SequenceFrame> frames = plan_sequence(path, command.mode, command.fps, up);
+  Progress progress(frames.size(), server);
+  size_t skipped = 0;
+  for (const SequenceFrame& frame : frames) {
+    const std::vector<std::filesystem::path> files = files_of(command, frame.index);
+    if (command.resume && all_exist(files)) {
+      progress.frame_skipped();
+      ++skipped;
+      continue;
+    }
+    const auto frame_start = Clock::now();
+    write_all(files, render_one(server, params, frame.camera, progress), params.range);
+    progress.frame_done(frame, seconds_since(frame_start));
+  }
+  if (skipped > 0) {
+    std::cerr << "dtracer_server: " << skipped << " of " << frames.size()
+              << " frame(s) already on disk, skipped (--resume)\n";
+  }
+  return 0;
+}
+
+}  // namespace dtracer

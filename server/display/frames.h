@@ -1,0 +1,62 @@
+// The display's side of frame rendering: starts frames on the RenderServer,
+// collects their blocks from the network thread through a BlockQueue, keeps
+// the image the window shows, and measures progress.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+
+#include "core/frame/frame_image.h"
+#include "core/frame/render_params.h"
+#include "server/display/block_queue.h"
+#include "server/farm/render_server.h"
+
+namespace dtracer {
+
+struct FrameStatus {
+  uint64_t generation = 0;  // 0: no frame started yet
+  bool preview = false;     // a cheap frame while the camera moves
+  bool complete = false;
+  uint32_t blocks_done = 0, block_count = 0;
+  uint64_t samples = 0;  // camera samples in the blocks received so far
+  double seconds = 0.0;  // since the frame began, or until it completed
+
+  float progress() const { return block_count ? float(blocks_done) / float(block_count) : 0.0f; }
+  double samples_per_second() const { return seconds > 0 ? double(samples) / seconds : 0.0; }
+};
+
+class FrameDriver {
+ public:
+  // `wake` is called from the network thread when blocks wait in the queue.
+  FrameDriver(RenderServer& server, uint32_t width, uint32_t height, std::function<void()> wake);
+  ~FrameDriver();  // closes the queue: late blocks after this are dropped
+  FrameDriver(const FrameDriver&) = delete;
+  FrameDriver& operator=(const FrameDriver&) = delete;
+
+  // Starts a frame; the one in progress is abandoned (the server drops its
+  // late blocks, and so does drain()).
+  void begin(const RenderParams& params, bool preview);
+
+  // UI thread: moves the queued blocks of the current frame into shown() and
+  // hands each to `upload`. Returns true if the current frame completed now.
+  bool drain(const std::function<void(const Block&, const float*)>& upload);
+
+  const FrameStatus& status() const { return status_; }
+  const RenderParams& params() const { return params_; }  // of the current frame
+  // What the window shows: the current frame's blocks over the earlier
+  // frames' (so a new frame never flashes black); once status().complete, it
+  // is exactly the current frame.
+  const FrameImage& shown() const { return shown_; }
+
+ private:
+  RenderServer& server_;
+  std::shared_ptr<BlockQueue> queue_;  // shared with the server's callback
+  FrameImage shown_;
+  RenderParams params_;
+  FrameStatus status_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace dtracer

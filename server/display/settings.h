@@ -1,0 +1,41 @@
+// What the user can set in the display, and the cheap variant of the render
+// settings used while the camera moves.
+#pragma once
+
+#include <string_view>
+
+#include "core/frame/render_params.h"
+#include "server/display/layout.h"
+
+namespace dtracer {
+
+struct DisplaySettings {
+  // The user's settings; the camera comes from the controller. `range` is
+  // the display's clamp(L / range), which the shader applies at once.
+  RenderParams render;
+  Zoom zoom = Zoom::kFit;
+  bool preview_while_moving = true;
+  float speed = 1.0f;  // camera speed multiplier
+};
+
+// While the camera moves: 1 sample per pixel (no pilot method), Whitted depth
+// and path bounces capped at 2, no time limit. Same algorithm, so the preview looks like the
+// refined frame, only noisier or with fewer reflections.
+RenderParams preview_params(const RenderParams& user);
+
+// The render settings of two frames agree (the camera aside). The display
+// range is the shader's alone and never needs a new frame; the stop range
+// counts only for adaptive pilot methods, whose stopping decisions use it.
+bool same_settings(const RenderParams& a, const RenderParams& b);
+
+// Keeps values in the ranges the protocol accepts (the panel's fields let a
+// user type anything).
+void clamp_settings(DisplaySettings& settings);
+
+// `set NAME VALUE` of a GUI script. Names: algorithm (rt|pt), depth, spp,
+// bounces, pilot (off|snr|contrast|halfbuffer|interval), ci, time_limit, seed, block
+// (WxH), range, stop_range, zoom (fit|1), preview (on|off), speed. Throws
+// InputError("NAME: problem") for an unknown name or a bad value.
+void apply_setting(DisplaySettings& settings, std::string_view name, std::string_view value);
+
+}  // namespace dtracer

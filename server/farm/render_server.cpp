@@ -1,0 +1,718 @@
+#include "server/farm/render_server.h"
+
+#include <array>
+#include <atomic>
+#include <charconv>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <optional>
+#include <set>
+
+#include <boost/thread/condition_variable.hpp>
+#include <boost/thread/mutex.hpp>
+#include <boost/thread/thread.hpp>
+
+#include "core/util/asio.h"
+#include "core/adaptive/adaptive.h"
+#include "core/protocol/scene_codec.h"
+
+namespace dtracer {
+namespace {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using protocol::Code;
+using protocol::Message;
+using protocol::ProtocolError;
+using MessagePtr = std::shared_ptr<const Message>;
+using Clock = std::chrono::steady_clock;
+
+// Compares without an early exit, so the time taken does not reveal how many
+// leading bytes of a guessed token were right.
+bool constant_time_equal(std::string_view a, std::string_view b) {
+  unsigned diff = a.size() == b.size() ? 0u : 1u;
+  const size_t n = std::max(a.size(), b.size());
+  for (size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? a[i] : 0;
+    const unsigned char y = i < b.size() ? b[i] : 0;
+    diff |= x ^ y;
+  }
+  return diff == 0;
+}
+
+// The frame a BLOCK or PILOT line names, read before the full check (which
+// needs that frame's block grid).
+uint32_t frame_of(const Message& message) {
+  uint32_t frame = 0;
+  const std::string text = message.args.empty() ? std::string() : message.args[0];
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), frame);
+  if (error != std::errc() || end != text.data() + text.size() || text.empty()) {
+    throw ProtocolError(Code::kBadLine, std::string(protocol::word(message.code)) + ": frame '" +
+                                            text + "' is not a number");
+  }
+  return frame;
+}
+
+class Logger {
+ public:
+  explicit Logger(std::ostream& out) : out_(out) {}
+  void line(const std::string& text) {
+    boost::lock_guard<boost::mutex> lock(mutex_);
+    out_ << "dtracer_server: " << text << std::endl;
+  }
+
+ private:
+  std::ostream& out_;
+  boost::mutex mutex_;
+};
+
+}  // namespace
+
+class Connection;
+
+class RenderServer::Impl {
+ public:
+  Impl(const Scene& scene, const ServerOptions& options, std::ostream& log);
+  ~Impl();
+
+  uint16_t port() const { return port_; }
+  std::vector<ClientStatus> clients() const;
+  bool wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout);
+  uint32_t begin_frame(const RenderParams& params, BlockCallback on_block);
+  std::optional<FrameImage> wait_frame(uint32_t id, std::chrono::milliseconds timeout);
+  FrameImage render_frame(const RenderParams& params, BlockCallback on_block);
+
+  // Called by connections, on the network thread.
+  const ServerOptions& options() const { return options_; }
+  const std::vector<MessagePtr>& scene_messages() const { return scene_messages_; }
+  Logger& log() { return log_; }
+  void on_ready(Connection& connection);
+  void on_block(Connection& connection, const Message& message);
+  void on_pilot(Connection& connection, const Message& message);
+  void on_done(Connection& connection, uint32_t frame);
+  // A peer address that broke the protocol: after max_failures of them it is
+  // turned away (Flamenco's blocklist: a client that keeps failing keeps
+  // costing the farm its blocks).
+  void count_failure(const std::string& address) {
+    boost::lock_guard<boost::mutex> lock(mutex_);
+    if (!address.empty()) ++failures_[address];
+  }
+  void on_lost(Connection& connection);
+
+ private:
+  struct Peer {
+    std::shared_ptr<Connection> connection;
+    std::string address;
+    bool ready = false;
+    uint64_t blocks = 0;                  // blocks it delivered, all frames
+    Clock::time_point last_block{};
+  };
+  struct Frame {
+    uint32_t id = 0;
+    RenderParams params;
+    BlockGrid grid{1, 1, 1, 1};
+    std::optional<FrameImage> image;
+    std::vector<uint8_t> received;
+    uint32_t remaining = 0;
+    std::map<uint64_t, std::set<uint32_t>> ranks_of;  // connection id -> ranks it renders
+    std::vector<uint32_t> orphan_ranks;               // lost with their client, not yet reassigned
+    uint32_t client_count = 1;                        // N of b mod N
+    BlockCallback on_block;
+    bool dispatched = false;  // N and ranks fixed (needs a ready client)
+    bool dynamic = false;     // one rank per block, handed out as clients finish
+    uint32_t next_rank = 0;   // dynamic: the next rank nobody has
+    std::vector<double> pilot_metrics;  // adaptive snr/contrast: per block, NaN until it comes
+    uint32_t pilots_missing = 0;
+    MessagePtr minima;                  // sent to every client of the frame once all pilots are in
+  };
+
+  void accept_next();
+  void dispatch();                                          // mutex held
+  void hand_out_next(uint64_t connection_id);               // mutex held
+  void send_to(uint64_t connection_id, MessagePtr message);  // mutex held
+  struct Frame;
+  Frame* frame_for(const Message& message);                 // mutex held
+  static void check_owner(const Frame& frame, const Connection& connection, uint32_t block,
+                          const char* what);
+  void assign_rank(uint64_t connection_id, uint32_t rank);  // mutex held
+  size_t ready_count() const;                               // mutex held
+
+  ServerOptions options_;
+  Logger log_;
+  bool said_not_dynamic_ = false;  // logged once, not per frame of a sequence; mutex held
+  std::vector<MessagePtr> scene_messages_;  // encoded once, shared by every connection
+  asio::io_context io_;
+  asio::executor_work_guard<asio::io_context::executor_type> work_;
+  tcp::acceptor acceptor_;
+  uint16_t port_ = 0;
+  std::atomic<uint64_t> next_connection_id_{1};
+  boost::thread network_thread_;
+
+  mutable boost::mutex mutex_;
+  boost::condition_variable changed_;
+  std::map<uint64_t, Peer> peers_;
+  std::map<std::string, uint32_t> failures_;  // protocol failures per peer address
+  std::optional<Frame> frame_;
+  uint32_t last_frame_id_ = 0;
+};
+
+// One client: reads and validates its messages, walks it through HELLO and
+// the scene transfer, and keeps one write in flight. Network thread only.
+class Connection : public std::enable_shared_from_this<Connection> {
+ public:
+  Connection(RenderServer::Impl& server, tcp::socket socket, uint64_t id)
+      : server_(server),
+        socket_(std::move(socket)),
+        parser_(before_hello(server.options().limits)),
+        id_(id),
+        peer_(describe_peer()),
+        watchdog_(socket_.get_executor()) {}
+
+  uint64_t id() const { return id_; }
+  std::string address() const {
+    boost::system::error_code error;
+    const tcp::endpoint endpoint = socket_.remote_endpoint(error);
+    return error ? std::string() : endpoint.address().to_string();
+  }
+  const std::string& peer() const { return peer_; }
+
+  void start() {
+    socket_.set_option(tcp::no_delay(true));
+    last_heard_ = Clock::now();
+    read_more();
+    watch();
+  }
+
+  void send(MessagePtr message) {
+    if (state_ == State::kClosed) return;
+    if (message->code == Code::kRender) owe(*message);
+    writes_.push_back(std::move(message));
+    if (writes_.size() == 1) write_next();
+  }
+
+  // Sends the error line, then closes once it is written.
+  void fail(const ProtocolError& error) {
+    server_.log().line(peer_ + ": " + error.what());
+    server_.count_failure(address());
+    send(std::make_shared<const Message>(protocol::make_error(error)));
+    close_after_writes_ = true;
+    stop_reading_ = true;
+  }
+
+  // Turns a peer away before it is one of ours: one error line, then closed.
+  void refuse(const std::string& why) {
+    server_.log().line(peer_ + ": refused: " + why);
+    auto self = shared_from_this();
+    auto line = std::make_shared<std::string>(protocol::format(protocol::make_error(Code::kLimit, why)));
+    asio::async_write(socket_, asio::buffer(*line), [self, line](boost::system::error_code, size_t) {
+      boost::system::error_code ignored;
+      self->socket_.close(ignored);
+    });
+  }
+
+  void quit() {
+    send(std::make_shared<const Message>(protocol::make_quit("server shutting down")));
+    close_after_writes_ = true;
+  }
+
+ private:
+  enum class State { kHello, kScene, kInit, kReady, kClosed };
+
+  // Before HELLO a peer has said nothing about itself: it may send no
+  // payload at all, so it cannot make the server buffer one.
+  static protocol::Limits before_hello(protocol::Limits limits) {
+    limits.max_payload = 0;
+    return limits;
+  }
+
+  std::string describe_peer() const {
+    boost::system::error_code error;
+    const tcp::endpoint endpoint = socket_.remote_endpoint(error);
+    if (error) return "client " + std::to_string(id_);
+    return endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
+  }
+
+  // A client that owes an answer (the scene's OKs, or a frame's blocks) and
+  // says nothing for --client-timeout is taken for dead: closed, so its
+  // blocks go to the others. An idle client may be silent for ever.
+  void watch() {
+    const double timeout = server_.options().client_timeout;
+    watchdog_.expires_after(std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(std::max(0.01, timeout / 4))));
+    watchdog_.async_wait([self = shared_from_this(), timeout](boost::system::error_code error) {
+      if (error || self->state_ == State::kClosed) return;
+      const bool owes = self->outstanding_ > 0 || self->state_ == State::kScene ||
+                        self->state_ == State::kInit || self->state_ == State::kHello;
+      const double silent = std::chrono::duration<double>(Clock::now() - self->last_heard_).count();
+      if (owes && silent > timeout) {
+        // Closed at once: a hung client may not read an error line either.
+        self->server_.log().line(self->peer_ + ": silent for " + std::to_string(silent) +
+                                 " s while it owed an answer; dropped");
+        return self->close();
+      }
+      self->watch();
+    });
+  }
+
+  void owe(const Message& render) {
+    const uint32_t frame = static_cast<uint32_t>(std::stoul(render.args.at(0)));  // ours: valid
+    if (frame != owed_frame_) {
+      owed_frame_ = frame;
+      outstanding_ = 0;
+    }
+    if (outstanding_++ == 0) last_heard_ = Clock::now();  // ALIVE lines keep a slow client in
+  }
+
+  void read_more() {
+    if (stop_reading_ || state_ == State::kClosed) return;
+    socket_.async_read_some(asio::buffer(buffer_),
+                            [self = shared_from_this()](boost::system::error_code error, size_t n) {
+                              self->on_read(error, n);
+                            });
+  }
+
+  void on_read(boost::system::error_code error, size_t n) {
+    if (state_ == State::kClosed) return;
+    if (error) {
+      if (error != asio::error::operation_aborted) {
+        server_.log().line(peer_ + ": " + (error == asio::error::eof ? std::string("disconnected")
+                                                                      : error.message()));
+      }
+      return close();
+    }
+    last_heard_ = Clock::now();
+    try {
+      parser_.feed(std::string_view(buffer_.data(), n));
+      while (!stop_reading_) {
+        std::optional<Message> message = parser_.next();
+        if (!message) break;
+        handle(*message);
+      }
+    } catch (const ProtocolError& bad_input) {
+      return fail(bad_input);
+    }
+    read_more();
+  }
+
+  void handle(const Message& message) {
+    if (protocol::is_error(message.code)) {
+      server_.log().line(peer_ + " reported: " + std::string(protocol::free_text(message)));
+      stop_reading_ = true;
+      return close();
+    }
+    switch (state_) {
+      case State::kHello:
+        return on_hello(message);
+      case State::kScene:
+        protocol::expect_ok(message);
+        return send_scene_step();
+      case State::kInit:
+        protocol::expect_ok(message);
+        state_ = State::kReady;
+        server_.log().line(peer_ + ": has the scene");
+        return server_.on_ready(*this);
+      case State::kReady:
+        if (message.code == Code::kBlock) return server_.on_block(*this, message);
+        if (message.code == Code::kPilot) return server_.on_pilot(*this, message);
+        if (message.code == Code::kDone) {
+          const uint32_t frame = protocol::parse_done(message);
+          if (frame == owed_frame_ && outstanding_ > 0) --outstanding_;
+          return server_.on_done(*this, frame);
+        }
+        if (message.code == Code::kAlive) return;  // its arrival is all it says
+        throw ProtocolError(Code::kBadSequence, "unexpected " +
+                                                    std::string(protocol::word(message.code)) +
+                                                    " while rendering");
+      case State::kClosed:
+        return;
+    }
+  }
+
+  void on_hello(const Message& message) {
+    const protocol::Hello hello = protocol::parse_hello(message);
+    if (hello.version != protocol::kVersion) {
+      throw ProtocolError(Code::kBadVersion, "protocol version " + std::to_string(hello.version) +
+                                              " not supported (this server speaks " +
+                                              std::to_string(protocol::kVersion) + ")");
+    }
+    const std::string& token = server_.options().token;
+    if (!token.empty() && !constant_time_equal(hello.token, token)) {
+      throw ProtocolError(Code::kBadAuth, "wrong or missing token");
+    }
+    server_.log().line(peer_ + ": connected");
+    parser_.set_max_payload(server_.options().limits.max_payload);
+    send(std::make_shared<const Message>(protocol::make_ok()));
+    state_ = State::kScene;
+    send_scene_step();
+  }
+
+  void send_scene_step() {
+    const auto& scene = server_.scene_messages();
+    if (scene_step_ < scene.size()) {
+      send(scene[scene_step_++]);
+      return;
+    }
+    state_ = State::kInit;
+    send(std::make_shared<const Message>(protocol::make_init(server_.options().init)));
+  }
+
+  void write_next() {
+    current_header_ = protocol::format_header(*writes_.front());
+    const std::array<asio::const_buffer, 2> buffers = {asio::buffer(current_header_),
+                                                       asio::buffer(writes_.front()->payload)};
+    asio::async_write(socket_, buffers,
+                      [self = shared_from_this()](boost::system::error_code error, size_t) {
+                        self->on_written(error);
+                      });
+  }
+
+  void on_written(boost::system::error_code error) {
+    if (state_ == State::kClosed) return;
+    if (error) {
+      server_.log().line(peer_ + ": write failed: " + error.message());
+      return close();
+    }
+    writes_.pop_front();
+    if (!writes_.empty()) return write_next();
+    if (close_after_writes_) close();
+  }
+
+  void close() {
+    if (state_ == State::kClosed) return;
+    state_ = State::kClosed;
+    boost::system::error_code ignored;
+    watchdog_.cancel();
+    socket_.shutdown(tcp::socket::shutdown_both, ignored);
+    socket_.close(ignored);
+    server_.on_lost(*this);
+  }
+
+  RenderServer::Impl& server_;
+  tcp::socket socket_;
+  protocol::MessageParser parser_;
+  const uint64_t id_;
+  const std::string peer_;
+  State state_ = State::kHello;
+  size_t scene_step_ = 0;
+  std::array<char, 1 << 16> buffer_;
+  std::deque<MessagePtr> writes_;
+  std::string current_header_;
+  bool close_after_writes_ = false;
+  bool stop_reading_ = false;
+  // RENDER jobs of owed_frame_ not yet answered by a DONE (one DONE per
+  // RENDER). A newer frame's RENDER makes the older jobs moot.
+  uint32_t owed_frame_ = 0;
+  uint32_t outstanding_ = 0;
+  Clock::time_point last_heard_;
+  asio::steady_timer watchdog_;
+};
+
+RenderServer::Impl::Impl(const Scene& scene, const ServerOptions& options, std::ostream& log)
+    : options_(options),
+      log_(log),
+      work_(asio::make_work_guard(io_)),
+      acceptor_(io_) {
+  for (Message& message : encode_scene(scene)) {
+    scene_messages_.push_back(std::make_shared<const Message>(std::move(message)));
+  }
+  const tcp::endpoint endpoint(asio::ip::make_address(options.listen_address), options.port);
+  acceptor_.open(endpoint.protocol());
+  acceptor_.set_option(tcp::acceptor::reuse_address(true));
+  acceptor_.bind(endpoint);
+  acceptor_.listen();
+  port_ = acceptor_.local_endpoint().port();
+  accept_next();
+  network_thread_ = boost::thread([this] { io_.run(); });
+}
+
+RenderServer::Impl::~Impl() {
+  asio::post(io_, [this] {
+    boost::system::error_code ignored;
+    acceptor_.close(ignored);
+    std::vector<std::shared_ptr<Connection>> connections;
+    {
+      boost::lock_guard<boost::mutex> lock(mutex_);
+      for (auto& [id, peer] : peers_) connections.push_back(peer.connection);
+    }
+    for (auto& connection : connections) connection->quit();
+  });
+  {
+    // Give clients a moment to receive QUIT; a client that does not read
+    // must not keep the server from exiting.
+    boost::unique_lock<boost::mutex> lock(mutex_);
+    changed_.wait_for(lock, boost::chrono::seconds(2), [this] { return peers_.empty(); });
+  }
+  work_.reset();
+  io_.stop();
+  network_thread_.join();
+}
+
+void RenderServer::Impl::accept_next() {
+  acceptor_.async_accept([this](boost::system::error_code error, tcp::socket socket) {
+    if (error) {
+      if (error != asio::error::operation_aborted) {
+        log_.line("accept failed: " + error.message());
+        accept_next();
+      }
+      return;
+    }
+    auto connection = std::make_shared<Connection>(*this, std::move(socket), next_connection_id_++);
+    std::string refusal;
+    {
+      boost::lock_guard<boost::mutex> lock(mutex_);
+      const auto failures = failures_.find(connection->address());
+      if (options_.max_failures > 0 && failures != failures_.end() &&
+          failures->second >= options_.max_failures) {
+        refusal = "blocklisted after " + std::to_string(failures->second) + " failures";
+      } else if (peers_.size() >= options_.max_connections) {
+        refusal = "too many connections (limit " + std::to_string(options_.max_connections) + ")";
+      } else {
+        peers_[connection->id()] = Peer{connection, connection->peer(), false};
+      }
+    }
+    if (refusal.empty()) {
+      connection->start();
+    } else {
+      connection->refuse(refusal);
+    }
+    accept_next();
+  });
+}
+
+std::vector<ClientStatus> RenderServer::Impl::clients() const {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  std::vector<ClientStatus> out;
+  for (const auto& [id, peer] : peers_) {
+    out.push_back({id, peer.address, peer.ready, peer.blocks,
+                   peer.blocks ? std::chrono::duration<double>(Clock::now() - peer.last_block).count()
+                               : -1.0});
+  }
+  return out;
+}
+
+size_t RenderServer::Impl::ready_count() const {
+  size_t n = 0;
+  for (const auto& [id, peer] : peers_) n += peer.ready ? 1 : 0;
+  return n;
+}
+
+bool RenderServer::Impl::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
+  boost::unique_lock<boost::mutex> lock(mutex_);
+  return changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()),
+                           [&] { return ready_count() >= count; });
+}
+
+void RenderServer::Impl::assign_rank(uint64_t connection_id, uint32_t rank) {
+  frame_->ranks_of[connection_id].insert(rank);
+  const protocol::RenderJob job{frame_->id, frame_->client_count, rank, frame_->params};
+  auto message = std::make_shared<const Message>(protocol::make_render(job));
+  send_to(connection_id, message);
+  if (frame_->minima) send_to(connection_id, frame_->minima);  // a reassigned rank's client
+}
+
+void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {
+  asio::post(io_, [connection = peers_.at(connection_id).connection, message] {
+    connection->send(message);
+  });
+}
+
+// Checks a PILOT or BLOCK against the frame in progress: nullptr for a late
+// message of an earlier frame (harmless, dropped), an error for one never asked.
+RenderServer::Impl::Frame* RenderServer::Impl::frame_for(const Message& message) {
+  const uint32_t frame_id = frame_of(message);
+  if (frame_ && frame_id == frame_->id) return &*frame_;
+  if (frame_id != 0 && frame_id <= last_frame_id_) return nullptr;  // frames count from 1
+  throw ProtocolError(Code::kBadSequence, std::string(protocol::word(message.code)) +
+                                              " for frame " + std::to_string(frame_id) +
+                                              ", which was never asked for");
+}
+
+void RenderServer::Impl::check_owner(const Frame& frame, const Connection& connection,
+                                     uint32_t block, const char* what) {
+  const auto ranks = frame.ranks_of.find(connection.id());
+  if (ranks == frame.ranks_of.end() || ranks->second.count(block % frame.client_count) == 0) {
+    throw ProtocolError(Code::kBadSequence, std::string(what) + " " + std::to_string(block) +
+                                                " is not this client's to render");
+  }
+}
+
+void RenderServer::Impl::on_pilot(Connection& connection, const Message& message) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  Frame* frame = frame_for(message);
+  if (frame == nullptr) return;
+  if (frame->pilot_metrics.empty()) {
+    throw ProtocolError(Code::kBadSequence, "PILOT for a frame whose method needs none");
+  }
+  const protocol::PilotResult pilot = protocol::parse_pilot(message, frame->grid);
+  check_owner(*frame, connection, pilot.block, "PILOT");
+  if (!std::isnan(frame->pilot_metrics[pilot.block])) return;  // a reassigned rank's repeat
+  frame->pilot_metrics[pilot.block] = pilot.metric;
+  if (--frame->pilots_missing > 0) return;
+  // Thesis eq. 4.4 needs the worst block of the whole frame: only now can
+  // every block's minimum be fixed, the same whatever the client count.
+  frame->minima = std::make_shared<const Message>(protocol::make_minima(
+      {frame->id, block_minima(frame->pilot_metrics, frame->params.spp)}));
+  for (const auto& [id, ranks] : frame->ranks_of) send_to(id, frame->minima);
+}
+
+uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallback on_block) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  Frame& frame = frame_.emplace();  // replaces a frame in progress: its late blocks are dropped
+  frame.id = ++last_frame_id_;
+  frame.params = params;
+  frame.params.pilot = effective_pilot(params);  // what the clients are told, too
+  frame.grid = block_grid(params);
+  frame.image.emplace(params.width, params.height);
+  frame.received.assign(frame.grid.block_count(), 0);
+  frame.remaining = frame.grid.block_count();
+  frame.on_block = std::move(on_block);
+  // A work queue needs fixed-spp blocks that finish by themselves: adaptive
+  // minima wait for every block's pilot, and time-limited rounds hold all of
+  // a client's blocks until the end.
+  frame.dynamic = options_.dynamic_blocks && frame.params.pilot == PilotMethod::kOff &&
+                  params.time_limit == 0.0;
+  if (options_.dynamic_blocks && !frame.dynamic && !said_not_dynamic_) {
+    log_.line("--balance dynamic applies to fixed sampling without a time limit (--psm off); "
+              "this frame's blocks go by b mod N");
+    said_not_dynamic_ = true;
+  }
+  if (needs_block_minima(frame.params.pilot)) {
+    frame.pilot_metrics.assign(frame.grid.block_count(), std::nan(""));
+    frame.pilots_missing = frame.grid.block_count();
+  }
+  if (ready_count() > 0) {
+    dispatch();
+  } else {
+    log_.line("no client is ready; the frame starts when one is");
+  }
+  return frame.id;
+}
+
+// Fixes N and the ranks for the frame: every ready client takes one.
+void RenderServer::Impl::dispatch() {
+  std::vector<uint64_t> ready;
+  for (const auto& [id, peer] : peers_) {
+    if (peer.ready) ready.push_back(id);
+  }
+  frame_->dispatched = true;
+  if (frame_->dynamic) {
+    // b mod N with N = the block count: a rank is one block. Two each keep
+    // a client busy while the next one is on its way.
+    frame_->client_count = frame_->grid.block_count();
+    for (int round = 0; round < 2; ++round) {
+      for (uint64_t id : ready) hand_out_next(id);
+    }
+    return;
+  }
+  frame_->client_count = static_cast<uint32_t>(ready.size());
+  for (uint32_t rank = 0; rank < ready.size(); ++rank) assign_rank(ready[rank], rank);
+}
+
+void RenderServer::Impl::hand_out_next(uint64_t connection_id) {
+  if (frame_->next_rank < frame_->client_count) assign_rank(connection_id, frame_->next_rank++);
+}
+
+void RenderServer::Impl::on_done(Connection& connection, uint32_t frame) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  if (frame_ && frame_->id == frame && frame_->dynamic) hand_out_next(connection.id());
+}
+
+std::optional<FrameImage> RenderServer::Impl::wait_frame(uint32_t id,
+                                                         std::chrono::milliseconds timeout) {
+  boost::unique_lock<boost::mutex> lock(mutex_);
+  const bool done = changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()), [&] {
+    return !frame_ || frame_->id != id || frame_->remaining == 0;
+  });
+  if (!done || !frame_ || frame_->id != id) return std::nullopt;
+  FrameImage image = std::move(*frame_->image);
+  frame_.reset();
+  return image;
+}
+
+FrameImage RenderServer::Impl::render_frame(const RenderParams& params, BlockCallback on_block) {
+  const uint32_t id = begin_frame(params, std::move(on_block));
+  while (true) {
+    if (auto image = wait_frame(id, std::chrono::hours(1))) return std::move(*image);
+  }
+}
+
+void RenderServer::Impl::on_ready(Connection& connection) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  peers_.at(connection.id()).ready = true;
+  if (frame_ && !frame_->dispatched) {
+    dispatch();
+  } else if (frame_) {
+    // A client that arrives while ranks are orphaned takes them all; otherwise
+    // it joins from the next frame (N and ranks are fixed per frame), or, with
+    // the work queue, takes blocks from it at once.
+    for (uint32_t rank : frame_->orphan_ranks) assign_rank(connection.id(), rank);
+    frame_->orphan_ranks.clear();
+    if (frame_->dynamic) {
+      hand_out_next(connection.id());
+      hand_out_next(connection.id());
+    }
+  }
+  changed_.notify_all();
+}
+
+void RenderServer::Impl::on_block(Connection& connection, const Message& message) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  Frame* frame = frame_for(message);
+  if (frame == nullptr) return;  // the camera moved on, or a reassigned rank came back late
+  protocol::BlockResult result = protocol::parse_block(message, frame->grid);
+  check_owner(*frame, connection, result.block, "BLOCK");
+  if (frame->received[result.block]) return;  // a reassigned rank renders some blocks again
+  const Block block = frame->grid.block(result.block);
+  frame->image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
+  frame->received[result.block] = 1;
+  Peer& peer = peers_.at(connection.id());
+  ++peer.blocks;
+  peer.last_block = Clock::now();
+  if (frame->on_block) frame->on_block(block, *frame->image);
+  if (--frame->remaining == 0) changed_.notify_all();
+}
+
+void RenderServer::Impl::on_lost(Connection& connection) {
+  boost::lock_guard<boost::mutex> lock(mutex_);
+  peers_.erase(connection.id());
+  if (frame_) {
+    auto lost = frame_->ranks_of.find(connection.id());
+    if (lost != frame_->ranks_of.end()) {
+      std::vector<uint32_t> ranks(lost->second.begin(), lost->second.end());
+      frame_->ranks_of.erase(lost);
+      std::vector<uint64_t> survivors;
+      for (const auto& [id, peer] : peers_) {
+        if (peer.ready) survivors.push_back(id);
+      }
+      if (survivors.empty()) {
+        log_.line("no client left for this frame's blocks; waiting for one to connect");
+        frame_->orphan_ranks.insert(frame_->orphan_ranks.end(), ranks.begin(), ranks.end());
+      }
+      for (size_t i = 0; i < ranks.size() && !survivors.empty(); ++i) {
+        assign_rank(survivors[i % survivors.size()], ranks[i]);
+      }
+    }
+  }
+  changed_.notify_all();
+}
+
+RenderServer::RenderServer(const Scene& scene, const ServerOptions& options, std::ostream& log)
+    : impl_(std::make_unique<Impl>(scene, options, log)) {}
+RenderServer::~RenderServer() = default;
+uint16_t RenderServer::port() const { return impl_->port(); }
+std::vector<ClientStatus> RenderServer::clients() const { return impl_->clients(); }
+bool RenderServer::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
+  return impl_->wait_for_ready_clients(count, timeout);
+}
+uint32_t RenderServer::begin_frame(const RenderParams& params, BlockCallback on_block) {
+  return impl_->begin_frame(params, std::move(on_block));
+}
+std::optional<FrameImage> RenderServer::wait_frame(uint32_t id, std::chrono::milliseconds timeout) {
+  return impl_->wait_frame(id, timeout);
+}
+FrameImage RenderServer::render_frame(const RenderParams& params, BlockCallback on_block) {
+  return impl_->render_frame(params, std::move(on_block));
+}
+
+}  // namespace dtracer

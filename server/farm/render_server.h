@@ -1,0 +1,79 @@
+// The display server's network side: Boost.Asio on one network thread, one
+// Connection object per client, one write in flight per connection. The
+// frame being rendered is shared state under a lock; callers on other
+// threads (headless main, GUI) ask for frames and wait for them.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "core/frame/frame_image.h"
+#include "core/protocol/protocol.h"
+#include "core/frame/render_params.h"
+#include "core/scene/scene.h"
+
+namespace dtracer {
+
+struct ServerOptions {
+  std::string listen_address = "127.0.0.1";  // loopback unless told otherwise
+  uint16_t port = 0;                         // 0: an ephemeral port
+  std::string token;                         // required in HELLO when non-empty
+  protocol::Limits limits;
+  double client_timeout = 30.0;  // seconds a client owing an answer may stay silent
+  size_t max_connections = 256;  // more are turned away with 506 LIMIT
+  uint32_t max_failures = 0;     // protocol failures before an address is refused; 0 = never
+  // Blocks from a work queue (each client takes the next block as it
+  // finishes one) instead of b mod N; only for fixed spp without a time limit.
+  bool dynamic_blocks = false;
+  RenderParams init;                         // image and block size announced by INIT
+};
+
+struct ClientStatus {
+  uint64_t id = 0;
+  std::string peer;
+  bool ready = false;  // has the scene and its INIT
+  uint64_t blocks = 0;               // blocks it delivered, all frames
+  double seconds_since_block = -1.0;  // -1: none yet
+};
+
+class RenderServer {
+ public:
+  RenderServer(const Scene& scene, const ServerOptions& options, std::ostream& log);
+  ~RenderServer();  // tells every client QUIT, then stops the network thread
+  RenderServer(const RenderServer&) = delete;
+  RenderServer& operator=(const RenderServer&) = delete;
+
+  uint16_t port() const;
+  std::vector<ClientStatus> clients() const;
+
+  // Blocks until at least `count` clients hold the scene or `timeout` passes;
+  // says which.
+  bool wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout);
+
+  // Called on the network thread, under the frame lock, as each new block
+  // lands in the frame image: copy what you need and return quickly.
+  using BlockCallback = std::function<void(const Block&, const FrameImage&)>;
+
+  // Starts a frame on the clients that are ready (or on the first that gets
+  // ready) and returns its id at once. A frame in progress is abandoned: its
+  // late blocks are dropped. Blocks of a client lost mid-frame go to the others.
+  uint32_t begin_frame(const RenderParams& params, BlockCallback on_block = {});
+  // The finished frame `id`, or nullopt if it is not done within `timeout`
+  // (or was replaced by a newer one).
+  std::optional<FrameImage> wait_frame(uint32_t id, std::chrono::milliseconds timeout);
+  // begin_frame + wait_frame until done.
+  FrameImage render_frame(const RenderParams& params, BlockCallback on_block = {});
+
+  class Impl;  // opaque; public so the connections in the .cpp can name it
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dtracer

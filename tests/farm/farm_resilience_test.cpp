@@ -1,0 +1,226 @@
+// Clients come and go on loopback: killed mid-frame, silent, or joining late,
+// and no frame data is lost (rendering is deterministic per block, so the
+// frame equals a clean render bit for bit).
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <atomic>
+#include <sstream>
+#include <thread>
+
+#include "client/net/render_client.h"
+#include "core/util/asio.h"
+#include "core/protocol/protocol.h"
+#include "core/render/render.h"
+#include "core/loader/scene_loader.h"
+#include "server/farm/local_clients.h"
+#include "server/farm/render_server.h"
+#include "tests/support/test_render.h"
+
+namespace dtracer {
+namespace {
+
+using namespace std::chrono_literals;
+namespace asio = boost::asio;
+using asio::ip::tcp;
+
+Scene whitted() { return test::load_repo_scene("whitted"); }
+
+RenderParams frame_params(const Scene& scene, uint32_t spp) {
+  RenderParams p;
+  p.width = 96;
+  p.height = 64;
+  p.block_width = p.block_height = 16;
+  p.algorithm = Algorithm::kPathTracing;
+  p.spp = spp;
+  p.camera = initial_camera(scene, p.width, p.height);
+  return p;
+}
+
+// A real client on a thread, until the server says QUIT or drops it.
+std::thread client_thread(uint16_t port) {
+  return std::thread([port] {
+    std::ostringstream client_log;
+    ClientOptions options;
+    options.port = port;
+    run_client(options, client_log);
+  });
+}
+
+FrameImage clean_render(const Scene& scene, const RenderParams& p) {
+  return test::render_locally(scene, p);
+}
+
+TEST(FarmResilience, KillNineMidFrameLosesNothing) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 64);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::optional<LocalClients> clients;
+  RenderServer server(scene, options, log);
+  clients.emplace(DTRACER_CLIENT_EXE, server.port(), 2, "");
+  ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+  std::atomic<int> blocks{0};
+  const pid_t victim = clients->pid(1);
+  const FrameImage image = server.render_frame(p, [&](const Block&, const FrameImage&) {
+    if (++blocks == 3) kill(victim, SIGKILL);  // mid-frame: 3 of 24 blocks in
+  });
+  EXPECT_EQ(image.rgb(), clean.rgb());
+  EXPECT_EQ(image.samples(), clean.samples());
+  EXPECT_EQ(server.clients().size(), 1u);
+}
+
+// A client that takes its rank and then says nothing at all.
+TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 4);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  options.client_timeout = 0.5;
+  std::optional<std::thread> good;
+  {
+    RenderServer server(scene, options, log);
+    std::thread mute([port = server.port()] {
+      asio::io_context io;
+      tcp::socket socket(io);
+      socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+      protocol::MessageParser parser;
+      asio::write(socket, asio::buffer(protocol::format(protocol::make_hello())));
+      std::array<char, 65536> buffer;
+      while (true) {  // answers the scene like a client, then goes quiet
+        boost::system::error_code error;
+        const size_t n = socket.read_some(asio::buffer(buffer), error);
+        if (error) return;  // the server dropped us
+        parser.feed(std::string_view(buffer.data(), n));
+        while (auto m = parser.next()) {
+          if (protocol::has_payload(m->code) || m->code == protocol::Code::kInit) {
+            asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
+          }
+        }
+      }
+    });
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    good.emplace(client_thread(server.port()));
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    const auto start = std::chrono::steady_clock::now();
+    const FrameImage image = server.render_frame(p);
+    EXPECT_EQ(image.rgb(), clean.rgb());
+    EXPECT_LT(std::chrono::steady_clock::now() - start, 30s);
+    EXPECT_NE(log.str().find("silent for"), std::string::npos) << log.str();
+    mute.join();
+  }
+  good->join();
+}
+
+TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 2);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::vector<std::thread> clients;
+  auto start_client = [&](uint16_t port) { clients.push_back(client_thread(port)); };
+  {
+    RenderServer server(scene, options, log);
+    start_client(server.port());
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    EXPECT_EQ(server.render_frame(p).rgb(), clean.rgb());
+    start_client(server.port());
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    EXPECT_EQ(server.render_frame(p).rgb(), clean.rgb());
+    const std::vector<ClientStatus> status = server.clients();
+    ASSERT_EQ(status.size(), 2u);
+    const BlockGrid grid = block_grid(p);
+    EXPECT_EQ(status[0].blocks + status[1].blocks, 2ull * grid.block_count());
+    EXPECT_EQ(status[1].blocks, grid.block_count() / 2) << "the joiner took rank 1 of frame 2";
+  }
+  for (auto& t : clients) t.join();
+}
+
+// --balance dynamic: a work queue of one-block ranks. Same pixels, and the
+// blocks go to whoever is free.
+TEST(FarmResilience, DynamicWorkQueueGivesTheSameFrameAndFeedsEveryClient) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 8);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  options.dynamic_blocks = true;
+  options.client_timeout = 5.0;
+  std::vector<std::thread> clients;
+  {
+    RenderServer server(scene, options, log);
+    for (int i = 0; i < 2; ++i) clients.push_back(client_thread(server.port()));
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    for (int frame = 0; frame < 2; ++frame) {
+      const FrameImage image = server.render_frame(p);
+      EXPECT_EQ(image.rgb(), clean.rgb());
+      EXPECT_EQ(image.samples(), clean.samples());
+    }
+    const std::vector<ClientStatus> status = server.clients();
+    ASSERT_EQ(status.size(), 2u);
+    EXPECT_EQ(status[0].blocks + status[1].blocks, 2ull * block_grid(p).block_count());
+    EXPECT_GT(status[0].blocks, 0u);
+    EXPECT_GT(status[1].blocks, 0u);
+    // Idle after their DONEs: nobody is taken for silent.
+    std::this_thread::sleep_for(200ms);
+    EXPECT_EQ(server.clients().size(), 2u);
+  }
+  for (auto& t : clients) t.join();
+}
+
+// --max-failures: an address that keeps breaking the protocol is turned away.
+TEST(FarmResilience, AddressThatKeepsFailingIsBlocklisted) {
+  const Scene scene = whitted();
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = frame_params(scene, 1);
+  options.max_failures = 2;
+  RenderServer server(scene, options, log);
+  auto exchange = [&](const std::string& bytes) {
+    asio::io_context io;
+    tcp::socket socket(io);
+    socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), server.port()));
+    asio::write(socket, asio::buffer(bytes));
+    protocol::MessageParser parser;
+    std::array<char, 4096> buffer;
+    boost::system::error_code error;
+    while (!error) {
+      const size_t n = socket.read_some(asio::buffer(buffer), error);
+      parser.feed(std::string_view(buffer.data(), n));
+    }
+    std::optional<protocol::Message> reply = parser.next();
+    return reply ? std::string(protocol::free_text(*reply)) : std::string();
+  };
+  EXPECT_FALSE(exchange("garbage\n").empty());  // a 5xx each time
+  EXPECT_FALSE(exchange("OK\n").empty());
+  EXPECT_NE(exchange("100 HELLO 1\n").find("blocklisted after 2 failures"), std::string::npos);
+}
+
+TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {
+  const Scene scene = whitted();
+  const RenderParams p = frame_params(scene, 1);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::optional<std::thread> late;
+  {
+    RenderServer server(scene, options, log);
+    const uint32_t id = server.begin_frame(p);
+    EXPECT_FALSE(server.wait_frame(id, 200ms).has_value());
+    EXPECT_NE(log.str().find("no client is ready"), std::string::npos);
+    late.emplace(client_thread(server.port()));
+    EXPECT_TRUE(server.wait_frame(id, 60s).has_value());
+  }
+  late->join();
+}
+
+}  // namespace
+}  // namespace dtracer
