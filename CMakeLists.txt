@@ -12,12 +12,21 @@ add_compile_options(-Wall -Wextra)
 # beside its own executable, and the scripts and docs name build/dtracer_*.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
+# AddressSanitizer + UndefinedBehaviorSanitizer for every target (scripts/sanitize.sh):
+# -O1 keeps the render tests fast enough to run whole; LTO stays off.
+option(DTRACER_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(DTRACER_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -O1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Link-time optimisation: a path's per-lane shading calls small functions in
 # other files (sampling, Phong lobes, light sampling, the sampler), which only
 # the linker can inline. Measured: path-traced frames 7-10 % faster, images bit
 # for bit the same (docs/performance.md). Off for the fuzzing build.
 option(DTRACER_LTO "Link-time optimisation of Release builds" ON)
-if(DTRACER_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DTRACER_FUZZ)
+if(DTRACER_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DTRACER_FUZZ AND NOT DTRACER_SANITIZE)
   include(CheckIPOSupported)
   check_ipo_supported(RESULT lto_supported OUTPUT lto_message LANGUAGES CXX)
   if(lto_supported)

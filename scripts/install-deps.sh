@@ -1,15 +1,32 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages dtracer builds, tests and runs with. Idempotent:
+# Installs the Debian 12 packages one role of dtracer needs. Idempotent:
 # packages already present are skipped, so a second run costs one dpkg query.
+#
+#   scripts/install-deps.sh client   # a compute node: builds and runs dtracer_client only
+#   scripts/install-deps.sh server   # the display server and the tools (window, 3DS, images)
+#   scripts/install-deps.sh          # everything: server, client, tests, benchmarks, Xvfb
 set -euo pipefail
 
-packages=(
+role=${1:-all}
+client=(
   build-essential cmake ninja-build pkg-config
-  libembree-dev libboost-dev libboost-thread-dev libassimp-dev
-  libopenimageio-dev openimageio-tools libglm-dev libglfw3-dev libimgui-dev
-  libgtest-dev libbenchmark-dev libpcg-cpp-dev libcli11-dev
+  libembree-dev libboost-dev libboost-thread-dev libglm-dev libpcg-cpp-dev libcli11-dev
+)
+server=(
+  "${client[@]}"
+  libassimp-dev libopenimageio-dev openimageio-tools libglfw3-dev libimgui-dev
+)
+all=(
+  "${server[@]}"
+  libgtest-dev libbenchmark-dev
   xvfb xauth libgl1-mesa-dri
 )
+case "$role" in
+  client) packages=("${client[@]}") ;;
+  server) packages=("${server[@]}") ;;
+  all) packages=("${all[@]}") ;;
+  *) echo "usage: $0 [client|server|all]" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${packages[@]}"; do

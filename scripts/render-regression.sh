@@ -9,7 +9,7 @@
 #
 # BUILD (default build/) names the build directory whose server is used.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+root=$(cd "$(dirname "$0")/.." && pwd)
 
 usage() {
   echo "usage: $0 render DIR | compare DIR_A DIR_B" >&2
@@ -17,9 +17,9 @@ usage() {
 }
 
 render() {
-  local out=$1 server=${BUILD:-build}/dtracer_server
+  local out=$1 server=${BUILD:-$root/build}/dtracer_server
   mkdir -p "$out"
-  for cfg in scenes/*/*.cfg; do
+  for cfg in "$root"/scenes/*/*.cfg; do
     local dir name
     dir=$(dirname "$cfg")
     name=$(basename "$dir")

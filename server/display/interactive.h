@@ -19,7 +19,7 @@ struct InteractiveOptions {
   // --exit-after-frames N: close once N refined frames are complete (and the
   // script and the screenshot are done). 0 = run until the window closes.
   uint32_t exit_after_frames = 0;
-  // --gui-script FILE: timed actions (display_script.h); checked before the
+  // --gui-script FILE: timed actions (server/display/script.h); checked before the
   // window opens.
   std::filesystem::path gui_script;
   // --window WxH: the window's size (the render size is W H of the command).

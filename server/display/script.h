@@ -9,7 +9,7 @@
 //   pan RIGHT UP            scene sizes, in the image plane
 //   dolly FACTOR            distance to target *= FACTOR
 //   fov DEGREES | reset
-//   set NAME VALUE          see apply_setting() in display_settings.h
+//   set NAME VALUE          see apply_setting() in server/display/settings.h
 //   export FILE             the current frame through write_image (.png .bmp .exr)
 //   screenshot FILE         the whole window, GUI included, as PNG
 //   point TIME | save_path FILE | load_path FILE
