@@ -9,12 +9,9 @@
 #include <memory>
 #include <optional>
 
-#include "core/render/adaptive_render.h"
-#include "core/util/asio.h"
+#include "client/session/client_session.h"
 #include "core/protocol/protocol.h"
-#include "core/render/render.h"
-#include "core/protocol/scene_codec.h"
-#include "core/render/trace_scene.h"
+#include "core/util/asio.h"
 
 namespace dtracer {
 namespace {
@@ -117,135 +114,59 @@ class ServerLink {
   std::array<char, 1 << 16> buffer_;
 };
 
-// What the client holds between messages: the scene being received, then
-// the scene and its Embree structures once INIT has come.
-class ClientSession {
+// The socket around a ClientSession: every message goes to the session,
+// RENDER starts a frame that is stepped here, between steps taking in what
+// arrived for it and dropping it when a newer frame or QUIT is waiting.
+class SocketClient {
  public:
-  explicit ClientSession(ServerLink& link) : link_(link) {}
+  explicit SocketClient(ServerLink& link) : link_(link), session_(device_) {}
 
   // Returns false when the server said QUIT.
   bool handle(const Message& message) {
-    switch (message.code) {
-      case Code::kInit:
-        init(message);
-        return true;
-      case Code::kRender:
-        render(protocol::parse_render(message));
-        return true;
-      case Code::kMinima:
-        return true;  // of a frame already finished or abandoned
-      case Code::kQuit:
-        return false;
-      default:
-        if (protocol::is_error(message.code)) {
-          throw std::runtime_error("the server reported an error: " +
-                                   std::string(protocol::free_text(message)));
-        }
-        // Scene messages; a new scene may follow INIT and replaces the old one at its INIT.
-        decoder_->accept(message);
-        link_.write(protocol::make_ok());
-        return true;
+    if (message.code == Code::kQuit) return false;
+    if (message.code == Code::kRender) {
+      render(protocol::parse_render(message));
+      return true;
     }
+    if (std::optional<Message> reply = session_.handle(message)) link_.write(*reply);
+    return true;
   }
 
  private:
-  void init(const Message& message) {
-    protocol::parse_init(message);  // validated; the sizes that count come with each RENDER
-    scene_ = std::make_unique<Scene>(decoder_->finish());
-    decoder_.emplace();
-    trace_ = std::make_unique<TraceScene>(device_, *scene_);
-    link_.write(protocol::make_ok());
-  }
-
   void render(const protocol::RenderJob& job) {
-    if (!trace_) {
-      throw protocol::ProtocolError(Code::kBadSequence, "RENDER before the scene's INIT");
-    }
-    if (job.params.pilot == PilotMethod::kOff && job.params.time_limit == 0.0) {
-      render_fixed(job);
-    } else {
-      render_in_rounds(job);
-    }
-  }
-
-  // Fixed spp, no time limit: block after block, each sent as it finishes.
-  void render_fixed(const protocol::RenderJob& job) {
-    const BlockGrid grid = block_grid(job.params);
-    const std::function<void()> heartbeat = [&] { keep_alive(job.frame); };
-    for (uint32_t b = job.rank; b < grid.block_count(); b += job.client_count) {
-      BlockRadiance pixels =
-          render_block(*scene_, *trace_, grid.block(b), job.params, nullptr, heartbeat);
-      send_block(job.frame, b, std::move(pixels));
-      // The camera may have moved on: a newer frame makes this one moot.
-      if (link_.superseded(job.frame)) return;
-    }
-    link_.write(protocol::make_done(job.frame));
-  }
-
-  // Adaptive or time-limited: rounds over all the client's blocks (pilot
-  // first, then the frame's minima if the method needs them, then every
-  // unconverged pixel). Ranks of a lost client (a RENDER of the same frame)
-  // join on the way.
-  void render_in_rounds(const protocol::RenderJob& job) {
     const RenderParams& p = job.params;
     const Clock::time_point deadline =
         p.time_limit > 0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                               std::chrono::duration<double>(p.time_limit))
                          : Clock::time_point::max();
-    const AdaptiveRenderer::OutOfTime out_of_time = [&, deadline] {
-      keep_alive(job.frame);
-      return Clock::now() >= deadline;
-    };
-    AdaptiveRenderer renderer(*scene_, *trace_, p);
-    const BlockGrid grid = block_grid(p);
-    uint32_t jobs = 0;  // RENDERs taken: each is answered by a DONE
-    auto take = [&](const Message& m) {
-      if (m.code == Code::kRender) {
-        ++jobs;
-        const uint32_t rank = protocol::parse_render(m).rank;
-        for (uint32_t b = rank; b < grid.block_count(); b += job.client_count)
-          renderer.add_block(b);
-      }
-      if (m.code == Code::kMinima) {
-        renderer.set_minima(protocol::parse_minima(m, grid, p.spp).per_block);
-      }
-    };
-    auto of_this_frame = [&](const Message& m) { return is_frame_message(m, job.frame); };
-    take(protocol::make_render(job));
-    while (!renderer.finished() && !out_of_time()) {
-      const AdaptiveRenderer::RoundResult round = renderer.run_round(out_of_time);
-      for (const auto& [b, metric] : round.piloted) {
-        if (needs_block_minima(p.pilot)) link_.write(protocol::make_pilot({job.frame, b, metric}));
-      }
-      for (uint32_t b : round.completed) send_block(job.frame, b, renderer.result(b));
+    FrameSink sink = message_sink([this](const Message& m) {
+      link_.write(m);
+      if (m.code == Code::kBlock) last_sent_ = Clock::now();
+    });
+    FrameHooks hooks;
+    hooks.between_packets = [this, frame = job.frame] { keep_alive(frame); };
+    hooks.out_of_time = [deadline] { return Clock::now() >= deadline; };
+    FrameRun run = session_.start(job, std::move(sink), std::move(hooks));
+    auto wanted = [&run](const Message& m) { return run.wants(m); };
+    while (true) {
+      const FrameRun::Status status = run.step();
+      if (status == FrameRun::Status::kFinished) break;
       if (link_.superseded(job.frame)) return;  // QUIT, or the camera moved on
-      while (auto m = link_.take_if(of_this_frame)) take(*m);
-      if (renderer.all_piloted() && !renderer.has_minima()) {
+      while (auto m = link_.take_if(wanted)) run.take(*m);
+      if (run.awaiting_minima()) {
         // Every block waits for the frame's minima: nothing to do but wait.
         std::optional<Message> m = link_.read_until(deadline);
         if (!m) break;
-        if (!of_this_frame(*m)) {
+        if (!run.wants(*m)) {
           const std::string got(protocol::word(m->code));
           link_.unread(std::move(*m));
           if (link_.superseded(job.frame)) return;
           throw protocol::ProtocolError(Code::kBadSequence, "waiting for MINIMA, got " + got);
         }
-        take(*m);
+        run.take(*m);
       }
     }
-    for (uint32_t b : renderer.unfinished_blocks()) send_block(job.frame, b, renderer.result(b));
-    for (uint32_t i = 0; i < jobs; ++i) link_.write(protocol::make_done(job.frame));
-  }
-
-  static bool is_frame_message(const Message& m, uint32_t frame) {
-    if (m.code == Code::kMinima) return !m.args.empty() && m.args[0] == std::to_string(frame);
-    return m.code == Code::kRender && protocol::parse_render(m).frame == frame;
-  }
-
-  void send_block(uint32_t frame, uint32_t block, BlockRadiance pixels) {
-    protocol::BlockResult result{frame, block, std::move(pixels.rgb), std::move(pixels.samples)};
-    link_.write(protocol::make_block(result));
-    last_sent_ = Clock::now();
+    run.finish();
   }
 
   // Between packets: tells the server we are alive if we have been quiet a
@@ -261,9 +182,7 @@ class ClientSession {
 
   ServerLink& link_;
   EmbreeDevice device_;
-  std::optional<SceneDecoder> decoder_{std::in_place};
-  std::unique_ptr<Scene> scene_;
-  std::unique_ptr<TraceScene> trace_;
+  ClientSession session_;
   Clock::time_point last_sent_ = Clock::now();
 };
 
@@ -282,7 +201,7 @@ int run_client(const ClientOptions& options, std::ostream& log) {
       return 1;
     }
     protocol::expect_ok(reply);
-    ClientSession session(*link);
+    SocketClient session(*link);
     while (session.handle(link->read())) {
     }
     return 0;

@@ -1,14 +1,17 @@
 // Test helpers: a repo scene loaded with its config, and a frame rendered in
-// this process block by block, the reference that networked frames must equal.
+// this process by the clients' own session code, the reference that
+// networked frames must equal.
 #pragma once
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
+#include "client/session/client_session.h"
+#include "core/adaptive/adaptive.h"
 #include "core/frame/frame_image.h"
-#include "core/protocol/protocol.h"
-#include "core/render/render.h"
 #include "core/loader/scene_loader.h"
+#include "core/protocol/protocol.h"
 
 namespace dtracer::test {
 
@@ -20,15 +23,52 @@ inline Scene load_repo_scene(const std::string& name) {
   return load_scene(dir / (name + ".3ds"), &config, report);
 }
 
-inline FrameImage render_locally(const Scene& scene, const RenderParams& p) {
-  EmbreeDevice device;
-  const TraceScene trace(device, scene);
+inline protocol::InitInfo init_info(const RenderParams& p) {
+  return {p.width, p.height, p.block_width, p.block_height};
+}
+
+// Frame `frame` of `session` as `client_count` clients render it, ranks one
+// after another in this thread, with the server's part played between them:
+// once every rank awaits its minima, MINIMA from all the PILOTs
+// (block_minima, as the server computes them). No time limit.
+inline FrameImage render_frame(const ClientSession& session, const RenderParams& p,
+                               uint32_t client_count = 1) {
   FrameImage image(p.width, p.height);
   const BlockGrid grid = block_grid(p);
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    image.set_block(grid.block(b), render_block(scene, trace, grid.block(b), p));
+  std::vector<double> metrics(grid.block_count(), 0.0);
+  FrameSink sink;
+  sink.block = [&](protocol::BlockResult r) {
+    image.set_block(grid.block(r.block), BlockRadiance{std::move(r.rgb), std::move(r.samples)});
+  };
+  sink.pilot = [&](const protocol::PilotResult& pilot) { metrics[pilot.block] = pilot.metric; };
+  std::vector<FrameRun> runs;
+  runs.reserve(client_count);
+  for (uint32_t rank = 0; rank < client_count; ++rank)
+    runs.push_back(session.start({0, client_count, rank, p}, sink));
+  std::vector<FrameRun::Status> status(client_count);
+  auto advance = [&](uint32_t rank) {
+    do {
+      status[rank] = runs[rank].step();
+    } while (status[rank] == FrameRun::Status::kWorking);
+  };
+  for (uint32_t rank = 0; rank < client_count; ++rank) advance(rank);
+  if (needs_block_minima(p.pilot)) {
+    const std::vector<uint32_t> minima = block_minima(metrics, p.spp);
+    for (uint32_t rank = 0; rank < client_count; ++rank) {
+      if (status[rank] != FrameRun::Status::kAwaitingMinima) continue;
+      runs[rank].set_minima(minima);
+      advance(rank);
+    }
   }
+  for (FrameRun& run : runs) run.finish();
   return image;
+}
+
+// The frame of `scene` in this process, one client.
+inline FrameImage render_locally(const Scene& scene, const RenderParams& p) {
+  EmbreeDevice device;
+  const ClientSession session(device, scene, init_info(p));
+  return render_frame(session, p);
 }
 
 }  // namespace dtracer::test

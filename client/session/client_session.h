@@ -1,0 +1,150 @@
+// A compute client's side of the conversation without the socket: what it
+// holds once HELLO is done (the scene being received, then the Scene and its
+// Embree structures from INIT) and how a RENDER becomes the blocks of its
+// rank. The socket client (client/net), the in-process frame helper of the
+// tests, dtracer_accuracy and the protocol fuzzer all drive this code; the
+// clock, the heartbeat and where messages go are injected.
+//
+// A frame is a FrameRun: step() renders the next block (fixed spp) or round
+// (adaptive or time-limited: pilot, then PILOT out and MINIMA in if the method
+// needs the frame's minima, then rounds over every unconverged pixel) and
+// hands what it finished to the sink; between steps the caller feeds in what
+// arrived for the frame (a RENDER of the same frame with another rank, MINIMA)
+// and decides whether the frame is still wanted.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "core/protocol/protocol.h"
+#include "core/protocol/scene_codec.h"
+#include "core/render/adaptive_render.h"
+#include "core/render/render.h"
+#include "core/render/trace_scene.h"
+
+namespace dtracer {
+
+// The blocks b of `grid` with b mod client_count == rank, in increasing order:
+// a rank's share of a frame.
+std::vector<uint32_t> rank_blocks(const BlockGrid& grid, uint32_t client_count, uint32_t rank);
+
+// Where a frame's results go, in the order the client sends them.
+struct FrameSink {
+  std::function<void(protocol::BlockResult)> block;         // 400 BLOCK
+  std::function<void(const protocol::PilotResult&)> pilot;  // 402 PILOT (snr, contrast only)
+  std::function<void(uint32_t frame)> done;                 // 401 DONE, one per RENDER taken
+};
+// A sink that turns each result into its protocol message.
+FrameSink message_sink(std::function<void(const protocol::Message&)> send);
+
+// What a frame asks of its surroundings while it renders; both may be empty.
+struct FrameHooks {
+  // Called between packets (a heartbeat: the caller decides whether to send ALIVE).
+  std::function<void()> between_packets;
+  // True once the job's time limit, counted from its RENDER, has passed. Asked
+  // between packets, and only when the job has a time limit.
+  std::function<bool()> out_of_time;
+};
+
+class FrameRun {
+ public:
+  enum class Status {
+    kWorking,         // step() again
+    kAwaitingMinima,  // every block has its pilot and waits for the frame's MINIMA
+    kFinished,        // nothing left to render (or out of time): call finish()
+  };
+
+  // Renders the next block, or the next round over all the frame's blocks,
+  // and sends what it finished (BLOCK, PILOT).
+  Status step();
+  // A message the frame takes while it renders: in rounds, a RENDER of the
+  // same frame (the ranks of a lost client) or this frame's MINIMA. A fixed
+  // frame takes none (a RENDER of the same frame waits to be its own job).
+  bool wants(const protocol::Message& m) const;
+  // Takes a message wants() accepted; its values are validated (ProtocolError).
+  void take(const protocol::Message& m);
+  // The frame's per-block minima (MINIMA's values), handed over in this process.
+  void set_minima(std::vector<uint32_t> per_block);
+  // Sends the blocks not yet sent, with the samples they have (a time limit),
+  // then one DONE for every RENDER taken.
+  void finish();
+  // In one thread: step() until finished, asking `minima` for the frame's
+  // per-block minima whenever every block awaits them (it must not be empty
+  // if the method needs minima), then finish().
+  void run_to_end(const std::function<std::vector<uint32_t>()>& minima = {});
+  // Every block has its pilot and waits for the frame's MINIMA.
+  bool awaiting_minima() const {
+    return renderer_ && renderer_->all_piloted() && !renderer_->has_minima();
+  }
+
+  uint32_t frame() const { return job_.frame; }
+  const BlockGrid& grid() const { return grid_; }
+  // What was traced so far, the rounds run and the stopping tests made (adaptive).
+  const TraceStats& stats() const;
+  uint32_t rounds() const { return rounds_; }
+  uint64_t stop_checks() const { return renderer_ ? renderer_->stop_checks() : 0; }
+
+ private:
+  friend class ClientSession;
+  FrameRun(const Scene& scene, const TraceScene& trace, const protocol::RenderJob& job,
+           FrameSink sink, FrameHooks hooks);
+  bool in_rounds() const { return renderer_.has_value(); }
+  bool packet_check();
+  void add_rank(uint32_t rank);
+  void send_block(uint32_t block, BlockRadiance pixels);
+
+  const Scene& scene_;
+  const TraceScene& trace_;
+  protocol::RenderJob job_;
+  BlockGrid grid_;
+  FrameSink sink_;
+  FrameHooks hooks_;
+  std::optional<AdaptiveRenderer> renderer_;  // adaptive or time-limited
+  std::vector<uint32_t> fixed_blocks_;        // fixed: the rank's blocks
+  size_t next_fixed_ = 0;                     // fixed: the next one to render
+  TraceStats fixed_stats_;
+  uint32_t jobs_ = 1;  // RENDERs taken: each is answered by a DONE
+  uint32_t rounds_ = 0;
+};
+
+// A client between messages. Created empty (the scene arrives as messages)
+// or from a scene in this process, as if its messages and INIT had come.
+class ClientSession {
+ public:
+  explicit ClientSession(const EmbreeDevice& device, DecodeLimits limits = {});
+  ClientSession(const EmbreeDevice& device, Scene scene, const protocol::InitInfo& init);
+
+  // A scene message (200..209, 211) or INIT: taken in (INIT builds the scene
+  // and its Embree structures); the answer is OK. A new scene may follow INIT
+  // and replaces the old one at its INIT. MINIMA outside a frame (of one
+  // already finished or abandoned) is ignored: no answer. A 5xx throws
+  // std::runtime_error with its text; anything else, or bad contents, throws
+  // ProtocolError. RENDER and QUIT are the caller's (start(), and leaving).
+  std::optional<protocol::Message> handle(const protocol::Message& m);
+
+  // A RENDER's frame, rendered at the RENDER's sizes (INIT's are the ones to
+  // prepare for, docs/protocol.md). 503 before the first INIT. The session
+  // must outlive the run.
+  FrameRun start(const protocol::RenderJob& job, FrameSink sink, FrameHooks hooks = {}) const;
+
+  bool has_scene() const { return trace_ != nullptr; }
+  const Scene& scene() const { return *scene_; }
+  const TraceScene& trace() const { return *trace_; }
+  // The sizes of the last INIT.
+  const protocol::InitInfo& init() const { return init_; }
+
+ private:
+  void init(const protocol::Message& m);
+
+  const EmbreeDevice& device_;
+  DecodeLimits limits_;
+  std::optional<SceneDecoder> decoder_;
+  std::unique_ptr<Scene> scene_;
+  std::unique_ptr<TraceScene> trace_;
+  protocol::InitInfo init_;
+};
+
+}  // namespace dtracer
