@@ -11,8 +11,8 @@ target_link_libraries(dtracer_load_balance PRIVATE dtracer::render dtracer::load
 
 # accuracy: the speed/accuracy trade of fixed and adaptive sampling.
 add_executable(dtracer_accuracy accuracy/accuracy.cpp)
-target_link_libraries(dtracer_accuracy PRIVATE dtracer::render dtracer::loader dtracer::image
-                                               CLI11::CLI11)
+target_link_libraries(dtracer_accuracy PRIVATE dtracer::client_session dtracer::loader
+                                               dtracer::image CLI11::CLI11)
 target_compile_definitions(dtracer_accuracy PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # peer: the scene exported for Mitsuba 3 (bench/peer/*.py drive the comparison) and

@@ -1,16 +1,17 @@
 // dtracer_accuracy: measures the speed/accuracy trade of fixed and adaptive
-// sampling (thesis ch. 6), in-process, exactly as the farm's clients render:
+// sampling (thesis ch. 6), in-process, with the farm's clients' own code:
 //
 //   dtracer_accuracy SCENE.3ds [CONFIG] (--reference REF.exr | --reference-spp N)
 //                    [--size WxH] [--threads T] --out DIR [--study LIST] [options]
 //
-// Every frame goes block by block through render_block (fixed, --psm off) or
-// through AdaptiveRenderer rounds (snr, contrast, halfbuffer, interval) with the
-// RenderParams a server would send (path tracing, block 32x32, B = 5, one
-// fixed seed). T threads play T clients of ranks 0..T-1 (block b belongs to
-// rank b mod T); for snr/contrast the threads meet once every block has its
-// pilot, and the frame's minima (block_minima over all pilot metrics, as the
-// server computes them) are handed to every renderer, as MINIMA would be.
+// Every frame is rendered by the client's session (client/session: block by
+// block for fixed spp, --psm off; AdaptiveRenderer rounds for snr, contrast,
+// halfbuffer, interval) with the RenderParams a server would send (path
+// tracing, block 32x32, B = 5, one fixed seed). T threads play T clients of
+// ranks 0..T-1 (block b belongs to rank b mod T); for snr/contrast the threads
+// meet once every block has its pilot, and the frame's minima (block_minima
+// over all PILOT metrics, as the server computes them) are handed to every
+// rank, as MINIMA would be.
 // Timing is the wall clock (and the process CPU time) of the render only.
 //
 // Error is the thesis' RMS (eq. 6.1) on linear radiance against the
@@ -60,8 +61,8 @@
 #include <thread>
 #include <vector>
 
+#include "client/session/client_session.h"
 #include "core/adaptive/adaptive.h"
-#include "core/render/adaptive_render.h"
 #include "core/frame/frame_image.h"
 #include "core/image/image_io.h"
 #include "core/render/render.h"
@@ -94,9 +95,9 @@ double thread_cpu_seconds() {
 // ---------------------------------------------------------------- rendering
 
 struct Loaded {
-  Scene scene;
   EmbreeDevice device;
-  std::unique_ptr<TraceScene> trace;
+  std::unique_ptr<ClientSession> session;  // the scene as a client holds it
+  const Scene& scene() const { return session->scene(); }
 };
 
 struct Frame {
@@ -116,36 +117,78 @@ uint64_t total_samples(const FrameImage& image) {
   return std::accumulate(image.samples().begin(), image.samples().end(), uint64_t{0});
 }
 
-// Fixed spp, block after block: render_fixed of the client, ranks as threads.
-Frame render_fixed(const Loaded& s, const RenderParams& p, uint32_t threads) {
+// A frame as `threads` clients of ranks 0..T-1 render it: each thread runs
+// the client's session for its rank; for snr/contrast the threads meet once
+// every rank awaits its minima, which come from all the PILOTs, as the
+// server's MINIMA does.
+Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
   const BlockGrid grid = block_grid(p);
   threads = std::clamp(threads, 1u, grid.block_count());
   Frame out(p.width, p.height);
+  out.metrics.assign(grid.block_count(), std::nan(""));
+  std::vector<uint32_t> minima;
+  auto server = [&]() noexcept {
+    minima = block_minima(out.metrics, p.spp);  // what MINIMA carries
+  };
+  std::barrier meet(static_cast<std::ptrdiff_t>(threads), server);
   std::vector<BlockRadiance> blocks(grid.block_count());
-  std::vector<TraceStats> stats(threads);
+  FrameSink sink;  // each rank writes only its own blocks
+  sink.block = [&](protocol::BlockResult r) {
+    blocks[r.block] = {std::move(r.rgb), std::move(r.samples)};
+  };
+  sink.pilot = [&](const protocol::PilotResult& pilot) { out.metrics[pilot.block] = pilot.metric; };
+  std::vector<uint32_t> rounds(threads, 0);
+  std::vector<uint64_t> rays(threads, 0);
+  std::vector<uint64_t> checks(threads, 0);
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
   std::vector<std::thread> pool;
   for (uint32_t rank = 0; rank < threads; ++rank) {
     pool.emplace_back([&, rank] {
-      for (uint32_t b = rank; b < grid.block_count(); b += threads)
-        blocks[b] = render_block(s.scene, *s.trace, grid.block(b), p, &stats[rank]);
+      FrameRun run = s.session->start({0, threads, rank, p}, sink);
+      bool met = false;
+      run.run_to_end([&] {
+        meet.arrive_and_wait();  // every rank's PILOTs are in; MINIMA comes back
+        met = true;
+        return minima;
+      });
+      if (!met) meet.arrive_and_drop();
+      rounds[rank] = run.rounds();
+      rays[rank] = run.stats().rays + run.stats().shadow_rays;
+      checks[rank] = run.stop_checks();
     });
   }
   for (std::thread& t : pool) t.join();
-  for (const TraceStats& t : stats) out.rays += t.rays + t.shadow_rays;
   out.wall = std::chrono::duration<double>(Clock::now() - start).count();
   out.cpu = cpu_seconds() - cpu0;
   for (uint32_t b = 0; b < grid.block_count(); ++b) out.image.set_block(grid.block(b), blocks[b]);
   out.samples = total_samples(out.image);
+  out.rays = std::accumulate(rays.begin(), rays.end(), uint64_t{0});
+  if (p.pilot == PilotMethod::kOff) {
+    out.metrics.clear();
+    return out;
+  }
+  out.rounds = *std::max_element(rounds.begin(), rounds.end());
+  out.stop_checks = std::accumulate(checks.begin(), checks.end(), uint64_t{0});
+  out.minima = needs_block_minima(p.pilot)
+                   ? minima
+                   : std::vector<uint32_t>(grid.block_count(), pilot_samples(p.spp));
+  if (!needs_block_minima(p.pilot)) out.metrics.clear();
   return out;
+}
+
+// Fixed spp, block after block.
+Frame render_fixed(const Loaded& s, const RenderParams& p, uint32_t threads) {
+  return render_frame(s, p, threads);
 }
 
 // The reference: `passes` independent fixed renders (seeds p.seed + k) of
 // p.spp / passes samples each, averaged, with the variance of each pixel's
 // mean from the spread of the pass means. A pixel's samples are one
 // scrambled Sobol sequence, not independent draws, so the samples' own
-// variance over n would overstate the error of their mean.
+// variance over n would overstate the error of their mean. No client renders
+// this way (passes of other seeds, kept apart), so this is its own loop over
+// each rank's blocks, not the session's.
 Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, uint32_t threads) {
   const BlockGrid grid = block_grid(p);
   threads = std::clamp(threads, 1u, grid.block_count());
@@ -158,7 +201,7 @@ Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, 
   std::vector<std::thread> pool;
   for (uint32_t rank = 0; rank < threads; ++rank) {
     pool.emplace_back([&, rank] {
-      for (uint32_t b = rank; b < grid.block_count(); b += threads) {
+      for (uint32_t b : rank_blocks(grid, threads, rank)) {
         const Block block = grid.block(b);
         std::vector<PixelSamples> work(block.pixel_count());
         for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, per_pass};
@@ -169,7 +212,7 @@ Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, 
           pass.seed = p.seed + k;
           std::vector<glm::dvec3> pass_sum(block.pixel_count(), glm::dvec3(0.0));
           TraceStats stats;
-          render_samples(s.scene, *s.trace, block, pass, work, stats,
+          render_samples(s.scene(), s.session->trace(), block, pass, work, stats,
                          [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) {
                            pass_sum[pixel] += glm::dvec3(radiance);
                          });
@@ -203,59 +246,9 @@ Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, 
   return out;
 }
 
-// Adaptive: render_in_rounds of the client without a time limit, ranks as
-// threads, the server's MINIMA as a barrier.
+// Adaptive, without a time limit.
 Frame render_adaptive(const Loaded& s, const RenderParams& p, uint32_t threads) {
-  const BlockGrid grid = block_grid(p);
-  threads = std::clamp(threads, 1u, grid.block_count());
-  Frame out(p.width, p.height);
-  const bool needs_minima = needs_block_minima(p.pilot);
-  out.metrics.assign(grid.block_count(), std::nan(""));
-  std::vector<uint32_t> minima;
-  auto server = [&]() noexcept {
-    minima = block_minima(out.metrics, p.spp);  // what MINIMA carries
-  };
-  std::barrier meet(static_cast<std::ptrdiff_t>(threads), server);
-  std::vector<BlockRadiance> blocks(grid.block_count());
-  std::vector<uint32_t> rounds(threads, 0);
-  std::vector<uint64_t> rays(threads, 0);
-  std::vector<uint64_t> checks(threads, 0);
-  const double cpu0 = cpu_seconds();
-  const auto start = Clock::now();
-  std::vector<std::thread> pool;
-  for (uint32_t rank = 0; rank < threads; ++rank) {
-    pool.emplace_back([&, rank] {
-      AdaptiveRenderer renderer(s.scene, *s.trace, p);
-      for (uint32_t b = rank; b < grid.block_count(); b += threads) renderer.add_block(b);
-      bool met = !needs_minima;
-      while (!renderer.finished()) {
-        const AdaptiveRenderer::RoundResult round = renderer.run_round();
-        ++rounds[rank];
-        for (const auto& [b, metric] : round.piloted) out.metrics[b] = metric;  // PILOT
-        if (renderer.all_piloted() && !renderer.has_minima()) {
-          meet.arrive_and_wait();  // every rank's PILOTs are in; MINIMA comes back
-          met = true;
-          renderer.set_minima(minima);
-        }
-      }
-      if (!met) meet.arrive_and_drop();
-      rays[rank] = renderer.stats().rays + renderer.stats().shadow_rays;
-      checks[rank] = renderer.stop_checks();
-      for (uint32_t b = rank; b < grid.block_count(); b += threads) blocks[b] = renderer.result(b);
-    });
-  }
-  for (std::thread& t : pool) t.join();
-  out.wall = std::chrono::duration<double>(Clock::now() - start).count();
-  out.cpu = cpu_seconds() - cpu0;
-  for (uint32_t b = 0; b < grid.block_count(); ++b) out.image.set_block(grid.block(b), blocks[b]);
-  out.samples = total_samples(out.image);
-  out.rounds = *std::max_element(rounds.begin(), rounds.end());
-  out.rays = std::accumulate(rays.begin(), rays.end(), uint64_t{0});
-  out.stop_checks = std::accumulate(checks.begin(), checks.end(), uint64_t{0});
-  out.minima = needs_minima ? minima
-                            : std::vector<uint32_t>(grid.block_count(), pilot_samples(p.spp));
-  if (!needs_minima) out.metrics.clear();
-  return out;
+  return render_frame(s, p, threads);
 }
 
 // ------------------------------------------------------------------- errors
@@ -526,7 +519,7 @@ Reference load_or_render_reference(const Options& o, const Loaded& s) {
     ref.variance = var.rgb();
     std::cerr << "reference: cached " << image_path.string() << "\n";
   } else {
-    RenderParams p = base_params(o, s.scene);
+    RenderParams p = base_params(o, s.scene());
     p.spp = o.reference_spp;
     p.seed = o.reference_seed;
     std::cerr << "reference: rendering " << o.reference_spp << " spp in " << o.reference_passes
@@ -619,7 +612,7 @@ std::map<std::string, std::string> fixed_row(const Options& o, uint32_t spp, con
 void study_fixed(const Options& o, const Loaded& s, const Reference& ref) {
   CsvTable table(o.out / "accuracy_fixed.csv", kFixedColumns, {"scene", "spp"});
   for (uint32_t spp : o.fixed_spp) {
-    RenderParams p = base_params(o, s.scene);
+    RenderParams p = base_params(o, s.scene());
     p.spp = spp;
     const Frame f = repeated(o, [&] { return render_fixed(s, p, o.threads); });
     const ErrorStats e = error_against(f.image, ref);
@@ -704,7 +697,7 @@ void study_adaptive(const Options& o, const Loaded& s, const Reference& ref,
     for (uint32_t max_spp : o.max_spp) {
       for (double ci : uses_ci ? o.ci : std::vector<double>{RenderParams{}.confidence}) {
         for (float stop_range : o.stop_ranges) {
-          RenderParams p = base_params(o, s.scene);
+          RenderParams p = base_params(o, s.scene());
           p.spp = max_spp;
           p.pilot = method;
           p.confidence = ci;
@@ -816,7 +809,7 @@ void study_equal_time(const Options& o, const Loaded& s, const Reference& ref,
   const auto spp_of_cpu = column_pairs(curve, &FixedPoint::cpu, &FixedPoint::spp);
   for (const AdaptiveRun& run : runs) {
     if (std::find(wanted.begin(), wanted.end(), run.max_spp) == wanted.end()) continue;
-    RenderParams p = base_params(o, s.scene);
+    RenderParams p = base_params(o, s.scene());
     p.spp = std::max<uint32_t>(
         1, static_cast<uint32_t>(std::lround(interpolate_loglog(spp_of_cpu, run.frame.cpu))));
     // Both are timed --repeat times in alternation, so that the VM's drift
@@ -1014,9 +1007,11 @@ int run(const Options& o) {
   fs::create_directories(o.out);
   LoadReport report;
   Loaded s;
-  s.scene = load_scene(o.scene_file, o.config ? &*o.config : nullptr, report);
+  Scene scene = load_scene(o.scene_file, o.config ? &*o.config : nullptr, report);
   for (const std::string& w : report.warnings) std::cerr << "warning: " << w << "\n";
-  s.trace = std::make_unique<TraceScene>(s.device, s.scene);
+  s.session = std::make_unique<ClientSession>(
+      s.device, std::move(scene),
+      protocol::InitInfo{o.width, o.height, o.block_width, o.block_height});
   if (has_study(o, "stop-cost")) study_stop_cost(o);
   if (o.studies.size() == 1 && has_study(o, "stop-cost")) return 0;
   const Reference ref = load_or_render_reference(o, s);
