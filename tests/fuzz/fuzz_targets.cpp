@@ -8,6 +8,8 @@
 #include <optional>
 #include <set>
 
+#include "client/session/client_session.h"
+#include "core/adaptive/adaptive.h"
 #include "core/render/area_lights.h"
 #include "core/scene/camera_ray.h"
 #include "core/util/error.h"
@@ -171,6 +173,17 @@ void check_decoded_scene(const Scene& s, const DecodeLimits& limits) {
          "a decoded scene carries server-only fields");
 }
 
+// The path tracer builds its area light table on every block: it may not
+// fail on an accepted scene.
+void check_area_lights(const Scene& s) {
+  try {
+    const AreaLights lights(s);
+  } catch (const std::exception& e) {
+    finding("decode-area-light-unrenderable",
+            std::string("accepted scene makes AreaLights throw: ") + e.what());
+  }
+}
+
 // The client builds its Embree scene from what it decoded, and the path
 // tracer its area light table on every block: neither may fail on an
 // accepted scene (Embree's own assertions abort the process).
@@ -182,12 +195,7 @@ void check_renderable(const Scene& s) {
     finding("decode-embree-refuses",
             std::string("accepted scene makes TraceScene throw: ") + e.what());
   }
-  try {
-    const AreaLights lights(s);
-  } catch (const std::exception& e) {
-    finding("decode-area-light-unrenderable",
-            std::string("accepted scene makes AreaLights throw: ") + e.what());
-  }
+  check_area_lights(s);
 }
 
 // What was decoded encodes to messages that decode to the same messages.
@@ -285,9 +293,34 @@ void check_block(const Message& m, const protocol::BlockResult& r, const BlockGr
 
 // ---- Protocol stream ----
 
+// A frame the client renders for a RENDER, when it is small enough for a
+// fuzz run (pixels times samples, and paths no deeper than this; RENDER's
+// depth and bounces have no bound of their own).
+constexpr uint64_t kMaxFuzzFrameSamples = 4096;
+constexpr uint32_t kMaxFuzzPathLength = 16;
+// Embree traces rays whose origin is within +-FLT_LARGE (1.844e18); beyond
+// it its ray.valid() assertion aborts the process. The camera is a ray
+// origin, and so is any point of the scene a path bounces from.
+constexpr float kEmbreeLargest = 1.8e18f;
+
+bool within_embree_range(const glm::vec3& v) {
+  return std::abs(v.x) <= kEmbreeLargest && std::abs(v.y) <= kEmbreeLargest &&
+         std::abs(v.z) <= kEmbreeLargest;
+}
+
+bool scene_within_embree_range(const Scene& s) {
+  return std::all_of(s.vertices.begin(), s.vertices.end(), within_embree_range) &&
+         std::all_of(s.lights.begin(), s.lights.end(),
+                     [](const PointLight& light) { return within_embree_range(light.position); });
+}
+// Packets a time-limited frame may take before its (injected) clock runs out.
+constexpr int kFuzzPacketsBeforeTimeout = 64;
+
 // What a client or server would do with each message: the typed parse, and
-// the scene decoder for 200..211. An input error ends the session (a new one
-// starts, as after a reconnect); only documented errors are caught.
+// for the client's part (scene messages, INIT, RENDER) the client's own
+// session code (client/session), rendering the frames that are small. An
+// input error ends the session (a new one starts, as after a reconnect);
+// only documented errors are caught.
 class SessionModel {
  public:
   void handle(const Message& m) {
@@ -295,17 +328,24 @@ class SessionModel {
       dispatch(m);
     } catch (const ProtocolError& e) {
       check_error_reply(e);
-      decoder_ = SceneDecoder();
+      reset();
     } catch (const PeerError& e) {
       expect(protocol::is_error(m.code) && e.code() == m.code, "peer-error-code",
              "PeerError for a message that is no 5xx");
-      decoder_ = SceneDecoder();
+      reset();
     }
   }
 
  private:
+  static const EmbreeDevice& device() {
+    static const EmbreeDevice device;
+    return device;
+  }
+
+  void reset() { session_.emplace(device()); }
+
   void dispatch(const Message& m) {
-    if (is_scene_message(m.code)) return decoder_.accept(m);
+    if (is_scene_message(m.code)) return on_scene_message(m);
     if (protocol::is_error(m.code)) return check_peer_error(m);
     switch (m.code) {
       case Code::kOk:
@@ -342,22 +382,115 @@ class SessionModel {
            "HELLO token differs from the line's");
   }
 
+  void on_scene_message(const Message& m) {
+    const std::optional<Message> reply = session_->handle(m);
+    expect(reply && reply->code == Code::kOk, "session-scene-reply",
+           "an accepted scene message is not answered OK");
+  }
+
+  // The client checks the scene and builds its Embree scene: a refusal is
+  // 502 or 503, and nothing else may fail on a scene it accepted (Embree's
+  // own assertions abort the process).
   void on_init(const Message& m) {
     const protocol::InitInfo info = protocol::parse_init(m);
     for (uint32_t side : {info.width, info.height, info.block_width, info.block_height})
       expect(side >= 1 && side <= protocol::kMaxImageSide, "init-range", "bad INIT size");
     grid_ = info.grid();
-    finish_and_check(decoder_, DecodeLimits{});
+    try {
+      const std::optional<Message> reply = session_->handle(m);
+      expect(reply && reply->code == Code::kOk, "session-init-reply", "INIT is not answered OK");
+    } catch (const ProtocolError& e) {
+      expect(e.reply() == Code::kBadPayload || e.reply() == Code::kBadSequence,
+             "decode-finish-code", "finish() failed with a code other than 502 or 503");
+      throw;
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      finding("decode-embree-refuses",
+              std::string("accepted scene makes TraceScene throw: ") + e.what());
+      return;
+    }
+    const Scene& scene = session_->scene();
+    check_decoded_scene(scene, DecodeLimits{});
+    check_area_lights(scene);
+    check_round_trip(scene, DecodeLimits{});
+    expect(session_->init() == info, "session-init", "the session keeps other INIT sizes");
+    scene_in_range_ = scene_within_embree_range(scene);
   }
 
   void on_render(const Message& m) {
     const protocol::RenderJob job = protocol::parse_render(m);
     check_render_job(job);
     grid_ = block_grid(job.params);
+    if (!session_->has_scene()) {
+      session_->start(job, {});  // the client refuses it (503)
+      finding("session-render-before-init", "a RENDER before INIT was accepted");
+    }
+    if (!within_embree_range(job.params.camera.position) || !scene_in_range_) {
+      // Open finding: the client would abort in Embree on this frame.
+      finding("render-beyond-embree-range",
+              "an accepted RENDER's camera or scene lies beyond Embree's ray range");
+      return;
+    }
+    const uint64_t samples = uint64_t{job.params.width} * job.params.height * job.params.spp;
+    if (samples <= kMaxFuzzFrameSamples && job.params.depth <= kMaxFuzzPathLength &&
+        job.params.bounces <= kMaxFuzzPathLength)
+      render_frame(job);
   }
 
-  SceneDecoder decoder_;
+  // The frame as the client renders it, the server's MINIMA played from its
+  // PILOTs: every block of the rank arrives once, well-formed, then one DONE.
+  void render_frame(const protocol::RenderJob& job) {
+    const BlockGrid grid = block_grid(job.params);
+    std::vector<int> sent(grid.block_count(), 0);
+    std::vector<double> metrics(grid.block_count(), 0.0);
+    uint32_t dones = 0;
+    const FrameSink sink = message_sink([&](const Message& out) {
+      switch (out.code) {
+        case Code::kBlock: {
+          const protocol::BlockResult r = protocol::parse_block(out, grid);
+          check_block(out, r, grid);
+          expect(r.frame == job.frame && r.block % job.client_count == job.rank,
+                 "session-block-owner", "the session sent a block of another frame or rank");
+          ++sent[r.block];
+          break;
+        }
+        case Code::kPilot: {
+          const protocol::PilotResult pilot = protocol::parse_pilot(out, grid);
+          expect(needs_block_minima(job.params.pilot), "session-pilot",
+                 "a PILOT for a method that needs no minima");
+          metrics[pilot.block] = pilot.metric;
+          break;
+        }
+        case Code::kDone:
+          expect(protocol::parse_done(out) == job.frame, "session-done", "DONE of another frame");
+          ++dones;
+          break;
+        default:
+          finding("session-sent", "the session sent a message that is no frame result");
+      }
+    });
+    int packets = 0;
+    FrameHooks hooks;
+    hooks.between_packets = [&] { ++packets; };
+    hooks.out_of_time = [&] { return packets > kFuzzPacketsBeforeTimeout; };
+    try {
+      session_->start(job, sink, hooks).run_to_end([&] {
+        return block_minima(metrics, job.params.spp);
+      });
+    } catch (const InputError& e) {
+      finding("session-frame-refused", std::string("a valid RENDER's frame throws: ") + e.what());
+    }
+    for (uint32_t b = 0; b < grid.block_count(); ++b) {
+      expect(sent[b] == (b % job.client_count == job.rank ? 1 : 0), "session-blocks",
+             "a block of the rank is not sent exactly once");
+    }
+    expect(dones == 1, "session-done", "a frame is not answered by one DONE");
+  }
+
+  std::optional<ClientSession> session_{std::in_place, device()};
   BlockGrid grid_{1, 1, 1, 1};
+  bool scene_in_range_ = true;
 };
 
 protocol::Limits stream_limits(uint8_t flags) {
