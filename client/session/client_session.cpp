@@ -11,7 +11,10 @@ using protocol::Message;
 
 std::vector<uint32_t> rank_blocks(const BlockGrid& grid, uint32_t client_count, uint32_t rank) {
   std::vector<uint32_t> out;
-  for (uint32_t b = rank; b < grid.block_count(); b += client_count) out.push_back(b);
+  // In 64 bits: with N near 2^32, b + N would wrap around to a small block.
+  for (uint64_t b = rank; b < grid.block_count(); b += client_count) {
+    out.push_back(static_cast<uint32_t>(b));
+  }
   return out;
 }
 

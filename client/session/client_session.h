@@ -51,6 +51,8 @@ struct FrameHooks {
 
 class FrameRun {
  public:
+  FrameRun(FrameRun&&) = default;
+  FrameRun(const FrameRun&) = delete;
   enum class Status {
     kWorking,         // step() again
     kAwaitingMinima,  // every block has its pilot and waits for the frame's MINIMA

@@ -85,6 +85,7 @@ TEST_F(ClientSessionTest, RankBlocksAreTheBlocksOfTheRank) {
   EXPECT_EQ(rank_blocks(grid, 4, 1), (std::vector<uint32_t>{1, 5}));
   EXPECT_EQ(rank_blocks(grid, 1, 0), (std::vector<uint32_t>{0, 1, 2, 3, 4, 5}));
   EXPECT_TRUE(rank_blocks(grid, 8, 7).empty());
+  EXPECT_EQ(rank_blocks(grid, 0xffffffffu, 5), (std::vector<uint32_t>{5})) << "no wrap-around";
 }
 
 TEST_F(ClientSessionTest, AFixedFrameSplitOverRanksIsTheOneRankFrameBitForBit) {
