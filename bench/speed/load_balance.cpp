@@ -69,6 +69,8 @@ int run(int argc, char** argv) {
   EmbreeDevice device;
   const TraceScene trace(device, scene);
   const BlockGrid grid = block_grid(p);
+  // Each block timed on its own: the cost the balance schemes share out, not
+  // a client's frame (that is client/session's loop over a rank's blocks).
   std::vector<double> cost;
   for (uint32_t b = 0; b < grid.block_count(); ++b) {
     const auto start = std::chrono::steady_clock::now();

@@ -59,7 +59,9 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// Renders every `stride`-th block; returns seconds and fills `stats`.
+// Renders every `stride`-th block; returns seconds and fills `stats`. The
+// kernel alone on a sample of blocks, not a client's frame, so not the
+// client session's loop over a rank's blocks (client/session).
 double render_blocks(LoadedScene& s, const RenderParams& p, uint32_t stride, TraceStats& stats) {
   const BlockGrid grid = block_grid(p);
   const auto start = std::chrono::steady_clock::now();

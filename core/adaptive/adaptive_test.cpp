@@ -251,6 +251,9 @@ void pilot(AdaptiveRenderer& renderer, std::vector<double>& metrics) {
   }
 }
 
+// Renderers over any groups of blocks, not only b mod N (a property of
+// AdaptiveRenderer itself; the clients' loop over a rank's blocks is
+// client/session's, tested there).
 std::vector<BlockRadiance> render_split(Fixture& f,
                                         const std::vector<std::vector<uint32_t>>& groups) {
   const BlockGrid grid = block_grid(f.params);

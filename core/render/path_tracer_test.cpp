@@ -21,6 +21,9 @@ struct Rendered {
   double mean = 0.0;  // over all channels and pixels
 };
 
+// The kernel over every block. Core does not depend on the client, so this
+// is not the client session's frame loop (client/session); the image is the
+// same (tests/support/test_render.h renders through the session).
 Rendered render(const Scene& scene, const RenderParams& p) {
   EmbreeDevice device;
   TraceScene trace(device, scene);

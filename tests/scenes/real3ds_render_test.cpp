@@ -6,10 +6,10 @@
 #include <cmath>
 #include <filesystem>
 
-#include "core/render/render.h"
 #include "core/protocol/scene_codec.h"
 #include "core/loader/scene_loader.h"
 #include "tests/support/shared_data.h"
+#include "tests/support/test_render.h"
 
 namespace dtracer {
 namespace {
@@ -58,16 +58,14 @@ TEST(Real3ds, EveryModelRendersWithBothAlgorithms) {
     // The default camera frames the model from outside, where the file's own
     // lights (koupelna4's are inside a room) may not reach: add one at the eye.
     scene.lights.push_back({"eye", p.camera.position, glm::vec3(1e6f)});
-    const TraceScene trace(device, scene);
+    const ClientSession session(device, std::move(scene), test::init_info(p));
     for (const Algorithm algorithm : {Algorithm::kRayTracing, Algorithm::kPathTracing}) {
       p.algorithm = algorithm;
-      const BlockGrid grid = block_grid(p);
       size_t non_finite = 0, lit = 0;
-      for (uint32_t b = 0; b < grid.block_count(); ++b) {
-        for (float v : render_block(scene, trace, grid.block(b), p).rgb) {
-          non_finite += std::isfinite(v) ? 0 : 1;
-          lit += v > 0.0f ? 1 : 0;
-        }
+      const FrameImage image = test::render_frame(session, p);
+      for (float v : image.rgb()) {
+        non_finite += std::isfinite(v) ? 0 : 1;
+        lit += v > 0.0f ? 1 : 0;
       }
       EXPECT_EQ(non_finite, 0u);
       EXPECT_GT(lit, 0u) << "the model is not in view or not lit";
