@@ -3,19 +3,17 @@
 #include <array>
 #include <atomic>
 #include <charconv>
-#include <cmath>
 #include <deque>
 #include <map>
 #include <optional>
-#include <set>
 
 #include <boost/thread/condition_variable.hpp>
 #include <boost/thread/mutex.hpp>
 #include <boost/thread/thread.hpp>
 
-#include "core/util/asio.h"
-#include "core/adaptive/adaptive.h"
 #include "core/protocol/scene_codec.h"
+#include "core/util/asio.h"
+#include "server/farm/block_scheduler.h"
 
 namespace dtracer {
 namespace {
@@ -52,6 +50,12 @@ uint32_t frame_of(const Message& message) {
                                             text + "' is not a number");
   }
   return frame;
+}
+
+// A PILOT or BLOCK for a block that none of the sender's ranks covers.
+[[noreturn]] void throw_not_owned(const char* what, uint32_t block) {
+  throw ProtocolError(Code::kBadSequence, std::string(what) + " " + std::to_string(block) +
+                                              " is not this client's to render");
 }
 
 class Logger {
@@ -108,35 +112,23 @@ class RenderServer::Impl {
     uint64_t blocks = 0;                  // blocks it delivered, all frames
     Clock::time_point last_block{};
   };
+  // The frame in progress: its scheduler decides, this side sends and assembles.
   struct Frame {
-    uint32_t id = 0;
-    RenderParams params;
-    BlockGrid grid{1, 1, 1, 1};
-    std::optional<FrameImage> image;
-    std::vector<uint8_t> received;
-    uint32_t remaining = 0;
-    std::map<uint64_t, std::set<uint32_t>> ranks_of;  // connection id -> ranks it renders
-    std::vector<uint32_t> orphan_ranks;               // lost with their client, not yet reassigned
-    uint32_t client_count = 1;                        // N of b mod N
+    Frame(uint32_t id, const RenderParams& params, Balance balance, BlockCallback callback)
+        : schedule(id, params, balance),
+          image(params.width, params.height),
+          on_block(std::move(callback)) {}
+    BlockScheduler schedule;
+    FrameImage image;
     BlockCallback on_block;
-    bool dispatched = false;  // N and ranks fixed (needs a ready client)
-    bool dynamic = false;     // one rank per block, handed out as clients finish
-    uint32_t next_rank = 0;   // dynamic: the next rank nobody has
-    std::vector<double> pilot_metrics;  // adaptive snr/contrast: per block, NaN until it comes
-    uint32_t pilots_missing = 0;
-    MessagePtr minima;                  // sent to every client of the frame once all pilots are in
+    MessagePtr minima;  // encoded once for all its clients, when the scheduler first sends it
   };
 
   void accept_next();
-  void dispatch();                                          // mutex held
-  void hand_out_next(uint64_t connection_id);               // mutex held
+  void send_all(const std::vector<Send>& sends);             // mutex held
   void send_to(uint64_t connection_id, MessagePtr message);  // mutex held
-  struct Frame;
-  Frame* frame_for(const Message& message);                 // mutex held
-  static void check_owner(const Frame& frame, const Connection& connection, uint32_t block,
-                          const char* what);
-  void assign_rank(uint64_t connection_id, uint32_t rank);  // mutex held
-  size_t ready_count() const;                               // mutex held
+  Frame* frame_for(const Message& message);                  // mutex held
+  std::vector<uint64_t> ready_clients() const;               // mutex held; in id order
 
   ServerOptions options_;
   Logger log_;
@@ -491,24 +483,34 @@ std::vector<ClientStatus> RenderServer::Impl::clients() const {
   return out;
 }
 
-size_t RenderServer::Impl::ready_count() const {
-  size_t n = 0;
-  for (const auto& [id, peer] : peers_) n += peer.ready ? 1 : 0;
-  return n;
+std::vector<uint64_t> RenderServer::Impl::ready_clients() const {
+  std::vector<uint64_t> ready;
+  for (const auto& [id, peer] : peers_) {
+    if (peer.ready) ready.push_back(id);
+  }
+  return ready;
 }
 
 bool RenderServer::Impl::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
   boost::unique_lock<boost::mutex> lock(mutex_);
   return changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()),
-                           [&] { return ready_count() >= count; });
+                           [&] { return ready_clients().size() >= count; });
 }
 
-void RenderServer::Impl::assign_rank(uint64_t connection_id, uint32_t rank) {
-  frame_->ranks_of[connection_id].insert(rank);
-  const protocol::RenderJob job{frame_->id, frame_->client_count, rank, frame_->params};
-  auto message = std::make_shared<const Message>(protocol::make_render(job));
-  send_to(connection_id, message);
-  if (frame_->minima) send_to(connection_id, frame_->minima);  // a reassigned rank's client
+// Turns the scheduler's decisions into messages, in its order.
+void RenderServer::Impl::send_all(const std::vector<Send>& sends) {
+  for (const Send& send : sends) {
+    if (send.what == Send::What::kRender) {
+      const protocol::RenderJob job = frame_->schedule.job(send.rank);
+      send_to(send.client, std::make_shared<const Message>(protocol::make_render(job)));
+      continue;
+    }
+    if (!frame_->minima) {
+      frame_->minima =
+          std::make_shared<const Message>(protocol::make_minima(*frame_->schedule.minima()));
+    }
+    send_to(send.client, frame_->minima);
+  }
 }
 
 void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {
@@ -521,111 +523,58 @@ void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {
 // message of an earlier frame (harmless, dropped), an error for one never asked.
 RenderServer::Impl::Frame* RenderServer::Impl::frame_for(const Message& message) {
   const uint32_t frame_id = frame_of(message);
-  if (frame_ && frame_id == frame_->id) return &*frame_;
+  if (frame_ && frame_id == frame_->schedule.frame()) return &*frame_;
   if (frame_id != 0 && frame_id <= last_frame_id_) return nullptr;  // frames count from 1
   throw ProtocolError(Code::kBadSequence, std::string(protocol::word(message.code)) +
                                               " for frame " + std::to_string(frame_id) +
                                               ", which was never asked for");
 }
 
-void RenderServer::Impl::check_owner(const Frame& frame, const Connection& connection,
-                                     uint32_t block, const char* what) {
-  const auto ranks = frame.ranks_of.find(connection.id());
-  if (ranks == frame.ranks_of.end() || ranks->second.count(block % frame.client_count) == 0) {
-    throw ProtocolError(Code::kBadSequence, std::string(what) + " " + std::to_string(block) +
-                                                " is not this client's to render");
-  }
-}
-
 void RenderServer::Impl::on_pilot(Connection& connection, const Message& message) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   Frame* frame = frame_for(message);
   if (frame == nullptr) return;
-  if (frame->pilot_metrics.empty()) {
+  if (!frame->schedule.wants_pilots()) {
     throw ProtocolError(Code::kBadSequence, "PILOT for a frame whose method needs none");
   }
-  const protocol::PilotResult pilot = protocol::parse_pilot(message, frame->grid);
-  check_owner(*frame, connection, pilot.block, "PILOT");
-  if (!std::isnan(frame->pilot_metrics[pilot.block])) return;  // a reassigned rank's repeat
-  frame->pilot_metrics[pilot.block] = pilot.metric;
-  if (--frame->pilots_missing > 0) return;
-  // Thesis eq. 4.4 needs the worst block of the whole frame: only now can
-  // every block's minimum be fixed, the same whatever the client count.
-  frame->minima = std::make_shared<const Message>(protocol::make_minima(
-      {frame->id, block_minima(frame->pilot_metrics, frame->params.spp)}));
-  for (const auto& [id, ranks] : frame->ranks_of) send_to(id, frame->minima);
+  const protocol::PilotResult pilot = protocol::parse_pilot(message, frame->schedule.grid());
+  const auto [receipt, sends] =
+      frame->schedule.pilot_received(connection.id(), pilot.block, pilot.metric);
+  if (receipt == Receipt::kNotOwned) throw_not_owned("PILOT", pilot.block);
+  send_all(sends);
 }
 
 uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallback on_block) {
   boost::lock_guard<boost::mutex> lock(mutex_);
-  Frame& frame = frame_.emplace();  // replaces a frame in progress: its late blocks are dropped
-  frame.id = ++last_frame_id_;
-  frame.params = params;
-  frame.params.pilot = effective_pilot(params);  // what the clients are told, too
-  frame.grid = block_grid(params);
-  frame.image.emplace(params.width, params.height);
-  frame.received.assign(frame.grid.block_count(), 0);
-  frame.remaining = frame.grid.block_count();
-  frame.on_block = std::move(on_block);
-  // A work queue needs fixed-spp blocks that finish by themselves: adaptive
-  // minima wait for every block's pilot, and time-limited rounds hold all of
-  // a client's blocks until the end.
-  frame.dynamic = options_.dynamic_blocks && frame.params.pilot == PilotMethod::kOff &&
-                  params.time_limit == 0.0;
-  if (options_.dynamic_blocks && !frame.dynamic && !said_not_dynamic_) {
+  // Replaces a frame in progress: its late blocks are dropped.
+  const Balance balance = options_.dynamic_blocks ? Balance::kDynamic : Balance::kMod;
+  Frame& frame = frame_.emplace(++last_frame_id_, params, balance, std::move(on_block));
+  if (options_.dynamic_blocks && !frame.schedule.dynamic() && !said_not_dynamic_) {
     log_.line("--balance dynamic applies to fixed sampling without a time limit (--psm off); "
               "this frame's blocks go by b mod N");
     said_not_dynamic_ = true;
   }
-  if (needs_block_minima(frame.params.pilot)) {
-    frame.pilot_metrics.assign(frame.grid.block_count(), std::nan(""));
-    frame.pilots_missing = frame.grid.block_count();
-  }
-  if (ready_count() > 0) {
-    dispatch();
-  } else {
-    log_.line("no client is ready; the frame starts when one is");
-  }
-  return frame.id;
-}
-
-// Fixes N and the ranks for the frame: every ready client takes one.
-void RenderServer::Impl::dispatch() {
-  std::vector<uint64_t> ready;
-  for (const auto& [id, peer] : peers_) {
-    if (peer.ready) ready.push_back(id);
-  }
-  frame_->dispatched = true;
-  if (frame_->dynamic) {
-    // b mod N with N = the block count: a rank is one block. Two each keep
-    // a client busy while the next one is on its way.
-    frame_->client_count = frame_->grid.block_count();
-    for (int round = 0; round < 2; ++round) {
-      for (uint64_t id : ready) hand_out_next(id);
-    }
-    return;
-  }
-  frame_->client_count = static_cast<uint32_t>(ready.size());
-  for (uint32_t rank = 0; rank < ready.size(); ++rank) assign_rank(ready[rank], rank);
-}
-
-void RenderServer::Impl::hand_out_next(uint64_t connection_id) {
-  if (frame_->next_rank < frame_->client_count) assign_rank(connection_id, frame_->next_rank++);
+  const std::vector<uint64_t> ready = ready_clients();
+  if (ready.empty()) log_.line("no client is ready; the frame starts when one is");
+  send_all(frame.schedule.start(ready));
+  return frame.schedule.frame();
 }
 
 void RenderServer::Impl::on_done(Connection& connection, uint32_t frame) {
   boost::lock_guard<boost::mutex> lock(mutex_);
-  if (frame_ && frame_->id == frame && frame_->dynamic) hand_out_next(connection.id());
+  if (frame_ && frame_->schedule.frame() == frame) {
+    send_all(frame_->schedule.done_received(connection.id()));
+  }
 }
 
 std::optional<FrameImage> RenderServer::Impl::wait_frame(uint32_t id,
                                                          std::chrono::milliseconds timeout) {
   boost::unique_lock<boost::mutex> lock(mutex_);
   const bool done = changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()), [&] {
-    return !frame_ || frame_->id != id || frame_->remaining == 0;
+    return !frame_ || frame_->schedule.frame() != id || frame_->schedule.complete();
   });
-  if (!done || !frame_ || frame_->id != id) return std::nullopt;
-  FrameImage image = std::move(*frame_->image);
+  if (!done || !frame_ || frame_->schedule.frame() != id) return std::nullopt;
+  FrameImage image = std::move(frame_->image);
   frame_.reset();
   return image;
 }
@@ -640,19 +589,7 @@ FrameImage RenderServer::Impl::render_frame(const RenderParams& params, BlockCal
 void RenderServer::Impl::on_ready(Connection& connection) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   peers_.at(connection.id()).ready = true;
-  if (frame_ && !frame_->dispatched) {
-    dispatch();
-  } else if (frame_) {
-    // A client that arrives while ranks are orphaned takes them all; otherwise
-    // it joins from the next frame (N and ranks are fixed per frame), or, with
-    // the work queue, takes blocks from it at once.
-    for (uint32_t rank : frame_->orphan_ranks) assign_rank(connection.id(), rank);
-    frame_->orphan_ranks.clear();
-    if (frame_->dynamic) {
-      hand_out_next(connection.id());
-      hand_out_next(connection.id());
-    }
-  }
+  if (frame_) send_all(frame_->schedule.client_ready(connection.id()));
   changed_.notify_all();
 }
 
@@ -660,38 +597,27 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   boost::lock_guard<boost::mutex> lock(mutex_);
   Frame* frame = frame_for(message);
   if (frame == nullptr) return;  // the camera moved on, or a reassigned rank came back late
-  protocol::BlockResult result = protocol::parse_block(message, frame->grid);
-  check_owner(*frame, connection, result.block, "BLOCK");
-  if (frame->received[result.block]) return;  // a reassigned rank renders some blocks again
-  const Block block = frame->grid.block(result.block);
-  frame->image->set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
-  frame->received[result.block] = 1;
+  protocol::BlockResult result = protocol::parse_block(message, frame->schedule.grid());
+  const Receipt receipt = frame->schedule.block_received(connection.id(), result.block);
+  if (receipt == Receipt::kNotOwned) throw_not_owned("BLOCK", result.block);
+  if (receipt == Receipt::kRepeat) return;  // a reassigned rank renders some blocks again
+  const Block block = frame->schedule.grid().block(result.block);
+  frame->image.set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
   Peer& peer = peers_.at(connection.id());
   ++peer.blocks;
   peer.last_block = Clock::now();
-  if (frame->on_block) frame->on_block(block, *frame->image);
-  if (--frame->remaining == 0) changed_.notify_all();
+  if (frame->on_block) frame->on_block(block, frame->image);
+  if (frame->schedule.complete()) changed_.notify_all();
 }
 
 void RenderServer::Impl::on_lost(Connection& connection) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   peers_.erase(connection.id());
   if (frame_) {
-    auto lost = frame_->ranks_of.find(connection.id());
-    if (lost != frame_->ranks_of.end()) {
-      std::vector<uint32_t> ranks(lost->second.begin(), lost->second.end());
-      frame_->ranks_of.erase(lost);
-      std::vector<uint64_t> survivors;
-      for (const auto& [id, peer] : peers_) {
-        if (peer.ready) survivors.push_back(id);
-      }
-      if (survivors.empty()) {
-        log_.line("no client left for this frame's blocks; waiting for one to connect");
-        frame_->orphan_ranks.insert(frame_->orphan_ranks.end(), ranks.begin(), ranks.end());
-      }
-      for (size_t i = 0; i < ranks.size() && !survivors.empty(); ++i) {
-        assign_rank(survivors[i % survivors.size()], ranks[i]);
-      }
+    const bool had_orphans = frame_->schedule.has_orphans();
+    send_all(frame_->schedule.client_lost(connection.id()));
+    if (!had_orphans && frame_->schedule.has_orphans()) {
+      log_.line("no client left for this frame's blocks; waiting for one to connect");
     }
   }
   changed_.notify_all();
