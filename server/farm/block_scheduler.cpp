@@ -6,8 +6,8 @@
 
 namespace dtracer {
 
-std::ostream& operator<<(std::ostream& out, const Send& send) {
-  if (send.what == Send::What::kMinima) return out << "MINIMA to " << send.client;
+std::ostream& operator<<(std::ostream& out, const BlockScheduler::Send& send) {
+  if (send.what == BlockScheduler::Send::What::kMinima) return out << "MINIMA to " << send.client;
   return out << "RENDER rank " << send.rank << " to " << send.client;
 }
 
@@ -28,7 +28,7 @@ protocol::RenderJob BlockScheduler::job(uint32_t rank) const {
   return {frame_, client_count_, rank, params_};
 }
 
-std::vector<Send> BlockScheduler::start(std::span<const uint64_t> ready_clients) {
+std::vector<BlockScheduler::Send> BlockScheduler::start(std::span<const uint64_t> ready_clients) {
   std::vector<Send> sends;
   ready_.insert(ready_clients.begin(), ready_clients.end());
   if (!ready_.empty()) dispatch(sends);
@@ -63,7 +63,7 @@ void BlockScheduler::assign_rank(uint64_t client, uint32_t rank, std::vector<Sen
   if (minima_) sends.push_back({Send::What::kMinima, client});
 }
 
-std::vector<Send> BlockScheduler::client_ready(uint64_t client) {
+std::vector<BlockScheduler::Send> BlockScheduler::client_ready(uint64_t client) {
   std::vector<Send> sends;
   ready_.insert(client);
   if (!dispatched_) {
@@ -84,7 +84,7 @@ std::vector<Send> BlockScheduler::client_ready(uint64_t client) {
 
 // Every rank the lost client held goes again, received blocks or not: a rank
 // is all a RENDER can name, and the repeats are dropped as they come back.
-std::vector<Send> BlockScheduler::client_lost(uint64_t client) {
+std::vector<BlockScheduler::Send> BlockScheduler::client_lost(uint64_t client) {
   std::vector<Send> sends;
   ready_.erase(client);
   const auto lost = ranks_of_.find(client);
@@ -103,7 +103,7 @@ std::vector<Send> BlockScheduler::client_lost(uint64_t client) {
   return sends;
 }
 
-std::vector<Send> BlockScheduler::done_received(uint64_t client) {
+std::vector<BlockScheduler::Send> BlockScheduler::done_received(uint64_t client) {
   std::vector<Send> sends;
   if (dynamic_) hand_out_next(client, sends);
   return sends;
@@ -114,7 +114,7 @@ bool BlockScheduler::owns(uint64_t client, uint32_t block) const {
   return ranks != ranks_of_.end() && ranks->second.count(block % client_count_) > 0;
 }
 
-Receipt BlockScheduler::block_received(uint64_t client, uint32_t block) {
+BlockScheduler::Receipt BlockScheduler::block_received(uint64_t client, uint32_t block) {
   if (block >= received_.size() || !owns(client, block)) return Receipt::kNotOwned;
   if (received_[block]) return Receipt::kRepeat;
   received_[block] = 1;

@@ -27,26 +27,24 @@ namespace dtracer {
 // every block a rank and hands them out as clients finish (a work queue).
 enum class Balance : uint8_t { kMod, kDynamic };
 
-// A message the caller sends to one client: RENDER of job(rank), or MINIMA
-// of minima(). Sends are returned in the order they must go out.
-struct Send {
-  enum class What : uint8_t { kRender, kMinima };
-  What what = What::kRender;
-  uint64_t client = 0;
-  uint32_t rank = 0;  // kRender only
-  bool operator==(const Send&) const = default;
-};
-std::ostream& operator<<(std::ostream& out, const Send& send);  // for test failures
-
-// What became of a BLOCK or PILOT line.
-enum class Receipt : uint8_t {
-  kAccepted,  // new: the caller uses it
-  kRepeat,    // already in (a reassigned rank renders it again): dropped
-  kNotOwned,  // not among the sender's ranks: a protocol error
-};
-
 class BlockScheduler {
  public:
+  // A message the caller sends to one client: RENDER of job(rank), or MINIMA
+  // of minima(). Sends are returned in the order they must go out.
+  struct Send {
+    enum class What : uint8_t { kRender, kMinima };
+    What what = What::kRender;
+    uint64_t client = 0;
+    uint32_t rank = 0;  // kRender only
+    bool operator==(const Send&) const = default;
+  };
+  // What became of a BLOCK or PILOT line.
+  enum class Receipt : uint8_t {
+    kAccepted,  // new: the caller uses it
+    kRepeat,    // already in (a reassigned rank renders it again): dropped
+    kNotOwned,  // not among the sender's ranks: a protocol error
+  };
+
   // `params` as asked; params() is what the clients are told (effective_pilot).
   BlockScheduler(uint32_t frame, const RenderParams& params, Balance balance);
 
@@ -57,6 +55,7 @@ class BlockScheduler {
   // minima wait for every block's pilot, and time-limited rounds hold all of a
   // client's blocks until the end. Otherwise the frame goes by b mod N.
   bool dynamic() const { return dynamic_; }
+  // snr and contrast (thesis eq. 4.4): every block's PILOT before MINIMA.
   bool wants_pilots() const { return !pilot_metrics_.empty(); }
   // Every block's minimum spp, once every block's pilot is in.
   const std::optional<protocol::Minima>& minima() const { return minima_; }
@@ -78,7 +77,7 @@ class BlockScheduler {
   // A BLOCK of this frame, its index checked against grid().
   Receipt block_received(uint64_t client, uint32_t block);
   // A PILOT of this frame; the last one missing makes MINIMA go to every
-  // client that holds a rank.
+  // client that holds a rank. Of a frame that wants none, no pilot is owned.
   struct PilotReceipt {
     Receipt receipt = Receipt::kAccepted;
     std::vector<Send> sends;
@@ -95,17 +94,22 @@ class BlockScheduler {
   RenderParams params_;
   BlockGrid grid_;
   bool dynamic_;
-  std::set<uint64_t> ready_;                        // clients that may take ranks
-  bool dispatched_ = false;                         // N and the first ranks fixed
-  uint32_t client_count_ = 1;                       // N of b mod N
-  uint32_t next_rank_ = 0;                          // dynamic: the next rank nobody has
-  std::map<uint64_t, std::set<uint32_t>> ranks_of_;  // client -> ranks it renders
-  std::vector<uint32_t> orphan_ranks_;  // lost with their client, nobody left to take them
-  std::vector<uint8_t> received_;       // per block
-  uint32_t remaining_;                  // blocks not yet received
-  std::vector<double> pilot_metrics_;   // adaptive snr/contrast: per block, NaN until it comes
+  std::set<uint64_t> ready_;   // clients that may take ranks
+  bool dispatched_ = false;    // N and the first ranks fixed
+  uint32_t client_count_ = 1;  // N of b mod N
+  uint32_t next_rank_ = 0;     // dynamic: the next rank nobody has
+  // Client -> the ranks it renders; a client holds none until it takes one.
+  std::map<uint64_t, std::set<uint32_t>> ranks_of_;
+  // Lost with their client while nobody was left to take them.
+  std::vector<uint32_t> orphan_ranks_;
+  std::vector<uint8_t> received_;  // per block
+  uint32_t remaining_;             // blocks not yet received
+  // Adaptive snr/contrast: per block, NaN until it comes; empty for other methods.
+  std::vector<double> pilot_metrics_;
   uint32_t pilots_missing_ = 0;
   std::optional<protocol::Minima> minima_;
 };
+
+std::ostream& operator<<(std::ostream& out, const BlockScheduler::Send& send);  // test failures
 
 }  // namespace dtracer

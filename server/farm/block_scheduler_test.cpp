@@ -11,7 +11,9 @@
 namespace dtracer {
 namespace {
 
+using Send = BlockScheduler::Send;
 using Sends = std::vector<Send>;
+using Receipt = BlockScheduler::Receipt;
 
 Send render(uint64_t client, uint32_t rank) { return {Send::What::kRender, client, rank}; }
 Send minima(uint64_t client) { return {Send::What::kMinima, client}; }
@@ -245,7 +247,8 @@ TEST(BlockScheduler, DynamicLateJoinerTakesOrphansBeforeTheQueue) {
   const std::vector<uint64_t> ready = {1};
   schedule.start(ready);  // ranks 0, 1
   EXPECT_EQ(schedule.client_lost(1), Sends{});
-  EXPECT_EQ(schedule.client_ready(2), (Sends{render(2, 0), render(2, 1), render(2, 2), render(2, 3)}));
+  EXPECT_EQ(schedule.client_ready(2),
+            (Sends{render(2, 0), render(2, 1), render(2, 2), render(2, 3)}));
 }
 
 TEST(BlockScheduler, WorkQueueIsOnlyForFixedSamplingWithoutATimeLimit) {

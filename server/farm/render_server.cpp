@@ -25,6 +25,8 @@ using protocol::Message;
 using protocol::ProtocolError;
 using MessagePtr = std::shared_ptr<const Message>;
 using Clock = std::chrono::steady_clock;
+using Send = BlockScheduler::Send;
+using Receipt = BlockScheduler::Receipt;
 
 // Compares without an early exit, so the time taken does not reveal how many
 // leading bytes of a guessed token were right.
