@@ -582,6 +582,14 @@ TEST(FinalizeScene, RejectsBrokenScenes) {
   scene.vertices[2].x = NAN;
   EXPECT_TRUE(contains(finalize_error(scene), "vertex 2: non-finite position"));
 
+  // Embree aborts on rays from beyond its range: such a scene is refused whole.
+  scene = triangle_scene();
+  scene.vertices[1].y = -2e18f;
+  EXPECT_TRUE(contains(finalize_error(scene), "vertex 1: position 2 -2e+18 0 beyond +-1e18"));
+  scene = triangle_scene();
+  scene.lights = {PointLight{"far", {0, 0, 3e18f}, {1, 1, 1}}};
+  EXPECT_TRUE(contains(finalize_error(scene), "light 'far': position 0 0 3e+18 beyond +-1e18"));
+
   scene = triangle_scene();
   scene.face_materials.pop_back();
   EXPECT_TRUE(contains(finalize_error(scene), "face_materials: length differs from faces"));

@@ -11,6 +11,8 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "core/scene/scene.h"
+
 namespace dtracer::protocol {
 namespace {
 
@@ -297,6 +299,9 @@ glm::vec3 parse_vec3(const std::vector<std::string>& args, size_t first, std::st
 
 // A camera that would make NaN rays is refused before anyone renders with it.
 void check_camera(const CameraView& camera) {
+  // The position is every camera ray's origin (the target only sets a direction).
+  if (!within_coordinate_range(camera.position))
+    bad_line("RENDER camera: position beyond +-1e18, where rays cannot be traced");
   const glm::dvec3 forward = glm::dvec3(camera.target) - glm::dvec3(camera.position);
   const double forward_length = glm::length(forward);
   const double up_length = glm::length(glm::dvec3(camera.up));

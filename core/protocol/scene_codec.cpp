@@ -481,6 +481,14 @@ void SceneDecoder::check_counts() const {
 
 void SceneDecoder::check_references() const {
   const Scene& s = scene_;
+  for (size_t i = 0; i < s.vertices.size(); ++i)
+    if (!within_coordinate_range(s.vertices[i]))
+      bad_payload("VERTICES: vertex " + std::to_string(i) +
+                  " lies beyond +-1e18, where rays cannot be traced");
+  for (size_t i = 0; i < s.lights.size(); ++i)
+    if (!within_coordinate_range(s.lights[i].position))
+      bad_payload("LIGHTS: light " + std::to_string(i) +
+                  " lies beyond +-1e18, where rays cannot be traced");
   for (size_t i = 0; i < s.faces.size(); ++i)
     for (int corner = 0; corner < 3; ++corner)
       if (s.faces[i][corner] >= s.vertices.size())

@@ -194,6 +194,19 @@ void expect_scene_error(const Scene& scene, Code reply, std::string_view needle,
   expect_decode_error([&] { send(encode_scene(scene), limits); }, reply, needle);
 }
 
+// Embree aborts on a ray from beyond +-1.8e18: a client must never get such a scene.
+TEST(SceneCodec, RefusesPointsBeyondTheRayRange) {
+  Scene s = full_scene();
+  s.vertices[1].z = 2e18f;
+  expect_scene_error(s, Code::kBadPayload, "VERTICES: vertex 1 lies beyond +-1e18");
+  s = full_scene();
+  s.lights[0].position.x = -1.5e18f;
+  expect_scene_error(s, Code::kBadPayload, "LIGHTS: light 0 lies beyond +-1e18");
+  s = full_scene();
+  s.vertices[1].z = 1e18f;  // the bound itself is in range
+  EXPECT_NO_THROW(send(encode_scene(s), {}));
+}
+
 // The encoded full scene with message `code` edited by `edit`.
 void expect_edited_error(Code code, const std::function<void(Message&)>& edit, Code reply,
                          std::string_view needle) {

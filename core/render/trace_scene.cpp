@@ -46,8 +46,11 @@ TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene) : area_li
   auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
       mesh, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), scene.faces.size()));
   device.throw_if_failed("allocating the triangle buffers");
-  std::memcpy(vertices, scene.vertices.data(), scene.vertices.size() * 3 * sizeof(float));
-  std::memcpy(indices, scene.faces.data(), scene.faces.size() * 3 * sizeof(unsigned));
+  // An empty scene has no arrays to copy (memcpy from their null data is undefined).
+  if (!scene.faces.empty()) {
+    std::memcpy(vertices, scene.vertices.data(), scene.vertices.size() * 3 * sizeof(float));
+    std::memcpy(indices, scene.faces.data(), scene.faces.size() * 3 * sizeof(unsigned));
+  }
   rtcCommitGeometry(mesh);
   rtcAttachGeometry(scene_, mesh);
   rtcReleaseGeometry(mesh);

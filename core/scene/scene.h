@@ -3,6 +3,7 @@
 // array, and the client builds its acceleration structure from it.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -87,6 +88,16 @@ struct Scene {
   std::vector<Camera> cameras;
   int32_t active_camera = -1;  // index into cameras, -1: frame the bounding box
 };
+
+// Embree traces only rays whose origin lies within about +-1.8e18 of the
+// origin (FLT_LARGE) and aborts on others. Every point a ray can start from
+// or aim at (vertices, the camera's position, point lights) must lie within this bound
+// on each axis; the loader, the scene decoder and RENDER refuse the rest.
+inline constexpr float kMaxCoordinate = 1e18f;
+inline bool within_coordinate_range(const glm::vec3& p) {  // false for NaN
+  return std::fabs(p.x) <= kMaxCoordinate && std::fabs(p.y) <= kMaxCoordinate &&
+         std::fabs(p.z) <= kMaxCoordinate;
+}
 
 // Area of face `face`, in float: the one sum that both area-light sampling and
 // the checks that refuse unsamplable lights use.

@@ -57,6 +57,10 @@ void validate_vertex_arrays(const Scene& scene) {
   const size_t count = scene.vertices.size();
   for (size_t i = 0; i < count; ++i) {
     if (!is_finite(scene.vertices[i])) fail("vertex " + std::to_string(i), "non-finite position");
+    if (!within_coordinate_range(scene.vertices[i])) {
+      fail("vertex " + std::to_string(i), "position " + format_vec3(scene.vertices[i]) +
+                                              " beyond +-1e18, where rays cannot be traced");
+    }
   }
   if (!scene.vertex_normals.empty() && scene.vertex_normals.size() != count) {
     fail("vertex_normals", "length differs from vertices");
@@ -204,6 +208,9 @@ std::string camera_problem(const Camera& c) {
   if (!is_finite(c.position) || !is_finite(c.target) || !is_finite(c.up)) {
     return "non-finite position, target or up";
   }
+  if (!within_coordinate_range(c.position)) {
+    return "position " + format_vec3(c.position) + " beyond +-1e18, where rays cannot be traced";
+  }
   if (!(c.fov_degrees > 0.0f && c.fov_degrees < 180.0f)) {
     return "fov " + format_number(c.fov_degrees) + " not in (0, 180) degrees";
   }
@@ -218,6 +225,9 @@ std::string camera_problem(const Camera& c) {
 
 std::string point_light_problem(const PointLight& light) {
   if (!is_finite(light.position)) return "non-finite position";
+  if (!within_coordinate_range(light.position)) {
+    return "position " + format_vec3(light.position) + " beyond +-1e18, where rays cannot be traced";
+  }
   if (!is_nonnegative_colour(light.intensity)) {
     return "color " + format_vec3(light.intensity) + " not >= 0";
   }

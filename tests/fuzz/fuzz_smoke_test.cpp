@@ -221,7 +221,6 @@ std::string run_one(const Target& target, const std::string& input) {
 // The seeds, then the mutations; reports the first few findings by input.
 void smoke(const std::string& target_name, const Target& target, size_t max_size, uint64_t seed) {
   set_findings_throw(true);
-  ignore_finding("render-beyond-embree-range");  // open: FuzzFindings.DISABLED_Render...
   const std::vector<std::string> seeds = read_corpus(target_name);
   ASSERT_FALSE(seeds.empty()) << "no seeds in " << corpus_dir(target_name);
   Mutator mutator(seeds, max_size, seed);
@@ -344,16 +343,13 @@ TEST(FuzzFindings, DecoderRefusesAreaLightsTheClientCannotSample) {
   }
 }
 
-// ---- Open findings: DISABLED_ reproducers until they are fixed ----
-
-// Open finding render-beyond-embree-range (the protocol stream target, since
-// its model renders small frames with the client's session): parse_render
-// accepts any finite camera position, SceneDecoder any finite vertex, but
-// Embree traces only rays whose origin lies within +-1.844e18 (FLT_LARGE). A
-// client given such a RENDER aborts in Embree (bvh_intersector_hybrid.cpp:391:
-// Assertion `all(valid, ray.valid())'). Fix: refuse coordinates beyond that
-// range in parse_render (501) and the decoder (502).
-TEST(FuzzFindings, DISABLED_RenderRefusesCameraPositionsEmbreeCannotTrace) {
+// Finding render-beyond-embree-range (the protocol stream target, since its
+// model renders small frames with the client's session): Embree traces only
+// rays whose origin lies within +-1.844e18 (FLT_LARGE), and a client given a
+// camera beyond it aborted in Embree (bvh_intersector_hybrid.cpp:391:
+// Assertion `all(valid, ray.valid())'). parse_render (501) and the decoder
+// (502) now refuse coordinates beyond kMaxCoordinate.
+TEST(FuzzFindings, RenderRefusesCameraPositionsEmbreeCannotTrace) {
   // The fuzzer's input: the seed session's RENDER with camera x 9.2e18.
   protocol::MessageParser parser;
   parser.feed(

@@ -298,20 +298,14 @@ void check_block(const Message& m, const protocol::BlockResult& r, const BlockGr
 // depth and bounces have no bound of their own).
 constexpr uint64_t kMaxFuzzFrameSamples = 4096;
 constexpr uint32_t kMaxFuzzPathLength = 16;
-// Embree traces rays whose origin is within +-FLT_LARGE (1.844e18); beyond
-// it its ray.valid() assertion aborts the process. The camera is a ray
-// origin, and so is any point of the scene a path bounces from.
-constexpr float kEmbreeLargest = 1.8e18f;
-
-bool within_embree_range(const glm::vec3& v) {
-  return std::abs(v.x) <= kEmbreeLargest && std::abs(v.y) <= kEmbreeLargest &&
-         std::abs(v.z) <= kEmbreeLargest;
-}
-
-bool scene_within_embree_range(const Scene& s) {
-  return std::all_of(s.vertices.begin(), s.vertices.end(), within_embree_range) &&
-         std::all_of(s.lights.begin(), s.lights.end(),
-                     [](const PointLight& light) { return within_embree_range(light.position); });
+// Embree aborts on a ray whose origin lies beyond its range (kMaxCoordinate,
+// core/scene/scene.h): the camera is a ray origin, and so is any point of the
+// scene a path bounces from. The decoder and parse_render refuse such input.
+bool scene_within_ray_range(const Scene& s) {
+  return std::all_of(s.vertices.begin(), s.vertices.end(), within_coordinate_range) &&
+         std::all_of(s.lights.begin(), s.lights.end(), [](const PointLight& light) {
+           return within_coordinate_range(light.position);
+         });
 }
 // Packets a time-limited frame may take before its (injected) clock runs out.
 constexpr int kFuzzPacketsBeforeTimeout = 64;
@@ -415,7 +409,7 @@ class SessionModel {
     check_area_lights(scene);
     check_round_trip(scene, DecodeLimits{});
     expect(session_->init() == info, "session-init", "the session keeps other INIT sizes");
-    scene_in_range_ = scene_within_embree_range(scene);
+    scene_in_range_ = scene_within_ray_range(scene);
   }
 
   void on_render(const Message& m) {
@@ -426,8 +420,8 @@ class SessionModel {
       session_->start(job, {});  // the client refuses it (503)
       finding("session-render-before-init", "a RENDER before INIT was accepted");
     }
-    if (!within_embree_range(job.params.camera.position) || !scene_in_range_) {
-      // Open finding: the client would abort in Embree on this frame.
+    if (!within_coordinate_range(job.params.camera.position) || !scene_in_range_) {
+      // The client would abort in Embree on this frame.
       finding("render-beyond-embree-range",
               "an accepted RENDER's camera or scene lies beyond Embree's ray range");
       return;
