@@ -4,14 +4,14 @@
 #include <iostream>
 #include <optional>
 
-#include "core/util/error.h"
 #include "core/image/image_io.h"
 #include "core/loader/scene_loader.h"
+#include "core/util/error.h"
+#include "server/app/sequence.h"
+#include "server/app/server_cli.h"
 #include "server/display/interactive.h"
 #include "server/farm/local_clients.h"
 #include "server/farm/render_server.h"
-#include "server/app/sequence.h"
-#include "server/app/server_cli.h"
 
 namespace dtracer {
 namespace {

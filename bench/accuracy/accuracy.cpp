@@ -65,9 +65,9 @@
 #include "core/adaptive/adaptive.h"
 #include "core/frame/frame_image.h"
 #include "core/image/image_io.h"
+#include "core/loader/scene_loader.h"
 #include "core/render/render.h"
 #include "core/sampling/rng.h"
-#include "core/loader/scene_loader.h"
 #include "core/util/atomic_file.h"
 
 #ifndef DTRACER_SOURCE_DIR

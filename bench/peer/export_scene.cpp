@@ -7,8 +7,8 @@
 #include <iostream>
 #include <map>
 
-#include "core/render/area_lights.h"
 #include "core/loader/scene_loader.h"
+#include "core/render/area_lights.h"
 
 namespace dtracer {
 namespace {

@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <random>
 
+#include "core/loader/scene_loader.h"
 #include "core/render/area_lights.h"
 #include "core/render/ray_packet.h"
-#include "core/loader/scene_loader.h"
 #include "core/render/surface.h"
 #include "core/render/trace_scene.h"
 using namespace dtracer;

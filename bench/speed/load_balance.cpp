@@ -12,8 +12,8 @@
 #include <queue>
 #include <string>
 
-#include "core/render/render.h"
 #include "core/loader/scene_loader.h"
+#include "core/render/render.h"
 
 namespace dtracer {
 namespace {

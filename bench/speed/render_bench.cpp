@@ -9,10 +9,10 @@
 #include <chrono>
 #include <filesystem>
 
-#include "core/sampling/pixel_sampler.h"
-#include "core/render/render.h"
-#include "core/sampling/rng.h"
 #include "core/loader/scene_loader.h"
+#include "core/render/render.h"
+#include "core/sampling/pixel_sampler.h"
+#include "core/sampling/rng.h"
 #include "tests/support/shared_data.h"
 
 namespace dtracer {

@@ -7,8 +7,8 @@
 #include <sstream>
 #include <thread>
 
-#include "core/util/asio.h"
 #include "core/protocol/protocol.h"
+#include "core/util/asio.h"
 
 namespace dtracer {
 namespace {

@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "core/util/error.h"
 #include "core/scene/scene_validate.h"
+#include "core/util/error.h"
 
 namespace dtracer {
 namespace {

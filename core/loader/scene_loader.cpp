@@ -31,9 +31,9 @@
 #include <utility>
 #include <vector>
 
-#include "core/util/error.h"
 #include "core/loader/scene_config.h"
 #include "core/scene/scene_validate.h"
+#include "core/util/error.h"
 
 namespace dtracer {
 namespace {

@@ -17,8 +17,8 @@
 #include <utility>
 #include <vector>
 
-#include "core/util/error.h"
 #include "core/loader/scene_config.h"
+#include "core/util/error.h"
 #include "tests/support/shared_data.h"
 
 namespace dtracer {

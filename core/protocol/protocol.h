@@ -17,8 +17,8 @@
 #include <glm/trigonometric.hpp>
 
 #include "core/frame/block_grid.h"
-#include "core/util/error.h"
 #include "core/frame/render_params.h"
+#include "core/util/error.h"
 
 namespace dtracer::protocol {
 

@@ -4,8 +4,8 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
-#include "core/sampling/warps.h"
 #include "core/render/surface.h"
+#include "core/sampling/warps.h"
 
 namespace dtracer {
 namespace {

@@ -9,8 +9,8 @@
 #include <span>
 
 #include "core/frame/block_grid.h"
-#include "core/scene/camera_ray.h"
 #include "core/sampling/pixel_sampler.h"
+#include "core/scene/camera_ray.h"
 
 namespace dtracer {
 

@@ -4,8 +4,8 @@
 #include <limits>
 
 #include "core/render/ray_packet.h"
-#include "core/sampling/warps.h"
 #include "core/render/texture.h"
+#include "core/sampling/warps.h"
 
 namespace dtracer {
 namespace {

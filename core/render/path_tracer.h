@@ -16,9 +16,9 @@
 #include "core/render/camera_packets.h"
 #include "core/render/phong.h"
 #include "core/render/ray_packet.h"
-#include "core/scene/scene.h"
 #include "core/render/surface.h"
 #include "core/render/trace_scene.h"
+#include "core/scene/scene.h"
 
 namespace dtracer {
 

@@ -10,11 +10,11 @@
 
 #include "core/frame/block_grid.h"
 #include "core/frame/block_radiance.h"
+#include "core/frame/render_params.h"
 #include "core/render/camera_packets.h"
 #include "core/render/ray_packet.h"
-#include "core/frame/render_params.h"
-#include "core/scene/scene.h"
 #include "core/render/trace_scene.h"
+#include "core/scene/scene.h"
 
 namespace dtracer {
 

@@ -7,8 +7,8 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
-#include "core/scene/scene.h"
 #include "core/render/surface.h"
+#include "core/scene/scene.h"
 
 namespace dtracer {
 

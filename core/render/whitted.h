@@ -5,11 +5,11 @@
 
 #include <vector>
 
+#include "core/frame/render_params.h"
 #include "core/render/camera_packets.h"
 #include "core/render/ray_packet.h"
-#include "core/frame/render_params.h"
-#include "core/scene/scene.h"
 #include "core/render/trace_scene.h"
+#include "core/scene/scene.h"
 
 namespace dtracer {
 

@@ -10,8 +10,8 @@
 #include <mutex>
 #include <sstream>
 
-#include "core/util/error.h"
 #include "core/image/image_io.h"
+#include "core/util/error.h"
 
 namespace dtracer {
 namespace {

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "core/scene/camera_path.h"
-#include "server/farm/render_server.h"
 #include "server/app/server_cli.h"
+#include "server/farm/render_server.h"
 
 namespace dtracer {
 

@@ -7,8 +7,8 @@
 #include <memory>
 #include <sstream>
 
-#include "core/util/error.h"
 #include "core/loader/scene_loader.h"
+#include "core/util/error.h"
 #include "server/display/gl.h"
 
 namespace dtracer {

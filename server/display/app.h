@@ -18,13 +18,13 @@
 #include "server/display/frame_view.h"
 #include "server/display/frames.h"
 #include "server/display/input.h"
+#include "server/display/interactive.h"
 #include "server/display/panel.h"
 #include "server/display/script.h"
 #include "server/display/settings.h"
 #include "server/display/timing.h"
 #include "server/display/window.h"
 #include "server/display/writer.h"
-#include "server/display/interactive.h"
 #include "server/farm/render_server.h"
 
 namespace dtracer {

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "core/frame/block_grid.h"
-#include "core/frame/frame_image.h"
 #include "core/frame/block_radiance.h"
+#include "core/frame/frame_image.h"
 
 namespace dtracer {
 

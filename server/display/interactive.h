@@ -6,8 +6,8 @@
 #include <filesystem>
 
 #include "core/scene/scene.h"
-#include "server/farm/render_server.h"
 #include "server/app/server_cli.h"
+#include "server/farm/render_server.h"
 
 namespace dtracer {
 

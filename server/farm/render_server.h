@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "core/frame/frame_image.h"
-#include "core/protocol/protocol.h"
 #include "core/frame/render_params.h"
+#include "core/protocol/protocol.h"
 #include "core/scene/scene.h"
 
 namespace dtracer {

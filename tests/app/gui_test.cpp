@@ -17,19 +17,19 @@
 #include <regex>
 #include <sstream>
 
-#include "core/scene/camera_path.h"
-#include "core/util/error.h"
 #include "core/image/image_io.h"
 #include "core/loader/scene_loader.h"
+#include "core/scene/camera_path.h"
+#include "core/util/error.h"
+#include "server/app/server_cli.h"
 #include "server/display/animation.h"
 #include "server/display/block_queue.h"
 #include "server/display/camera.h"
 #include "server/display/export.h"
+#include "server/display/interactive.h"
 #include "server/display/layout.h"
 #include "server/display/script.h"
 #include "server/display/settings.h"
-#include "server/display/interactive.h"
-#include "server/app/server_cli.h"
 
 namespace dtracer {
 namespace {

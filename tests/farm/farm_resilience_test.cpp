@@ -10,10 +10,10 @@
 #include <thread>
 
 #include "client/net/render_client.h"
-#include "core/util/asio.h"
+#include "core/loader/scene_loader.h"
 #include "core/protocol/protocol.h"
 #include "core/render/render.h"
-#include "core/loader/scene_loader.h"
+#include "core/util/asio.h"
 #include "server/farm/local_clients.h"
 #include "server/farm/render_server.h"
 #include "tests/support/test_render.h"

@@ -5,12 +5,12 @@
 #include <thread>
 
 
-#include "core/util/asio.h"
 #include "client/net/render_client.h"
 #include "core/adaptive/adaptive.h"
+#include "core/loader/scene_loader.h"
 #include "core/protocol/protocol.h"
 #include "core/render/render.h"
-#include "core/loader/scene_loader.h"
+#include "core/util/asio.h"
 #include "server/farm/render_server.h"
 #include "tests/support/test_render.h"
 

@@ -15,10 +15,10 @@
 #include <pcg_random.hpp>
 #include <sstream>
 
-#include "core/render/area_lights.h"
-#include "core/scene/camera_ray.h"
 #include "core/protocol/scene_codec.h"
+#include "core/render/area_lights.h"
 #include "core/render/trace_scene.h"
+#include "core/scene/camera_ray.h"
 #include "tests/fuzz/fuzz_targets.h"
 #include "tests/support/test_scenes.h"
 

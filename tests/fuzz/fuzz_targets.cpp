@@ -10,14 +10,14 @@
 
 #include "client/session/client_session.h"
 #include "core/adaptive/adaptive.h"
-#include "core/render/area_lights.h"
-#include "core/scene/camera_ray.h"
-#include "core/util/error.h"
-#include "core/protocol/scene_codec.h"
 #include "core/loader/scene_config.h"
 #include "core/loader/scene_loader.h"
-#include "core/scene/scene_validate.h"
+#include "core/protocol/scene_codec.h"
+#include "core/render/area_lights.h"
 #include "core/render/trace_scene.h"
+#include "core/scene/camera_ray.h"
+#include "core/scene/scene_validate.h"
+#include "core/util/error.h"
 #include "tests/support/test_scenes.h"
 
 namespace dtracer {

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <filesystem>
 
-#include "core/protocol/scene_codec.h"
 #include "core/loader/scene_loader.h"
+#include "core/protocol/scene_codec.h"
 #include "tests/support/shared_data.h"
 #include "tests/support/test_render.h"
 

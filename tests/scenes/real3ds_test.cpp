@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "core/util/error.h"
 #include "core/loader/scene_loader.h"
 #include "core/scene/scene_validate.h"
+#include "core/util/error.h"
 #include "tests/support/shared_data.h"
 
 namespace dtracer {

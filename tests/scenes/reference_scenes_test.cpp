@@ -6,8 +6,8 @@
 #include <iostream>
 
 #include "core/frame/frame_image.h"
-#include "core/render/render.h"
 #include "core/loader/scene_loader.h"
+#include "core/render/render.h"
 #include "tests/support/test_render.h"
 
 namespace dtracer {

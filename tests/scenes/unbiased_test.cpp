@@ -12,8 +12,8 @@
 #include <filesystem>
 #include <thread>
 
-#include "core/render/render.h"
 #include "core/loader/scene_loader.h"
+#include "core/render/render.h"
 #include "tests/support/test_render.h"
 
 namespace dtracer {
