@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Renders every scene under scenes/ with Whitted (rt) and the path tracer (pt,
-# fixed and adaptive) into DIR as EXR, or compares two such directories pixel
-# for pixel. A refactoring must leave every image bit for bit the same:
+# fixed and adaptive) into DIR as EXR, plus the textured Sponza of the shared
+# data when it is there (SHARED, default ../shared), or compares two such
+# directories pixel for pixel. A refactoring must leave every image bit for bit the same:
 #
 #   scripts/render-regression.sh render before/     # with the old build
 #   scripts/render-regression.sh render after/      # with the new build
@@ -29,6 +30,13 @@ render() {
     "$server" "${common[@]}" --algorithm pt --bounces 5 --spp 64 -o "$out/$name-pt-adaptive.exr" >/dev/null
     echo "rendered $name"
   done
+  local sponza=${SHARED:-$root/../shared}/real3ds/sponza-dabrovic/sponza.3ds
+  if [ -f "$sponza" ]; then
+    local common=("$sponza" 160 120 --headless --local-clients 2 --seed 3)
+    "$server" "${common[@]}" --algorithm rt --depth 5 --spp 2 --psm off -o "$out/sponza-rt.exr" >/dev/null
+    "$server" "${common[@]}" --algorithm pt --bounces 5 --spp 8 --psm off -o "$out/sponza-pt.exr" >/dev/null
+    echo "rendered sponza (textured, from the shared data)"
+  fi
 }
 
 # idiff -fail 0 -warn 0: any differing channel value (radiance or spp) fails.
