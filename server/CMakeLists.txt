@@ -1,9 +1,10 @@
 # farm: one frame's block scheduling (no sockets), the Asio network thread, one connection per
 # client, local client processes.
-dtracer_layer(farm farm/block_scheduler.cpp farm/render_server.cpp farm/local_clients.cpp)
+dtracer_layer(farm farm/block_scheduler.cpp farm/link.cpp farm/render_server.cpp
+              farm/local_clients.cpp)
 target_link_libraries(dtracer_farm PUBLIC dtracer::protocol dtracer::adaptive Boost::thread
                                           Boost::chrono Threads::Threads)
-dtracer_add_tests(farm/block_scheduler_test.cpp)
+dtracer_add_tests(farm/block_scheduler_test.cpp farm/link_test.cpp)
 
 # app: the command line, headless frames and sequences.
 dtracer_layer(app app/server_cli.cpp app/sequence.cpp)

@@ -1,0 +1,72 @@
+#include "server/farm/link.h"
+
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#ifdef __linux__
+#include <linux/sockios.h>
+#endif
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+
+namespace dtracer {
+
+std::optional<double> silent_too_long(bool owes, std::chrono::steady_clock::time_point last_read,
+                                      std::chrono::steady_clock::time_point last_progress,
+                                      std::chrono::steady_clock::time_point now, double timeout) {
+  if (!owes) return std::nullopt;
+  const double silent =
+      std::chrono::duration<double>(now - std::max(last_read, last_progress)).count();
+  if (silent > timeout) return silent;
+  return std::nullopt;
+}
+
+std::string utc_timestamp(std::chrono::system_clock::time_point time) {
+  const auto milliseconds =
+      std::chrono::floor<std::chrono::milliseconds>(time).time_since_epoch().count();
+  const auto seconds = std::chrono::floor<std::chrono::seconds>(time);
+  const std::time_t t = std::chrono::system_clock::to_time_t(seconds);
+  std::tm utc{};
+  ::gmtime_r(&t, &utc);
+  char text[40];
+  const size_t n = std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%S", &utc);
+  std::snprintf(text + n, sizeof text - n, ".%03dZ",
+                static_cast<int>(milliseconds - seconds.time_since_epoch().count() * 1000));
+  return text;
+}
+
+std::optional<size_t> unacknowledged_bytes(int socket) {
+#ifdef SIOCOUTQ
+  int bytes = 0;
+  if (::ioctl(socket, SIOCOUTQ, &bytes) == 0 && bytes >= 0) return static_cast<size_t>(bytes);
+#else
+  (void)socket;
+#endif
+  return std::nullopt;
+}
+
+Keepalive keepalive_after(int seconds) {
+  return Keepalive{std::max(1, seconds), std::max(1, seconds / 2), 3};
+}
+
+std::string configure_keepalive(int socket, const Keepalive& keepalive) {
+  const int on = 1;
+  auto set = [socket](int level, int name, int value, const char* what) -> std::string {
+    if (::setsockopt(socket, level, name, &value, sizeof value) == 0) return {};
+    return std::string(what) + ": " + std::strerror(errno);
+  };
+  std::string error = set(SOL_SOCKET, SO_KEEPALIVE, on, "SO_KEEPALIVE");
+#ifdef TCP_KEEPIDLE
+  if (error.empty()) error = set(IPPROTO_TCP, TCP_KEEPIDLE, keepalive.idle, "TCP_KEEPIDLE");
+  if (error.empty()) error = set(IPPROTO_TCP, TCP_KEEPINTVL, keepalive.interval, "TCP_KEEPINTVL");
+  if (error.empty()) error = set(IPPROTO_TCP, TCP_KEEPCNT, keepalive.count, "TCP_KEEPCNT");
+#endif
+  return error;
+}
+
+}  // namespace dtracer

@@ -1,0 +1,45 @@
+// What the server decides about one client's TCP link, apart from Asio so
+// that it can be tested without a farm: when a peer counts as silent, how
+// far the kernel got with what we sent, and the socket's keepalive.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <optional>
+#include <string>
+
+namespace dtracer {
+
+// A peer that owes an answer (the scene's OKs, INIT's OK, a frame's DONEs)
+// is silent since the later of the last bytes read from it and the last
+// bytes of ours its TCP stack took (a slow reader keeps taking them; one
+// that stopped reading does not). A peer that owes nothing is never silent.
+// Returns how long it has been silent, or nullopt when that is not beyond
+// `timeout` seconds.
+std::optional<double> silent_too_long(bool owes, std::chrono::steady_clock::time_point last_read,
+                                      std::chrono::steady_clock::time_point last_progress,
+                                      std::chrono::steady_clock::time_point now, double timeout);
+
+// The server log's time stamp: ISO 8601 UTC with milliseconds,
+// 2026-12-17T17:40:43.123Z.
+std::string utc_timestamp(std::chrono::system_clock::time_point time);
+
+// Bytes we wrote on a TCP socket that the peer has not acknowledged yet
+// (SIOCOUTQ): while it shrinks, the peer is reading. nullopt where the
+// kernel does not say.
+std::optional<size_t> unacknowledged_bytes(int socket);
+
+// TCP keepalive: after `idle` seconds without traffic the kernel probes
+// every `interval` seconds and gives up after `count` unanswered probes, so
+// a peer whose host vanished is noticed even when nobody owes anything.
+struct Keepalive {
+  int idle = 10;
+  int interval = 5;
+  int count = 3;
+};
+// --keepalive SECONDS: probes after SECONDS idle, every SECONDS/2 (at least 1).
+Keepalive keepalive_after(int seconds);
+// Turns keepalive on with these timings; an empty string, or why not.
+std::string configure_keepalive(int socket, const Keepalive& keepalive);
+
+}  // namespace dtracer

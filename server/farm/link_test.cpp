@@ -1,0 +1,92 @@
+#include "server/farm/link.h"
+
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+
+#include "core/util/asio.h"
+
+namespace dtracer {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+TEST(SilentTooLong, OnlyAPeerThatOwesAnAnswerIsEverSilent) {
+  const Clock::time_point t0{};
+  EXPECT_FALSE(silent_too_long(false, t0, t0, t0 + 1h, 1.0));
+  EXPECT_TRUE(silent_too_long(true, t0, t0, t0 + 2s, 1.0));
+}
+
+// A slow reader keeps taking our bytes: it is not silent while it does.
+TEST(SilentTooLong, WriteProgressCountsLikeBytesRead) {
+  const Clock::time_point t0{};
+  EXPECT_FALSE(silent_too_long(true, t0, t0 + 10s, t0 + 10500ms, 1.0));
+  EXPECT_FALSE(silent_too_long(true, t0 + 10s, t0, t0 + 10500ms, 1.0));
+  const std::optional<double> silent = silent_too_long(true, t0, t0 + 10s, t0 + 12s, 1.0);
+  ASSERT_TRUE(silent);
+  EXPECT_DOUBLE_EQ(*silent, 2.0);
+}
+
+TEST(SilentTooLong, TheTimeoutItselfIsNotTooLong) {
+  const Clock::time_point t0{};
+  EXPECT_FALSE(silent_too_long(true, t0, t0, t0 + 1s, 1.0));
+}
+
+TEST(UtcTimestamp, Iso8601WithMilliseconds) {
+  using namespace std::chrono;
+  const system_clock::time_point t = sys_days{year{2026} / 12 / 17} + 17h + 40min + 43s + 123ms;
+  EXPECT_EQ(utc_timestamp(t), "2026-12-17T17:40:43.123Z");
+  EXPECT_EQ(utc_timestamp(sys_days{year{1970} / 1 / 1} + 5ms), "1970-01-01T00:00:00.005Z");
+}
+
+TEST(Keepalive, TimingsFromOneNumber) {
+  const Keepalive k = keepalive_after(10);
+  EXPECT_EQ(k.idle, 10);
+  EXPECT_EQ(k.interval, 5);
+  EXPECT_EQ(k.count, 3);
+  EXPECT_EQ(keepalive_after(1).interval, 1);
+}
+
+int option(int fd, int level, int name) {
+  int value = -1;
+  socklen_t size = sizeof value;
+  EXPECT_EQ(::getsockopt(fd, level, name, &value, &size), 0);
+  return value;
+}
+
+TEST(Keepalive, ConfiguredOnATcpSocketReadsBack) {
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::tcp::acceptor acceptor(io, {asio::ip::make_address("127.0.0.1"), 0});
+  asio::ip::tcp::socket client(io), accepted(io);
+  client.connect(acceptor.local_endpoint());
+  acceptor.accept(accepted);
+  const int fd = accepted.native_handle();
+  EXPECT_EQ(option(fd, SOL_SOCKET, SO_KEEPALIVE), 0);
+  EXPECT_EQ(configure_keepalive(fd, Keepalive{7, 2, 4}), "");
+  EXPECT_EQ(option(fd, SOL_SOCKET, SO_KEEPALIVE), 1);
+  EXPECT_EQ(option(fd, IPPROTO_TCP, TCP_KEEPIDLE), 7);
+  EXPECT_EQ(option(fd, IPPROTO_TCP, TCP_KEEPINTVL), 2);
+  EXPECT_EQ(option(fd, IPPROTO_TCP, TCP_KEEPCNT), 4);
+}
+
+TEST(Keepalive, AFailureSaysWhichOption) {
+  EXPECT_NE(configure_keepalive(-1, Keepalive{}).find("SO_KEEPALIVE"), std::string::npos);
+}
+
+TEST(UnacknowledgedBytes, ZeroOnAFreshSocket) {
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::tcp::acceptor acceptor(io, {asio::ip::make_address("127.0.0.1"), 0});
+  asio::ip::tcp::socket client(io), accepted(io);
+  client.connect(acceptor.local_endpoint());
+  acceptor.accept(accepted);
+  const std::optional<size_t> bytes = unacknowledged_bytes(accepted.native_handle());
+  ASSERT_TRUE(bytes);
+  EXPECT_EQ(*bytes, 0u);
+}
+
+}  // namespace
+}  // namespace dtracer
