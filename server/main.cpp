@@ -60,6 +60,10 @@ void describe_scene(const Scene& scene, const CameraView& camera, std::ostream& 
 }
 
 int run(const ServerCommand& command) {
+  // A wrong --listen or a port in use is known before the scene loads, which
+  // may take minutes; the server binds again below (a port taken in between
+  // fails there, with the same message).
+  if (!command.describe) check_listen(command.listen_address, command.port.value_or(0));
   LoadReport report;
   const std::filesystem::path* config = command.config ? &*command.config : nullptr;
   const Scene scene = load_scene(command.scene, config, report);
@@ -82,7 +86,8 @@ int run(const ServerCommand& command) {
 
   RenderParams params = command.params;
   params.camera = initial_camera(scene, params.width, params.height);
-  const ServerOptions options = server_options(command, params.camera);
+  ServerOptions options = server_options(command, params.camera);
+  options.stop_on_signals = true;  // SIGTERM, SIGINT: QUIT to the clients, then exit
 
   std::optional<LocalClients> local;  // declared first: reaped after the server says QUIT
   RenderServer server(scene, options, std::cerr);
@@ -104,6 +109,11 @@ int main(int argc, char** argv) {
   if (!command) return exit_code;
   try {
     return dtracer::run(*command);
+  } catch (const dtracer::ServerStopped& stopped) {
+    // The clients were told QUIT and have been waited for; the frames are
+    // not finished, which the exit status says as a shell would (128 + signal).
+    std::cerr << "dtracer_server: " << stopped.what() << "\n";
+    return 128 + stopped.signal();
   } catch (const std::exception& error) {
     std::cerr << "dtracer_server: " << error.what() << "\n";
     return 1;

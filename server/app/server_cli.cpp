@@ -73,6 +73,7 @@ ServerOptions server_options(const ServerCommand& command, const CameraView& cam
   options.port = command.port.value_or(0);
   options.token = command.token;
   options.client_timeout = command.client_timeout;
+  options.keepalive = command.keepalive;
   options.dynamic_blocks = command.dynamic_blocks;
   options.max_failures = command.max_failures;
   options.init = command.params;
@@ -96,7 +97,9 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--size", size, "render size WxH (the flag form of W H; default 640x480)");
   app.add_option("--port", port, "TCP port to listen on (default: PORT, else an ephemeral one)")
       ->check(CLI::Range(1, 65535));
-  app.add_option("--listen", command.listen_address, "address to listen on (default loopback)");
+  app.add_option("--listen", command.listen_address,
+                 "host name or address to listen on (default loopback 127.0.0.1; 0.0.0.0 or :: "
+                 "for every interface)");
   app.add_option("--token", command.token,
                  "shared token clients must present in HELLO (default: $DTRACER_TOKEN)");
   app.add_flag("--headless", command.headless, "render without a window and write -o files");
@@ -149,6 +152,11 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
                  "seconds a client that owes work may stay silent before it is dropped and its "
                  "blocks go to the others (default 30)")
       ->check(CLI::PositiveNumber);
+  app.add_option("--keepalive", command.keepalive,
+                 "seconds without traffic before TCP keepalive probes a client (every SECONDS/2, "
+                 "3 probes), so a client whose host vanished is dropped even when idle (default "
+                 "10; 0 = off)")
+      ->check(CLI::Range(0, 86400));
   app.add_option("--path", command.camera_path,
                  "camera path file (t px py pz tx ty tz fov per line) to render as a sequence")
       ->check(CLI::ExistingFile);

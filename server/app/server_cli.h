@@ -27,6 +27,7 @@ struct ServerCommand {
   bool dynamic_blocks = false;   // --balance dynamic
   uint32_t max_failures = 0;     // --max-failures: protocol failures before an address is refused
   double client_timeout = 30.0;  // seconds a client that owes work may stay silent
+  int keepalive = 10;            // --keepalive: idle seconds before TCP keepalive probes; 0 = off
   // Sequences (headless): a camera path, how to walk it, and whether to skip
   // frames whose files are already on disk.
   std::optional<std::filesystem::path> camera_path;

@@ -3,6 +3,7 @@
 #include <array>
 #include <atomic>
 #include <charconv>
+#include <cstdio>
 #include <deque>
 #include <map>
 #include <optional>
@@ -14,6 +15,7 @@
 #include "core/protocol/scene_codec.h"
 #include "core/util/asio.h"
 #include "server/farm/block_scheduler.h"
+#include "server/farm/link.h"
 
 namespace dtracer {
 namespace {
@@ -27,6 +29,10 @@ using MessagePtr = std::shared_ptr<const Message>;
 using Clock = std::chrono::steady_clock;
 using Send = BlockScheduler::Send;
 using Receipt = BlockScheduler::Receipt;
+
+// Writes go out in chunks of at most this; each one the kernel takes counts
+// as the peer's progress.
+constexpr size_t kWriteChunk = size_t{64} << 10;
 
 // Compares without an early exit, so the time taken does not reveal how many
 // leading bytes of a guessed token were right.
@@ -65,7 +71,8 @@ class Logger {
   explicit Logger(std::ostream& out) : out_(out) {}
   void line(const std::string& text) {
     boost::lock_guard<boost::mutex> lock(mutex_);
-    out_ << "dtracer_server: " << text << std::endl;
+    out_ << utc_timestamp(std::chrono::system_clock::now()) << " dtracer_server: " << text
+         << std::endl;
   }
 
  private:
@@ -73,7 +80,41 @@ class Logger {
   boost::mutex mutex_;
 };
 
+// "host:port", with an IPv6 address in brackets.
+std::string host_port(const std::string& host, uint16_t port) {
+  const bool v6 = host.find(':') != std::string::npos;
+  return (v6 ? "[" + host + "]" : host) + ":" + std::to_string(port);
+}
+
+// Binds and listens on the first address `host` resolves to that takes
+// `port`; the error names both.
+void listen_on(tcp::acceptor& acceptor, const std::string& host, uint16_t port) {
+  const auto fail = [&](const boost::system::error_code& error) {
+    throw std::runtime_error("cannot listen on " + host_port(host, port) + ": " + error.message());
+  };
+  boost::system::error_code error;
+  tcp::resolver resolver(acceptor.get_executor());
+  const tcp::resolver::results_type endpoints = resolver.resolve(
+      host, std::to_string(port), tcp::resolver::passive | tcp::resolver::numeric_service, error);
+  if (error) fail(error);
+  for (const auto& entry : endpoints) {
+    boost::system::error_code ignored;
+    acceptor.close(ignored);
+    if (acceptor.open(entry.endpoint().protocol(), error)) continue;
+    acceptor.set_option(tcp::acceptor::reuse_address(true), ignored);
+    if (acceptor.bind(entry.endpoint(), error)) continue;
+    if (!acceptor.listen(asio::socket_base::max_listen_connections, error)) return;
+  }
+  fail(error ? error : asio::error::host_not_found);
+}
+
 }  // namespace
+
+void check_listen(const std::string& host, uint16_t port) {
+  asio::io_context io;
+  tcp::acceptor acceptor(io);
+  listen_on(acceptor, host, port);
+}
 
 class Connection;
 
@@ -84,6 +125,7 @@ class RenderServer::Impl {
 
   uint16_t port() const { return port_; }
   std::vector<ClientStatus> clients() const;
+  void stop(const std::string& why, int signal);
   bool wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout);
   uint32_t begin_frame(const RenderParams& params, BlockCallback on_block);
   std::optional<FrameImage> wait_frame(uint32_t id, std::chrono::milliseconds timeout);
@@ -127,7 +169,11 @@ class RenderServer::Impl {
   };
 
   void accept_next();
-  void send_all(const std::vector<Send>& sends);             // mutex held
+  void quit_all(const std::string& why);  // network thread
+  void throw_if_stopped() const;          // mutex held
+  // `reassigned_from`: the sends hand over ranks of that (lost) client.
+  void send_all(const std::vector<Send>& sends,
+                const std::string& reassigned_from = {});    // mutex held
   void send_to(uint64_t connection_id, MessagePtr message);  // mutex held
   Frame* frame_for(const Message& message);                  // mutex held
   std::vector<uint64_t> ready_clients() const;               // mutex held; in id order
@@ -139,6 +185,7 @@ class RenderServer::Impl {
   asio::io_context io_;
   asio::executor_work_guard<asio::io_context::executor_type> work_;
   tcp::acceptor acceptor_;
+  asio::signal_set signals_;
   uint16_t port_ = 0;
   std::atomic<uint64_t> next_connection_id_{1};
   boost::thread network_thread_;
@@ -149,6 +196,7 @@ class RenderServer::Impl {
   std::map<std::string, uint32_t> failures_;  // protocol failures per peer address
   std::optional<Frame> frame_;
   uint32_t last_frame_id_ = 0;
+  std::optional<ServerStopped> stopped_;
 };
 
 // One client: reads and validates its messages, walks it through HELLO and
@@ -173,7 +221,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
   void start() {
     socket_.set_option(tcp::no_delay(true));
-    last_heard_ = Clock::now();
+    if (server_.options().keepalive > 0) {
+      const std::string error = configure_keepalive(socket_.native_handle(),
+                                                    keepalive_after(server_.options().keepalive));
+      if (!error.empty()) server_.log().line(peer_ + ": no TCP keepalive: " + error);
+    }
+    last_heard_ = last_progress_ = Clock::now();
     read_more();
     watch();
   }
@@ -205,9 +258,11 @@ class Connection : public std::enable_shared_from_this<Connection> {
     });
   }
 
-  void quit() {
-    send(std::make_shared<const Message>(protocol::make_quit("server shutting down")));
+  void quit(const std::string& why) {
+    if (close_after_writes_) return;  // one QUIT (or error line) is the last word
+    send(std::make_shared<const Message>(protocol::make_quit(why)));
     close_after_writes_ = true;
+    quitting_ = true;
   }
 
  private:
@@ -229,24 +284,59 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
   // A client that owes an answer (the scene's OKs, or a frame's blocks) and
   // says nothing for --client-timeout is taken for dead: closed, so its
-  // blocks go to the others. An idle client may be silent for ever.
+  // blocks go to the others. An idle client may be silent for ever (TCP
+  // keepalive notices a vanished host). While our bytes still move towards
+  // the peer, it is busy reading them, not silent: a slow link is no reason.
   void watch() {
     const double timeout = server_.options().client_timeout;
     watchdog_.expires_after(std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(std::max(0.01, timeout / 4))));
     watchdog_.async_wait([self = shared_from_this(), timeout](boost::system::error_code error) {
       if (error || self->state_ == State::kClosed) return;
+      self->note_acknowledged();
       const bool owes = self->outstanding_ > 0 || self->state_ == State::kScene ||
                         self->state_ == State::kInit || self->state_ == State::kHello;
-      const double silent = std::chrono::duration<double>(Clock::now() - self->last_heard_).count();
-      if (owes && silent > timeout) {
+      if (const std::optional<double> silent = silent_too_long(
+              owes, self->last_heard_, self->last_progress_, Clock::now(), timeout)) {
         // Closed at once: a hung client may not read an error line either.
-        self->server_.log().line(self->peer_ + ": silent for " + std::to_string(silent) +
-                                 " s while it owed an answer; dropped");
+        self->server_.log().line(self->peer_ + ": silent for " + seconds(*silent) +
+                                 " s while it owed " + self->owed() + "; dropped");
         return self->close();
       }
       self->watch();
     });
+  }
+
+  // The kernel's queue of our unacknowledged bytes shrinking means the peer
+  // is reading what the socket's buffers already took from us.
+  void note_acknowledged() {
+    const std::optional<size_t> unacknowledged = unacknowledged_bytes(socket_.native_handle());
+    if (!unacknowledged) return;
+    if (*unacknowledged < unacknowledged_) last_progress_ = Clock::now();
+    unacknowledged_ = *unacknowledged;
+  }
+
+  // What the peer owes, for the log line that drops it.
+  std::string owed() const {
+    switch (state_) {
+      case State::kHello:
+        return "HELLO";
+      case State::kScene:
+        return "an OK of the scene (message " + std::to_string(scene_step_) + " of " +
+               std::to_string(server_.scene_messages().size()) + ", " +
+               std::to_string(bytes_written_) + " bytes sent)";
+      case State::kInit:
+        return "an OK of INIT (it has the scene and builds it)";
+      default:
+        return "BLOCKs of frame " + std::to_string(owed_frame_) + " (" +
+               std::to_string(outstanding_) + " RENDER job(s) without DONE)";
+    }
+  }
+
+  static std::string seconds(double value) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f", value);
+    return text;
   }
 
   void owe(const Message& render) {
@@ -255,7 +345,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
       owed_frame_ = frame;
       outstanding_ = 0;
     }
-    if (outstanding_++ == 0) last_heard_ = Clock::now();  // ALIVE lines keep a slow client in
+    // The clock starts when the client starts to owe (then ALIVE lines keep a slow client in).
+    if (outstanding_++ == 0) last_heard_ = Clock::now();
   }
 
   void read_more() {
@@ -269,7 +360,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void on_read(boost::system::error_code error, size_t n) {
     if (state_ == State::kClosed) return;
     if (error) {
-      if (error != asio::error::operation_aborted) {
+      if (error != asio::error::operation_aborted && !(quitting_ && error == asio::error::eof)) {
         server_.log().line(peer_ + ": " + (error == asio::error::eof ? std::string("disconnected")
                                                                       : error.message()));
       }
@@ -290,6 +381,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   }
 
   void handle(const Message& message) {
+    if (quitting_) return;  // what it sent before it read QUIT is moot
     if (protocol::is_error(message.code)) {
       server_.log().line(peer_ + " reported: " + std::string(protocol::free_text(message)));
       stop_reading_ = true;
@@ -351,25 +443,45 @@ class Connection : public std::enable_shared_from_this<Connection> {
     send(std::make_shared<const Message>(protocol::make_init(server_.options().init)));
   }
 
+  // Writes the front message a bounded chunk at a time, and counts every
+  // chunk the peer's TCP stack takes as progress: a client on a slow link
+  // reading a large scene message is not silent.
   void write_next() {
-    current_header_ = protocol::format_header(*writes_.front());
-    const std::array<asio::const_buffer, 2> buffers = {asio::buffer(current_header_),
-                                                       asio::buffer(writes_.front()->payload)};
-    asio::async_write(socket_, buffers,
-                      [self = shared_from_this()](boost::system::error_code error, size_t) {
-                        self->on_written(error);
-                      });
+    const Message& message = *writes_.front();
+    if (written_ == 0) current_header_ = protocol::format_header(message);
+    const size_t header = current_header_.size();
+    const asio::const_buffer head =
+        asio::buffer(asio::buffer(current_header_) + std::min(written_, header), kWriteChunk);
+    const asio::const_buffer body =
+        asio::buffer(asio::buffer(message.payload) + (written_ > header ? written_ - header : 0),
+                     kWriteChunk - head.size());
+    socket_.async_write_some(std::array<asio::const_buffer, 2>{head, body},
+                             [self = shared_from_this()](boost::system::error_code error,
+                                                         size_t n) { self->on_written(error, n); });
   }
 
-  void on_written(boost::system::error_code error) {
+  void on_written(boost::system::error_code error, size_t n) {
     if (state_ == State::kClosed) return;
     if (error) {
-      server_.log().line(peer_ + ": write failed: " + error.message());
+      server_.log().line(peer_ + ": write failed after " + std::to_string(bytes_written_) +
+                         " bytes (in " + std::string(protocol::word(writes_.front()->code)) +
+                         "): " + error.message() + "; dropped");
       return close();
     }
+    written_ += n;
+    bytes_written_ += n;
+    last_progress_ = Clock::now();
+    if (written_ < current_header_.size() + writes_.front()->payload.size()) return write_next();
+    written_ = 0;
     writes_.pop_front();
     if (!writes_.empty()) return write_next();
-    if (close_after_writes_) close();
+    if (!close_after_writes_) return;
+    if (!quitting_) return close();
+    // After QUIT the client may still be sending (a BLOCK, an ALIVE) until
+    // it reads it; closing now would reset the connection under it before
+    // it does. So: FIN after QUIT, and read until the client closes.
+    boost::system::error_code ignored;
+    socket_.shutdown(tcp::socket::shutdown_send, ignored);
   }
 
   void close() {
@@ -392,13 +504,18 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::array<char, 1 << 16> buffer_;
   std::deque<MessagePtr> writes_;
   std::string current_header_;
+  size_t written_ = 0;          // bytes of the front message (header, then payload) written
+  uint64_t bytes_written_ = 0;  // all messages
+  size_t unacknowledged_ = 0;   // the kernel's count at the last watchdog tick
   bool close_after_writes_ = false;
+  bool quitting_ = false;  // QUIT sent or on its way: reads are drained until the client closes
   bool stop_reading_ = false;
   // RENDER jobs of owed_frame_ not yet answered by a DONE (one DONE per
   // RENDER). A newer frame's RENDER makes the older jobs moot.
   uint32_t owed_frame_ = 0;
   uint32_t outstanding_ = 0;
-  Clock::time_point last_heard_;
+  Clock::time_point last_heard_;     // the last bytes read, or when it began to owe
+  Clock::time_point last_progress_;  // the last bytes of ours the peer's side took
   asio::steady_timer watchdog_;
 };
 
@@ -406,31 +523,55 @@ RenderServer::Impl::Impl(const Scene& scene, const ServerOptions& options, std::
     : options_(options),
       log_(log),
       work_(asio::make_work_guard(io_)),
-      acceptor_(io_) {
+      acceptor_(io_),
+      signals_(io_) {
+  listen_on(acceptor_, options.listen_address, options.port);
+  port_ = acceptor_.local_endpoint().port();
   for (Message& message : encode_scene(scene)) {
     scene_messages_.push_back(std::make_shared<const Message>(std::move(message)));
   }
-  const tcp::endpoint endpoint(asio::ip::make_address(options.listen_address), options.port);
-  acceptor_.open(endpoint.protocol());
-  acceptor_.set_option(tcp::acceptor::reuse_address(true));
-  acceptor_.bind(endpoint);
-  acceptor_.listen();
-  port_ = acceptor_.local_endpoint().port();
+  if (options.stop_on_signals) {
+    signals_.add(SIGTERM);
+    signals_.add(SIGINT);
+    signals_.async_wait([this](boost::system::error_code error, int signal) {
+      if (error) return;
+      const std::string name = signal == SIGTERM ? "SIGTERM" : "SIGINT";
+      stop("stopped by " + name, signal);
+    });
+  }
   accept_next();
   network_thread_ = boost::thread([this] { io_.run(); });
 }
 
+void RenderServer::Impl::stop(const std::string& why, int signal) {
+  {
+    boost::lock_guard<boost::mutex> lock(mutex_);
+    if (stopped_) return;
+    stopped_.emplace(why, signal);
+    changed_.notify_all();
+  }
+  log_.line(why + "; telling " + std::to_string(clients().size()) + " client(s) QUIT");
+  asio::post(io_, [this, why] { quit_all(why); });
+}
+
+void RenderServer::Impl::throw_if_stopped() const {
+  if (stopped_) throw *stopped_;
+}
+
+void RenderServer::Impl::quit_all(const std::string& why) {
+  boost::system::error_code ignored;
+  acceptor_.close(ignored);
+  signals_.cancel(ignored);
+  std::vector<std::shared_ptr<Connection>> connections;
+  {
+    boost::lock_guard<boost::mutex> lock(mutex_);
+    for (auto& [id, peer] : peers_) connections.push_back(peer.connection);
+  }
+  for (auto& connection : connections) connection->quit(why);
+}
+
 RenderServer::Impl::~Impl() {
-  asio::post(io_, [this] {
-    boost::system::error_code ignored;
-    acceptor_.close(ignored);
-    std::vector<std::shared_ptr<Connection>> connections;
-    {
-      boost::lock_guard<boost::mutex> lock(mutex_);
-      for (auto& [id, peer] : peers_) connections.push_back(peer.connection);
-    }
-    for (auto& connection : connections) connection->quit();
-  });
+  asio::post(io_, [this] { quit_all("server shutting down"); });
   {
     // Give clients a moment to receive QUIT; a client that does not read
     // must not keep the server from exiting.
@@ -495,15 +636,23 @@ std::vector<uint64_t> RenderServer::Impl::ready_clients() const {
 
 bool RenderServer::Impl::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
   boost::unique_lock<boost::mutex> lock(mutex_);
-  return changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()),
-                           [&] { return ready_clients().size() >= count; });
+  const bool ready = changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()),
+                                       [&] { return stopped_ || ready_clients().size() >= count; });
+  throw_if_stopped();
+  return ready;
 }
 
 // Turns the scheduler's decisions into messages, in its order.
-void RenderServer::Impl::send_all(const std::vector<Send>& sends) {
+void RenderServer::Impl::send_all(const std::vector<Send>& sends,
+                                  const std::string& reassigned_from) {
   for (const Send& send : sends) {
     if (send.what == Send::What::kRender) {
       const protocol::RenderJob job = frame_->schedule.job(send.rank);
+      if (!reassigned_from.empty()) {
+        log_.line("rank " + std::to_string(send.rank) + " of frame " +
+                  std::to_string(frame_->schedule.frame()) + ": from " + reassigned_from + " to " +
+                  peers_.at(send.client).address);
+      }
       send_to(send.client, std::make_shared<const Message>(protocol::make_render(job)));
       continue;
     }
@@ -548,6 +697,7 @@ void RenderServer::Impl::on_pilot(Connection& connection, const Message& message
 
 uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallback on_block) {
   boost::lock_guard<boost::mutex> lock(mutex_);
+  throw_if_stopped();
   // Replaces a frame in progress: its late blocks are dropped.
   const Balance balance = options_.dynamic_blocks ? Balance::kDynamic : Balance::kMod;
   Frame& frame = frame_.emplace(++last_frame_id_, params, balance, std::move(on_block));
@@ -573,8 +723,9 @@ std::optional<FrameImage> RenderServer::Impl::wait_frame(uint32_t id,
                                                          std::chrono::milliseconds timeout) {
   boost::unique_lock<boost::mutex> lock(mutex_);
   const bool done = changed_.wait_for(lock, boost::chrono::milliseconds(timeout.count()), [&] {
-    return !frame_ || frame_->schedule.frame() != id || frame_->schedule.complete();
+    return stopped_ || !frame_ || frame_->schedule.frame() != id || frame_->schedule.complete();
   });
+  throw_if_stopped();
   if (!done || !frame_ || frame_->schedule.frame() != id) return std::nullopt;
   FrameImage image = std::move(frame_->image);
   frame_.reset();
@@ -591,7 +742,12 @@ FrameImage RenderServer::Impl::render_frame(const RenderParams& params, BlockCal
 void RenderServer::Impl::on_ready(Connection& connection) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   peers_.at(connection.id()).ready = true;
-  if (frame_) send_all(frame_->schedule.client_ready(connection.id()));
+  if (frame_) {
+    // Orphans are ranks of a client lost while nobody was left to take them.
+    const bool orphans = frame_->schedule.has_orphans();
+    send_all(frame_->schedule.client_ready(connection.id()),
+             orphans ? "a client lost earlier" : "");
+  }
   changed_.notify_all();
 }
 
@@ -617,7 +773,7 @@ void RenderServer::Impl::on_lost(Connection& connection) {
   peers_.erase(connection.id());
   if (frame_) {
     const bool had_orphans = frame_->schedule.has_orphans();
-    send_all(frame_->schedule.client_lost(connection.id()));
+    send_all(frame_->schedule.client_lost(connection.id()), connection.peer());
     if (!had_orphans && frame_->schedule.has_orphans()) {
       log_.line("no client left for this frame's blocks; waiting for one to connect");
     }
@@ -630,6 +786,7 @@ RenderServer::RenderServer(const Scene& scene, const ServerOptions& options, std
 RenderServer::~RenderServer() = default;
 uint16_t RenderServer::port() const { return impl_->port(); }
 std::vector<ClientStatus> RenderServer::clients() const { return impl_->clients(); }
+void RenderServer::stop(const std::string& why) { impl_->stop(why, 0); }
 bool RenderServer::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
   return impl_->wait_for_ready_clients(count, timeout);
 }

@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <ostream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -25,14 +26,36 @@ struct ServerOptions {
   uint16_t port = 0;                         // 0: an ephemeral port
   std::string token;                         // required in HELLO when non-empty
   protocol::Limits limits;
-  double client_timeout = 30.0;  // seconds a client owing an answer may stay silent
+  // Seconds a client owing an answer may stay silent; while our bytes still
+  // move towards it, it is reading, not silent.
+  double client_timeout = 30.0;
+  // Seconds without traffic before TCP keepalive probes a client (every
+  // keepalive/2 s, 3 probes), so a vanished host is noticed; 0 = off.
+  int keepalive = 10;
   size_t max_connections = 256;  // more are turned away with 506 LIMIT
   uint32_t max_failures = 0;     // protocol failures before an address is refused; 0 = never
   // Blocks from a work queue (each client takes the next block as it
   // finishes one) instead of b mod N; only for fixed spp without a time limit.
   bool dynamic_blocks = false;
   RenderParams init;                         // image and block size announced by INIT
+  // SIGTERM and SIGINT stop the server (stop()): headless runs, not the window.
+  bool stop_on_signals = false;
 };
+
+// Thrown by the waits of a server that was stopped.
+class ServerStopped : public std::runtime_error {
+ public:
+  ServerStopped(const std::string& why, int signal) : std::runtime_error(why), signal_(signal) {}
+  int signal() const { return signal_; }  // the signal that stopped it, or 0
+
+ private:
+  int signal_;
+};
+
+// Throws "cannot listen on HOST:PORT: <reason>" unless `host` (a name or an
+// address) resolves to an address that `port` can be bound on. The server
+// binds again itself; this lets a command line fail before loading a scene.
+void check_listen(const std::string& host, uint16_t port);
 
 struct ClientStatus {
   uint64_t id = 0;
@@ -52,8 +75,12 @@ class RenderServer {
   uint16_t port() const;
   std::vector<ClientStatus> clients() const;
 
+  // Tells every client QUIT (`why`), takes no more, and makes the waits
+  // below throw ServerStopped. Any thread.
+  void stop(const std::string& why);
+
   // Blocks until at least `count` clients hold the scene or `timeout` passes;
-  // says which.
+  // says which. This and the frame calls below throw ServerStopped after stop().
   bool wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout);
 
   // Called on the network thread, under the frame lock, as each new block

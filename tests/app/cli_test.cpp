@@ -1,15 +1,22 @@
 // The command line is a contract: these run the real binaries.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "core/image/image_io.h"
+#include "core/util/asio.h"
 #include "server/app/server_cli.h"
 #include "tests/support/shared_data.h"
 
@@ -129,6 +136,110 @@ TEST(Cli, EveryBinaryHasHelp) {
   while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
   EXPECT_EQ(pclose(pipe), 0);
   EXPECT_NE(output.find("HOST"), std::string::npos);
+}
+
+// A port nobody listens on now (bound and released at once).
+uint16_t free_port() {
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::acceptor acceptor(io, {boost::asio::ip::make_address("127.0.0.1"), 0});
+  return acceptor.local_endpoint().port();
+}
+
+// The listen check runs before the scene loads (which may take minutes):
+// the scene here does not even exist, and the error is the address's.
+TEST(Cli, ListenFailureNamesAddressAndPortBeforeTheSceneLoads) {
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::acceptor taken(io, {boost::asio::ip::make_address("127.0.0.1"), 0});
+  const std::string port = std::to_string(taken.local_endpoint().port());
+  struct Case {
+    std::string listen, expected;
+  };
+  const std::vector<Case> cases = {
+      {"127.0.0.1 --port " + port, "cannot listen on 127.0.0.1:" + port + ": "},
+      {"192.0.2.1 --port 4711", "cannot listen on 192.0.2.1:4711: "},  // not ours (TEST-NET-1)
+  };
+  for (const Case& c : cases) {
+    const Outcome r = run(kScenes + "whitted/missing.3ds --headless -o x.png --listen " + c.listen);
+    EXPECT_EQ(r.exit_code, 1) << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.listen << "\n" << r.output;
+    EXPECT_EQ(r.output.find("missing.3ds"), std::string::npos) << r.output;
+  }
+}
+
+// --listen takes a host name too.
+TEST(Cli, ListenResolvesAHostName) {
+  EXPECT_NO_THROW(check_listen("localhost", 0));
+  EXPECT_NO_THROW(check_listen("127.0.0.1", 0));
+}
+
+// Starts a binary with stdout and stderr going to `log`.
+pid_t spawn(const std::vector<std::string>& words, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> argv;
+    for (const std::string& w : words) argv.push_back(const_cast<char*>(w.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+std::string contents(const fs::path& file) {
+  std::ifstream in(file);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+bool wait_for_text(const fs::path& log, const std::string& text, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (contents(log).find(text) == std::string::npos) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+
+// The exit code; -1 if killed by a signal, -2 if still running after `timeout` (then killed).
+int wait_exit(pid_t pid, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  int status = 0;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      return -2;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// SIGTERM mid-frame: the client is told QUIT (and exits 0), the server
+// exits by itself with 128 + SIGTERM (the frame was not finished). Small
+// blocks: the client looks for QUIT between blocks.
+TEST(Cli, SigtermTellsTheClientsQuitAndExits) {
+  const fs::path dir = temp_dir();
+  const std::string port = std::to_string(free_port());
+  const pid_t server =
+      spawn({DTRACER_SERVER_EXE, kScenes + "whitted/whitted.3ds", kScenes + "whitted/whitted.cfg",
+             "320", "240", "--block", "8x8", "--spp", "4096", "--psm", "off", "--headless", "-o",
+             (dir / "never.png").string(), "--port", port, "--clients", "1"},
+            dir / "server.log");
+  ASSERT_TRUE(wait_for_text(dir / "server.log", "waiting for", std::chrono::seconds(60)))
+      << contents(dir / "server.log");
+  const pid_t client = spawn({DTRACER_CLIENT_EXE, "127.0.0.1", port}, dir / "client.log");
+  EXPECT_TRUE(wait_for_text(dir / "server.log", "has the scene", std::chrono::seconds(60)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // mid-frame
+  ::kill(server, SIGTERM);
+  EXPECT_EQ(wait_exit(server, std::chrono::seconds(20)), 128 + SIGTERM)
+      << contents(dir / "server.log");
+  EXPECT_EQ(wait_exit(client, std::chrono::seconds(20)), 0) << contents(dir / "client.log");
+  EXPECT_NE(contents(dir / "server.log").find("SIGTERM"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "never.png"));
+  fs::remove_all(dir);
 }
 
 TEST(Cli, BadModelsFromOtherToolsGetAClearErrorAndNonZeroExit) {

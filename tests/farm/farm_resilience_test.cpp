@@ -6,6 +6,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -71,6 +72,16 @@ TEST(FarmResilience, KillNineMidFrameLosesNothing) {
   EXPECT_EQ(image.rgb(), clean.rgb());
   EXPECT_EQ(image.samples(), clean.samples());
   EXPECT_EQ(server.clients().size(), 1u);
+  // The log says where the lost rank went, each line stamped in UTC.
+  const std::string text = log.str();
+  EXPECT_TRUE(
+      std::regex_search(text, std::regex("rank [01] of frame 1: from 127\\.0\\.0\\.1:[0-9]+ "
+                                         "to 127\\.0\\.0\\.1:[0-9]+\\n")))
+      << text;
+  EXPECT_TRUE(std::regex_search(
+      text, std::regex("^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\\.[0-9]{3}Z "
+                       "dtracer_server: ")))
+      << text;
 }
 
 // A client that takes its rank and then says nothing at all.
