@@ -197,6 +197,7 @@ class RenderServer::Impl {
   std::optional<Frame> frame_;
   uint32_t last_frame_id_ = 0;
   std::optional<ServerStopped> stopped_;
+  bool quitting_ = false;  // QUIT went to every client
 };
 
 // One client: reads and validates its messages, walks it through HELLO and
@@ -232,7 +233,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   }
 
   void send(MessagePtr message) {
-    if (state_ == State::kClosed) return;
+    if (state_ == State::kClosed || quitting_) return;  // QUIT is the last message
     if (message->code == Code::kRender) owe(*message);
     writes_.push_back(std::move(message));
     if (writes_.size() == 1) write_next();
@@ -262,7 +263,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (close_after_writes_) return;  // one QUIT (or error line) is the last word
     send(std::make_shared<const Message>(protocol::make_quit(why)));
     close_after_writes_ = true;
-    quitting_ = true;
+    quitting_ = true;  // after send(): nothing is sent after QUIT
   }
 
  private:
@@ -565,6 +566,7 @@ void RenderServer::Impl::quit_all(const std::string& why) {
   std::vector<std::shared_ptr<Connection>> connections;
   {
     boost::lock_guard<boost::mutex> lock(mutex_);
+    quitting_ = true;
     for (auto& [id, peer] : peers_) connections.push_back(peer.connection);
   }
   for (auto& connection : connections) connection->quit(why);
@@ -771,7 +773,7 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
 void RenderServer::Impl::on_lost(Connection& connection) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   peers_.erase(connection.id());
-  if (frame_) {
+  if (frame_ && !quitting_) {  // clients leaving after QUIT hand nothing over
     const bool had_orphans = frame_->schedule.has_orphans();
     send_all(frame_->schedule.client_lost(connection.id()), connection.peer());
     if (!had_orphans && frame_->schedule.has_orphans()) {

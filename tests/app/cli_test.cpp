@@ -217,27 +217,38 @@ int wait_exit(pid_t pid, std::chrono::seconds timeout) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-// SIGTERM mid-frame: the client is told QUIT (and exits 0), the server
-// exits by itself with 128 + SIGTERM (the frame was not finished). Small
-// blocks: the client looks for QUIT between blocks.
+// SIGTERM mid-frame: both clients are told QUIT (and exit 0), nothing is
+// handed over or written to them after it, and the server exits by itself
+// with 128 + SIGTERM (the frame was not finished). Small blocks: a client
+// looks for QUIT between blocks.
 TEST(Cli, SigtermTellsTheClientsQuitAndExits) {
   const fs::path dir = temp_dir();
   const std::string port = std::to_string(free_port());
   const pid_t server =
       spawn({DTRACER_SERVER_EXE, kScenes + "whitted/whitted.3ds", kScenes + "whitted/whitted.cfg",
-             "320", "240", "--block", "8x8", "--spp", "4096", "--psm", "off", "--headless", "-o",
-             (dir / "never.png").string(), "--port", port, "--clients", "1"},
+             "320", "240", "--block", "8x8", "--spp", "1024", "--psm", "off", "--headless", "-o",
+             (dir / "never.png").string(), "--port", port, "--clients", "2"},
             dir / "server.log");
   ASSERT_TRUE(wait_for_text(dir / "server.log", "waiting for", std::chrono::seconds(60)))
       << contents(dir / "server.log");
-  const pid_t client = spawn({DTRACER_CLIENT_EXE, "127.0.0.1", port}, dir / "client.log");
+  std::vector<pid_t> clients;
+  for (int i = 0; i < 2; ++i) {
+    const fs::path log = dir / ("client" + std::to_string(i) + ".log");
+    clients.push_back(spawn({DTRACER_CLIENT_EXE, "127.0.0.1", port}, log));
+  }
   EXPECT_TRUE(wait_for_text(dir / "server.log", "has the scene", std::chrono::seconds(60)));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // mid-frame
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // mid-frame
   ::kill(server, SIGTERM);
   EXPECT_EQ(wait_exit(server, std::chrono::seconds(20)), 128 + SIGTERM)
       << contents(dir / "server.log");
-  EXPECT_EQ(wait_exit(client, std::chrono::seconds(20)), 0) << contents(dir / "client.log");
-  EXPECT_NE(contents(dir / "server.log").find("SIGTERM"), std::string::npos);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(wait_exit(clients[i], std::chrono::seconds(20)), 0)
+        << contents(dir / ("client" + std::to_string(i) + ".log"));
+  }
+  const std::string log = contents(dir / "server.log");
+  EXPECT_NE(log.find("stopped by SIGTERM"), std::string::npos) << log;
+  EXPECT_EQ(log.find("write failed"), std::string::npos) << log;
+  EXPECT_EQ(log.find(" of frame 1: from "), std::string::npos) << log;  // no hand-over after QUIT
   EXPECT_FALSE(fs::exists(dir / "never.png"));
   fs::remove_all(dir);
 }

@@ -28,7 +28,7 @@ using namespace std::chrono_literals;
 using protocol::Code;
 using Clock = std::chrono::steady_clock;
 
-constexpr double kTimeout = 0.3;  // seconds: the scene takes several times this to read
+constexpr double kTimeout = 0.5;  // seconds: the scene takes several times this to read
 constexpr int kReceiveBuffer = 16 << 10;
 constexpr size_t kReadSize = 32 << 10;
 constexpr auto kReadPause = 20ms;  // about 1.6 MB/s
