@@ -1,4 +1,8 @@
 // dtracer_client HOST PORT: a single-threaded compute client.
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cstdlib>
 #include <iostream>
 
@@ -6,18 +10,65 @@
 
 #include "client/net/render_client.h"
 
+namespace {
+
+// Set by SIGTERM/SIGINT; the client leaves at the next packet boundary.
+std::atomic<bool> stop_requested{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler");
+
+void on_stop_signal(int) {
+  stop_requested = true;
+}
+
+void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  // SA_RESTART: a write the signal interrupts goes on (no half-written
+  // message); the client's waits poll in short slices and see the flag.
+  action.sa_flags = SA_RESTART;
+  sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGINT, &action, nullptr);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   dtracer::ClientOptions options;
   CLI::App app{
       "dtracer compute client: connects to a dtracer_server, receives the scene and renders "
       "the image blocks of its rank until the server says QUIT.\n"
-      "Usage: dtracer_client HOST PORT [--token T]"};
+      "Usage: dtracer_client HOST PORT [--token T] [--retry] [--keepalive S] "
+      "[--read-timeout S]\n"
+      "The server may be silent for ever between frames (a user at the display); TCP "
+      "keepalive notices a host that vanished. The read timeout applies only while the "
+      "client waits for something it was promised: the rest of a message, the reply to "
+      "HELLO, the scene until INIT, MINIMA after PILOT.\n"
+      "SIGTERM/SIGINT: stops at the next packet boundary, closes the connection, exits 0.\n"
+      "Exit status: 0 after QUIT or a stop signal, 1 on any failure (with --retry: only "
+      "when the server refuses the HELLO, 504/505)."};
   app.add_option("host", options.host, "server address")->required();
   app.add_option("port", options.port, "server port")->required()->check(CLI::Range(1, 65535));
   app.add_option("--token", options.token, "shared token (default: $DTRACER_TOKEN)");
+  app.add_flag("--retry", options.retry,
+               "wait for the server, and reconnect after a failed connect or a lost "
+               "connection (backoff 0.5 s doubling to 10 s, +10% jitter) until QUIT");
+  app.add_option("--keepalive", options.keepalive,
+                 "TCP keepalive: probe after SECONDS idle, then every SECONDS/2, give up after "
+                 "3 probes (also bounds unacknowledged sends); 0 = off")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
+  app.add_option("--read-timeout", options.read_timeout,
+                 "SECONDS the server may be silent while it owes the client something "
+                 "(see above); 0 = no limit")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
   CLI11_PARSE(app, argc, argv);
   if (options.token.empty()) {
     if (const char* token = std::getenv("DTRACER_TOKEN")) options.token = token;
   }
+  options.retry_seed = static_cast<uint64_t>(getpid());  // farm nodes spread their retries
+  install_stop_handlers();
+  options.stop = &stop_requested;
   return dtracer::run_client(options, std::cerr);
 }

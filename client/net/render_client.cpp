@@ -1,13 +1,22 @@
 #include "client/net/render_client.h"
 
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/socket.h>
 
 #include <array>
+#include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <functional>
+#include <iomanip>
 #include <memory>
 #include <optional>
+#include <sstream>
+#include <system_error>
+#include <thread>
 
 #include "client/session/client_session.h"
 #include "core/protocol/protocol.h"
@@ -22,20 +31,36 @@ using Clock = std::chrono::steady_clock;
 using protocol::Code;
 using protocol::Message;
 
+// Thrown where the client may leave once options.stop is set: between
+// packets and while it waits, never inside a write.
+struct StopRequested {};
+
+std::string seconds_text(double seconds) {
+  std::ostringstream text;
+  text << seconds << " s";
+  return text.str();
+}
+
 // Message I/O over one socket: blocking reads, reads with a deadline, and a
 // non-blocking look at what has arrived. The parser bounds what is buffered.
 class ServerLink {
  public:
-  ServerLink(asio::io_context& io, const ClientOptions& options) : socket_(io) {
+  ServerLink(asio::io_context& io, const ClientOptions& options) : options_(options), socket_(io) {
     tcp::resolver resolver(io);
     asio::connect(socket_, resolver.resolve(options.host, std::to_string(options.port)));
     socket_.set_option(tcp::no_delay(true));
+    set_keepalive(socket_.native_handle(), options.keepalive);
   }
 
-  Message read() { return *read_until(Clock::time_point::max()); }
+  // The next message. `promised` names what the server owes us now; nullptr:
+  // nothing, it may be idle for ever (a user at the display between frames).
+  Message read(const char* promised) { return *read_until(Clock::time_point::max(), promised); }
 
-  // nullopt if nothing complete arrived by `deadline`.
-  std::optional<Message> read_until(Clock::time_point deadline) {
+  // nullopt if nothing complete arrived by `deadline`. While something is
+  // promised, or part of a message has arrived, a silence longer than the
+  // read timeout throws, naming the wait: the server is hung or gone.
+  std::optional<Message> read_until(Clock::time_point deadline, const char* promised) {
+    Clock::time_point heard = Clock::now();
     while (true) {
       take_parsed();
       if (!inbox_.empty()) {
@@ -43,8 +68,28 @@ class ServerLink {
         inbox_.pop_front();
         return message;
       }
-      if (!wait_readable(deadline)) return std::nullopt;
+      const bool partial = parser_.buffered() > 0;
+      Clock::time_point until = deadline;
+      bool timed = false;
+      if ((partial || promised != nullptr) && options_.read_timeout > 0) {
+        const Clock::time_point limit =
+            heard + std::chrono::duration_cast<Clock::duration>(
+                        std::chrono::duration<double>(options_.read_timeout));
+        timed = limit <= deadline;
+        until = std::min(limit, deadline);
+      }
+      if (!wait_readable(until)) {
+        if (!timed) return std::nullopt;
+        const std::string what = partial ? "the rest of a message (" +
+                                               std::to_string(parser_.buffered()) +
+                                               " bytes of it so far)"
+                                         : std::string(promised);
+        throw std::runtime_error("the server said nothing for " +
+                                 seconds_text(options_.read_timeout) + " while waiting for " +
+                                 what + " (--read-timeout)");
+      }
       receive_some();
+      heard = Clock::now();
     }
   }
 
@@ -91,23 +136,36 @@ class ServerLink {
     while (std::optional<Message> message = parser_.next()) inbox_.push_back(std::move(*message));
   }
 
+  // Waits in short slices so that a stop request (a signal) is seen soon even
+  // when poll() is not interrupted by it.
   bool wait_readable(Clock::time_point deadline) {
-    if (deadline == Clock::time_point::max()) return true;  // read_some blocks
-    const auto left =
-        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
-    if (left.count() <= 0) return false;
-    pollfd fd{socket_.native_handle(), POLLIN, 0};
-    return ::poll(&fd, 1, static_cast<int>(std::min<int64_t>(left.count(), 1 << 30))) > 0;
+    while (true) {
+      if (options_.stop != nullptr && *options_.stop) throw StopRequested{};
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (left.count() <= 0) return false;
+      pollfd fd{socket_.native_handle(), POLLIN, 0};
+      const int ready = ::poll(&fd, 1, static_cast<int>(std::min<int64_t>(left.count(), 100)));
+      if (ready > 0) return true;
+      if (ready < 0 && errno != EINTR) {
+        throw std::system_error(errno, std::generic_category(), "waiting for the server");
+      }
+    }
   }
 
   void receive_some() {
     boost::system::error_code error;
     const size_t n = socket_.read_some(asio::buffer(buffer_), error);
     if (error == asio::error::eof) throw std::runtime_error("the server closed the connection");
+    if (error == asio::error::timed_out) {
+      throw std::runtime_error("the server's host stopped answering (TCP keepalive, " +
+                               seconds_text(options_.keepalive) + " idle)");
+    }
     if (error) throw boost::system::system_error(error, "reading from the server");
     parser_.feed(std::string_view(buffer_.data(), n));
   }
 
+  const ClientOptions& options_;
   tcp::socket socket_;
   protocol::MessageParser parser_;
   std::deque<Message> inbox_;  // parsed, not yet handled
@@ -119,7 +177,11 @@ class ServerLink {
 // arrived for it and dropping it when a newer frame or QUIT is waiting.
 class SocketClient {
  public:
-  explicit SocketClient(ServerLink& link) : link_(link), session_(device_) {}
+  SocketClient(ServerLink& link, const std::atomic<bool>* stop)
+      : link_(link), stop_(stop), session_(device_) {}
+
+  // Until INIT the server owes us the rest of the scene; after it, nothing.
+  const char* promised() const { return session_.has_scene() ? nullptr : "the scene"; }
 
   // Returns false when the server said QUIT.
   bool handle(const Message& message) {
@@ -144,18 +206,22 @@ class SocketClient {
       if (m.code == Code::kBlock) last_sent_ = Clock::now();
     });
     FrameHooks hooks;
-    hooks.between_packets = [this, frame = job.frame] { keep_alive(frame); };
+    hooks.between_packets = [this, frame = job.frame] {
+      check_stop();
+      keep_alive(frame);
+    };
     hooks.out_of_time = [deadline] { return Clock::now() >= deadline; };
     FrameRun run = session_.start(job, std::move(sink), std::move(hooks));
     auto wanted = [&run](const Message& m) { return run.wants(m); };
     while (true) {
       const FrameRun::Status status = run.step();
       if (status == FrameRun::Status::kFinished) break;
+      check_stop();
       if (link_.superseded(job.frame)) return;  // QUIT, or the camera moved on
       while (auto m = link_.take_if(wanted)) run.take(*m);
       if (run.awaiting_minima()) {
         // Every block waits for the frame's minima: nothing to do but wait.
-        std::optional<Message> m = link_.read_until(deadline);
+        std::optional<Message> m = link_.read_until(deadline, "MINIMA after PILOT");
         if (!m) break;
         if (!run.wants(*m)) {
           const std::string got(protocol::word(m->code));
@@ -167,6 +233,12 @@ class SocketClient {
       }
     }
     run.finish();
+  }
+
+  // A packet boundary: the blocks sent so far are whole, the frame's others
+  // go to the remaining clients once the server sees us leave.
+  void check_stop() const {
+    if (stop_ != nullptr && *stop_) throw StopRequested{};
   }
 
   // Between packets: tells the server we are alive if we have been quiet a
@@ -181,30 +253,39 @@ class SocketClient {
   static constexpr std::chrono::milliseconds kHeartbeatInterval{200};
 
   ServerLink& link_;
+  const std::atomic<bool>* stop_;
   EmbreeDevice device_;
   ClientSession session_;
   Clock::time_point last_sent_ = Clock::now();
 };
 
-}  // namespace
+enum class Ending { kQuit, kStopped, kRefused, kFailed };
 
-int run_client(const ClientOptions& options, std::ostream& log) {
+// One connection, from connect to QUIT or failure. Resets `backoff` once the
+// server accepted our HELLO.
+Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& backoff) {
   const std::string server = options.host + ":" + std::to_string(options.port);
   asio::io_context io;
   std::optional<ServerLink> link;
   try {
     link.emplace(io, options);
     link->write(protocol::make_hello(options.token));
-    const Message reply = link->read();
+    const Message reply = link->read("the reply to HELLO");
     if (protocol::is_error(reply.code)) {
       log << "dtracer_client: " << server << " refused us: " << protocol::free_text(reply) << "\n";
-      return 1;
+      return reply.code == Code::kBadVersion || reply.code == Code::kBadAuth ? Ending::kRefused
+                                                                             : Ending::kFailed;
     }
     protocol::expect_ok(reply);
-    SocketClient session(*link);
-    while (session.handle(link->read())) {
+    backoff.reset();
+    SocketClient session(*link, options.stop);
+    while (session.handle(link->read(session.promised()))) {
     }
-    return 0;
+    return Ending::kQuit;
+  } catch (const StopRequested&) {
+    // Nothing is half-written (writes are whole); closing is the goodbye.
+    log << "dtracer_client: " << server << ": asked to stop; closing the connection\n";
+    return Ending::kStopped;
   } catch (const protocol::ProtocolError& error) {
     log << "dtracer_client: " << server << " sent bad input: " << error.what() << "\n";
     try {
@@ -219,7 +300,64 @@ int run_client(const ClientOptions& options, std::ostream& log) {
     } catch (const std::exception&) {
     }
   }
-  return 1;
+  return Ending::kFailed;
+}
+
+// False if a stop was asked for while sleeping.
+bool sleep_unless_stopped(Backoff::Duration delay, const std::atomic<bool>* stop) {
+  const Clock::time_point until = Clock::now() + std::chrono::duration_cast<Clock::duration>(delay);
+  while (Clock::now() < until) {
+    if (stop != nullptr && *stop) return false;
+    std::this_thread::sleep_for(
+        std::min<Clock::duration>(until - Clock::now(), std::chrono::milliseconds(50)));
+  }
+  return stop == nullptr || !*stop;
+}
+
+}  // namespace
+
+Backoff::Backoff(uint64_t seed, Duration initial, Duration cap, double jitter)
+    : initial_(initial), cap_(cap), jitter_(jitter), random_(seed) {}
+
+Backoff::Duration Backoff::next() {
+  const double base =
+      std::min(cap_.count(), initial_.count() * std::ldexp(1.0, std::min(attempts_, 30u)));
+  ++attempts_;
+  return Duration(base * (1.0 + jitter_ * std::uniform_real_distribution<double>(0, 1)(random_)));
+}
+
+void set_keepalive(int fd, double idle_seconds) {
+  if (idle_seconds <= 0) return;
+  const int on = 1;
+  const int idle = std::max(1, static_cast<int>(std::lround(idle_seconds)));
+  const int interval = std::max(1, idle / 2);
+  const int count = 3;
+  // A busy client whose blocks go unacknowledged gets no keepalive probes:
+  // TCP_USER_TIMEOUT gives up on unacknowledged data in the same time.
+  const unsigned user_timeout = static_cast<unsigned>(idle + interval * count) * 1000u;
+  setsockopt(fd, SOL_SOCKET, SO_KEEPALIVE, &on, sizeof on);
+  setsockopt(fd, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof idle);
+  setsockopt(fd, IPPROTO_TCP, TCP_KEEPINTVL, &interval, sizeof interval);
+  setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &count, sizeof count);
+  setsockopt(fd, IPPROTO_TCP, TCP_USER_TIMEOUT, &user_timeout, sizeof user_timeout);
+}
+
+int run_client(const ClientOptions& options, std::ostream& log) {
+  const std::string server = options.host + ":" + std::to_string(options.port);
+  Backoff backoff(options.retry_seed);
+  while (true) {
+    const Ending ending = run_session(options, log, backoff);
+    if (ending == Ending::kQuit || ending == Ending::kStopped) return 0;
+    if (ending == Ending::kRefused || !options.retry) return 1;
+    const Backoff::Duration delay = backoff.next();
+    log << "dtracer_client: " << server << ": retrying in " << std::fixed << std::setprecision(2)
+        << delay.count() << " s\n"
+        << std::defaultfloat;
+    if (!sleep_unless_stopped(delay, options.stop)) {
+      log << "dtracer_client: asked to stop; not retrying\n";
+      return 0;
+    }
+  }
 }
 
 }  // namespace dtracer

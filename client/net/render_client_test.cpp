@@ -1,9 +1,14 @@
 // The client against a scripted fake server: it must leave with one clear
-// line and exit code 1 when the server goes away or sends garbage.
+// line and exit code 1 when the server goes away, goes silent or sends garbage.
 #include "client/net/render_client.h"
 
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
 
+#include <future>
 #include <sstream>
 #include <thread>
 
@@ -89,6 +94,109 @@ TEST(RenderClient, NoServerAtAllIsOneClearLine) {
   std::ostringstream log;
   EXPECT_EQ(run_client(options, log), 1);
   EXPECT_NE(log.str().find("127.0.0.1:" + std::to_string(port)), std::string::npos) << log.str();
+}
+
+// Accepts one client, reads its HELLO, sends `bytes` and then says nothing
+// without closing (a host that vanished), until the client leaves or 20 s pass.
+struct SilentServer {
+  asio::io_context io;
+  tcp::acceptor acceptor{io, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0)};
+  std::thread thread;
+
+  explicit SilentServer(std::string bytes) {
+    thread = std::thread([this, bytes] {
+      tcp::socket socket(io);
+      acceptor.accept(socket);
+      asio::streambuf hello;
+      asio::read_until(socket, hello, '\n');
+      asio::write(socket, asio::buffer(bytes));
+      pollfd fd{socket.native_handle(), POLLIN, 0};
+      ::poll(&fd, 1, 20000);  // readable: the client closed (or wrote); bounded either way
+    });
+  }
+  ~SilentServer() { thread.join(); }
+  uint16_t port() const { return acceptor.local_endpoint().port(); }
+};
+
+int run_against_silent(const std::string& bytes, std::string& log_text) {
+  SilentServer server(bytes);
+  ClientOptions options;
+  options.port = server.port();
+  options.read_timeout = 0.5;
+  std::atomic<bool> stop{false};
+  options.stop = &stop;
+  auto result = std::async(std::launch::async, [&] {
+    std::ostringstream log;
+    const int code = run_client(options, log);
+    return std::make_pair(code, log.str());
+  });
+  if (result.wait_for(std::chrono::seconds(15)) != std::future_status::ready) {
+    stop = true;  // a client without the timeout would wait for ever
+    ADD_FAILURE() << "the client did not give up on a silent server";
+  }
+  auto [code, log] = result.get();
+  log_text = log;
+  return code;
+}
+
+TEST(RenderClient, SilenceInTheMiddleOfAMessageTimesOutNamingTheWait) {
+  std::string log;
+  const std::string half = "OK\n200 VERTICES 36\n" + std::string(10, '\0');
+  EXPECT_EQ(run_against_silent(half, log), 1);
+  EXPECT_NE(log.find("waiting for the rest of a message"), std::string::npos) << log;
+  EXPECT_NE(log.find("0.5 s"), std::string::npos) << log;
+}
+
+TEST(RenderClient, NoReplyToHelloTimesOutNamingTheWait) {
+  std::string log;
+  EXPECT_EQ(run_against_silent("", log), 1);
+  EXPECT_NE(log.find("waiting for the reply to HELLO"), std::string::npos) << log;
+}
+
+TEST(RenderClient, SilenceBeforeTheSceneTimesOutNamingTheWait) {
+  std::string log;
+  EXPECT_EQ(run_against_silent("OK\n", log), 1);
+  EXPECT_NE(log.find("waiting for the scene"), std::string::npos) << log;
+}
+
+TEST(RenderClient, KeepaliveIsSetAsAsked) {
+  asio::io_context io;
+  tcp::socket socket(io, tcp::v4());
+  set_keepalive(socket.native_handle(), 10);
+  auto get = [&](int level, int name) {
+    int value = -1;
+    socklen_t size = sizeof value;
+    EXPECT_EQ(getsockopt(socket.native_handle(), level, name, &value, &size), 0);
+    return value;
+  };
+  EXPECT_EQ(get(SOL_SOCKET, SO_KEEPALIVE), 1);
+  EXPECT_EQ(get(IPPROTO_TCP, TCP_KEEPIDLE), 10);
+  EXPECT_EQ(get(IPPROTO_TCP, TCP_KEEPINTVL), 5);
+  EXPECT_EQ(get(IPPROTO_TCP, TCP_KEEPCNT), 3);
+  set_keepalive(socket.native_handle(), 1.5);  // whole seconds, at least 1
+  EXPECT_EQ(get(IPPROTO_TCP, TCP_KEEPIDLE), 2);
+  EXPECT_EQ(get(IPPROTO_TCP, TCP_KEEPINTVL), 1);
+}
+
+TEST(Backoff, DelaysDoubleToTheCapWithALittleJitter) {
+  Backoff backoff(7);
+  std::vector<double> delays;
+  for (int i = 0; i < 8; ++i) delays.push_back(backoff.next().count());
+  const double base[] = {0.5, 1, 2, 4, 8, 10, 10, 10};
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_GE(delays[i], base[i]) << i;
+    EXPECT_LE(delays[i], base[i] * 1.1) << i;
+  }
+  for (int i = 1; i < 5; ++i) EXPECT_GT(delays[i], delays[i - 1]) << i;
+  EXPECT_NE(delays[5], delays[6]) << "jittered at the cap too";
+}
+
+TEST(Backoff, SameSeedSameDelaysAndResetStartsOver) {
+  Backoff a(42), b(42);
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(a.next(), b.next());
+  a.reset();
+  EXPECT_LE(a.next().count(), 0.55);
+  EXPECT_GE(a.next().count(), 1.0);
 }
 
 }  // namespace
