@@ -47,7 +47,18 @@ class ServerLink {
  public:
   ServerLink(asio::io_context& io, const ClientOptions& options) : options_(options), socket_(io) {
     tcp::resolver resolver(io);
-    asio::connect(socket_, resolver.resolve(options.host, std::to_string(options.port)));
+    const auto endpoints = resolver.resolve(options.host, std::to_string(options.port));
+    // Asynchronous so that a stop request is seen while a connect to a host
+    // that does not answer waits for the kernel to give up (minutes).
+    boost::system::error_code connected = asio::error::would_block;
+    asio::async_connect(
+        socket_, endpoints,
+        [&connected](boost::system::error_code error, const tcp::endpoint&) { connected = error; });
+    while (connected == asio::error::would_block) {
+      if (options.stop != nullptr && *options.stop) throw StopRequested{};
+      io.run_for(std::chrono::milliseconds(100));
+    }
+    if (connected) throw boost::system::system_error(connected, "connect");
     socket_.set_option(tcp::no_delay(true));
     set_keepalive(socket_.native_handle(), options.keepalive);
   }

@@ -7,6 +7,7 @@
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <future>
 #include <sstream>
@@ -157,6 +158,39 @@ TEST(RenderClient, SilenceBeforeTheSceneTimesOutNamingTheWait) {
   std::string log;
   EXPECT_EQ(run_against_silent("OK\n", log), 1);
   EXPECT_NE(log.find("waiting for the scene"), std::string::npos) << log;
+}
+
+// A stop request (SIGTERM in dtracer_client) is honoured while connecting to
+// a host that does not answer: a listener whose accept queue is full drops
+// the SYN, as a vanished host would.
+TEST(RenderClient, StopWhileConnectingLeavesWithZero) {
+  const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(listener, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+  ASSERT_EQ(::listen(listener, 0), 0);
+  socklen_t size = sizeof address;
+  ::getsockname(listener, reinterpret_cast<sockaddr*>(&address), &size);
+  std::vector<int> fillers;  // fill the accept queue; non-blocking, their connects may hang
+  for (int i = 0; i < 2; ++i) {
+    fillers.push_back(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0));
+    ::connect(fillers.back(), reinterpret_cast<sockaddr*>(&address), sizeof address);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ClientOptions options;
+  options.port = ntohs(address.sin_port);
+  std::atomic<bool> stop{false};
+  options.stop = &stop;
+  std::ostringstream log;
+  auto result = std::async(std::launch::async, [&] { return run_client(options, log); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  stop = true;
+  const bool left = result.wait_for(std::chrono::seconds(5)) == std::future_status::ready;
+  ::close(listener);  // a connect still waiting is refused at its next SYN
+  EXPECT_TRUE(left) << "the client did not see the stop while connecting";
+  EXPECT_EQ(result.get(), 0) << log.str();
+  for (int fd : fillers) ::close(fd);
 }
 
 TEST(RenderClient, KeepaliveIsSetAsAsked) {
