@@ -26,17 +26,6 @@ using namespace std::chrono_literals;
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
-RenderParams frame_params(const Scene& scene, uint32_t spp) {
-  RenderParams p;
-  p.width = 96;
-  p.height = 64;
-  p.block_width = p.block_height = 16;
-  p.algorithm = Algorithm::kPathTracing;
-  p.spp = spp;
-  p.camera = initial_camera(scene, p.width, p.height);
-  return p;
-}
-
 // A port where nothing listens (bound once, closed again).
 uint16_t free_port() {
   asio::io_context io;
@@ -78,7 +67,7 @@ class RetryingClient {
 
 TEST(ClientLifecycle, RetryWaitsForTheServerAndExitsZeroOnQuit) {
   const Scene scene = test::load_repo_scene("whitted");
-  const RenderParams p = frame_params(scene, 2);
+  const RenderParams p = test::small_frame(scene, 2);
   const uint16_t port = free_port();
   RetryingClient client(port);
   std::this_thread::sleep_for(300ms);  // refused at least once
@@ -97,7 +86,7 @@ TEST(ClientLifecycle, RetryWaitsForTheServerAndExitsZeroOnQuit) {
 
 TEST(ClientLifecycle, RetryReconnectsAfterADropToANewServer) {
   const Scene scene = test::load_repo_scene("whitted");
-  const RenderParams p = frame_params(scene, 2);
+  const RenderParams p = test::small_frame(scene, 2);
   const uint16_t port = free_port();
   // First a server that takes the HELLO and closes without QUIT (it crashed).
   asio::io_context io;
@@ -155,8 +144,8 @@ int wait_bounded(pid_t pid, std::chrono::seconds bound) {
 
 void sigterm_mid_frame_ends_cleanly(const std::vector<std::string>& extra) {
   const Scene scene = test::load_repo_scene("whitted");
-  const RenderParams init = frame_params(scene, 1);
-  RenderParams slow = frame_params(scene, 4096);  // many seconds: SIGTERM lands mid-frame
+  const RenderParams init = test::small_frame(scene, 1);
+  RenderParams slow = test::small_frame(scene, 4096);  // many seconds: SIGTERM lands mid-frame
   std::ostringstream log;
   ServerOptions options;
   options.init = init;

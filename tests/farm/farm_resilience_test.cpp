@@ -28,17 +28,6 @@ using asio::ip::tcp;
 
 Scene whitted() { return test::load_repo_scene("whitted"); }
 
-RenderParams frame_params(const Scene& scene, uint32_t spp) {
-  RenderParams p;
-  p.width = 96;
-  p.height = 64;
-  p.block_width = p.block_height = 16;
-  p.algorithm = Algorithm::kPathTracing;
-  p.spp = spp;
-  p.camera = initial_camera(scene, p.width, p.height);
-  return p;
-}
-
 // A real client on a thread, until the server says QUIT or drops it.
 std::thread client_thread(uint16_t port) {
   return std::thread([port] {
@@ -55,7 +44,7 @@ FrameImage clean_render(const Scene& scene, const RenderParams& p) {
 
 TEST(FarmResilience, KillNineMidFrameLosesNothing) {
   const Scene scene = whitted();
-  const RenderParams p = frame_params(scene, 64);
+  const RenderParams p = test::small_frame(scene, 64);
   const FrameImage clean = clean_render(scene, p);
   std::ostringstream log;
   ServerOptions options;
@@ -87,7 +76,7 @@ TEST(FarmResilience, KillNineMidFrameLosesNothing) {
 // A client that takes its rank and then says nothing at all.
 TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
   const Scene scene = whitted();
-  const RenderParams p = frame_params(scene, 4);
+  const RenderParams p = test::small_frame(scene, 4);
   const FrameImage clean = clean_render(scene, p);
   std::ostringstream log;
   ServerOptions options;
@@ -130,7 +119,7 @@ TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
 
 TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
   const Scene scene = whitted();
-  const RenderParams p = frame_params(scene, 2);
+  const RenderParams p = test::small_frame(scene, 2);
   const FrameImage clean = clean_render(scene, p);
   std::ostringstream log;
   ServerOptions options;
@@ -158,7 +147,7 @@ TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
 // blocks go to whoever is free.
 TEST(FarmResilience, DynamicWorkQueueGivesTheSameFrameAndFeedsEveryClient) {
   const Scene scene = whitted();
-  const RenderParams p = frame_params(scene, 8);
+  const RenderParams p = test::small_frame(scene, 8);
   const FrameImage clean = clean_render(scene, p);
   std::ostringstream log;
   ServerOptions options;
@@ -192,7 +181,7 @@ TEST(FarmResilience, AddressThatKeepsFailingIsBlocklisted) {
   const Scene scene = whitted();
   std::ostringstream log;
   ServerOptions options;
-  options.init = frame_params(scene, 1);
+  options.init = test::small_frame(scene, 1);
   options.max_failures = 2;
   RenderServer server(scene, options, log);
   auto exchange = [&](const std::string& bytes) {
@@ -217,7 +206,7 @@ TEST(FarmResilience, AddressThatKeepsFailingIsBlocklisted) {
 
 TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {
   const Scene scene = whitted();
-  const RenderParams p = frame_params(scene, 1);
+  const RenderParams p = test::small_frame(scene, 1);
   std::ostringstream log;
   ServerOptions options;
   options.init = p;

@@ -23,6 +23,19 @@ inline Scene load_repo_scene(const std::string& name) {
   return load_scene(dir / (name + ".3ds"), &config, report);
 }
 
+// A small path-traced frame, 96x64 in 16x16 blocks, seen from the scene's
+// initial camera: the farm tests' frame.
+inline RenderParams small_frame(const Scene& scene, uint32_t spp) {
+  RenderParams p;
+  p.width = 96;
+  p.height = 64;
+  p.block_width = p.block_height = 16;
+  p.algorithm = Algorithm::kPathTracing;
+  p.spp = spp;
+  p.camera = initial_camera(scene, p.width, p.height);
+  return p;
+}
+
 inline protocol::InitInfo init_info(const RenderParams& p) {
   return {p.width, p.height, p.block_width, p.block_height};
 }
