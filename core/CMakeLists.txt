@@ -1,8 +1,9 @@
 # The layers under the processes, in dependency order (each folder's header
 # comments say what it holds; docs/architecture.md has the map).
 
-# util: errors, the sRGB curve, atomic file writes, the Asio include.
-dtracer_layer(util util/atomic_file.cpp)
+# util: errors, the sRGB curve, atomic file writes, TCP keepalive, the Asio include.
+dtracer_layer(util util/atomic_file.cpp util/keepalive.cpp)
+dtracer_add_tests(util/keepalive_test.cpp)
 
 # scene: the flat arrays the thesis ships, cameras and camera paths, validation.
 dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)

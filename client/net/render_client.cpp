@@ -21,6 +21,7 @@
 #include "client/session/client_session.h"
 #include "core/protocol/protocol.h"
 #include "core/util/asio.h"
+#include "core/util/keepalive.h"
 
 namespace dtracer {
 namespace {
@@ -339,17 +340,12 @@ Backoff::Duration Backoff::next() {
 
 void set_keepalive(int fd, double idle_seconds) {
   if (idle_seconds <= 0) return;
-  const int on = 1;
-  const int idle = std::max(1, static_cast<int>(std::lround(idle_seconds)));
-  const int interval = std::max(1, idle / 2);
-  const int count = 3;
+  const Keepalive keepalive = keepalive_after(static_cast<int>(std::lround(idle_seconds)));
+  configure_keepalive(fd, keepalive);  // best effort, as before: the session works without it
   // A busy client whose blocks go unacknowledged gets no keepalive probes:
   // TCP_USER_TIMEOUT gives up on unacknowledged data in the same time.
-  const unsigned user_timeout = static_cast<unsigned>(idle + interval * count) * 1000u;
-  setsockopt(fd, SOL_SOCKET, SO_KEEPALIVE, &on, sizeof on);
-  setsockopt(fd, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof idle);
-  setsockopt(fd, IPPROTO_TCP, TCP_KEEPINTVL, &interval, sizeof interval);
-  setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &count, sizeof count);
+  const unsigned user_timeout =
+      static_cast<unsigned>(keepalive.idle + keepalive.interval * keepalive.count) * 1000u;
   setsockopt(fd, IPPROTO_TCP, TCP_USER_TIMEOUT, &user_timeout, sizeof user_timeout);
 }
 

@@ -1,12 +1,14 @@
 // What the server decides about one client's TCP link, apart from Asio so
 // that it can be tested without a farm: when a peer counts as silent, how
-// far the kernel got with what we sent, and the socket's keepalive.
+// far the kernel got with what we sent (keepalive: core/util/keepalive.h).
 #pragma once
 
 #include <chrono>
 #include <cstddef>
 #include <optional>
 #include <string>
+
+#include "core/util/keepalive.h"
 
 namespace dtracer {
 
@@ -29,17 +31,5 @@ std::string utc_timestamp(std::chrono::system_clock::time_point time);
 // kernel does not say.
 std::optional<size_t> unacknowledged_bytes(int socket);
 
-// TCP keepalive: after `idle` seconds without traffic the kernel probes
-// every `interval` seconds and gives up after `count` unanswered probes, so
-// a peer whose host vanished is noticed even when nobody owes anything.
-struct Keepalive {
-  int idle = 10;
-  int interval = 5;
-  int count = 3;
-};
-// --keepalive SECONDS: probes after SECONDS idle, every SECONDS/2 (at least 1).
-Keepalive keepalive_after(int seconds);
-// Turns keepalive on with these timings; an empty string, or why not.
-std::string configure_keepalive(int socket, const Keepalive& keepalive);
 
 }  // namespace dtracer
