@@ -65,21 +65,25 @@ class RetryingClient {
   std::future<int> result_;
 };
 
+// A server on `port` that waits for one client, renders frame `p` with it
+// (bit for bit the in-process frame) and goes, saying QUIT.
+void serve_one_frame(const Scene& scene, const RenderParams& p, uint16_t port) {
+  std::ostringstream log;
+  ServerOptions options;
+  options.port = port;
+  options.init = p;
+  RenderServer server(scene, options, log);
+  ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+  EXPECT_EQ(server.render_frame(p).rgb(), test::render_locally(scene, p).rgb());
+}
+
 TEST(ClientLifecycle, RetryWaitsForTheServerAndExitsZeroOnQuit) {
   const Scene scene = test::load_repo_scene("whitted");
   const RenderParams p = test::small_frame(scene, 2);
   const uint16_t port = free_port();
   RetryingClient client(port);
   std::this_thread::sleep_for(300ms);  // refused at least once
-  {
-    std::ostringstream log;
-    ServerOptions options;
-    options.port = port;
-    options.init = p;
-    RenderServer server(scene, options, log);
-    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
-    EXPECT_EQ(server.render_frame(p).rgb(), test::render_locally(scene, p).rgb());
-  }  // QUIT
+  serve_one_frame(scene, p, port);  // then QUIT
   EXPECT_EQ(client.result(60s), 0) << client.log();
   EXPECT_NE(client.log().find("retrying in"), std::string::npos) << client.log();
 }
@@ -101,15 +105,7 @@ TEST(ClientLifecycle, RetryReconnectsAfterADropToANewServer) {
     asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
   }  // closed, no QUIT
   acceptor.reset();
-  {
-    std::ostringstream log;
-    ServerOptions options;
-    options.port = port;
-    options.init = p;
-    RenderServer server(scene, options, log);
-    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
-    EXPECT_EQ(server.render_frame(p).rgb(), test::render_locally(scene, p).rgb());
-  }
+  serve_one_frame(scene, p, port);
   EXPECT_EQ(client.result(60s), 0) << client.log();
   EXPECT_NE(client.log().find("the server closed the connection"), std::string::npos)
       << client.log();
