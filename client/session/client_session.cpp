@@ -133,7 +133,7 @@ void FrameRun::run_to_end(const std::function<std::vector<uint32_t>()>& minima) 
 // ---- ClientSession ----
 
 ClientSession::ClientSession(const EmbreeDevice& device, DecodeLimits limits)
-    : device_(device), limits_(limits), decoder_(std::in_place, limits) {}
+    : device_(device), decoder_(limits) {}
 
 ClientSession::ClientSession(const EmbreeDevice& device, Scene scene,
                              const protocol::InitInfo& init)
@@ -155,15 +155,14 @@ std::optional<Message> ClientSession::handle(const Message& m) {
         throw std::runtime_error("the server reported an error: " +
                                  std::string(protocol::free_text(m)));
       }
-      decoder_->accept(m);  // refuses what is no scene message (503)
+      decoder_.accept(m);  // refuses what is no scene message (503)
       return protocol::make_ok();
   }
 }
 
 void ClientSession::init(const Message& m) {
   const protocol::InitInfo info = protocol::parse_init(m);
-  scene_ = std::make_unique<Scene>(decoder_->finish());
-  decoder_.emplace(limits_);
+  scene_ = std::make_unique<Scene>(decoder_.finish());  // which readies it for the next scene
   trace_ = std::make_unique<TraceScene>(device_, *scene_);
   init_ = info;
 }

@@ -142,8 +142,7 @@ class ClientSession {
   void init(const protocol::Message& m);
 
   const EmbreeDevice& device_;
-  DecodeLimits limits_;
-  std::optional<SceneDecoder> decoder_;
+  SceneDecoder decoder_;
   std::unique_ptr<Scene> scene_;
   std::unique_ptr<TraceScene> trace_;
   protocol::InitInfo init_;
