@@ -2,11 +2,12 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <cstdlib>
 #include <iostream>
-
-#include <CLI/CLI.hpp>
+#include <streambuf>
+#include <string>
 
 #include "client/net/render_client.h"
 
@@ -30,6 +31,34 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &action, nullptr);
   sigaction(SIGINT, &action, nullptr);
 }
+
+// Standard error, one write(2) per line: the clients of one node share one
+// stream (dtracer-client-node, the journal), and std::cerr's piecewise writes
+// interleave there mid-line.
+class LineWriter : public std::streambuf {
+ public:
+  ~LineWriter() override { sync(); }
+
+ protected:
+  int_type overflow(int_type c) override {
+    if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+    line_.push_back(traits_type::to_char_type(c));
+    if (line_.back() == '\n') sync();
+    return c;
+  }
+  int sync() override {
+    for (size_t done = 0; done < line_.size();) {
+      const ssize_t n = ::write(STDERR_FILENO, line_.data() + done, line_.size() - done);
+      if (n <= 0) break;  // nowhere to report it
+      done += static_cast<size_t>(n);
+    }
+    line_.clear();
+    return 0;
+  }
+
+ private:
+  std::string line_;
+};
 
 }  // namespace
 
@@ -70,5 +99,7 @@ int main(int argc, char** argv) {
   options.retry_seed = static_cast<uint64_t>(getpid());  // farm nodes spread their retries
   install_stop_handlers();
   options.stop = &stop_requested;
-  return dtracer::run_client(options, std::cerr);
+  LineWriter lines;
+  std::ostream log(&lines);
+  return dtracer::run_client(options, log);
 }
