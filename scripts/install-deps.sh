@@ -20,6 +20,7 @@ all=(
   "${server[@]}"
   libgtest-dev libbenchmark-dev
   xvfb xauth libgl1-mesa-dri
+  iproute2
 )
 case "$role" in
   client) packages=("${client[@]}") ;;
