@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.22)
-project(dtracer LANGUAGES CXX)
+project(dtracer VERSION 0.1.0 LANGUAGES CXX)
+include(GNUInstallDirs)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -92,6 +93,8 @@ if(DTRACER_SERVER)
   add_subdirectory(server)
   add_subdirectory(bench)
 endif()
+# install() of the unit and its launcher, and the .deb packages (scripts/package.sh).
+add_subdirectory(packaging)
 
 option(DTRACER_TESTS "Build the test suite" ON)
 if(DTRACER_TESTS AND DTRACER_SERVER)

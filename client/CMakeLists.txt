@@ -13,3 +13,4 @@ dtracer_add_tests(net/render_client_test.cpp)
 
 add_executable(dtracer_client main.cpp)
 target_link_libraries(dtracer_client PRIVATE dtracer::client_net CLI11::CLI11)
+install(TARGETS dtracer_client RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT client)

@@ -21,3 +21,4 @@ target_link_libraries(dtracer_display PUBLIC dtracer::app dtracer::loader glfw O
 
 add_executable(dtracer_server main.cpp)
 target_link_libraries(dtracer_server PRIVATE dtracer::display dtracer::app dtracer::loader)
+install(TARGETS dtracer_server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT server)
