@@ -167,7 +167,7 @@ TEST_F(LanTest, LinkDownMidFrameTheOthersFinishIt) {
   std::vector<std::unique_ptr<NetnsProcess>> clients;
   for (size_t node = 0; node < 3; ++node) clients.push_back(start_client(lan, node));
   ASSERT_TRUE(server->wait_for_log("has the scene", 3, kBound)) << server->log();
-  std::this_thread::sleep_for(500ms);  // the frame is under way (seconds of work)
+  std::this_thread::sleep_for(300ms);  // the frame is under way (seconds of work)
   lan.set_link(0, false);
   expect_served(*server, kLongFrame);
   const std::string drop = line_with(server->log(), "silent for");
