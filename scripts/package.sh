@@ -10,13 +10,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
   client) options=(-DDTRACER_SERVER=OFF) targets=(dtracer_client) ;;
-  all) options=() targets=(dtracer_client dtracer_server) ;;
+  all) options=(-DDTRACER_SERVER=ON) targets=(dtracer_client dtracer_server) ;;
   *) echo "usage: $0 [client|all]" >&2; exit 2 ;;
 esac
 # Only the programs: no tests or benchmarks built for `cpack`.
 cmake -S . -B build-package -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
     -DDTRACER_TESTS=OFF -DCMAKE_SKIP_INSTALL_ALL_DEPENDENCY=ON "${options[@]}" >/dev/null
 cmake --build build-package --target "${targets[@]}" -j "$(nproc)"
+rm -f build-package/*.deb
 (cd build-package && cpack -G DEB >/dev/null)
 for deb in build-package/*.deb; do
   echo "$deb: $(dpkg-deb -f "$deb" Depends)"
