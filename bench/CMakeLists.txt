@@ -14,6 +14,8 @@ add_executable(dtracer_accuracy accuracy/accuracy.cpp)
 target_link_libraries(dtracer_accuracy PRIVATE dtracer::client_session dtracer::loader
                                                dtracer::image CLI11::CLI11)
 target_compile_definitions(dtracer_accuracy PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_executable(dtracer_fireflies accuracy/fireflies.cpp)
+target_link_libraries(dtracer_fireflies PRIVATE dtracer::image CLI11::CLI11)
 
 # peer: the scene exported for Mitsuba 3 (bench/peer/*.py drive the comparison) and
 # the shadow-ray diagnostic of docs/mitsuba-comparison.md.

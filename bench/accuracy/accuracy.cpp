@@ -436,6 +436,7 @@ struct Options {
   uint32_t width = 320, height = 240;
   uint32_t block_width = 32, block_height = 32;
   uint32_t bounces = 5;
+  Roulette roulette = RenderParams{}.roulette;
   uint64_t seed = 1;
   uint32_t threads = 1;
   uint32_t repeat = 1;
@@ -479,6 +480,7 @@ RenderParams base_params(const Options& o, const Scene& scene) {
   p.block_height = o.block_height;
   p.algorithm = Algorithm::kPathTracing;
   p.bounces = o.bounces;
+  p.roulette = o.roulette;
   p.seed = o.seed;
   p.camera = initial_camera(scene, o.width, o.height);
   return p;
@@ -1076,6 +1078,10 @@ int main(int argc, char** argv) {
   app.add_option("--size", size, "render size WxH (default 320x240)");
   app.add_option("--block", block, "block size WxH (default 32x32)");
   app.add_option("--bounces", o.bounces, "path tracing scattering events B (default 5)");
+  std::string roulette{name_of<Roulette>(kRouletteNames, o.roulette)};
+  app.add_option("--roulette", roulette,
+                 "how paths end: " + name_list<Roulette>(kRouletteNames) + " (default " +
+                     roulette + "; the reference does not depend on it)");
   app.add_option("--seed", o.seed, "frame seed of every measured render (default 1)");
   app.add_option("--threads", o.threads, "threads, as clients of ranks 0..T-1 (default 1)")
       ->check(CLI::Range(1u, 256u));
@@ -1112,6 +1118,12 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("--size", "'" + size + "' is not WxH");
     if (!parse_size(block, o.block_width, o.block_height))
       throw CLI::ValidationError("--block", "'" + block + "' is not WxH");
+    if (const auto r = value_named<Roulette>(kRouletteNames, roulette)) {
+      o.roulette = *r;
+    } else {
+      throw CLI::ValidationError("--roulette",
+                                 "'" + roulette + "' is not " + name_list<Roulette>(kRouletteNames));
+    }
     if (o.name.empty()) o.name = o.scene_file.stem().string();
     if (!studies.empty()) o.studies = parse_list<std::string>(studies);
     for (const std::string& s : o.studies) {

@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -19,8 +20,38 @@ enum class Algorithm : uint8_t { kRayTracing, kPathTracing };
 // kOff takes exactly spp samples per pixel.
 enum class PilotMethod : uint8_t { kOff, kSnr, kContrast, kHalfBuffer, kInterval };
 
-// The names the command line and the protocol use: off, snr, contrast,
-// halfbuffer, interval.
+// Each enum's names, as the command line, the settings file and the protocol
+// spell them, in the order the user interface lists them.
+template <typename Enum>
+using NameTable = std::span<const std::pair<std::string_view, Enum>>;
+
+template <typename Enum>
+std::string_view name_of(NameTable<Enum> names, Enum value) {
+  for (const auto& [name, v] : names) {
+    if (v == value) return name;
+  }
+  return names.front().first;
+}
+
+template <typename Enum>
+std::optional<Enum> value_named(NameTable<Enum> names, std::string_view name) {
+  for (const auto& [n, v] : names) {
+    if (n == name) return v;
+  }
+  return std::nullopt;
+}
+
+// "a, b or c", for error messages.
+template <typename Enum>
+std::string name_list(NameTable<Enum> names) {
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (i > 0) out += i + 1 < names.size() ? ", " : " or ";
+    out += names[i].first;
+  }
+  return out;
+}
+
 inline constexpr std::array<std::pair<std::string_view, PilotMethod>, 5> kPilotMethodNames = {{
     {"off", PilotMethod::kOff},
     {"snr", PilotMethod::kSnr},
@@ -30,28 +61,27 @@ inline constexpr std::array<std::pair<std::string_view, PilotMethod>, 5> kPilotM
 }};
 
 inline std::string_view pilot_method_name(PilotMethod method) {
-  for (const auto& [name, m] : kPilotMethodNames) {
-    if (m == method) return name;
-  }
-  return "off";
+  return name_of<PilotMethod>(kPilotMethodNames, method);
 }
-
 inline std::optional<PilotMethod> pilot_method_from_name(std::string_view name) {
-  for (const auto& [n, m] : kPilotMethodNames) {
-    if (n == name) return m;
-  }
-  return std::nullopt;
+  return value_named<PilotMethod>(kPilotMethodNames, name);
+}
+inline std::string pilot_method_list() {
+  return name_list<PilotMethod>(kPilotMethodNames);
 }
 
-// "off, snr, contrast, halfbuffer or interval", for error messages.
-inline std::string pilot_method_list() {
-  std::string out;
-  for (size_t i = 0; i < kPilotMethodNames.size(); ++i) {
-    if (i > 0) out += i + 1 < kPilotMethodNames.size() ? ", " : " or ";
-    out += kPilotMethodNames[i].first;
-  }
-  return out;
-}
+// How a path tracer's path ends (docs/accuracy.md measures both):
+// kThesis   absorption is one of the events (thesis §4.4): at every hit the
+//           path survives with the surface's albedo and keeps a throughput <= 1.
+// kThroughput  the event is chosen among the scattering events only, the path
+//           carries the albedo; after PathTracer::kRouletteStart events it
+//           survives with probability max-channel(throughput x albedo).
+enum class Roulette : uint8_t { kThesis, kThroughput };
+
+inline constexpr std::array<std::pair<std::string_view, Roulette>, 2> kRouletteNames = {{
+    {"throughput", Roulette::kThroughput},
+    {"thesis", Roulette::kThesis},
+}};
 
 struct RenderParams {
   uint32_t width = 320;
@@ -59,9 +89,10 @@ struct RenderParams {
   uint32_t block_width = 32;
   uint32_t block_height = 32;
   Algorithm algorithm = Algorithm::kRayTracing;
-  uint32_t depth = 5;     // Whitted branching depth D
-  uint32_t spp = 1;       // samples per pixel (the maximum once adaptive)
-  uint32_t bounces = 5;   // path tracing scattering events B
+  uint32_t depth = 5;    // Whitted branching depth D
+  uint32_t spp = 1;      // samples per pixel (the maximum once adaptive)
+  uint32_t bounces = 5;  // path tracing scattering events B
+  Roulette roulette = Roulette::kThroughput;
   PilotMethod pilot = PilotMethod::kOff;
   double confidence = 0.9999;  // CI level for adaptive stopping
   double time_limit = 0.0;     // seconds per frame, 0 = none
@@ -73,7 +104,7 @@ struct RenderParams {
   // sees the radiance above 1; 1024 measured best with contrast, the server's
   // default method (docs/accuracy.md).
   float stop_range = 1024.0f;
-  uint64_t seed = 0;           // frame seed: same seed, same image
+  uint64_t seed = 0;  // frame seed: same seed, same image
   CameraView camera;
 };
 

@@ -58,10 +58,10 @@ constexpr std::array kSpecs = {
     Spec{Code::kTexture, "TEXTURE", kS, kPay, 3, 3, "209 TEXTURE <index> <W> <H> <LGT>"},
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
     Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 0, 0, "211 FACESMOOTH <LGT>"},
-    Spec{Code::kRender, "RENDER", kS, kArgs, 27, 27,
+    Spec{Code::kRender, "RENDER", kS, kArgs, 28, 28,
          "300 RENDER <frame> <N> <rank> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> "
          "<uy> <uz> <fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> "
-         "<stop-range> <seed>"},
+         "<stop-range> <seed> <roulette>"},
     Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
     Spec{Code::kBlock, "BLOCK", kC, kPay, 2, 2, "400 BLOCK <frame> <block-index> <LGT>"},
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
@@ -324,8 +324,9 @@ void check_camera_rays(const RenderParams& p) {
     for (const float y : {0.0f, float(p.height)}) {
       const glm::vec3 d = glm::normalize(rays.direction(x, y));
       if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) {
-        bad_line("RENDER camera: its rays are not finite in single precision (view or up "
-                 "vector too large or too small)");
+        bad_line(
+            "RENDER camera: its rays are not finite in single precision (view or up "
+            "vector too large or too small)");
       }
     }
   }
@@ -335,6 +336,12 @@ Algorithm parse_algorithm(std::string_view token) {
   if (token == "rt") return Algorithm::kRayTracing;
   if (token == "pt") return Algorithm::kPathTracing;
   bad_line("RENDER algorithm: " + quote(token) + " is neither rt nor pt");
+}
+
+Roulette parse_roulette(std::string_view token) {
+  if (const std::optional<Roulette> r = value_named<Roulette>(kRouletteNames, token)) return *r;
+  bad_line("RENDER roulette: " + quote(token) + " is not a roulette (" +
+           name_list<Roulette>(kRouletteNames) + ")");
 }
 
 PilotMethod parse_pilot_method(std::string_view token) {
@@ -604,12 +611,13 @@ Message make_render(const RenderJob& job) {
   args.push_back(float_text(p.range));
   args.push_back(float_text(p.stop_range));
   args.push_back(std::to_string(p.seed));
+  args.push_back(std::string(name_of<Roulette>(kRouletteNames, p.roulette)));
   return Message{Code::kRender, std::move(args), {}};
 }
 
 RenderJob parse_render(const Message& m) {
   expect_code(m, Code::kRender);
-  check_args(m, 27);
+  check_args(m, 28);
   const std::vector<std::string>& a = m.args;
   RenderJob job;
   RenderParams& p = job.params;
@@ -644,6 +652,7 @@ RenderJob parse_render(const Message& m) {
   p.stop_range = parse_finite<float>(a[25], "RENDER stop-range");
   if (!(p.stop_range > 0)) bad_line("RENDER stop-range: " + a[25] + " is not positive");
   p.seed = parse_integer<uint64_t>(a[26], "RENDER seed", "an unsigned 64-bit integer");
+  p.roulette = parse_roulette(a[27]);
   check_camera_rays(p);
   return job;
 }
@@ -700,10 +709,10 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
 }
 
 Message make_pilot(const PilotResult& pilot) {
-  return Message{Code::kPilot,
-                 {std::to_string(pilot.frame), std::to_string(pilot.block),
-                  float_text(pilot.metric)},
-                 {}};
+  return Message{
+      Code::kPilot,
+      {std::to_string(pilot.frame), std::to_string(pilot.block), float_text(pilot.metric)},
+      {}};
 }
 
 PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {

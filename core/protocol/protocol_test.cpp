@@ -37,7 +37,7 @@ RenderJob sample_job() {
   p.range = 0.7f;
   p.stop_range = 1000.0f / 3.0f;
   p.seed = 18446744073709551615ull;
-  p.camera.position = {0.1f, -0.0f, 1e-45f};  // decimal-unfriendly, negative zero, denormal
+  p.camera.position = {0.1f, -0.0f, 1e-45f};         // decimal-unfriendly, negative zero, denormal
   p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
   p.camera.up = {0.0f, 0.0f, 1.0f};
   p.camera.vertical_fov_degrees = 39.597755f;
@@ -172,7 +172,8 @@ TEST(ProtocolFormat, RenderLineUsesShortestFloats) {
   job.params.seed = 42;
   EXPECT_EQ(
       format(make_render(job)),
-      "300 RENDER 7 3 2 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42\n");
+      "300 RENDER 7 3 2 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42 "
+      "throughput\n");
 }
 
 TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
@@ -498,6 +499,16 @@ TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(25, "-0", Code::kBadLine, "RENDER stop-range: -0 is not positive");
   expect_render_error(25, "x", Code::kBadLine, "RENDER stop-range: \"x\" is not a finite number");
   expect_render_error(26, "18446744073709551616", Code::kBadLine, "RENDER seed");
+  expect_render_error(27, "always", Code::kBadLine,
+                      "RENDER roulette: \"always\" is not a roulette (throughput or thesis)");
+}
+
+TEST(ProtocolRoundTrip, EveryRoulette) {
+  for (const auto& [name, roulette] : kRouletteNames) {
+    RenderJob job = sample_job();
+    job.params.roulette = roulette;
+    EXPECT_EQ(parse_render(parse_one(format(make_render(job)))).params.roulette, roulette) << name;
+  }
 }
 
 TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
@@ -513,16 +524,25 @@ TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
   }
   const BlockGrid grid(64, 32, 16, 16);  // 8 blocks
   EXPECT_EQ(parse_pilot(make_pilot({2, 7, 0.5}), grid), (PilotResult{2, 7, 0.5}));
-  expect_protocol_error([&] { parse_pilot(make_pilot({2, 8, 0.5}), grid); }, Code::kBadLine,
-                        "PILOT block-index: 8 is not below the block count 8");
-  expect_protocol_error([&] { parse_pilot(make_pilot({2, 1, -1.0}), grid); }, Code::kBadLine,
-                        "PILOT metric: -1 is negative");
+  expect_protocol_error(
+      [&] {
+        parse_pilot(make_pilot({2, 8, 0.5}), grid);
+      },
+      Code::kBadLine, "PILOT block-index: 8 is not below the block count 8");
+  expect_protocol_error(
+      [&] {
+        parse_pilot(make_pilot({2, 1, -1.0}), grid);
+      },
+      Code::kBadLine, "PILOT metric: -1 is negative");
   const Minima minima{2, {1, 2, 3, 4, 5, 6, 7, 8}};
   EXPECT_EQ(parse_minima(make_minima(minima), grid, 8), minima);
   expect_protocol_error([&] { parse_minima(make_minima(minima), grid, 7); }, Code::kBadPayload,
                         "block 7 minimum 8 is not within 1..7");
-  expect_protocol_error([&] { parse_minima(make_minima({2, {1, 2}}), grid, 8); },
-                        Code::kBadPayload, "expected 32");
+  expect_protocol_error(
+      [&] {
+        parse_minima(make_minima({2, {1, 2}}), grid, 8);
+      },
+      Code::kBadPayload, "expected 32");
 }
 
 TEST(ProtocolErrors, DegenerateCameras) {

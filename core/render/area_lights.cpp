@@ -32,11 +32,17 @@ AreaLights::AreaLights(const Scene& scene) : scene_(scene) {
     DiscreteCdf cdf = face_cdf(scene, light.faces, area);
     // L_e = P c / (pi A), c the diffuse colour of each face's material.
     const float scale = light.power / (std::numbers::pi_v<float> * area);
+    glm::vec3 flux(0.0f), centroid(0.0f);
     for (uint32_t face : light.faces) {
+      const glm::uvec3 f = scene.faces[face];
+      centroid += (scene.vertices[f.x] + scene.vertices[f.y] + scene.vertices[f.z]) *
+                  (triangle_area(scene, face) / (3.0f * area));
       emitter_of_face_[face] = static_cast<int32_t>(lights_.size());
-      face_radiance_[face] = scene.materials[scene.face_materials[face]].diffuse * scale;
+      const glm::vec3& colour = scene.materials[scene.face_materials[face]].diffuse;
+      face_radiance_[face] = colour * scale;
+      flux += colour * (light.power * triangle_area(scene, face) / area);
     }
-    lights_.push_back({light.faces, std::move(cdf), area});
+    lights_.push_back({light.faces, std::move(cdf), area, flux, centroid});
   }
 }
 

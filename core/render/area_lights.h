@@ -54,6 +54,10 @@ class AreaLights {
   // so a stratified u gives points stratified over the whole light.
   LightPoint sample(uint32_t light, glm::vec2 u) const;
   float area(uint32_t light) const { return lights_[light].area; }
+  // Total emitted power per channel: P times the area-weighted colour of its faces.
+  glm::vec3 flux(uint32_t light) const { return lights_[light].flux; }
+  // The area-weighted centre of its faces.
+  glm::vec3 centroid(uint32_t light) const { return lights_[light].centroid; }
   // That density as seen from a point at squared distance `distance2`, the
   // light's surface at `cos_light` to the line between: d^2 / (A cos).
   float solid_angle_pdf(uint32_t light, float distance2, float cos_light) const {
@@ -65,6 +69,8 @@ class AreaLights {
     std::vector<uint32_t> faces;
     DiscreteCdf by_area;
     float area;
+    glm::vec3 flux;
+    glm::vec3 centroid;
   };
   const Scene& scene_;
   std::vector<Light> lights_;

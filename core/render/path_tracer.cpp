@@ -1,5 +1,6 @@
 #include "core/render/path_tracer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -29,12 +30,24 @@ bool scatters_diffusely(const EventWeights& w) {
 }  // namespace
 
 PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
-                       TraceStats& stats)
+                       Roulette roulette, TraceStats& stats)
     : scene_(scene),
       trace_(trace),
       lights_(trace.area_lights()),
+      selection_(trace.light_selection()),
       bounces_(bounces),
+      roulette_(roulette),
       stats_(stats) {}
+
+// The event probabilities at a hit, Russian roulette included: the chance
+// that the path ends here sits in the kAbsorbed slot.
+EventProbabilities PathTracer::probabilities(const Path& path, const EventWeights& weights) const {
+  if (roulette_ == Roulette::kThesis) return event_probabilities(weights);
+  if (path.scatterings < kRouletteStart) return scattering_probabilities(weights, 1.0f);
+  const glm::vec3& t = path.throughput;
+  const float survival = std::max({t.x, t.y, t.z}) * scattering_albedo(weights);
+  return scattering_probabilities(weights, survival);
+}
 
 void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) const {
   Path paths[kPacketWidth];
@@ -48,10 +61,9 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
   for (bool coherent = true;; coherent = false) {
     Hits hits;
     if (!intersect(paths, coherent, hits, radiance)) return;
-    // Random numbers are drawn per path in a fixed order: every light's
-    // sample, then the event and its direction.
-    add_area_lights(paths, hits, radiance);
-    add_point_lights(paths, hits, radiance);
+    // Random numbers are drawn per path in a fixed order: the light
+    // samples, then the event and its direction.
+    add_direct_light(paths, hits, radiance);
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       if (hits.on_surface[lane]) {
         scatter(paths[lane], hits.hit[lane], hits.weights[lane], hits.probabilities[lane]);
@@ -91,7 +103,7 @@ bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits, PacketRadianc
     hits.hit[lane] = hit;
     hits.weights[lane] = phong_event_weights({diffuse_at(scene_, m, hit), m.specular, m.exponent},
                                              m.reflection, m.refraction);
-    hits.probabilities[lane] = event_probabilities(hits.weights[lane]);
+    hits.probabilities[lane] = probabilities(path, hits.weights[lane]);
     hits.on_surface[lane] = true;
     any = true;
   }
@@ -104,8 +116,9 @@ float PathTracer::emission_weight(const Path& path, const SurfaceHit& light_hit)
   if (std::isinf(path.scatter_pdf)) return 1.0f;
   const glm::vec3 to_light = light_hit.point - path.origin;
   const float cos_light = -glm::dot(path.direction, light_hit.geometric_normal);
-  const float light_pdf = lights_.solid_angle_pdf(lights_.light_of(light_hit.face),
-                                                  glm::dot(to_light, to_light), cos_light);
+  const uint32_t light = lights_.light_of(light_hit.face);
+  const float light_pdf = selection_.probability(path.last_point, path.last_normal, light) *
+                          lights_.solid_angle_pdf(light, glm::dot(to_light, to_light), cos_light);
   return power_heuristic(path.scatter_pdf, light_pdf);
 }
 
@@ -126,34 +139,94 @@ glm::vec3 PathTracer::light_sample_brdf(const Path& path, const Hits& hits, int 
          f.glossy * power_heuristic(light_pdf, glossy_pdf);
 }
 
-// Next-event estimation: where this hit may still scatter (scatterings < B),
-// one shadow ray per area light to a uniform point on it, MIS-weighted
-// against the diffuse or glossy ray that may find the same light.
-void PathTracer::add_area_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const {
-  for (uint32_t light = 0; light < lights_.count(); ++light) {
+// Next-event estimation, where a path stands on a diffuse or glossy surface
+// and may still scatter (scatterings < B): a shadow ray to every light, or
+// to one picked per hit when there are many (LightSelection). A light point
+// is uniform on the light's area, MIS-weighted against the diffuse or glossy
+// ray that may find the same light.
+void PathTracer::add_direct_light(Path* paths, const Hits& hits, PacketRadiance& radiance) const {
+  const uint32_t area_count = selection_.area_light_count();
+  if (!selection_.samples_every_light()) {
     RayPacket8 shadow;
     glm::vec3 contribution[kPacketWidth];
     for (int lane = 0; lane < kPacketWidth; ++lane) {
-      Path& path = paths[lane];
-      if (!takes_direct_light(path, hits, lane)) continue;
-      const LightPoint point = lights_.sample(light, path.sampler.uniform2());
+      if (!takes_direct_light(paths[lane], hits, lane)) continue;
+      glm::vec2 u = paths[lane].sampler.uniform2();
       const SurfaceHit& hit = hits.hit[lane];
-      const glm::vec3 origin = offset_origin(hit, hit.side);
-      const glm::vec3 to_light = point.point - origin;
-      const float distance2 = glm::dot(to_light, to_light);
-      const glm::vec3 wi = to_light / std::sqrt(distance2);
-      const float cos_surface = glm::dot(wi, hit.normal);
-      const float cos_light = -glm::dot(wi, point.normal);  // front side only
-      if (cos_surface <= 0.0f || cos_light <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) continue;
-      // Area sampling: pdf = 1/A, in solid angle d^2 / (A cos').
-      const float light_pdf = lights_.solid_angle_pdf(light, distance2, cos_light);
-      contribution[lane] = path.throughput * light_sample_brdf(path, hits, lane, wi, light_pdf) *
-                           point.radiance * (cos_surface / light_pdf);
-      if (is_black(contribution[lane])) continue;
-      shadow.set(lane, origin, to_light, shadow_ray_end(to_light, point, cos_light));
+      const LightSelection::Pick pick = selection_.pick(hit.point, hit.normal, u.x);
+      u.x = pick.remapped_u;
+      if (pick.light < area_count) {
+        sample_area_light(paths[lane], hits, lane, pick.light, u, pick.probability, shadow,
+                          contribution);
+      } else {
+        sample_point_light(paths[lane], hits, lane, scene_.lights[pick.light - area_count],
+                           pick.probability, shadow, contribution);
+      }
+    }
+    add_unblocked(shadow, contribution, radiance);
+    return;
+  }
+  for (uint32_t light = 0; light < area_count; ++light) {
+    RayPacket8 shadow;
+    glm::vec3 contribution[kPacketWidth];
+    for (int lane = 0; lane < kPacketWidth; ++lane) {
+      if (!takes_direct_light(paths[lane], hits, lane)) continue;
+      const glm::vec2 u = paths[lane].sampler.uniform2();
+      sample_area_light(paths[lane], hits, lane, light, u, 1.0f, shadow, contribution);
     }
     add_unblocked(shadow, contribution, radiance);
   }
+  for (const PointLight& light : scene_.lights) {
+    RayPacket8 shadow;
+    glm::vec3 contribution[kPacketWidth];
+    for (int lane = 0; lane < kPacketWidth; ++lane) {
+      if (!takes_direct_light(paths[lane], hits, lane)) continue;
+      sample_point_light(paths[lane], hits, lane, light, 1.0f, shadow, contribution);
+    }
+    add_unblocked(shadow, contribution, radiance);
+  }
+}
+
+// Sets `lane` of `shadow` to a ray towards the point u picks on area light
+// `light`, chosen with probability `selected`, and the radiance it brings if
+// unblocked; leaves the lane unset where the point cannot contribute.
+void PathTracer::sample_area_light(const Path& path, const Hits& hits, int lane, uint32_t light,
+                                   glm::vec2 u, float selected, RayPacket8& shadow,
+                                   glm::vec3* contribution) const {
+  const LightPoint point = lights_.sample(light, u);
+  const SurfaceHit& hit = hits.hit[lane];
+  const glm::vec3 origin = offset_origin(hit, hit.side);
+  const glm::vec3 to_light = point.point - origin;
+  const float distance2 = glm::dot(to_light, to_light);
+  const glm::vec3 wi = to_light / std::sqrt(distance2);
+  const float cos_surface = glm::dot(wi, hit.normal);
+  const float cos_light = -glm::dot(wi, point.normal);  // front side only
+  if (cos_surface <= 0.0f || cos_light <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) return;
+  // Area sampling: pdf = 1/A, in solid angle d^2 / (A cos').
+  const float light_pdf = selected * lights_.solid_angle_pdf(light, distance2, cos_light);
+  contribution[lane] = path.throughput * light_sample_brdf(path, hits, lane, wi, light_pdf) *
+                       point.radiance * (cos_surface / light_pdf);
+  if (is_black(contribution[lane])) return;
+  shadow.set(lane, origin, to_light, shadow_ray_end(to_light, point, cos_light));
+}
+
+// The same for a point light (no area, so no MIS: no path can hit it).
+void PathTracer::sample_point_light(const Path& path, const Hits& hits, int lane,
+                                    const PointLight& light, float selected, RayPacket8& shadow,
+                                    glm::vec3* contribution) const {
+  const SurfaceHit& hit = hits.hit[lane];
+  const glm::vec3 origin = offset_origin(hit, hit.side);
+  const glm::vec3 to_light = light.position - origin;
+  const float distance2 = glm::dot(to_light, to_light);
+  const glm::vec3 wi = to_light / std::sqrt(distance2);
+  const float cos_surface = glm::dot(wi, hit.normal);
+  if (cos_surface <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) return;
+  const Material& m = scene_.materials[scene_.face_materials[hit.face]];
+  const glm::vec3 f = phong_eval(phong_of(m, hits.weights[lane]), hit.normal, wi, -path.direction);
+  contribution[lane] =
+      path.throughput * f * light.intensity * (cos_surface / (distance2 * selected));
+  if (is_black(contribution[lane])) return;
+  shadow.set(lane, origin, to_light, kShadowRayEnd);
 }
 
 // Next-event estimation happens where a path stands on a diffuse or glossy
@@ -171,31 +244,6 @@ void PathTracer::add_unblocked(RayPacket8& shadow, const glm::vec3* contribution
   shadow.occluded(trace_.handle(), false, stats_);
   for (int lane = 0; lane < kPacketWidth; ++lane) {
     if (shadow.active(lane) && !shadow.blocked(lane)) radiance[lane] += contribution[lane];
-  }
-}
-
-void PathTracer::add_point_lights(Path* paths, const Hits& hits, PacketRadiance& radiance) const {
-  for (const PointLight& light : scene_.lights) {
-    RayPacket8 shadow;
-    glm::vec3 contribution[kPacketWidth];
-    for (int lane = 0; lane < kPacketWidth; ++lane) {
-      const Path& path = paths[lane];
-      if (!takes_direct_light(path, hits, lane)) continue;
-      const SurfaceHit& hit = hits.hit[lane];
-      const glm::vec3 origin = offset_origin(hit, hit.side);
-      const glm::vec3 to_light = light.position - origin;
-      const float distance2 = glm::dot(to_light, to_light);
-      const glm::vec3 wi = to_light / std::sqrt(distance2);
-      const float cos_surface = glm::dot(wi, hit.normal);
-      if (cos_surface <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) continue;
-      const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-      const glm::vec3 f =
-          phong_eval(phong_of(m, hits.weights[lane]), hit.normal, wi, -path.direction);
-      contribution[lane] = path.throughput * f * light.intensity * (cos_surface / distance2);
-      if (is_black(contribution[lane])) continue;
-      shadow.set(lane, origin, to_light, kShadowRayEnd);
-    }
-    add_unblocked(shadow, contribution, radiance);
   }
 }
 
@@ -251,6 +299,8 @@ void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& 
   // Through the surface no shadow ray went: whatever emitter it meets counts fully.
   if (glm::dot(wi, hit.side) <= 0.0f) path.scatter_pdf = std::numeric_limits<float>::infinity();
   path.throughput *= weight / choice.probability;
+  path.last_point = hit.point;
+  path.last_normal = hit.normal;
   path.origin = leave(hit, wi);
   path.direction = wi;
   path.scatterings = after;

@@ -96,18 +96,52 @@ TEST(PathTracer, ClosedSphereWithCentralPointLightMatchesClosedForm) {
   test::add_icosphere(scene, glm::vec3(0.0f), radius, 4, true,
                       test::add_material(scene, test::diffuse_material(glm::vec3(rho))));
   scene.lights.push_back({"centre", glm::vec3(0.0f), glm::vec3(intensity)});
-  for (const uint32_t bounces : {1u, 5u}) {
-    RenderParams p = params(Algorithm::kPathTracing, 48, 32);
-    p.bounces = bounces;
-    p.camera = {{0.3f, 0.2f, 0.1f}, {1.0f, 0.4f, 0.6f}, {0.0f, 0.0f, 1.0f}, 60.0f};
-    double series = 0.0;
-    for (uint32_t k = 0; k < bounces; ++k) series += std::pow(rho, k);
-    const double want = rho / kPi * intensity / (radius * radius) * series;
-    const Rendered r = render(scene, p);
-    EXPECT_EQ(r.non_finite, 0u);
-    // Facets sit up to 0.06% inside the sphere; the estimate's noise ~0.2%.
-    EXPECT_NEAR(r.mean, want, 0.01 * want) << "B = " << bounces;
+  for (const auto& [roulette_name, roulette] : kRouletteNames) {
+    for (const uint32_t bounces : {1u, 5u}) {
+      RenderParams p = params(Algorithm::kPathTracing, 48, 32);
+      p.bounces = bounces;
+      p.roulette = roulette;
+      p.camera = {{0.3f, 0.2f, 0.1f}, {1.0f, 0.4f, 0.6f}, {0.0f, 0.0f, 1.0f}, 60.0f};
+      double series = 0.0;
+      for (uint32_t k = 0; k < bounces; ++k) series += std::pow(rho, k);
+      const double want = rho / kPi * intensity / (radius * radius) * series;
+      const Rendered r = render(scene, p);
+      EXPECT_EQ(r.non_finite, 0u);
+      // Facets sit up to 0.06% inside the sphere; the estimate's noise ~0.2%.
+      EXPECT_NEAR(r.mean, want, 0.01 * want) << "B = " << bounces << ", " << roulette_name;
+    }
   }
+}
+
+// The same sphere lit by twelve point lights at its centre whose intensities
+// add up to the one light's: past LightSelection::kSampleEveryLightUpTo one
+// of them is picked per hit, by power, and divided by its probability, so
+// the image must still match the closed form.
+TEST(PathTracer, OneLightPickedPerHitAmongManyMatchesClosedForm) {
+  Scene scene;
+  const float rho = 0.5f, radius = 2.0f, intensity = 10.0f;
+  test::add_icosphere(scene, glm::vec3(0.0f), radius, 4, true,
+                      test::add_material(scene, test::diffuse_material(glm::vec3(rho))));
+  const int count = 12;
+  float total = 0.0f;
+  for (int i = 0; i < count; ++i) total += 1.0f + i * i;
+  for (int i = 0; i < count; ++i) {
+    // Coloured too: the selection must not assume grey lights.
+    const glm::vec3 colour{1.0f, i % 2 ? 0.5f : 1.5f, i % 3 ? 1.2f : 0.6f};
+    scene.lights.push_back(
+        {std::to_string(i), glm::vec3(0.0f), colour * (intensity * (1.0f + i * i) / total)});
+  }
+  glm::dvec3 summed{0.0};
+  for (const PointLight& light : scene.lights) summed += glm::dvec3(light.intensity);
+  RenderParams p = params(Algorithm::kPathTracing, 48, 32);
+  p.bounces = 3;
+  p.camera = {{0.3f, 0.2f, 0.1f}, {1.0f, 0.4f, 0.6f}, {0.0f, 0.0f, 1.0f}, 60.0f};
+  const Rendered r = render(scene, p);
+  EXPECT_EQ(r.non_finite, 0u);
+  const double want = rho / kPi * (summed.x + summed.y + summed.z) / 3.0 / (radius * radius) *
+                      (1.0 + rho + rho * rho);
+  // Picking one light adds the spread of the lights' colours to the noise.
+  EXPECT_NEAR(r.mean, want, 0.015 * want);
 }
 
 // Same closed sphere lit by an emitting cap instead: with B = 0 the camera
@@ -241,8 +275,21 @@ TEST(PathTracer, MisDirectLightOffAGlossyFloorMatchesQuadrature) {
   const glm::vec3 centre{4.0f, 0.0f, 2.0f};  // the floor origin's mirror direction from the camera
   const float half = 0.25f, emitted = 10.0f;
   const glm::vec3 camera{-2.0f, 0.0f, 1.0f};
-  for (const float exponent : {10.0f, 1000.0f}) {
+  // With decoys, seven bright lights high above face away from the floor:
+  // they add nothing, but make the path tracer pick one light per hit by
+  // power (LightSelection), so the light that counts is picked rarely and
+  // its MIS weights must carry that probability.
+  for (const auto& [exponent, decoys] : {std::pair{10.0f, false}, std::pair{1000.0f, false},
+                                         std::pair{10.0f, true}, std::pair{1000.0f, true}}) {
     Scene scene;
+    if (decoys) {
+      const uint32_t white = test::add_material(scene, test::diffuse_material(glm::vec3(1.0f)));
+      for (uint32_t i = 0; i < 7; ++i) {
+        const uint32_t first = static_cast<uint32_t>(scene.faces.size());
+        test::add_floor(scene, 3.0f * i, 0.0f, 1.0f, 50.0f, white);  // faces +Z, away
+        scene.area_lights.push_back({std::to_string(i), 1000.0f, {first, first + 1}});
+      }
+    }
     Material glossy = test::diffuse_material(glm::vec3(0.1f));
     glossy.specular = glm::vec3(0.8f);
     glossy.exponent = exponent;
@@ -284,8 +331,8 @@ TEST(PathTracer, MisDirectLightOffAGlossyFloorMatchesQuadrature) {
     }
     const double n = double(r.rgb.size() / 3), mean = sum / n;
     const double standard_error = std::sqrt((sum_sq / n - mean * mean) / (n - 1.0));
-    EXPECT_LT(standard_error, 0.003 * want) << "n = " << exponent;
-    EXPECT_NEAR(mean, want, 0.01 * want) << "n = " << exponent;
+    EXPECT_LT(standard_error, 0.003 * want) << "n = " << exponent << ", decoys " << decoys;
+    EXPECT_NEAR(mean, want, 0.01 * want) << "n = " << exponent << ", decoys " << decoys;
   }
 }
 

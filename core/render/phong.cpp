@@ -103,6 +103,25 @@ EventProbabilities event_probabilities(const EventWeights& weights) {
   return p;
 }
 
+float scattering_albedo(const EventWeights& weights) {
+  float total = 0.0f;
+  for (const glm::vec3& w : weights) total += max_channel(w);
+  return total;
+}
+
+EventProbabilities scattering_probabilities(const EventWeights& weights, float survival) {
+  EventProbabilities p{};
+  const float total = scattering_albedo(weights);
+  if (!(total > 0.0f) || !(survival > 0.0f)) {
+    p[kScatterEvents] = 1.0f;
+    return p;
+  }
+  survival = std::min(survival, 1.0f);
+  for (size_t e = 0; e < kScatterEvents; ++e) p[e] = max_channel(weights[e]) / total * survival;
+  p[kScatterEvents] = 1.0f - survival;
+  return p;
+}
+
 namespace {
 
 // u's place within [start, start + width), rescaled to [0, 1).

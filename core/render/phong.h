@@ -72,6 +72,17 @@ EventWeights phong_event_weights(const PhongParams& p, float reflection, float r
 using EventProbabilities = std::array<float, kScatterEvents + 1>;
 EventProbabilities event_probabilities(const EventWeights& weights);
 
+// The same choice among the scattering events only (P_e proportional to
+// max-channel(weights[e]), summing to 1), then scaled by `survival`, the
+// probability that the path goes on at all; absorption takes 1 - survival.
+// A path that survives is multiplied by the event's albedo, not killed in
+// proportion to it: the survival decision is made on the throughput instead
+// (the path tracer's Roulette::kThroughput).
+EventProbabilities scattering_probabilities(const EventWeights& weights, float survival);
+// The sum of the event maxima: the share of energy the surface keeps in its
+// brightest channel (at most 1 for the materials the contract allows).
+float scattering_albedo(const EventWeights& weights);
+
 struct EventChoice {
   Event event;
   float probability;  // of the chosen event (> 0)

@@ -47,10 +47,12 @@ TEST(Phong, IsReciprocal) {
     int in_lobe = 0;
     for (int i = 0; i < 20000; ++i) {
       const glm::vec3 normal = random_unit(rng);
-      const glm::vec3 wo = OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
+      const glm::vec3 wo =
+          OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
       // Half the pairs near the mirror configuration, where the lobe matters.
-      const glm::vec3 wi = i % 2 ? OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()))
-                                 : sample_phong_glossy(n, normal, wo, rng.uniform2());
+      const glm::vec3 wi =
+          i % 2 ? OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()))
+                : sample_phong_glossy(n, normal, wo, rng.uniform2());
       const glm::vec3 f = phong_eval(p, normal, wi, wo), g = phong_eval(p, normal, wo, wi);
       ASSERT_TRUE(finite(f));
       // Bit-exact by construction (see phong_one_minus_cos_alpha); 1e-6 leaves room for
@@ -94,7 +96,8 @@ TEST(Phong, SampledDiffuseWeightIsKd) {
   const PhongParams p{{0.8f, 0.4f, 0.1f}, {0, 0, 0}, 1};
   for (int i = 0; i < 20000; ++i) {
     const glm::vec3 normal = random_unit(rng);
-    const glm::vec3 wo = OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
+    const glm::vec3 wo =
+        OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
     const glm::vec3 wi = sample_phong_diffuse(normal, rng.uniform2());
     const float pdf = phong_diffuse_pdf(normal, wi);
     if (pdf == 0) continue;  // a horizon sample: skipped, as the path tracer does
@@ -109,7 +112,8 @@ TEST(Phong, SampledGlossyWeightIsKsTimesTheLobeFactor) {
     const PhongParams p{{0, 0, 0}, {0.9f, 0.5f, 0.2f}, n};
     for (int i = 0; i < 20000; ++i) {
       const glm::vec3 normal = random_unit(rng);
-      const glm::vec3 wo = OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
+      const glm::vec3 wo =
+          OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
       const glm::vec3 wi = sample_phong_glossy(n, normal, wo, rng.uniform2());
       const float pdf = phong_glossy_pdf(n, normal, wi, wo);
       ASSERT_GT(pdf, 0) << n;
@@ -278,6 +282,38 @@ TEST(EventChoice, AbsorbsEverythingWithoutWeights) {
   EXPECT_EQ(c.probability, 1.0f);
 }
 
+// The throughput policy's choice: the scattering events share 1 by their
+// maxima, absorption is only what the survival probability leaves, and over
+// a sweep of u the expected throughput factor is still the albedo.
+TEST(EventChoice, AmongScatteringEventsCarriesTheAlbedoAndIsUnbiased) {
+  const EventWeights w = weights_of({0.5f, 0.2f, 0.1f}, {0.1f, 0.2f, 0.3f}, 0.1f, 0.0f);
+  const float albedo = scattering_albedo(w);
+  EXPECT_FLOAT_EQ(albedo, 0.9f * 0.5f + 0.9f * 0.3f + 0.1f);
+  for (const float survival : {1.0f, 0.3f}) {
+    const EventProbabilities p = scattering_probabilities(w, survival);
+    EXPECT_FLOAT_EQ(p[0] + p[1] + p[2] + p[3], survival);
+    EXPECT_FLOAT_EQ(p[4], 1.0f - survival);
+    EXPECT_FLOAT_EQ(p[0] / p[2], 0.45f / 0.1f);
+    const int steps = 1 << 16;
+    glm::dvec3 factor_sum(0);
+    for (int k = 0; k < steps; ++k) {
+      const EventChoice c = choose_event(p, (k + 0.5f) / steps);
+      if (c.event == Event::kAbsorbed) continue;
+      factor_sum += glm::dvec3(w[static_cast<size_t>(c.event)] / c.probability);
+    }
+    const glm::dvec3 expected = glm::dvec3(w[0] + w[1] + w[2] + w[3]);
+    EXPECT_NEAR(glm::distance(factor_sum / double(steps), expected), 0.0, 2e-4) << survival;
+  }
+}
+
+TEST(EventChoice, AmongScatteringEventsAbsorbsOnlyWhatCannotScatter) {
+  EXPECT_EQ(scattering_probabilities(weights_of(glm::vec3(0), glm::vec3(0), 0, 0), 1.0f)[4], 1.0f);
+  const EventWeights w = weights_of(glm::vec3(0.01f), glm::vec3(0), 0, 0);  // a near-black texel
+  EXPECT_EQ(scattering_probabilities(w, 1.0f)[0], 1.0f);
+  EXPECT_EQ(scattering_probabilities(w, 0.0f)[4], 1.0f);
+  EXPECT_EQ(scattering_probabilities(w, 7.0f)[0], 1.0f);  // survival is a probability
+}
+
 // The parts MIS weighs separately add up to f_r, and their densities are
 // the ones their sampling routines draw with.
 TEST(Phong, LobesSumToTheBrdfWithTheirSamplingDensities) {
@@ -286,7 +322,8 @@ TEST(Phong, LobesSumToTheBrdfWithTheirSamplingDensities) {
     const PhongParams p{{0.2f, 0.3f, 0.1f}, {0.7f, 0.6f, 0.8f}, n};
     for (int i = 0; i < 5000; ++i) {
       const glm::vec3 normal = random_unit(rng);
-      const glm::vec3 wo = OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
+      const glm::vec3 wo =
+          OrthonormalBasis(normal).to_world(sample_uniform_hemisphere(rng.uniform2()));
       const glm::vec3 wi =
           i % 2 ? random_unit(rng) : sample_phong_glossy(n, normal, wo, rng.uniform2());
       const PhongLobes lobes = phong_lobes(p, normal, wi, wo);

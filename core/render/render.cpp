@@ -29,7 +29,7 @@ void render_samples(const Scene& scene, const TraceScene& trace, const Block& bl
       run(WhittedIntegrator(scene, trace, params.depth, stats));
       break;
     case Algorithm::kPathTracing:
-      run(PathTracer(scene, trace, params.bounces, stats));
+      run(PathTracer(scene, trace, params.bounces, params.roulette, stats));
       break;
   }
 }

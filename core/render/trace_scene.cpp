@@ -16,7 +16,9 @@ EmbreeDevice::EmbreeDevice() {
   rtcSetDeviceErrorFunction(device_, &EmbreeDevice::on_error, this);
 }
 
-EmbreeDevice::~EmbreeDevice() { rtcReleaseDevice(device_); }
+EmbreeDevice::~EmbreeDevice() {
+  rtcReleaseDevice(device_);
+}
 
 void EmbreeDevice::on_error(void* self, RTCError code, const char* message) {
   auto* device = static_cast<EmbreeDevice*>(self);
@@ -31,7 +33,8 @@ void EmbreeDevice::throw_if_failed(const char* what) const {
   throw std::runtime_error(message);
 }
 
-TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene) : area_lights_(scene) {
+TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene)
+    : area_lights_(scene), light_selection_(scene, area_lights_) {
   scene_ = rtcNewScene(device.handle());
   // Robust traversal: rays through shared edges and vertices must not leak
   // (the extremes suite shoots rays exactly there).
@@ -41,8 +44,9 @@ TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene) : area_li
   RTCGeometry mesh = rtcNewGeometry(device.handle(), RTC_GEOMETRY_TYPE_TRIANGLE);
   // Embree-allocated buffers are padded for its 16-byte loads; a shared
   // buffer of packed vec3 would be read 4 bytes past its end.
-  auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-      mesh, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), scene.vertices.size()));
+  auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(mesh, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                               RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                               scene.vertices.size()));
   auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
       mesh, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), scene.faces.size()));
   device.throw_if_failed("allocating the triangle buffers");
@@ -58,13 +62,17 @@ TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene) : area_li
   device.throw_if_failed("building the acceleration structure");
 }
 
-TraceScene::~TraceScene() { rtcReleaseScene(scene_); }
+TraceScene::~TraceScene() {
+  rtcReleaseScene(scene_);
+}
 
 ScopedFlushDenormals::ScopedFlushDenormals() : saved_csr_(_mm_getcsr()) {
   constexpr unsigned kFlushToZero = 0x8000, kDenormalsAreZero = 0x0040;
   _mm_setcsr(saved_csr_ | kFlushToZero | kDenormalsAreZero);
 }
 
-ScopedFlushDenormals::~ScopedFlushDenormals() { _mm_setcsr(saved_csr_); }
+ScopedFlushDenormals::~ScopedFlushDenormals() {
+  _mm_setcsr(saved_csr_);
+}
 
 }  // namespace dtracer

@@ -2,12 +2,13 @@
 // triangles committed to it. Clients build one per INIT; kernels only read it.
 #pragma once
 
+#include <embree3/rtcore.h>
+
 #include <memory>
 #include <string>
 
-#include <embree3/rtcore.h>
-
 #include "core/render/area_lights.h"
+#include "core/render/light_selection.h"
 #include "core/scene/scene.h"
 
 namespace dtracer {
@@ -32,7 +33,7 @@ class EmbreeDevice {
 };
 
 // Everything a client derives from a scene before rendering: the Embree BVH
-// of its triangles and the area lights' sampling tables.
+// of its triangles, the area lights' sampling tables and the light selection.
 class TraceScene {
  public:
   TraceScene(const EmbreeDevice& device, const Scene& scene);
@@ -42,10 +43,12 @@ class TraceScene {
 
   RTCScene handle() const { return scene_; }
   const AreaLights& area_lights() const { return area_lights_; }
+  const LightSelection& light_selection() const { return light_selection_; }
 
  private:
   RTCScene scene_ = nullptr;
   AreaLights area_lights_;
+  LightSelection light_selection_;
 };
 
 // Flushes denormals to zero for the current thread while alive (Embree's

@@ -50,8 +50,8 @@ class PixelSampler {
   // independent. A path draws the pixel position, then per scattering event
   // one light point per area light and one (event, direction) pair, so with
   // one area light eight cover the first three events and a half; the first
-  // event alone brings nearly all the gain, and later draws would only cost
-  // time (measured in docs/performance.md).
+  // event alone brings nearly all the gain: stratifying all of a five-event
+  // path's draws changed MSE by under 1 % (docs/accuracy.md, "Roulette").
   static constexpr uint32_t kStratifiedDraws = 8;
 
   PixelSampler() = default;

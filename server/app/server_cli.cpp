@@ -1,10 +1,9 @@
 #include "server/app/server_cli.h"
 
+#include <CLI/CLI.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
-
-#include <CLI/CLI.hpp>
 
 namespace dtracer {
 namespace {
@@ -36,22 +35,23 @@ void interpret_positionals(const std::vector<std::string>& words, ServerCommand&
   if (i + 2 == words.size()) {
     uint32_t w = 0, h = 0;
     if (!parse_uint(words[i], w) || !parse_uint(words[i + 1], h) || w == 0 || h == 0) {
-      throw CLI::ValidationError("W H", "'" + words[i] + " " + words[i + 1] +
-                                            "' are not two positive whole numbers");
+      throw CLI::ValidationError(
+          "W H", "'" + words[i] + " " + words[i + 1] + "' are not two positive whole numbers");
     }
     command.params.width = w;
     command.params.height = h;
     i += 2;
   }
   if (i != words.size()) {
-    throw CLI::ValidationError("arguments", "unexpected '" + words[i] +
-                                                "' (usage: [PORT] SCENE.3ds [CONFIG] [W H])");
+    throw CLI::ValidationError(
+        "arguments", "unexpected '" + words[i] + "' (usage: [PORT] SCENE.3ds [CONFIG] [W H])");
   }
 }
 
-std::vector<std::string> pilot_method_names() {
+template <typename Enum>
+std::vector<std::string> names_of(NameTable<Enum> table) {
   std::vector<std::string> names;
-  for (const auto& [name, method] : kPilotMethodNames) names.emplace_back(name);
+  for (const auto& [name, value] : table) names.emplace_back(name);
   return names;
 }
 
@@ -93,6 +93,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   std::vector<std::string> positionals;
   app.add_option("words", positionals, "[PORT] SCENE.3ds [CONFIG] [W H]")->required();
   std::string size, block = "32x32", algorithm = "rt", psm = "interval";
+  std::string roulette{name_of<Roulette>(kRouletteNames, p.roulette)};
   uint32_t port = 0;
   app.add_option("--size", size, "render size WxH (the flag form of W H; default 640x480)");
   app.add_option("--port", port, "TCP port to listen on (default: PORT, else an ephemeral one)")
@@ -113,6 +114,11 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)");
   app.add_option("--spp", p.spp, "samples per pixel (default 1)")->check(CLI::Range(1u, 1u << 20));
   app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
+  app.add_option("--roulette", roulette,
+                 "how a path ends: throughput (default: it carries the albedo, and after a few "
+                 "events it survives with its throughput), thesis (absorption is an event at "
+                 "every hit, the thesis' estimator)")
+      ->check(CLI::IsMember(names_of<Roulette>(kRouletteNames)));
   app.add_option("--range", p.range,
                  "display range of the window and PNG/BMP files: shown value is clamp(L/range)")
       ->check(kFinitePositive);
@@ -123,7 +129,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
                  "stop), snr or contrast (the same with the thesis' per-block minima), "
                  "halfbuffer (Cycles' noise threshold), off (exactly --spp per pixel); --spp is "
                  "the maximum when adaptive")
-      ->check(CLI::IsMember(pilot_method_names()));
+      ->check(CLI::IsMember(names_of<PilotMethod>(kPilotMethodNames)));
   app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
       ->check(CLI::Range(0.5, 0.999999));
   app.add_option("--stop-range", p.stop_range,
@@ -192,6 +198,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     }
     p.algorithm = algorithm == "pt" ? Algorithm::kPathTracing : Algorithm::kRayTracing;
     p.pilot = *pilot_method_from_name(psm);
+    p.roulette = *value_named<Roulette>(kRouletteNames, roulette);
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
     }

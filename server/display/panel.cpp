@@ -43,6 +43,22 @@ void pilot_combo(RenderParams& p) {
       "halfbuffer: Cycles' half-buffer noise threshold. 'samples / pixel' is the maximum.");
 }
 
+void roulette_combo(RenderParams& p) {
+  // Labels in the order of kRouletteNames.
+  static constexpr const char* kLabels[] = {"throughput (default)", "thesis (absorption event)"};
+  static_assert(std::size(kLabels) == kRouletteNames.size());
+  int current = 0;
+  for (size_t i = 0; i < kRouletteNames.size(); ++i) {
+    if (kRouletteNames[i].second == p.roulette) current = int(i);
+  }
+  if (ImGui::Combo("roulette", &current, kLabels, int(std::size(kLabels)))) {
+    p.roulette = kRouletteNames[size_t(current)].second;
+  }
+  tip("How a path ends. throughput: every hit keeps the path and multiplies it by the\n"
+      "albedo; after a few events it survives with its throughput (less noise per sample).\n"
+      "thesis: absorption is one of the events at every hit (the thesis' estimator).");
+}
+
 void render_section(DisplaySettings& s) {
   if (!ImGui::CollapsingHeader("Render", ImGuiTreeNodeFlags_DefaultOpen)) return;
   RenderParams& p = s.render;
@@ -61,6 +77,7 @@ void render_section(DisplaySettings& s) {
   input_u32("bounces", &p.bounces,
             "Path tracing scattering events B: 0 = emitters only, 1 = direct light, 5 = thesis "
             "default.");
+  roulette_combo(p);
   ImGui::EndDisabled();
   input_u32("samples / pixel", &p.spp,
             "Camera samples per pixel (box filter); the maximum with an adaptive pilot\n"

@@ -55,9 +55,9 @@ RenderParams preview_params(const RenderParams& user) {
 bool same_settings(const RenderParams& a, const RenderParams& b) {
   return a.width == b.width && a.height == b.height && a.block_width == b.block_width &&
          a.block_height == b.block_height && a.algorithm == b.algorithm && a.depth == b.depth &&
-         a.spp == b.spp && a.bounces == b.bounces && a.pilot == b.pilot &&
-         a.confidence == b.confidence && a.time_limit == b.time_limit && a.seed == b.seed &&
-         (a.pilot == PilotMethod::kOff || a.stop_range == b.stop_range);
+         a.spp == b.spp && a.bounces == b.bounces && a.roulette == b.roulette &&
+         a.pilot == b.pilot && a.confidence == b.confidence && a.time_limit == b.time_limit &&
+         a.seed == b.seed && (a.pilot == PilotMethod::kOff || a.stop_range == b.stop_range);
 }
 
 void clamp_settings(DisplaySettings& s) {
@@ -86,6 +86,13 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     p.spp = parse<uint32_t>(name, value);
   } else if (name == "bounces") {
     p.bounces = parse<uint32_t>(name, value);
+  } else if (name == "roulette") {
+    const std::optional<Roulette> roulette = value_named<Roulette>(kRouletteNames, value);
+    if (!roulette) {
+      throw InputError("roulette: '" + std::string(value) + "' is not " +
+                       name_list<Roulette>(kRouletteNames));
+    }
+    p.roulette = *roulette;
   } else if (name == "pilot") {
     const std::optional<PilotMethod> method = pilot_method_from_name(value);
     if (!method) {
@@ -115,7 +122,8 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
   } else {
     throw InputError(
         "'" + std::string(name) +
-        "' is not a setting (algorithm, depth, spp, bounces, pilot, ci, time_limit, seed, "
+        "' is not a setting (algorithm, depth, spp, bounces, roulette, pilot, ci, time_limit, "
+        "seed, "
         "block, range, stop_range, zoom, preview, speed)");
   }
   clamp_settings(s);

@@ -48,18 +48,26 @@ RenderParams furnace_params(const Scene& scene, uint32_t bounces, uint32_t spp) 
 // formula over this view) has mean 0.204.
 TEST(ReferenceScenes, FurnaceDirectLightingMatchesLambertsFormula) {
   const Scene scene = load_repo_scene("furnace");
-  const double mean = mean_wall_radiance(scene, furnace_params(scene, 1, 8));
-  EXPECT_NEAR(mean, 0.204, 0.01 * 0.204);
-  std::cout << "furnace B=1 wall mean " << mean << "\n";
+  for (const auto& [name, roulette] : kRouletteNames) {
+    RenderParams p = furnace_params(scene, 1, 8);
+    p.roulette = roulette;
+    const double mean = mean_wall_radiance(scene, p);
+    EXPECT_NEAR(mean, 0.204, 0.01 * 0.204) << name;
+    std::cout << "furnace B=1 wall mean " << mean << " (roulette " << name << ")\n";
+  }
 }
 
 // At B = 5 the smooth-sphere series gives 0.587 (the README's wall formula);
 // the facets and the jagged cap edge keep it approximate to about 1%.
 TEST(ReferenceScenes, FurnaceFiveBouncesMatchTheSphereSeries) {
   const Scene scene = load_repo_scene("furnace");
-  const double mean = mean_wall_radiance(scene, furnace_params(scene, 5, 8));
-  EXPECT_NEAR(mean, 0.587, 0.01 * 0.587);
-  std::cout << "furnace B=5 wall mean " << mean << "\n";
+  for (const auto& [name, roulette] : kRouletteNames) {
+    RenderParams p = furnace_params(scene, 5, 8);
+    p.roulette = roulette;
+    const double mean = mean_wall_radiance(scene, p);
+    EXPECT_NEAR(mean, 0.587, 0.01 * 0.587) << name;
+    std::cout << "furnace B=5 wall mean " << mean << " (roulette " << name << ")\n";
+  }
 }
 
 }  // namespace

@@ -66,24 +66,10 @@ Moments render_moments(const Scene& scene, const TraceScene& trace, const Render
   return m;
 }
 
-TEST(Unbiased, CornellAt4096SppAgreesWithA65536SppReference) {
-  const Scene scene = test::load_repo_scene("cornell");
-  EmbreeDevice device;
-  const TraceScene trace(device, scene);
-  RenderParams p;
-  p.width = 32;
-  p.height = 24;
-  p.block_width = p.block_height = 8;
-  p.algorithm = Algorithm::kPathTracing;
-  p.bounces = 5;
-  p.camera = initial_camera(scene, p.width, p.height);
-  p.spp = 4096;
-  p.seed = 1;  // seeds 1 ... 4096
-  const Moments test = render_moments(scene, trace, p);
-  p.spp = 65536;
-  p.seed = 1u << 20;  // seeds 2^20 ... 2^20 + 65535
-  const Moments reference = render_moments(scene, trace, p);
-
+// Per-pixel Z-tests of the mean and, where both come from the same
+// estimator, of the variance; and the global test of the mean.
+void expect_agreement(const Moments& test, const Moments& reference, uint32_t width,
+                      bool same_estimator) {
   // Two-sided per-pixel threshold 3.89 (alpha = 1e-4): under no bias ~0.08 of
   // 768 pixels fail each test; a bias of a few sigma fails many.
   const double threshold = 3.89;
@@ -101,9 +87,9 @@ TEST(Unbiased, CornellAt4096SppAgreesWithA65536SppReference) {
     const double se_var = std::sqrt(kurtosis_term / test.n + kurtosis_term / reference.n);
     const double z_var = se_var > 0 ? (test.m2[i] - reference.m2[i]) / se_var : 0.0;
     mean_failures += std::fabs(z_mean) > threshold;
-    variance_failures += std::fabs(z_var) > threshold;
-    if (std::fabs(z_var) > threshold || std::fabs(z_mean) > threshold) {
-      std::cout << "pixel " << i % p.width << "," << i / p.width << ": z mean " << z_mean
+    variance_failures += same_estimator && std::fabs(z_var) > threshold;
+    if ((same_estimator && std::fabs(z_var) > threshold) || std::fabs(z_mean) > threshold) {
+      std::cout << "pixel " << i % width << "," << i / width << ": z mean " << z_mean
                 << ", z variance " << z_var << "\n";
     }
     z_sum += z_mean;
@@ -116,6 +102,33 @@ TEST(Unbiased, CornellAt4096SppAgreesWithA65536SppReference) {
   EXPECT_GE(pass_variance, 0.9975);
   // All pixels together: the mean z of unbiased pixels is N(0, 1/pixels).
   EXPECT_LT(std::fabs(z_sum / std::sqrt(double(pixels))), 4.0);
+}
+
+// Every roulette policy against one reference (the default policy's): each
+// mean must agree with it within noise, and the default's variance too (the
+// policies differ in variance on purpose: that is what they are for).
+TEST(Unbiased, CornellAt4096SppAgreesWithA65536SppReference) {
+  const Scene scene = test::load_repo_scene("cornell");
+  EmbreeDevice device;
+  const TraceScene trace(device, scene);
+  RenderParams p;
+  p.width = 32;
+  p.height = 24;
+  p.block_width = p.block_height = 8;
+  p.algorithm = Algorithm::kPathTracing;
+  p.bounces = 5;
+  p.camera = initial_camera(scene, p.width, p.height);
+  p.spp = 65536;
+  p.seed = 1u << 20;  // seeds 2^20 ... 2^20 + 65535
+  const Moments reference = render_moments(scene, trace, p);
+  for (const auto& [name, roulette] : kRouletteNames) {
+    SCOPED_TRACE(std::string("roulette ") + std::string(name));
+    p.roulette = roulette;
+    p.spp = 4096;
+    p.seed = 1;  // seeds 1 ... 4096
+    expect_agreement(render_moments(scene, trace, p), reference, p.width,
+                     roulette == RenderParams{}.roulette);
+  }
 }
 
 }  // namespace
