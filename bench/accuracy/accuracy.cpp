@@ -7,11 +7,11 @@
 // Every frame is rendered by the client's session (client/session: block by
 // block for fixed spp, --psm off; AdaptiveRenderer rounds for snr, contrast,
 // halfbuffer, interval) with the RenderParams a server would send (path
-// tracing, block 32x32, B = 5, one fixed seed). T threads play T clients of
-// ranks 0..T-1 (block b belongs to rank b mod T); for snr/contrast the threads
-// meet once every block has its pilot, and the frame's minima (block_minima
-// over all PILOT metrics, as the server computes them) are handed to every
-// rank, as MINIMA would be.
+// tracing, block 32x32, B = 5, one fixed seed). T threads play T clients,
+// client i holding the blocks b with b mod T = i; for snr/contrast the
+// threads meet once every block has its pilot, and the frame's minima
+// (block_minima over all PILOT metrics, as the server computes them) are
+// handed to every client, as MINIMA would be.
 // Timing is the wall clock (and the process CPU time) of the render only.
 //
 // Error is the thesis' RMS (eq. 6.1) on linear radiance against the
@@ -106,7 +106,7 @@ struct Frame {
   double wall = 0.0, cpu = 0.0;  // seconds, render only
   uint64_t samples = 0;
   uint64_t rays = 0;                   // closest-hit and shadow rays traced
-  uint32_t rounds = 0;                 // adaptive: rounds of the slowest rank
+  uint32_t rounds = 0;                 // adaptive: the most rounds a block took
   uint64_t stop_checks = 0;            // adaptive: stopping tests on a pixel's statistics
   std::vector<uint32_t> minima;        // adaptive: per block
   std::vector<double> metrics;         // adaptive snr/contrast: per block pilot metric
@@ -117,9 +117,9 @@ uint64_t total_samples(const FrameImage& image) {
   return std::accumulate(image.samples().begin(), image.samples().end(), uint64_t{0});
 }
 
-// A frame as `threads` clients of ranks 0..T-1 render it: each thread runs
-// the client's session for its rank; for snr/contrast the threads meet once
-// every rank awaits its minima, which come from all the PILOTs, as the
+// A frame as `threads` clients render it: each thread runs the client's
+// session for its interleaved share; for snr/contrast the threads meet once
+// every share awaits its minima, which come from all the PILOTs, as the
 // server's MINIMA does.
 Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
   const BlockGrid grid = block_grid(p);
@@ -132,7 +132,7 @@ Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
   };
   std::barrier meet(static_cast<std::ptrdiff_t>(threads), server);
   std::vector<BlockRadiance> blocks(grid.block_count());
-  FrameSink sink;  // each rank writes only its own blocks
+  FrameSink sink;  // each thread writes only its own blocks
   sink.block = [&](protocol::BlockResult r) {
     blocks[r.block] = {std::move(r.rgb), std::move(r.samples)};
   };
@@ -142,10 +142,16 @@ Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
   std::vector<uint64_t> checks(threads, 0);
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
+  std::vector<FrameRun> runs;  // made here: start() notes the frame in the session
+  runs.reserve(threads);
+  for (uint32_t rank = 0; rank < threads; ++rank) {
+    runs.push_back(s.session->start({0, p}, sink));
+    runs.back().assign(grid.interleaved_share(threads, rank));
+  }
   std::vector<std::thread> pool;
   for (uint32_t rank = 0; rank < threads; ++rank) {
     pool.emplace_back([&, rank] {
-      FrameRun run = s.session->start({0, threads, rank, p}, sink);
+      FrameRun& run = runs[rank];
       bool met = false;
       run.run_to_end([&] {
         meet.arrive_and_wait();  // every rank's PILOTs are in; MINIMA comes back
@@ -188,7 +194,7 @@ Frame render_fixed(const Loaded& s, const RenderParams& p, uint32_t threads) {
 // scrambled Sobol sequence, not independent draws, so the samples' own
 // variance over n would overstate the error of their mean. No client renders
 // this way (passes of other seeds, kept apart), so this is its own loop over
-// each rank's blocks, not the session's.
+// each thread's share of blocks, not the session's.
 Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, uint32_t threads) {
   const BlockGrid grid = block_grid(p);
   threads = std::clamp(threads, 1u, grid.block_count());
@@ -201,7 +207,7 @@ Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, 
   std::vector<std::thread> pool;
   for (uint32_t rank = 0; rank < threads; ++rank) {
     pool.emplace_back([&, rank] {
-      for (uint32_t b : rank_blocks(grid, threads, rank)) {
+      for (uint32_t b : grid.interleaved_share(threads, rank)) {
         const Block block = grid.block(b);
         std::vector<PixelSamples> work(block.pixel_count());
         for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, per_pass};

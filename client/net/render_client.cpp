@@ -123,6 +123,20 @@ class ServerLink {
     return std::nullopt;
   }
 
+  // Ends our side first (a FIN), then reads and drops what the server still
+  // sends until it closes, for at most `bound`: closing with bytes unread
+  // would reset the connection, and the server would see an error instead
+  // of a goodbye.
+  void close_gracefully(std::chrono::milliseconds bound) {
+    boost::system::error_code error;
+    socket_.shutdown(tcp::socket::shutdown_send, error);
+    const Clock::time_point deadline = Clock::now() + bound;
+    while (!error && Clock::now() < deadline) {
+      pollfd fd{socket_.native_handle(), POLLIN, 0};
+      if (::poll(&fd, 1, 50) > 0) socket_.read_some(asio::buffer(buffer_), error);  // EOF ends it
+    }
+  }
+
   // Puts a message back to be read first.
   void unread(Message message) { inbox_.push_front(std::move(message)); }
 
@@ -185,34 +199,60 @@ class ServerLink {
 };
 
 // The socket around a ClientSession: every message goes to the session,
-// RENDER starts a frame that is stepped here, between steps taking in what
-// arrived for it and dropping it when a newer frame or QUIT is waiting.
+// RENDER makes the frame's run, which renders here between messages, taking
+// in what arrived for it (ASSIGN, CANCEL, MINIMA) and stopping when a newer
+// frame or QUIT is waiting.
 class SocketClient {
  public:
   SocketClient(ServerLink& link, const std::atomic<bool>* stop)
       : link_(link), stop_(stop), session_(device_) {}
 
-  // Until INIT the server owes us the rest of the scene; after it, nothing.
-  const char* promised() const { return session_.has_scene() ? nullptr : "the scene"; }
+  // Until QUIT.
+  void serve() {
+    while (true) {
+      const std::optional<Message> message = link_.read_until(wake_at(), promised());
+      if (message && !handle(*message)) return;
+      work();
+    }
+  }
+
+ private:
+  // What the server owes us now: the rest of the scene until INIT, MINIMA
+  // while everything we hold waits for it; otherwise nothing (idle is allowed).
+  const char* promised() const {
+    if (!session_.has_scene()) return "the scene";
+    return awaiting_minima() ? "MINIMA after PILOT" : nullptr;
+  }
+
+  bool awaiting_minima() const {
+    return run_ && run_->status() == FrameRun::Status::kAwaitingMinima;
+  }
+
+  // A frame waiting for MINIMA under a time limit sends what it has at the
+  // limit, MINIMA or not.
+  Clock::time_point wake_at() const {
+    return awaiting_minima() ? deadline_ : Clock::time_point::max();
+  }
 
   // Returns false when the server said QUIT.
   bool handle(const Message& message) {
     if (message.code == Code::kQuit) return false;
     if (message.code == Code::kRender) {
-      render(protocol::parse_render(message));
-      return true;
+      begin(protocol::parse_render(message));
+    } else if (run_ && run_->wants(message)) {
+      run_->take(message);
+    } else {
+      if (message.code == Code::kInit) run_.reset();  // it renders from the scene INIT replaces
+      if (std::optional<Message> reply = session_.handle(message)) link_.write(*reply);
     }
-    if (std::optional<Message> reply = session_.handle(message)) link_.write(*reply);
     return true;
   }
 
- private:
-  void render(const protocol::RenderJob& job) {
+  void begin(const protocol::RenderJob& job) {
     const RenderParams& p = job.params;
-    const Clock::time_point deadline =
-        p.time_limit > 0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                              std::chrono::duration<double>(p.time_limit))
-                         : Clock::time_point::max();
+    deadline_ = p.time_limit > 0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                      std::chrono::duration<double>(p.time_limit))
+                                 : Clock::time_point::max();
     FrameSink sink = message_sink([this](const Message& m) {
       link_.write(m);
       if (m.code == Code::kBlock) last_sent_ = Clock::now();
@@ -222,29 +262,23 @@ class SocketClient {
       check_stop();
       keep_alive(frame);
     };
-    hooks.out_of_time = [deadline] { return Clock::now() >= deadline; };
-    FrameRun run = session_.start(job, std::move(sink), std::move(hooks));
-    auto wanted = [&run](const Message& m) { return run.wants(m); };
+    hooks.out_of_time = [this] { return Clock::now() >= deadline_; };
+    run_.reset();  // a newer frame: the camera moved on
+    run_.emplace(session_.start(job, std::move(sink), std::move(hooks)));
+  }
+
+  // Renders while the frame has work, taking in what arrives for it between
+  // steps; returns when nothing is left to do now (idle, or waiting for
+  // MINIMA), or when a newer frame or QUIT is waiting.
+  void work() {
+    if (!run_) return;
+    const auto wanted = [this](const Message& m) { return run_->wants(m); };
     while (true) {
-      const FrameRun::Status status = run.step();
-      if (status == FrameRun::Status::kFinished) break;
       check_stop();
-      if (link_.superseded(job.frame)) return;  // QUIT, or the camera moved on
-      while (auto m = link_.take_if(wanted)) run.take(*m);
-      if (run.awaiting_minima()) {
-        // Every block waits for the frame's minima: nothing to do but wait.
-        std::optional<Message> m = link_.read_until(deadline, "MINIMA after PILOT");
-        if (!m) break;
-        if (!run.wants(*m)) {
-          const std::string got(protocol::word(m->code));
-          link_.unread(std::move(*m));
-          if (link_.superseded(job.frame)) return;
-          throw protocol::ProtocolError(Code::kBadSequence, "waiting for MINIMA, got " + got);
-        }
-        run.take(*m);
-      }
+      if (link_.superseded(run_->frame())) return;
+      while (std::optional<Message> m = link_.take_if(wanted)) run_->take(*m);
+      if (run_->step() != FrameRun::Status::kWorking) return;
     }
-    run.finish();
   }
 
   // A packet boundary: the blocks sent so far are whole, the frame's others
@@ -268,6 +302,8 @@ class SocketClient {
   const std::atomic<bool>* stop_;
   EmbreeDevice device_;
   ClientSession session_;
+  std::optional<FrameRun> run_;  // the last RENDER's frame, until a newer one
+  Clock::time_point deadline_ = Clock::time_point::max();  // its time limit
   Clock::time_point last_sent_ = Clock::now();
 };
 
@@ -290,13 +326,12 @@ Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& bac
     }
     protocol::expect_ok(reply);
     backoff.reset();
-    SocketClient session(*link, options.stop);
-    while (session.handle(link->read(session.promised()))) {
-    }
+    SocketClient(*link, options.stop).serve();
     return Ending::kQuit;
   } catch (const StopRequested&) {
     // Nothing is half-written (writes are whole); closing is the goodbye.
     log << "dtracer_client: " << server << ": asked to stop; closing the connection\n";
+    if (link) link->close_gracefully(std::chrono::seconds(1));
     return Ending::kStopped;
   } catch (const protocol::ProtocolError& error) {
     log << "dtracer_client: " << server << " sent bad input: " << error.what() << "\n";

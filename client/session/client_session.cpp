@@ -1,5 +1,6 @@
 #include "client/session/client_session.h"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -8,15 +9,6 @@ namespace dtracer {
 
 using protocol::Code;
 using protocol::Message;
-
-std::vector<uint32_t> rank_blocks(const BlockGrid& grid, uint32_t client_count, uint32_t rank) {
-  std::vector<uint32_t> out;
-  // In 64 bits: with N near 2^32, b + N would wrap around to a small block.
-  for (uint64_t b = rank; b < grid.block_count(); b += client_count) {
-    out.push_back(static_cast<uint32_t>(b));
-  }
-  return out;
-}
 
 FrameSink message_sink(std::function<void(const Message&)> send) {
   FrameSink sink;
@@ -38,19 +30,53 @@ FrameRun::FrameRun(const Scene& scene, const TraceScene& trace, const protocol::
       hooks_(std::move(hooks)) {
   const RenderParams& p = job_.params;
   if (p.pilot != PilotMethod::kOff || p.time_limit > 0.0) renderer_.emplace(scene_, trace_, p);
-  add_rank(job_.rank);
 }
 
-// The one loop over a rank's blocks; a lost client's rank joins a frame in
-// rounds with the frame's own N.
-void FrameRun::add_rank(uint32_t rank) {
-  for (uint32_t b : rank_blocks(grid_, job_.client_count, rank)) {
+void FrameRun::assign(const std::vector<uint32_t>& blocks) {
+  std::vector<uint32_t> sorted = blocks;
+  std::sort(sorted.begin(), sorted.end());
+  for (size_t i = 0; i < sorted.size(); ++i) {
+    const uint32_t b = sorted[i];
+    const bool twice = assignment_of_.count(b) > 0 || (i > 0 && sorted[i - 1] == b);
+    if (b >= grid_.block_count() || twice) {
+      throw protocol::ProtocolError(
+          Code::kBadSequence, "ASSIGN: block " + std::to_string(b) + " of frame " +
+                                  std::to_string(job_.frame) +
+                                  (twice ? " is this client's already" : " is not in the frame"));
+    }
+  }
+  if (blocks.empty()) return;
+  const auto assignment = static_cast<uint32_t>(assignment_left_.size());
+  assignment_left_.push_back(static_cast<uint32_t>(blocks.size()));
+  for (uint32_t b : blocks) {
+    assignment_of_[b] = assignment;
     if (renderer_) {
       renderer_->add_block(b);
     } else {
       fixed_blocks_.push_back(b);
     }
   }
+  fresh_ = true;
+}
+
+void FrameRun::cancel(const std::vector<uint32_t>& blocks) {
+  for (uint32_t b : blocks) {
+    if (assignment_of_.count(b) == 0) continue;  // sent already: the CANCEL crossed it
+    if (renderer_) {
+      renderer_->remove_block(b);
+    } else {
+      std::erase(fixed_blocks_, b);
+    }
+    release(b);
+  }
+}
+
+// A block sent or cancelled: the last of its ASSIGN answers that ASSIGN with DONE.
+void FrameRun::release(uint32_t block) {
+  const auto held = assignment_of_.find(block);
+  const uint32_t assignment = held->second;
+  assignment_of_.erase(held);
+  if (--assignment_left_[assignment] == 0 && sink_.done) sink_.done(job_.frame);
 }
 
 const TraceStats& FrameRun::stats() const {
@@ -60,48 +86,72 @@ const TraceStats& FrameRun::stats() const {
 // Between packets: the heartbeat, then the time limit.
 bool FrameRun::packet_check() {
   if (hooks_.between_packets) hooks_.between_packets();
+  return out_of_time();
+}
+
+bool FrameRun::out_of_time() {
   return job_.params.time_limit > 0.0 && hooks_.out_of_time && hooks_.out_of_time();
 }
 
 void FrameRun::send_block(uint32_t block, BlockRadiance pixels) {
+  if (renderer_) renderer_->remove_block(block);
   if (sink_.block)
     sink_.block({job_.frame, block, std::move(pixels.rgb), std::move(pixels.samples)});
+  release(block);
+}
+
+FrameRun::Status FrameRun::status() const {
+  if (assignment_of_.empty()) return Status::kIdle;
+  if (in_rounds() && !renderer_->has_minima() && renderer_->all_piloted()) {
+    return Status::kAwaitingMinima;
+  }
+  return Status::kWorking;
 }
 
 FrameRun::Status FrameRun::step() {
+  if (assignment_of_.empty()) return Status::kIdle;
   if (!in_rounds()) {
     // Fixed spp, no time limit: block after block, each sent as it finishes.
-    if (next_fixed_ == fixed_blocks_.size()) return Status::kFinished;
-    const uint32_t b = fixed_blocks_[next_fixed_++];
+    const uint32_t b = fixed_blocks_.front();
+    fixed_blocks_.pop_front();
     send_block(b, render_block(scene_, trace_, grid_.block(b), job_.params, &fixed_stats_,
                                hooks_.between_packets));
-    return Status::kWorking;
+    return status();
   }
-  // Rounds over all the frame's blocks: pilot first, then (once the minima
-  // are known, if the method needs them) every unconverged pixel.
-  const AdaptiveRenderer::OutOfTime out_of_time = [this] { return packet_check(); };
-  if (renderer_->finished() || out_of_time()) return Status::kFinished;
-  const AdaptiveRenderer::RoundResult round = renderer_->run_round(out_of_time);
-  ++rounds_;
+  // Past the time limit, once every block has had its first round: every
+  // block goes as it is, with the samples it has.
+  if (!fresh_ && out_of_time()) {
+    for (uint32_t b : renderer_->unfinished_blocks()) send_block(b, renderer_->result(b));
+    return Status::kIdle;
+  }
+  if (status() == Status::kAwaitingMinima) return Status::kAwaitingMinima;
+  // Rounds: pilot first, then (once the minima are known, if the method
+  // needs them) the unconverged pixels.
+  fresh_ = false;
+  const AdaptiveRenderer::RoundResult round =
+      renderer_->run_round([this] { return packet_check(); });
   if (needs_block_minima(job_.params.pilot) && sink_.pilot) {
     for (const auto& [b, metric] : round.piloted) sink_.pilot({job_.frame, b, metric});
   }
   for (uint32_t b : round.completed) send_block(b, renderer_->result(b));
-  return awaiting_minima() ? Status::kAwaitingMinima : Status::kWorking;
+  return status();
 }
 
 bool FrameRun::wants(const Message& m) const {
-  if (!in_rounds()) return false;
-  if (m.code == Code::kMinima) return !m.args.empty() && m.args[0] == std::to_string(job_.frame);
-  return m.code == Code::kRender && protocol::parse_render(m).frame == job_.frame;
+  if (m.code != Code::kMinima && m.code != Code::kAssign && m.code != Code::kCancel) return false;
+  return !m.args.empty() && m.args[0] == std::to_string(job_.frame);
 }
 
 void FrameRun::take(const Message& m) {
-  if (m.code == Code::kRender) {
-    ++jobs_;
-    add_rank(protocol::parse_render(m).rank);
-  } else if (m.code == Code::kMinima) {
-    set_minima(protocol::parse_minima(m, grid_, job_.params.spp).per_block);
+  switch (m.code) {
+    case Code::kAssign:
+      return assign(protocol::parse_assign(m, grid_).blocks);
+    case Code::kCancel:
+      return cancel(protocol::parse_cancel(m, grid_).blocks);
+    case Code::kMinima:
+      return set_minima(protocol::parse_minima(m, grid_, job_.params.spp).per_block);
+    default:
+      throw std::logic_error("FrameRun::take: not a message of the frame");
   }
 }
 
@@ -109,25 +159,15 @@ void FrameRun::set_minima(std::vector<uint32_t> per_block) {
   if (renderer_) renderer_->set_minima(std::move(per_block));
 }
 
-void FrameRun::finish() {
-  if (renderer_) {
-    for (uint32_t b : renderer_->unfinished_blocks()) send_block(b, renderer_->result(b));
-  }
-  if (sink_.done) {
-    for (uint32_t i = 0; i < jobs_; ++i) sink_.done(job_.frame);
-  }
-}
-
 void FrameRun::run_to_end(const std::function<std::vector<uint32_t>()>& minima) {
   while (true) {
     const Status status = step();
-    if (status == Status::kFinished) break;
-    if (status == Status::kAwaitingMinima) {  // only a renderer awaits minima
+    if (status == Status::kIdle) return;
+    if (status == Status::kAwaitingMinima) {
       if (!minima) throw std::logic_error("FrameRun::run_to_end: the frame needs its minima");
       set_minima(minima());
     }
   }
-  finish();
 }
 
 // ---- ClientSession ----
@@ -149,7 +189,15 @@ std::optional<Message> ClientSession::handle(const Message& m) {
       init(m);
       return protocol::make_ok();
     case Code::kMinima:
-      return std::nullopt;  // of a frame already finished or abandoned
+    case Code::kAssign:
+    case Code::kCancel: {
+      // Of a frame the camera has left since: moot. Of any other, no run took it.
+      const uint32_t frame = protocol::frame_number(m);
+      if (last_frame_ && frame < *last_frame_) return std::nullopt;
+      throw protocol::ProtocolError(Code::kBadSequence, std::string(protocol::word(m.code)) +
+                                                            " for frame " + std::to_string(frame) +
+                                                            ", which has no RENDER here");
+    }
     default:
       if (protocol::is_error(m.code)) {
         throw std::runtime_error("the server reported an error: " +
@@ -167,11 +215,11 @@ void ClientSession::init(const Message& m) {
   init_ = info;
 }
 
-FrameRun ClientSession::start(const protocol::RenderJob& job, FrameSink sink,
-                              FrameHooks hooks) const {
+FrameRun ClientSession::start(const protocol::RenderJob& job, FrameSink sink, FrameHooks hooks) {
   if (!trace_) {
     throw protocol::ProtocolError(Code::kBadSequence, "RENDER before the scene's INIT");
   }
+  last_frame_ = std::max(last_frame_.value_or(0), job.frame);
   return FrameRun(*scene_, *trace_, job, std::move(sink), std::move(hooks));
 }
 

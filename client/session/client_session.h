@@ -1,20 +1,24 @@
 // A compute client's side of the conversation without the socket: what it
 // holds once HELLO is done (the scene being received, then the Scene and its
-// Embree structures from INIT) and how a RENDER becomes the blocks of its
-// rank. The socket client (client/net), the in-process frame helper of the
-// tests, dtracer_accuracy and the protocol fuzzer all drive this code; the
-// clock, the heartbeat and where messages go are injected.
+// Embree structures from INIT) and how a frame's ASSIGNs become its blocks.
+// The socket client (client/net), the in-process frame helper of the tests,
+// dtracer_accuracy and the protocol fuzzer all drive this code; the clock,
+// the heartbeat and where messages go are injected.
 //
-// A frame is a FrameRun: step() renders the next block (fixed spp) or round
-// (adaptive or time-limited: pilot, then PILOT out and MINIMA in if the method
-// needs the frame's minima, then rounds over every unconverged pixel) and
-// hands what it finished to the sink; between steps the caller feeds in what
-// arrived for the frame (a RENDER of the same frame with another rank, MINIMA)
-// and decides whether the frame is still wanted.
+// A frame is a FrameRun, made by RENDER: it holds the blocks its ASSIGNs
+// named and not yet sent or cancelled. step() renders the next block (fixed
+// spp) or round (adaptive or time-limited: pilot, then PILOT out and MINIMA
+// in if the method needs the frame's minima, then rounds of unconverged
+// pixels) and hands what it finished to the sink, with one DONE for every
+// ASSIGN whose blocks are all sent or cancelled. Between steps the caller
+// feeds in what arrived for the frame (ASSIGN, CANCEL, MINIMA) and decides
+// whether the frame is still wanted; a run with nothing left waits for more.
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -27,15 +31,11 @@
 
 namespace dtracer {
 
-// The blocks b of `grid` with b mod client_count == rank, in increasing order:
-// a rank's share of a frame.
-std::vector<uint32_t> rank_blocks(const BlockGrid& grid, uint32_t client_count, uint32_t rank);
-
 // Where a frame's results go, in the order the client sends them.
 struct FrameSink {
   std::function<void(protocol::BlockResult)> block;         // 400 BLOCK
   std::function<void(const protocol::PilotResult&)> pilot;  // 402 PILOT (snr, contrast only)
-  std::function<void(uint32_t frame)> done;                 // 401 DONE, one per RENDER taken
+  std::function<void(uint32_t frame)> done;                 // 401 DONE, one per ASSIGN
 };
 // A sink that turns each result into its protocol message.
 FrameSink message_sink(std::function<void(const protocol::Message&)> send);
@@ -55,38 +55,41 @@ class FrameRun {
   FrameRun(const FrameRun&) = delete;
   enum class Status {
     kWorking,         // step() again
-    kAwaitingMinima,  // every block has its pilot and waits for the frame's MINIMA
-    kFinished,        // nothing left to render (or out of time): call finish()
+    kAwaitingMinima,  // what is left waits for the frame's MINIMA
+    kIdle,            // every block taken is sent or cancelled: waits for an ASSIGN
   };
 
-  // Renders the next block, or the next round over all the frame's blocks,
-  // and sends what it finished (BLOCK, PILOT).
+  // Renders the next block, or the next round, and sends what it finished
+  // (BLOCK, PILOT, DONE). Under a time limit, once it has passed, it sends
+  // every block it holds with the samples it has.
   Status step();
-  // A message the frame takes while it renders: in rounds, a RENDER of the
-  // same frame (the ranks of a lost client) or this frame's MINIMA. A fixed
-  // frame takes none (a RENDER of the same frame waits to be its own job).
+  // What step() would do now, without doing it.
+  Status status() const;
+  // A message of this frame the run takes while it renders: ASSIGN, CANCEL, MINIMA.
   bool wants(const protocol::Message& m) const;
   // Takes a message wants() accepted; its values are validated (ProtocolError).
   void take(const protocol::Message& m);
+  // ASSIGN's blocks, handed over in this process: each is rendered (and
+  // sent) once, in the order given; 503 for one it already holds.
+  void assign(const std::vector<uint32_t>& blocks);
+  // CANCEL's: the blocks it still holds are dropped unsent; the others are
+  // sent already and need nothing.
+  void cancel(const std::vector<uint32_t>& blocks);
   // The frame's per-block minima (MINIMA's values), handed over in this process.
   void set_minima(std::vector<uint32_t> per_block);
-  // Sends the blocks not yet sent, with the samples they have (a time limit),
-  // then one DONE for every RENDER taken.
-  void finish();
-  // In one thread: step() until finished, asking `minima` for the frame's
-  // per-block minima whenever every block awaits them (it must not be empty
-  // if the method needs minima), then finish().
+  // In one thread: step() until idle, asking `minima` for the frame's
+  // per-block minima whenever what is left awaits them (it must not be empty
+  // if the method needs minima).
   void run_to_end(const std::function<std::vector<uint32_t>()>& minima = {});
-  // Every block has its pilot and waits for the frame's MINIMA.
-  bool awaiting_minima() const {
-    return renderer_ && renderer_->all_piloted() && !renderer_->has_minima();
-  }
 
   uint32_t frame() const { return job_.frame; }
   const BlockGrid& grid() const { return grid_; }
-  // What was traced so far, the rounds run and the stopping tests made (adaptive).
+  // The blocks held: taken and neither sent nor cancelled.
+  size_t held() const { return assignment_of_.size(); }
+  // What was traced so far, the most rounds a block took and the stopping
+  // tests made (adaptive).
   const TraceStats& stats() const;
-  uint32_t rounds() const { return rounds_; }
+  uint32_t rounds() const { return renderer_ ? renderer_->most_rounds() : 0; }
   uint64_t stop_checks() const { return renderer_ ? renderer_->stop_checks() : 0; }
 
  private:
@@ -95,8 +98,9 @@ class FrameRun {
            FrameSink sink, FrameHooks hooks);
   bool in_rounds() const { return renderer_.has_value(); }
   bool packet_check();
-  void add_rank(uint32_t rank);
+  bool out_of_time();
   void send_block(uint32_t block, BlockRadiance pixels);
+  void release(uint32_t block);
 
   const Scene& scene_;
   const TraceScene& trace_;
@@ -105,11 +109,12 @@ class FrameRun {
   FrameSink sink_;
   FrameHooks hooks_;
   std::optional<AdaptiveRenderer> renderer_;  // adaptive or time-limited
-  std::vector<uint32_t> fixed_blocks_;        // fixed: the rank's blocks
-  size_t next_fixed_ = 0;                     // fixed: the next one to render
+  std::deque<uint32_t> fixed_blocks_;         // fixed: held, in the order taken
   TraceStats fixed_stats_;
-  uint32_t jobs_ = 1;  // RENDERs taken: each is answered by a DONE
-  uint32_t rounds_ = 0;
+  // Held block -> the ASSIGN it came with; per ASSIGN, its blocks still held.
+  std::map<uint32_t, uint32_t> assignment_of_;
+  std::vector<uint32_t> assignment_left_;
+  bool fresh_ = false;  // blocks taken since the last round: they get theirs after the limit too
 };
 
 // A client between messages. Created empty (the scene arrives as messages)
@@ -121,16 +126,17 @@ class ClientSession {
 
   // A scene message (200..209, 211) or INIT: taken in (INIT builds the scene
   // and its Embree structures); the answer is OK. A new scene may follow INIT
-  // and replaces the old one at its INIT. MINIMA outside a frame (of one
-  // already finished or abandoned) is ignored: no answer. A 5xx throws
+  // and replaces the old one at its INIT. MINIMA, ASSIGN or CANCEL that no
+  // run took, of a frame older than the last RENDER (the camera moved on), is
+  // ignored: no answer; of any other frame it is 503. A 5xx throws
   // std::runtime_error with its text; anything else, or bad contents, throws
   // ProtocolError. RENDER and QUIT are the caller's (start(), and leaving).
   std::optional<protocol::Message> handle(const protocol::Message& m);
 
   // A RENDER's frame, rendered at the RENDER's sizes (INIT's are the ones to
-  // prepare for, docs/protocol.md). 503 before the first INIT. The session
-  // must outlive the run.
-  FrameRun start(const protocol::RenderJob& job, FrameSink sink, FrameHooks hooks = {}) const;
+  // prepare for, docs/protocol.md); it holds no block until its first ASSIGN.
+  // 503 before the first INIT. The session must outlive the run.
+  FrameRun start(const protocol::RenderJob& job, FrameSink sink, FrameHooks hooks = {});
 
   bool has_scene() const { return trace_ != nullptr; }
   const Scene& scene() const { return *scene_; }
@@ -142,6 +148,7 @@ class ClientSession {
   void init(const protocol::Message& m);
 
   const EmbreeDevice& device_;
+  std::optional<uint32_t> last_frame_;  // of the last RENDER
   SceneDecoder decoder_;
   std::unique_ptr<Scene> scene_;
   std::unique_ptr<TraceScene> trace_;

@@ -1,6 +1,6 @@
-// The client's session without a socket: which blocks a RENDER gives a rank,
-// the PILOT / MINIMA step of the adaptive methods, time limits and the scene
-// arriving as messages.
+// The client's session without a socket: the blocks its ASSIGNs give it,
+// CANCEL, the PILOT / MINIMA step of the adaptive methods, time limits and the
+// scene arriving as messages.
 #include "client/session/client_session.h"
 
 #include <gtest/gtest.h>
@@ -80,45 +80,42 @@ class ClientSessionTest : public ::testing::Test {
   ClientSession session{device, tiny_scene(), test::init_info(tiny_params())};
 };
 
-TEST_F(ClientSessionTest, RankBlocksAreTheBlocksOfTheRank) {
-  const BlockGrid grid(20, 12, 8, 8);
-  EXPECT_EQ(rank_blocks(grid, 4, 1), (std::vector<uint32_t>{1, 5}));
-  EXPECT_EQ(rank_blocks(grid, 1, 0), (std::vector<uint32_t>{0, 1, 2, 3, 4, 5}));
-  EXPECT_TRUE(rank_blocks(grid, 8, 7).empty());
-  EXPECT_EQ(rank_blocks(grid, 0xffffffffu, 5), (std::vector<uint32_t>{5})) << "no wrap-around";
+// A frame's run for `blocks` of frame `frame`.
+FrameRun run_for(ClientSession& session, const RenderParams& p, const std::vector<uint32_t>& blocks,
+                 FrameSink sink, FrameHooks hooks = {}, uint32_t frame = 5) {
+  FrameRun run = session.start({frame, p}, std::move(sink), std::move(hooks));
+  run.assign(blocks);
+  return run;
 }
 
-TEST_F(ClientSessionTest, AFixedFrameSplitOverRanksIsTheOneRankFrameBitForBit) {
+TEST_F(ClientSessionTest, AFixedFrameSplitOverClientsIsTheOneClientFrameBitForBit) {
   const RenderParams p = tiny_params();
   const FrameImage one = test::render_frame(session, p);
   const BlockGrid grid = block_grid(p);
   for (uint32_t n : {2u, 3u, 4u, 7u}) {
     std::map<uint32_t, int> times;
     FrameImage image(p.width, p.height);
-    for (uint32_t rank = 0; rank < n; ++rank) {
+    for (uint32_t i = 0; i < n; ++i) {
       Recorded r;
       uint32_t packets = 0;
       FrameHooks hooks;
       hooks.between_packets = [&] { ++packets; };
-      FrameRun run = session.start({5, n, rank, p}, r.sink(), hooks);
-      EXPECT_FALSE(run.wants(protocol::make_render({5, n, (rank + 1) % n, p})))
-          << "a fixed frame leaves a RENDER of its frame for later";
+      const std::vector<uint32_t> share = grid.interleaved_share(n, i);
+      FrameRun run = run_for(session, p, share, r.sink(), hooks);
       run.run_to_end();
-      EXPECT_EQ(r.dones, 1u);
-      EXPECT_EQ(r.events.back(), "done");
-      EXPECT_EQ(r.block_order, rank_blocks(grid, n, rank));
+      EXPECT_EQ(r.dones, share.empty() ? 0u : 1u);
+      EXPECT_EQ(r.block_order, share) << "in the order given";
       EXPECT_EQ(packets > 0, !r.blocks.empty()) << "the heartbeat runs between packets";
       for (auto& [b, result] : r.blocks) {
-        EXPECT_EQ(b % n, rank);
         EXPECT_EQ(result.frame, 5u);
         ++times[b];
         image.set_block(grid.block(b), BlockRadiance{result.rgb, result.samples});
       }
     }
-    ASSERT_EQ(times.size(), grid.block_count()) << n << " ranks";
+    ASSERT_EQ(times.size(), grid.block_count()) << n << " clients";
     for (const auto& [b, count] : times) EXPECT_EQ(count, 1) << "block " << b;
-    EXPECT_EQ(image.rgb(), one.rgb()) << n << " ranks";
-    EXPECT_EQ(image.samples(), one.samples()) << n << " ranks";
+    EXPECT_EQ(image.rgb(), one.rgb()) << n << " clients";
+    EXPECT_EQ(image.samples(), one.samples()) << n << " clients";
   }
   EXPECT_EQ(one.samples(), std::vector<uint32_t>(20 * 12, p.spp));
 }
@@ -126,8 +123,8 @@ TEST_F(ClientSessionTest, AFixedFrameSplitOverRanksIsTheOneRankFrameBitForBit) {
 TEST_F(ClientSessionTest, TheMessageSinkSendsWhatTheProtocolReadsBack) {
   const RenderParams p = tiny_params();
   std::vector<Message> sent;
-  FrameRun run =
-      session.start({3, 2, 1, p}, message_sink([&](const Message& m) { sent.push_back(m); }));
+  FrameRun run = session.start({3, p}, message_sink([&](const Message& m) { sent.push_back(m); }));
+  run.take(protocol::make_assign({3, {1, 3, 5}}));
   run.run_to_end();
   ASSERT_EQ(sent.size(), 4u);  // blocks 1, 3, 5, then DONE
   const BlockGrid grid = block_grid(p);
@@ -139,7 +136,138 @@ TEST_F(ClientSessionTest, TheMessageSinkSendsWhatTheProtocolReadsBack) {
   EXPECT_EQ(protocol::parse_done(sent[3]), 3u);
 }
 
-// snr and contrast send every block's PILOT before any block and then wait
+// Each ASSIGN is answered by one DONE, once its blocks are all sent or
+// cancelled; a run with nothing left is idle until the next ASSIGN.
+TEST_F(ClientSessionTest, AssignsJoinTheRunAndEachIsAnsweredByADone) {
+  for (PilotMethod method : {PilotMethod::kOff, PilotMethod::kInterval}) {
+    RenderParams p = tiny_params(16);
+    p.pilot = method;
+    Recorded r;
+    FrameRun run = session.start({4, p}, r.sink());
+    EXPECT_EQ(run.step(), FrameRun::Status::kIdle) << "nothing to do before an ASSIGN";
+    EXPECT_FALSE(run.wants(protocol::make_assign({5, {1}}))) << "a newer frame's";
+    EXPECT_FALSE(run.wants(protocol::make_render({4, p})));
+    const Message first = protocol::make_assign({4, {0, 3}});
+    ASSERT_TRUE(run.wants(first));
+    run.take(first);
+    EXPECT_EQ(run.step(), FrameRun::Status::kWorking) << pilot_method_name(method);
+    run.take(protocol::make_assign({4, {1, 4}}));
+    run.run_to_end();
+    EXPECT_EQ(r.block_order, (std::vector<uint32_t>{0, 3, 1, 4})) << "one after another, as given";
+    EXPECT_EQ(r.events.back(), "done");
+    EXPECT_EQ(r.dones, 2u);
+    EXPECT_EQ(run.held(), 0u);
+    EXPECT_EQ(run.status(), FrameRun::Status::kIdle);
+    run.take(protocol::make_assign({4, {5}}));
+    run.run_to_end();
+    EXPECT_EQ(r.dones, 3u);
+  }
+}
+
+TEST_F(ClientSessionTest, AnAssignOfABlockHeldAlreadyIsRefused) {
+  const RenderParams p = tiny_params();
+  Recorded r;
+  FrameRun run = run_for(session, p, {1, 2}, r.sink());
+  try {
+    run.take(protocol::make_assign({5, {2, 4}}));
+    FAIL() << "a block given twice was taken";
+  } catch (const protocol::ProtocolError& e) {
+    EXPECT_EQ(e.reply(), Code::kBadSequence);
+    EXPECT_NE(std::string(e.what()).find("block 2 of frame 5 is this client's already"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(run.held(), 2u) << "nothing of the refused ASSIGN was taken";
+}
+
+// CANCEL drops what is still held; the blocks sent already need nothing.
+TEST_F(ClientSessionTest, CancelDropsHeldBlocksUnsent) {
+  for (PilotMethod method : {PilotMethod::kOff, PilotMethod::kInterval, PilotMethod::kSnr}) {
+    RenderParams p = tiny_params(16);
+    p.pilot = method;
+    Recorded r;
+    FrameRun run = run_for(session, p, {0, 1, 2}, r.sink());
+    run.take(protocol::make_assign({5, {4}}));
+    while (r.blocks.empty() && run.status() == FrameRun::Status::kWorking) run.step();
+    if (run.status() == FrameRun::Status::kAwaitingMinima) {
+      run.set_minima(std::vector<uint32_t>(6, 8));
+      while (r.blocks.empty()) run.step();
+    }
+    ASSERT_EQ(r.block_order, std::vector<uint32_t>{0}) << pilot_method_name(method);
+    run.take(protocol::make_cancel({5, {0, 1, 2, 5}}));  // 0 crossed it, 5 was never here
+    EXPECT_EQ(r.dones, 1u) << "the first ASSIGN is done: 0 sent, 1 and 2 cancelled";
+    EXPECT_EQ(run.held(), 1u);
+    run.run_to_end([] { return std::vector<uint32_t>(6, 8); });
+    EXPECT_EQ(r.block_order, (std::vector<uint32_t>{0, 4})) << pilot_method_name(method);
+    EXPECT_EQ(r.dones, 2u);
+  }
+}
+
+// Without a time limit a round works on one block: the first is sent before
+// the next is begun, so an unbegun block can still go to another client.
+TEST_F(ClientSessionTest, WithoutATimeLimitBlocksAreFinishedOneAfterAnother) {
+  RenderParams p = tiny_params(32);
+  p.pilot = PilotMethod::kInterval;
+  Recorded alone;
+  FrameRun first = run_for(session, p, {4}, alone.sink());
+  first.run_to_end();
+  Recorded r;
+  FrameRun run = run_for(session, p, {4, 0, 2}, r.sink());
+  while (r.blocks.empty()) ASSERT_EQ(run.step(), FrameRun::Status::kWorking);
+  EXPECT_EQ(r.block_order, std::vector<uint32_t>{4});
+  EXPECT_EQ(run.stats().rays, first.stats().rays) << "nothing of blocks 0 and 2 was traced yet";
+  EXPECT_EQ(r.blocks.at(4), alone.blocks.at(4));
+}
+
+// Per-block results depend on the block alone: any split of the frame over
+// clients, in any order, and blocks handed over after MINIMA (rendered from
+// the pilot up with their minimum) give the one-client frame bit for bit.
+TEST_F(ClientSessionTest, AnySplitOfTheFrameIsTheOneClientFrameBitForBit) {
+  for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kContrast, PilotMethod::kInterval,
+                             PilotMethod::kHalfBuffer, PilotMethod::kOff}) {
+    RenderParams p = tiny_params(32);
+    p.pilot = method;
+    const FrameImage one = test::render_frame(session, p);
+    const FrameImage split = test::render_shares(session, p, {{5, 0}, {3}, {1, 4, 2}});
+    EXPECT_EQ(split.rgb(), one.rgb()) << pilot_method_name(method);
+    EXPECT_EQ(split.samples(), one.samples()) << pilot_method_name(method);
+  }
+  // snr: client A pilots every block, sends block 0 and is lost; B takes the
+  // rest after MINIMA, so it renders their pilots again, then their rounds.
+  RenderParams p = tiny_params(32);
+  p.pilot = PilotMethod::kSnr;
+  const FrameImage one = test::render_frame(session, p);
+  const BlockGrid grid = block_grid(p);
+  FrameImage image(p.width, p.height);
+  std::vector<double> metrics(grid.block_count());
+  auto sink = [&image, &grid, &metrics](Recorded& r) {
+    FrameSink s = r.sink();
+    s.block = [&image, &grid, order = &r.block_order](protocol::BlockResult b) {
+      image.set_block(grid.block(b.block), BlockRadiance{b.rgb, b.samples});
+      order->push_back(b.block);
+    };
+    s.pilot = [&metrics](const protocol::PilotResult& pilot) {
+      metrics[pilot.block] = pilot.metric;
+    };
+    return s;
+  };
+  Recorded a, b;
+  FrameRun lost = run_for(session, p, {0, 1, 2, 3, 4, 5}, sink(a));
+  while (lost.step() == FrameRun::Status::kWorking) {
+  }
+  const std::vector<uint32_t> minima = block_minima(metrics, p.spp);
+  lost.set_minima(minima);
+  while (a.block_order.empty()) lost.step();
+  ASSERT_EQ(a.block_order, std::vector<uint32_t>{0});
+  FrameRun survivor = session.start({5, p}, sink(b));
+  survivor.set_minima(minima);
+  survivor.assign({1, 2, 3, 4, 5});
+  survivor.run_to_end();
+  EXPECT_EQ(image.rgb(), one.rgb());
+  EXPECT_EQ(image.samples(), one.samples());
+}
+
+// snr and contrast send each block's PILOT before any block and then wait
 // for the frame's minima; the blocks come only after MINIMA.
 TEST_F(ClientSessionTest, SnrAndContrastSendPilotsThenWaitForMinima) {
   for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kContrast}) {
@@ -147,7 +275,7 @@ TEST_F(ClientSessionTest, SnrAndContrastSendPilotsThenWaitForMinima) {
     p.pilot = method;
     const BlockGrid grid = block_grid(p);
     Recorded r;
-    FrameRun run = session.start({9, 2, 0, p}, r.sink());
+    FrameRun run = run_for(session, p, {0, 2, 4}, r.sink(), {}, 9);
     FrameRun::Status status;
     do {
       status = run.step();
@@ -164,10 +292,8 @@ TEST_F(ClientSessionTest, SnrAndContrastSendPilotsThenWaitForMinima) {
     EXPECT_FALSE(run.wants(protocol::make_minima({8, minima.per_block}))) << "another frame's";
     ASSERT_TRUE(run.wants(protocol::make_minima(minima)));
     run.take(protocol::make_minima(minima));
-    EXPECT_FALSE(run.awaiting_minima());
-    while (run.step() != FrameRun::Status::kFinished) {
-    }
-    run.finish();
+    EXPECT_EQ(run.status(), FrameRun::Status::kWorking);
+    run.run_to_end();
     ASSERT_EQ(r.blocks.size(), 3u);
     EXPECT_EQ(r.events.back(), "done");
     EXPECT_EQ(r.dones, 1u);
@@ -189,43 +315,21 @@ TEST_F(ClientSessionTest, IntervalAndHalfBufferNeedNoMinima) {
     RenderParams p = tiny_params(32);
     p.pilot = method;
     Recorded r;
-    FrameRun run = session.start({1, 3, 2, p}, r.sink());
+    FrameRun run = run_for(session, p, {2, 5}, r.sink(), {}, 1);
     FrameRun::Status status;
-    while ((status = run.step()) != FrameRun::Status::kFinished) {
+    while ((status = run.step()) != FrameRun::Status::kIdle) {
       ASSERT_EQ(status, FrameRun::Status::kWorking) << pilot_method_name(method);
     }
-    run.finish();
-    // Blocks go as they converge, in any order; no PILOT.
-    std::vector<std::string> events = r.events;
-    std::sort(events.begin(), events.end());
-    EXPECT_EQ(events, (std::vector<std::string>{"block 2", "block 5", "done"}))
+    // Blocks go as they converge, one after another; no PILOT.
+    EXPECT_EQ(r.events, (std::vector<std::string>{"block 2", "block 5", "done"}))
         << pilot_method_name(method);
-    EXPECT_EQ(r.events.back(), "done");
     EXPECT_GT(run.rounds(), 1u);
   }
 }
 
-// A RENDER of the same frame with another rank joins a frame in rounds (the
-// blocks of a lost client); each RENDER is answered by a DONE.
-TEST_F(ClientSessionTest, ARenderOfTheSameFrameJoinsAFrameInRounds) {
-  RenderParams p = tiny_params(16);
-  p.pilot = PilotMethod::kInterval;
-  Recorded r;
-  FrameRun run = session.start({4, 3, 0, p}, r.sink());
-  EXPECT_FALSE(run.wants(protocol::make_render({5, 3, 1, p}))) << "a newer frame's";
-  const Message lost = protocol::make_render({4, 3, 1, p});
-  ASSERT_TRUE(run.wants(lost));
-  run.take(lost);
-  run.run_to_end();
-  std::vector<uint32_t> sent = r.block_order;
-  std::sort(sent.begin(), sent.end());
-  EXPECT_EQ(sent, (std::vector<uint32_t>{0, 1, 3, 4}));
-  EXPECT_EQ(r.dones, 2u);
-}
-
 // Under a time limit the frame ends when the injected clock says so, and
-// still sends every block of the rank, with the samples each pixel has.
-TEST_F(ClientSessionTest, ATimeLimitStillSendsEveryBlockOfTheRank) {
+// still sends every block it holds, with the samples each pixel has.
+TEST_F(ClientSessionTest, ATimeLimitStillSendsEveryBlockHeld) {
   for (PilotMethod method : {PilotMethod::kOff, PilotMethod::kSnr}) {
     RenderParams p = tiny_params(256);
     p.pilot = method;
@@ -235,13 +339,14 @@ TEST_F(ClientSessionTest, ATimeLimitStillSendsEveryBlockOfTheRank) {
     int asked = 0;
     FrameHooks hooks;
     hooks.out_of_time = [&] { return ++asked > 40; };
-    FrameRun run = session.start({2, 2, 1, p}, r.sink(), hooks);
+    FrameRun run = run_for(session, p, {1, 3, 5}, r.sink(), hooks, 2);
     FrameRun::Status status;
     while ((status = run.step()) == FrameRun::Status::kWorking) {
     }
+    if (status == FrameRun::Status::kAwaitingMinima) status = run.step();  // at the limit: sends
+    EXPECT_EQ(status, FrameRun::Status::kIdle);
     // Out of time before the minima came (snr) or before the spp were reached.
     EXPECT_GT(asked, 40) << pilot_method_name(method);
-    run.finish();
     EXPECT_EQ(r.dones, 1u);
     EXPECT_EQ(r.events.back(), "done");
     ASSERT_EQ(r.blocks.size(), 3u) << pilot_method_name(method);
@@ -250,10 +355,37 @@ TEST_F(ClientSessionTest, ATimeLimitStillSendsEveryBlockOfTheRank) {
       ASSERT_EQ(r.blocks.count(b), 1u) << "block " << b;
       const protocol::BlockResult& result = r.blocks.at(b);
       EXPECT_EQ(result.samples.size(), grid.block(b).pixel_count());
-      for (uint32_t n : result.samples) samples += n;
+      for (uint32_t n : result.samples) {
+        EXPECT_GE(n, 1u) << "every pixel has its first sample";
+        samples += n;
+      }
     }
-    EXPECT_GT(samples, 0u);
     EXPECT_LT(samples, uint64_t{p.spp} * (8 * 8 + 8 * 4 + 4 * 4)) << "the limit cut it short";
+  }
+}
+
+// Blocks handed over after the limit (a lost client's) still get their
+// first round: one sample per pixel, honestly counted, and no more.
+TEST_F(ClientSessionTest, BlocksTakenAfterTheLimitGetOneSamplePerPixel) {
+  for (PilotMethod method : {PilotMethod::kOff, PilotMethod::kInterval, PilotMethod::kSnr}) {
+    RenderParams p = tiny_params(256);
+    p.pilot = method;
+    p.time_limit = 1.0;
+    Recorded r;
+    uint32_t packets = 0;
+    FrameHooks hooks;
+    hooks.between_packets = [&] { ++packets; };
+    hooks.out_of_time = [] { return true; };
+    FrameRun run = run_for(session, p, {0, 4}, r.sink(), hooks);
+    EXPECT_EQ(run.step(), FrameRun::Status::kWorking) << "the first round";
+    EXPECT_EQ(run.step(), FrameRun::Status::kIdle) << "then everything goes";
+    ASSERT_EQ(r.blocks.size(), 2u);
+    for (const auto& [b, result] : r.blocks) {
+      EXPECT_EQ(result.samples, std::vector<uint32_t>(result.samples.size(), 1u))
+          << pilot_method_name(method) << " block " << b;
+    }
+    EXPECT_GT(packets, 0u) << "the heartbeat still runs";
+    EXPECT_EQ(r.dones, 1u);
   }
 }
 
@@ -264,7 +396,7 @@ TEST_F(ClientSessionTest, WithoutATimeLimitTheClockIsNotAsked) {
   Recorded r;
   FrameHooks hooks;
   hooks.out_of_time = [] { return true; };
-  FrameRun run = session.start({0, 1, 0, p}, r.sink(), hooks);
+  FrameRun run = run_for(session, p, {0, 1, 2, 3, 4, 5}, r.sink(), hooks, 0);
   run.run_to_end();
   ASSERT_EQ(r.blocks.size(), 6u);
   for (const auto& [b, result] : r.blocks)
@@ -278,7 +410,7 @@ TEST(ClientSession, TheSceneArrivesAsMessages) {
   ClientSession session(device);
   const RenderParams p = tiny_params();
   try {
-    session.start({0, 1, 0, p}, {});
+    session.start({0, p}, {});
     FAIL() << "RENDER before INIT was accepted";
   } catch (const protocol::ProtocolError& e) {
     EXPECT_EQ(e.reply(), Code::kBadSequence);
@@ -290,13 +422,35 @@ TEST(ClientSession, TheSceneArrivesAsMessages) {
     EXPECT_EQ(reply->code, Code::kOk);
   }
   EXPECT_FALSE(session.has_scene());
-  EXPECT_FALSE(session.handle(protocol::make_minima({0, {1}}))) << "a stale MINIMA";
   ASSERT_TRUE(session.handle(protocol::make_init(p)));
   ASSERT_TRUE(session.has_scene());
   EXPECT_EQ(session.init(), test::init_info(p));
   EXPECT_THROW(session.handle(protocol::make_error(Code::kError, "boom")), std::runtime_error);
   // What was received renders as the scene itself does in this process.
   EXPECT_EQ(test::render_frame(session, p).rgb(), test::render_locally(tiny_scene(), p).rgb());
+}
+
+// What no run took: of a frame the camera has left, moot; of any other, 503.
+TEST(ClientSession, FrameMessagesNoRunTookAreIgnoredWhenStaleAndRefusedOtherwise) {
+  EmbreeDevice device;
+  const RenderParams p = tiny_params();
+  ClientSession session(device, tiny_scene(), test::init_info(p));
+  EXPECT_THROW(session.handle(protocol::make_assign({0, {1}})), protocol::ProtocolError)
+      << "before any RENDER";
+  session.start({3, p}, {});
+  session.start({4, p}, {});  // the camera moved on
+  EXPECT_FALSE(session.handle(protocol::make_minima({3, std::vector<uint32_t>(6, 1)})));
+  EXPECT_FALSE(session.handle(protocol::make_assign({3, {1}})));
+  EXPECT_FALSE(session.handle(protocol::make_cancel({3, {1}})));
+  for (const Message& m : {protocol::make_assign({4, {1}}), protocol::make_assign({5, {1}})}) {
+    try {
+      session.handle(m);
+      FAIL() << "taken: " << protocol::format(m);
+    } catch (const protocol::ProtocolError& e) {
+      EXPECT_EQ(e.reply(), Code::kBadSequence);
+      EXPECT_NE(std::string(e.what()).find("which has no RENDER here"), std::string::npos);
+    }
+  }
 }
 
 // INIT's sizes are the ones to prepare for; a RENDER's govern its frame
@@ -309,7 +463,7 @@ TEST_F(ClientSessionTest, ARenderOfAnotherSizeThanInitIsRenderedAtItsOwnSize) {
   p.block_width = p.block_height = 4;  // 3 x 2 blocks of 4x4, 1x4, 4x1 and 1x1
   ASSERT_NE(session.init().width, p.width);
   Recorded r;
-  FrameRun run = session.start({0, 1, 0, p}, r.sink());
+  FrameRun run = run_for(session, p, {0, 1, 2, 3, 4, 5}, r.sink());
   EXPECT_EQ(run.grid().block_count(), 6u);
   run.run_to_end();
   ASSERT_EQ(r.blocks.size(), 6u);

@@ -252,7 +252,7 @@ void pilot(AdaptiveRenderer& renderer, std::vector<double>& metrics) {
 }
 
 // Renderers over any groups of blocks, not only b mod N (a property of
-// AdaptiveRenderer itself; the clients' loop over a rank's blocks is
+// AdaptiveRenderer itself; how a client's blocks come and go is
 // client/session's, tested there).
 std::vector<BlockRadiance> render_split(Fixture& f,
                                         const std::vector<std::vector<uint32_t>>& groups) {
@@ -272,6 +272,24 @@ std::vector<BlockRadiance> render_split(Fixture& f,
     for (uint32_t b : groups[g]) out[b] = renderers[g]->result(b);
   }
   return out;
+}
+
+// A block let go (sent, or cancelled) is neither sampled nor listed; the
+// others come out as if it had never been there.
+TEST(AdaptiveRenderer, ABlockLetGoIsNoLongerRendered) {
+  Fixture f(PilotMethod::kInterval);
+  const auto alone = render_split(f, {{3}});
+  AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
+  for (uint32_t b : {7u, 3u}) renderer.add_block(b);
+  renderer.run_round();  // block 7's pilot
+  renderer.remove_block(7);
+  EXPECT_EQ(renderer.unfinished_blocks(), std::vector<uint32_t>{3});
+  while (!renderer.finished()) renderer.run_round();
+  EXPECT_EQ(renderer.result(3).rgb, alone[3].rgb);
+  EXPECT_EQ(renderer.result(3).samples, alone[3].samples);
+  renderer.remove_block(3);
+  EXPECT_TRUE(renderer.unfinished_blocks().empty());
+  renderer.remove_block(3);  // twice: nothing happens
 }
 
 TEST(AdaptiveRenderer, WithoutATimeLimitTheImageIgnoresHowBlocksAreShared) {
@@ -372,7 +390,8 @@ TEST(AdaptiveRenderer, TheStopRangeDecidesTheSamplesAndTheDisplayRangeDoesNot) {
 }
 
 // A clock that runs out after `packets` questions: the renderer asks before
-// each packet of eight samples, so it stops within one packet's work.
+// each packet of eight samples, so it stops within one packet's work, except
+// that a block's first round is taken whole: every pixel gets a sample.
 TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
   Fixture f(PilotMethod::kOff);
   f.params.time_limit = 3600.0;  // there is a limit; the clock below decides when it is reached
@@ -395,14 +414,13 @@ TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
       }
       for (float v : r.rgb) ASSERT_TRUE(std::isfinite(v));
     }
-    // `packets` packets were traced, no more: each holds 8 samples, or 4 at
-    // the end of a 10 x 10 block's pixel list.
-    EXPECT_LE(samples, uint64_t(packets) * kPacketWidth);
-    EXPECT_GE(samples, uint64_t(packets) * kPacketWidth / 2);
-    // 1200 pixels each take a pilot sample before any takes a second.
-    if (samples >= 1200) {
-      EXPECT_GE(least, 1u) << "a block was starved";
-    }
+    // The 1200 pixels' first samples, then up to `packets` packets in all,
+    // no more: each holds 8 samples, or 4 at the end of a 10 x 10 block's
+    // pixel list.
+    const uint64_t first = 1200;
+    EXPECT_LE(samples, std::max(first, uint64_t(packets) * kPacketWidth));
+    EXPECT_GE(samples, std::max(first, uint64_t(packets) * kPacketWidth / 2));
+    EXPECT_GE(least, 1u) << "a block was starved";
     EXPECT_LE(most - least, 1u);
   }
 }
@@ -413,9 +431,10 @@ TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
 namespace dtracer {
 namespace {
 
-// Without a time limit a block's pilot is one round (packets of one pixel's
-// samples); with one it is a sample per pixel per round, so that a cut
-// leaves no block more than a sample behind.
+// Without a time limit a round works on one block, the first taken on that
+// can go on, and its pilot is one round (packets of one pixel's samples);
+// with one, a round goes over every block, a sample per pixel of the pilot
+// each, so that a cut leaves no block more than a sample behind.
 TEST(AdaptiveRenderer, ThePilotTakesOneRoundUnlessTimeIsLimited) {
   for (const double time_limit : {0.0, 3600.0}) {
     Fixture f(PilotMethod::kContrast);
@@ -423,14 +442,17 @@ TEST(AdaptiveRenderer, ThePilotTakesOneRoundUnlessTimeIsLimited) {
     ASSERT_GT(pilot_samples(f.params.spp), 1u);  // else the two cases are one
     const BlockGrid grid(40, 30, 10, 10);
     AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
-    for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b);
+    for (uint32_t b : {5u, 0u, 1u, 2u, 3u, 4u, 6u, 7u, 8u, 9u, 10u, 11u}) renderer.add_block(b);
     const AdaptiveRenderer::RoundResult round = renderer.run_round();
-    const uint32_t expected = time_limit > 0.0 ? 1u : pilot_samples(f.params.spp);
     for (uint32_t b = 0; b < grid.block_count(); ++b) {
+      const uint32_t expected = time_limit > 0.0 ? 1u : b == 5 ? pilot_samples(f.params.spp) : 0u;
       for (uint32_t n : renderer.result(b).samples) ASSERT_EQ(n, expected) << "block " << b;
     }
-    EXPECT_EQ(renderer.all_piloted(), time_limit == 0.0);
-    EXPECT_EQ(round.piloted.size(), time_limit == 0.0 ? grid.block_count() : 0u);
+    EXPECT_FALSE(renderer.all_piloted());
+    EXPECT_EQ(round.piloted.size(), time_limit == 0.0 ? 1u : 0u);
+    if (time_limit == 0.0) {
+      EXPECT_EQ(round.piloted.front().first, 5u) << "the first taken on";
+    }
   }
 }
 

@@ -1,9 +1,12 @@
 // Image blocks: BW x BH pixels, the last row/column clipped, numbered
-// row-major from the top-left. Block b belongs to the client of rank b mod N.
+// row-major from the top-left. Which client renders which block is the
+// server's to decide (server/farm/block_scheduler.h); the protocol names
+// blocks by their index.
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
+#include <vector>
 
 namespace dtracer {
 
@@ -37,8 +40,14 @@ class BlockGrid {
     return b;
   }
 
-  static bool belongs_to(uint32_t block_index, uint32_t client_count, uint32_t rank) {
-    return block_index % client_count == rank;
+  // Part `part` of the frame cut into `parts` interleaved shares: the blocks
+  // b with b mod parts == part, in increasing order. Interleaved, so that
+  // every share holds some of each region of the image and costs about the same.
+  std::vector<uint32_t> interleaved_share(uint32_t parts, uint32_t part) const {
+    std::vector<uint32_t> out;
+    // In 64 bits: with parts near 2^32, b + parts would wrap around to a small block.
+    for (uint64_t b = part; b < block_count(); b += parts) out.push_back(static_cast<uint32_t>(b));
+    return out;
   }
 
  private:

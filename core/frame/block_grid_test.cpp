@@ -29,5 +29,13 @@ TEST(BlockGrid, BlocksCoverEveryPixelOnce) {
   for (int c : covered) ASSERT_EQ(c, 1);
 }
 
+TEST(BlockGrid, InterleavedSharesAreEveryNthBlock) {
+  const BlockGrid grid(20, 12, 8, 8);  // 3 x 2 = 6 blocks
+  EXPECT_EQ(grid.interleaved_share(4, 1), (std::vector<uint32_t>{1, 5}));
+  EXPECT_EQ(grid.interleaved_share(1, 0), (std::vector<uint32_t>{0, 1, 2, 3, 4, 5}));
+  EXPECT_TRUE(grid.interleaved_share(8, 7).empty());
+  EXPECT_EQ(grid.interleaved_share(0xffffffffu, 5), (std::vector<uint32_t>{5})) << "no wrap-around";
+}
+
 }  // namespace
 }  // namespace dtracer

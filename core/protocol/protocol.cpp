@@ -58,11 +58,13 @@ constexpr std::array kSpecs = {
     Spec{Code::kTexture, "TEXTURE", kS, kPay, 3, 3, "209 TEXTURE <index> <W> <H> <LGT>"},
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
     Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 0, 0, "211 FACESMOOTH <LGT>"},
-    Spec{Code::kRender, "RENDER", kS, kArgs, 27, 27,
-         "300 RENDER <frame> <N> <rank> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> "
-         "<uy> <uz> <fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> "
-         "<stop-range> <seed>"},
+    Spec{Code::kRender, "RENDER", kS, kArgs, 25, 25,
+         "300 RENDER <frame> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> <uy> <uz> "
+         "<fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> <stop-range> "
+         "<seed>"},
     Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
+    Spec{Code::kAssign, "ASSIGN", kS, kPay, 1, 1, "302 ASSIGN <frame> <LGT>"},
+    Spec{Code::kCancel, "CANCEL", kS, kPay, 1, 1, "303 CANCEL <frame> <LGT>"},
     Spec{Code::kBlock, "BLOCK", kC, kPay, 2, 2, "400 BLOCK <frame> <block-index> <LGT>"},
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
     Spec{Code::kPilot, "PILOT", kC, kArgs, 3, 3, "402 PILOT <frame> <block-index> <metric>"},
@@ -586,9 +588,8 @@ InitInfo parse_init(const Message& m) {
 
 Message make_render(const RenderJob& job) {
   const RenderParams& p = job.params;
-  std::vector<std::string> args = {std::to_string(job.frame),     std::to_string(job.client_count),
-                                   std::to_string(job.rank),      std::to_string(p.width),
-                                   std::to_string(p.height),      std::to_string(p.block_width),
+  std::vector<std::string> args = {std::to_string(job.frame), std::to_string(p.width),
+                                   std::to_string(p.height), std::to_string(p.block_width),
                                    std::to_string(p.block_height)};
   add_vec3(args, p.camera.position);
   add_vec3(args, p.camera.target);
@@ -609,41 +610,36 @@ Message make_render(const RenderJob& job) {
 
 RenderJob parse_render(const Message& m) {
   expect_code(m, Code::kRender);
-  check_args(m, 27);
+  check_args(m, 25);
   const std::vector<std::string>& a = m.args;
   RenderJob job;
   RenderParams& p = job.params;
   job.frame = parse_u32(a[0], "RENDER frame");
-  job.client_count = parse_u32(a[1], "RENDER N");
-  job.rank = parse_u32(a[2], "RENDER rank");
-  if (job.client_count == 0) bad_line("RENDER N: must be at least 1");
-  if (job.rank >= job.client_count)
-    bad_line("RENDER rank: " + a[2] + " is not below the client count " + a[1]);
-  p.width = parse_image_size(a[3], "RENDER W");
-  p.height = parse_image_size(a[4], "RENDER H");
-  p.block_width = parse_image_size(a[5], "RENDER BW");
-  p.block_height = parse_image_size(a[6], "RENDER BH");
-  p.camera.position = parse_vec3(a, 7, "p");
-  p.camera.target = parse_vec3(a, 10, "t");
-  p.camera.up = parse_vec3(a, 13, "u");
-  p.camera.vertical_fov_degrees = parse_finite<float>(a[16], "RENDER fov");
+  p.width = parse_image_size(a[1], "RENDER W");
+  p.height = parse_image_size(a[2], "RENDER H");
+  p.block_width = parse_image_size(a[3], "RENDER BW");
+  p.block_height = parse_image_size(a[4], "RENDER BH");
+  p.camera.position = parse_vec3(a, 5, "p");
+  p.camera.target = parse_vec3(a, 8, "t");
+  p.camera.up = parse_vec3(a, 11, "u");
+  p.camera.vertical_fov_degrees = parse_finite<float>(a[14], "RENDER fov");
   check_camera(p.camera);
-  p.algorithm = parse_algorithm(a[17]);
-  p.depth = parse_u32(a[18], "RENDER depth");
-  p.spp = parse_u32(a[19], "RENDER spp");
+  p.algorithm = parse_algorithm(a[15]);
+  p.depth = parse_u32(a[16], "RENDER depth");
+  p.spp = parse_u32(a[17], "RENDER spp");
   if (p.spp == 0) bad_line("RENDER spp: must be at least 1");
-  p.bounces = parse_u32(a[20], "RENDER bounces");
-  p.pilot = parse_pilot_method(a[21]);
-  p.confidence = parse_finite<double>(a[22], "RENDER ci");
+  p.bounces = parse_u32(a[18], "RENDER bounces");
+  p.pilot = parse_pilot_method(a[19]);
+  p.confidence = parse_finite<double>(a[20], "RENDER ci");
   if (!(p.confidence > 0 && p.confidence < 1))
-    bad_line("RENDER ci: " + a[22] + " is not in (0, 1)");
-  p.time_limit = parse_finite<double>(a[23], "RENDER time-limit");
-  if (p.time_limit < 0) bad_line("RENDER time-limit: " + a[23] + " is negative");
-  p.range = parse_finite<float>(a[24], "RENDER range");
-  if (!(p.range > 0)) bad_line("RENDER range: " + a[24] + " is not positive");
-  p.stop_range = parse_finite<float>(a[25], "RENDER stop-range");
-  if (!(p.stop_range > 0)) bad_line("RENDER stop-range: " + a[25] + " is not positive");
-  p.seed = parse_integer<uint64_t>(a[26], "RENDER seed", "an unsigned 64-bit integer");
+    bad_line("RENDER ci: " + a[20] + " is not in (0, 1)");
+  p.time_limit = parse_finite<double>(a[21], "RENDER time-limit");
+  if (p.time_limit < 0) bad_line("RENDER time-limit: " + a[21] + " is negative");
+  p.range = parse_finite<float>(a[22], "RENDER range");
+  if (!(p.range > 0)) bad_line("RENDER range: " + a[22] + " is not positive");
+  p.stop_range = parse_finite<float>(a[23], "RENDER stop-range");
+  if (!(p.stop_range > 0)) bad_line("RENDER stop-range: " + a[23] + " is not positive");
+  p.seed = parse_integer<uint64_t>(a[24], "RENDER seed", "an unsigned 64-bit integer");
   check_camera_rays(p);
   return job;
 }
@@ -741,6 +737,58 @@ Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp) {
     minima.per_block.push_back(n);
   }
   return minima;
+}
+
+uint32_t frame_number(const Message& m) {
+  const std::string what = std::string(word(m.code)) + " frame";
+  if (m.args.empty()) bad_line(what + ": missing");
+  return parse_u32(m.args[0], what);
+}
+
+namespace {
+
+Message make_block_list(Code code, const BlockList& list) {
+  PayloadWriter writer(4 * list.blocks.size());
+  for (uint32_t b : list.blocks) writer.u32(b);
+  return Message{code, {std::to_string(list.frame)}, writer.take()};
+}
+
+BlockList parse_block_list(const Message& m, Code code, const BlockGrid& grid) {
+  expect_code(m, code);
+  check_args(m, 1);
+  const std::string name(word(code));
+  BlockList list;
+  list.frame = parse_u32(m.args[0], name + " frame");
+  if (m.payload.empty() || m.payload.size() % 4 != 0)
+    bad_payload(name + ": payload length " + std::to_string(m.payload.size()) +
+                " is not a positive multiple of 4 (one u32 per block)");
+  PayloadReader reader(m.payload, name);
+  while (reader.remaining() > 0) {
+    const uint32_t b = reader.u32();
+    if (b >= grid.block_count())
+      bad_payload(name + ": block " + std::to_string(b) + " is not below the block count " +
+                  std::to_string(grid.block_count()));
+    if (!list.blocks.empty() && b <= list.blocks.back())
+      bad_payload(name + ": block " + std::to_string(b) + " after block " +
+                  std::to_string(list.blocks.back()) + " (blocks go in increasing order)");
+    list.blocks.push_back(b);
+  }
+  return list;
+}
+
+}  // namespace
+
+Message make_assign(const BlockList& list) {
+  return make_block_list(Code::kAssign, list);
+}
+Message make_cancel(const BlockList& list) {
+  return make_block_list(Code::kCancel, list);
+}
+BlockList parse_assign(const Message& m, const BlockGrid& grid) {
+  return parse_block_list(m, Code::kAssign, grid);
+}
+BlockList parse_cancel(const Message& m, const BlockGrid& grid) {
+  return parse_block_list(m, Code::kCancel, grid);
 }
 
 Message make_alive(uint32_t frame) {

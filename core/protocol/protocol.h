@@ -22,7 +22,7 @@
 
 namespace dtracer::protocol {
 
-inline constexpr int kVersion = 1;
+inline constexpr int kVersion = 2;
 
 // The numeric code of a line; kOk is the line "OK", which has no number.
 enum class Code : uint16_t {
@@ -42,6 +42,8 @@ enum class Code : uint16_t {
   kFaceSmooth = 211,
   kRender = 300,
   kMinima = 301,
+  kAssign = 302,
+  kCancel = 303,
   kBlock = 400,
   kDone = 401,
   kPilot = 402,
@@ -215,14 +217,31 @@ struct InitInfo {
 Message make_init(const RenderParams& params);
 InitInfo parse_init(const Message& m);
 
+// 300 RENDER: a frame's parameters. The blocks to render come in ASSIGNs.
 struct RenderJob {
   uint32_t frame = 0;
-  uint32_t client_count = 1;  // N
-  uint32_t rank = 0;          // this client renders blocks b with b mod N == rank
   RenderParams params;
 };
 Message make_render(const RenderJob& job);
 RenderJob parse_render(const Message& m);
+
+// The frame a frame's message names (its first argument: MINIMA, ASSIGN,
+// CANCEL, BLOCK, PILOT, DONE, ALIVE), read before the full check, which needs
+// that frame's block grid. 501 if it is no number.
+uint32_t frame_number(const Message& m);
+
+// 302 ASSIGN (render these blocks) and 303 CANCEL (drop these blocks): blocks
+// of a frame, at least one, in increasing order.
+struct BlockList {
+  uint32_t frame = 0;
+  std::vector<uint32_t> blocks;
+  bool operator==(const BlockList&) const = default;
+};
+Message make_assign(const BlockList& list);
+Message make_cancel(const BlockList& list);
+// Checks every index against `grid` (the frame's), the order and the count.
+BlockList parse_assign(const Message& m, const BlockGrid& grid);
+BlockList parse_cancel(const Message& m, const BlockGrid& grid);
 
 // One image block: `rgb` is w*h*3 linear radiance, `samples` w*h sample counts,
 // both row-major over the block's clipped size.

@@ -21,8 +21,6 @@ std::string bytes_of_floats(std::initializer_list<float> values) {
 RenderJob sample_job() {
   RenderJob job;
   job.frame = 7;
-  job.client_count = 3;
-  job.rank = 2;
   RenderParams& p = job.params;
   p.width = 640;
   p.height = 480;
@@ -142,8 +140,8 @@ void expect_line_error(std::string_view bytes, Code reply, std::string_view need
 TEST(ProtocolFormat, WritesTheExactWireBytes) {
   EXPECT_EQ(format(make_ok()), "OK\n");
   EXPECT_EQ(format(make_ok("fine")), "OK fine\n");
-  EXPECT_EQ(format(make_hello("tok")), "100 HELLO 1 tok\n");
-  EXPECT_EQ(format(make_hello()), "100 HELLO 1\n");
+  EXPECT_EQ(format(make_hello("tok")), "100 HELLO 2 tok\n");
+  EXPECT_EQ(format(make_hello()), "100 HELLO 2\n");
   EXPECT_EQ(format(make_done(12)), "401 DONE 12\n");
   EXPECT_EQ(format(make_quit()), "600 QUIT\n");
   EXPECT_EQ(format(make_error(Code::kBadSequence, "no HELLO")), "503 BADSEQUENCE no HELLO\n");
@@ -172,7 +170,7 @@ TEST(ProtocolFormat, RenderLineUsesShortestFloats) {
   job.params.seed = 42;
   EXPECT_EQ(
       format(make_render(job)),
-      "300 RENDER 7 3 2 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42\n");
+      "300 RENDER 7 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42\n");
 }
 
 TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
@@ -225,8 +223,6 @@ void expect_same_bits(const glm::vec3& a, const glm::vec3& b) {
 
 void expect_same_job(const RenderJob& a, const RenderJob& b) {
   EXPECT_EQ(a.frame, b.frame);
-  EXPECT_EQ(a.client_count, b.client_count);
-  EXPECT_EQ(a.rank, b.rank);
   const RenderParams &p = a.params, &q = b.params;
   EXPECT_EQ(p.width, q.width);
   EXPECT_EQ(p.height, q.height);
@@ -471,33 +467,31 @@ void expect_render_error(size_t index, std::string value, Code reply, std::strin
 
 TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(0, "x", Code::kBadLine, "RENDER frame");
-  expect_render_error(1, "0", Code::kBadLine, "RENDER N: must be at least 1");
-  expect_render_error(2, "3", Code::kBadLine, "RENDER rank: 3 is not below the client count 3");
-  expect_render_error(3, "0", Code::kBadLine, "RENDER W");
-  expect_render_error(6, "99999", Code::kLimit, "RENDER BH: 99999 exceeds");
-  expect_render_error(7, "nan", Code::kBadLine, "RENDER px: \"nan\" is not a finite number");
-  expect_render_error(9, "inf", Code::kBadLine, "RENDER pz");
-  expect_render_error(11, "1e39", Code::kBadLine, "RENDER ty");  // beyond float
-  expect_render_error(13, "0x1p3", Code::kBadLine, "RENDER ux");
-  expect_render_error(16, "180", Code::kBadLine, "RENDER fov: 180 is not in (0, 180)");
-  expect_render_error(16, "0", Code::kBadLine, "RENDER fov");
-  expect_render_error(17, "mlt", Code::kBadLine, "RENDER algorithm: \"mlt\" is neither rt nor pt");
-  expect_render_error(18, "-1", Code::kBadLine, "RENDER depth");
-  expect_render_error(19, "0", Code::kBadLine, "RENDER spp: must be at least 1");
-  expect_render_error(20, "1.5", Code::kBadLine, "RENDER bounces");
-  expect_render_error(21, "on", Code::kBadLine, "RENDER psm");
-  expect_render_error(22, "1", Code::kBadLine, "RENDER ci: 1 is not in (0, 1)");
-  expect_render_error(23, "-1", Code::kBadLine, "RENDER time-limit: -1 is negative");
-  expect_render_error(24, "0", Code::kBadLine, "RENDER range: 0 is not positive");
-  expect_render_error(25, "nan", Code::kBadLine,
+  expect_render_error(1, "0", Code::kBadLine, "RENDER W");
+  expect_render_error(4, "99999", Code::kLimit, "RENDER BH: 99999 exceeds");
+  expect_render_error(5, "nan", Code::kBadLine, "RENDER px: \"nan\" is not a finite number");
+  expect_render_error(7, "inf", Code::kBadLine, "RENDER pz");
+  expect_render_error(9, "1e39", Code::kBadLine, "RENDER ty");  // beyond float
+  expect_render_error(11, "0x1p3", Code::kBadLine, "RENDER ux");
+  expect_render_error(14, "180", Code::kBadLine, "RENDER fov: 180 is not in (0, 180)");
+  expect_render_error(14, "0", Code::kBadLine, "RENDER fov");
+  expect_render_error(15, "mlt", Code::kBadLine, "RENDER algorithm: \"mlt\" is neither rt nor pt");
+  expect_render_error(16, "-1", Code::kBadLine, "RENDER depth");
+  expect_render_error(17, "0", Code::kBadLine, "RENDER spp: must be at least 1");
+  expect_render_error(18, "1.5", Code::kBadLine, "RENDER bounces");
+  expect_render_error(19, "on", Code::kBadLine, "RENDER psm");
+  expect_render_error(20, "1", Code::kBadLine, "RENDER ci: 1 is not in (0, 1)");
+  expect_render_error(21, "-1", Code::kBadLine, "RENDER time-limit: -1 is negative");
+  expect_render_error(22, "0", Code::kBadLine, "RENDER range: 0 is not positive");
+  expect_render_error(23, "nan", Code::kBadLine,
                       "RENDER stop-range: \"nan\" is not a finite number");
-  expect_render_error(25, "inf", Code::kBadLine, "RENDER stop-range: \"inf\" is not a finite");
-  expect_render_error(25, "1e39", Code::kBadLine, "RENDER stop-range");  // beyond float
-  expect_render_error(25, "-1024", Code::kBadLine, "RENDER stop-range: -1024 is not positive");
-  expect_render_error(25, "0", Code::kBadLine, "RENDER stop-range: 0 is not positive");
-  expect_render_error(25, "-0", Code::kBadLine, "RENDER stop-range: -0 is not positive");
-  expect_render_error(25, "x", Code::kBadLine, "RENDER stop-range: \"x\" is not a finite number");
-  expect_render_error(26, "18446744073709551616", Code::kBadLine, "RENDER seed");
+  expect_render_error(23, "inf", Code::kBadLine, "RENDER stop-range: \"inf\" is not a finite");
+  expect_render_error(23, "1e39", Code::kBadLine, "RENDER stop-range");  // beyond float
+  expect_render_error(23, "-1024", Code::kBadLine, "RENDER stop-range: -1024 is not positive");
+  expect_render_error(23, "0", Code::kBadLine, "RENDER stop-range: 0 is not positive");
+  expect_render_error(23, "-0", Code::kBadLine, "RENDER stop-range: -0 is not positive");
+  expect_render_error(23, "x", Code::kBadLine, "RENDER stop-range: \"x\" is not a finite number");
+  expect_render_error(24, "18446744073709551616", Code::kBadLine, "RENDER seed");
 }
 
 TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
@@ -523,6 +517,53 @@ TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
                         "block 7 minimum 8 is not within 1..7");
   expect_protocol_error([&] { parse_minima(make_minima({2, {1, 2}}), grid, 8); },
                         Code::kBadPayload, "expected 32");
+}
+
+TEST(ProtocolRoundTrip, AssignAndCancelNameBlocksInIncreasingOrder) {
+  const BlockGrid grid(64, 32, 16, 16);  // 8 blocks
+  const BlockList list{4, {0, 3, 7}};
+  EXPECT_EQ(format_header(make_assign(list)), "302 ASSIGN 4 12\n");
+  EXPECT_EQ(format_header(make_cancel(list)), "303 CANCEL 4 12\n");
+  EXPECT_EQ(parse_assign(parse_one(format(make_assign(list))), grid), list);
+  EXPECT_EQ(parse_cancel(parse_one(format(make_cancel(list))), grid), list);
+  EXPECT_EQ(frame_number(make_assign(list)), 4u);
+  EXPECT_EQ(sender(Code::kAssign), Sender::kServer);
+  EXPECT_TRUE(has_payload(Code::kCancel));
+  expect_protocol_error(
+      [&] {
+        parse_assign(make_assign({4, {}}), grid);
+      },
+      Code::kBadPayload, "ASSIGN: payload length 0 is not a positive multiple of 4");
+  expect_protocol_error(
+      [&] {
+        parse_assign(Message{Code::kAssign, {"4"}, "abc"}, grid);
+      },
+      Code::kBadPayload, "payload length 3");
+  expect_protocol_error(
+      [&] {
+        parse_assign(make_assign({4, {2, 8}}), grid);
+      },
+      Code::kBadPayload, "ASSIGN: block 8 is not below the block count 8");
+  expect_protocol_error(
+      [&] {
+        parse_cancel(make_cancel({4, {3, 3}}), grid);
+      },
+      Code::kBadPayload, "CANCEL: block 3 after block 3 (blocks go in increasing order)");
+  expect_protocol_error(
+      [&] {
+        parse_assign(make_assign({4, {5, 1}}), grid);
+      },
+      Code::kBadPayload, "block 1 after block 5");
+  expect_protocol_error(
+      [&] {
+        parse_assign(Message{Code::kAssign, {"x"}, "abcd"}, grid);
+      },
+      Code::kBadLine, "ASSIGN frame");
+  expect_protocol_error(
+      [] {
+        frame_number(Message{Code::kDone, {"-1"}, {}});
+      },
+      Code::kBadLine, "DONE frame");
 }
 
 TEST(ProtocolErrors, DegenerateCameras) {

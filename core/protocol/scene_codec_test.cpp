@@ -447,8 +447,6 @@ std::string example_session() {
   }
   RenderJob job;
   job.frame = 0;
-  job.client_count = 2;
-  job.rank = 0;
   job.params.width = 5;
   job.params.height = 2;
   job.params.block_width = 2;
@@ -461,8 +459,9 @@ std::string example_session() {
   session.emplace_back('C', make_ok());
   session.emplace_back('S', make_render(job));
   const BlockGrid grid = block_grid(job.params);
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    if (!BlockGrid::belongs_to(b, job.client_count, job.rank)) continue;
+  const std::vector<uint32_t> blocks = {0, 2};  // the other client has block 1
+  session.emplace_back('S', make_assign({0, blocks}));
+  for (uint32_t b : blocks) {
     const uint32_t pixels = grid.block(b).pixel_count();
     session.emplace_back('C', make_block(BlockResult{0, b, std::vector<float>(3 * pixels, 0.5f),
                                                      std::vector<uint32_t>(pixels, 16)}));

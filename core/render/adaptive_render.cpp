@@ -1,5 +1,7 @@
 #include "core/render/adaptive_render.h"
 
+#include <algorithm>
+
 namespace dtracer {
 
 AdaptiveRenderer::AdaptiveRenderer(const Scene& scene, const TraceScene& trace,
@@ -22,11 +24,16 @@ void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>
 }
 
 void AdaptiveRenderer::add_block(uint32_t block_index) {
+  if (blocks_.count(block_index) == 0) order_.push_back(block_index);
   BlockState& state = blocks_[block_index];
   state.block = grid_.block(block_index);
   state.pixels.assign(state.block.pixel_count(), PixelEstimate{});
   state.open.resize(state.pixels.size());
   for (uint32_t i = 0; i < state.open.size(); ++i) state.open[i] = {i, 0};
+}
+
+void AdaptiveRenderer::remove_block(uint32_t block_index) {
+  if (blocks_.erase(block_index) > 0) std::erase(order_, block_index);
 }
 
 // Under a time limit the pilot goes one sample per pixel per round, so that
@@ -70,40 +77,59 @@ bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_inde
   return state.open.empty();
 }
 
+// Complete blocks are done; a block past its pilot waits for the minima.
+bool AdaptiveRenderer::can_go_on(const BlockState& state) const {
+  return !state.complete && (state.pilot_taken < pilot_ || has_minima());
+}
+
 AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_of_time) {
   RoundResult result;
-  for (auto& [index, state] : blocks_) {
-    if (state.complete) continue;
-    std::vector<PixelSamples> work;
-    if (state.pilot_taken < pilot_) {
-      const uint32_t target = pilot_round_end(state.pilot_taken);
-      for (uint32_t i = 0; i < state.pixels.size(); ++i) {
-        const uint32_t count = state.pixels[i].count;
-        if (count < target) work.push_back({i, count, target - count});
-      }
-      sample(state, work, out_of_time);
-      // Counted only if every pixel got it: a time limit may cut a round short.
-      bool whole = true;
-      for (const PixelEstimate& p : state.pixels) whole = whole && p.count >= target;
-      if (!whole) continue;
-      state.pilot_taken = target;
-      if (state.pilot_taken == pilot_) result.piloted.emplace_back(index, pilot_metric(state));
-      if (state.pilot_taken < pilot_ || !has_minima()) continue;
-    } else if (!has_minima()) {
-      continue;  // waiting for the frame's minima
-    } else if (state.judged ? !state.complete : !update_convergence(state, index)) {
-      work.reserve(state.open.size());
-      for (const OpenPixel& open : state.open) {
-        work.push_back({open.pixel, state.pixels[open.pixel].count, open.next});
-      }
-      sample(state, work, out_of_time);
-    }
-    if (update_convergence(state, index)) {
-      state.complete = true;
-      result.completed.push_back(index);
-    }
+  for (uint32_t index : order_) {
+    BlockState& state = blocks_.at(index);
+    if (!can_go_on(state)) continue;
+    round(index, state, out_of_time, result);
+    if (params_.time_limit <= 0.0) break;  // one block at a time
   }
   return result;
+}
+
+void AdaptiveRenderer::round(uint32_t index, BlockState& state, const OutOfTime& out_of_time,
+                             RoundResult& result) {
+  most_rounds_ = std::max(most_rounds_, ++state.rounds);
+  std::vector<PixelSamples> work;
+  if (state.pilot_taken < pilot_) {
+    const uint32_t target = pilot_round_end(state.pilot_taken);
+    for (uint32_t i = 0; i < state.pixels.size(); ++i) {
+      const uint32_t count = state.pixels[i].count;
+      if (count < target) work.push_back({i, count, target - count});
+    }
+    // A block's first round is taken whole, however late it comes (a block
+    // handed over after the time limit): every pixel gets a sample.
+    // out_of_time is still asked between packets (the caller's heartbeat
+    // runs there), only not obeyed.
+    const OutOfTime whole = [&out_of_time] {
+      if (out_of_time) out_of_time();
+      return false;
+    };
+    sample(state, work, state.pilot_taken == 0 ? whole : out_of_time);
+    // Counted only if every pixel got it: a time limit may cut a round short.
+    bool whole_round = true;
+    for (const PixelEstimate& p : state.pixels) whole_round = whole_round && p.count >= target;
+    if (!whole_round) return;
+    state.pilot_taken = target;
+    if (state.pilot_taken == pilot_) result.piloted.emplace_back(index, pilot_metric(state));
+    if (state.pilot_taken < pilot_ || !has_minima()) return;
+  } else if (state.judged ? !state.complete : !update_convergence(state, index)) {
+    work.reserve(state.open.size());
+    for (const OpenPixel& open : state.open) {
+      work.push_back({open.pixel, state.pixels[open.pixel].count, open.next});
+    }
+    sample(state, work, out_of_time);
+  }
+  if (update_convergence(state, index)) {
+    state.complete = true;
+    result.completed.push_back(index);
+  }
 }
 
 bool AdaptiveRenderer::finished() const {

@@ -1,9 +1,14 @@
-// A client's share of an adaptive or time-limited frame: its blocks are
-// sampled in rounds over every unconverged pixel of every block, so when
-// time runs out no block is starved, and each pixel's samples and stopping
-// decision depend on that pixel alone. Under a time limit the pilot itself
-// goes one sample per pixel per round across all blocks, for the same
-// reason; without one, a block's pilot is a single round.
+// A client's blocks of an adaptive or time-limited frame, sampled in rounds.
+// Under a time limit a round goes over every unconverged pixel of every
+// block, so when time runs out no block is starved; the pilot itself goes one
+// sample per pixel per round across all blocks, for the same reason, and a
+// block's first round is taken whole however late it comes, so that every
+// pixel has a sample. Without a time limit a round works on one block, the
+// first taken on that can go on, so that blocks are finished (and sent) one
+// after another and the ones not yet begun can still go to another client;
+// a block's pilot is then a single round. Either way each pixel's samples and
+// stopping decision depend on that pixel's block alone, never on which other
+// blocks the renderer holds.
 #pragma once
 
 #include <functional>
@@ -23,6 +28,9 @@ class AdaptiveRenderer {
 
   // Takes on a block; its pilot is rendered by the next rounds.
   void add_block(uint32_t block_index);
+  // Lets a block go (sent, or no longer wanted): it is neither sampled nor
+  // listed any more.
+  void remove_block(uint32_t block_index);
   // The frame's per-block minima (block_minima over all blocks). Methods that
   // do not need them use the pilot count.
   void set_minima(std::vector<uint32_t> minima) { minima_ = std::move(minima); }
@@ -34,7 +42,8 @@ class AdaptiveRenderer {
     std::vector<std::pair<uint32_t, double>> piloted;  // blocks whose pilot just finished, metric
     std::vector<uint32_t> completed;                   // blocks whose every pixel has stopped
   };
-  // One round: a pilot sample for every pixel of blocks still in their pilot;
+  // One round (of every block under a time limit, else of the first one that
+  // can go on): a pilot sample for every pixel of blocks still in their pilot;
   // once the minima are known, next_samples more for every unconverged pixel.
   RoundResult run_round(const OutOfTime& out_of_time = {});
   bool finished() const;
@@ -44,6 +53,8 @@ class AdaptiveRenderer {
   const TraceStats& stats() const { return stats_; }
   // Stopping tests made on a pixel's statistics (at or past its minimum).
   uint64_t stop_checks() const { return stop_checks_; }
+  // The most rounds any block took so far.
+  uint32_t most_rounds() const { return most_rounds_; }
 
  private:
   // A pixel that has not stopped, and the samples it takes next (its
@@ -57,6 +68,7 @@ class AdaptiveRenderer {
     std::vector<PixelEstimate> pixels;
     std::vector<OpenPixel> open;  // in pixel index order
     uint32_t pilot_taken = 0;  // pilot samples every pixel has
+    uint32_t rounds = 0;
     bool complete = false;
     bool judged = false;  // `open` reflects every pixel's current samples
   };
@@ -66,16 +78,20 @@ class AdaptiveRenderer {
               const OutOfTime& out_of_time);
   double pilot_metric(const BlockState& state) const;
   bool update_convergence(BlockState& state, uint32_t block_index);
+  bool can_go_on(const BlockState& state) const;
+  void round(uint32_t index, BlockState& state, const OutOfTime& out_of_time, RoundResult& result);
 
   const Scene& scene_;
   const TraceScene& trace_;
   RenderParams params_;
   BlockGrid grid_;
   uint32_t pilot_;
-  std::map<uint32_t, BlockState> blocks_;  // ordered: rounds visit blocks in index order
+  std::map<uint32_t, BlockState> blocks_;
+  std::vector<uint32_t> order_;  // the blocks in the order taken on: rounds visit them so
   std::vector<uint32_t> minima_;
   TraceStats stats_;
   uint64_t stop_checks_ = 0;
+  uint32_t most_rounds_ = 0;
 };
 
 }  // namespace dtracer

@@ -74,7 +74,6 @@ ServerOptions server_options(const ServerCommand& command, const CameraView& cam
   options.token = command.token;
   options.client_timeout = command.client_timeout;
   options.keepalive = command.keepalive;
-  options.dynamic_blocks = command.dynamic_blocks;
   options.max_failures = command.max_failures;
   options.init = command.params;
   options.init.camera = camera;
@@ -140,12 +139,6 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("-o,--output", command.outputs,
                  "output image(s): .exr (linear), .png, .bmp; %04d in the name numbers the "
                  "frames of a sequence");
-  std::string balance = "mod";
-  app.add_option("--balance", balance,
-                 "block assignment: mod (block b to client b mod N, the thesis) or dynamic (a "
-                 "work queue: each client takes the next block as it finishes one; with --psm off "
-                 "and no time limit only, else mod)")
-      ->check(CLI::IsMember({"mod", "dynamic"}));
   app.add_option("--max-failures", command.max_failures,
                  "refuse an address after N protocol failures from it (default 0: never)");
   app.add_option("--client-timeout", command.client_timeout,
@@ -195,7 +188,6 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
     }
-    command.dynamic_blocks = balance == "dynamic";
     command.mode = mode == "animation"  ? ServerCommand::Mode::kAnimation
                    : mode == "realtime" ? ServerCommand::Mode::kRealtime
                                         : ServerCommand::Mode::kFrames;

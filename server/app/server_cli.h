@@ -24,7 +24,6 @@ struct ServerCommand {
   uint32_t local_clients = 0;
   uint32_t remote_clients = 0;  // --clients K: wait for K more clients to connect
   std::vector<std::filesystem::path> outputs;  // may hold %d-style frame numbers (%04d)
-  bool dynamic_blocks = false;   // --balance dynamic
   uint32_t max_failures = 0;     // --max-failures: protocol failures before an address is refused
   double client_timeout = 30.0;  // seconds a client that owes work may stay silent
   int keepalive = 10;            // --keepalive: idle seconds before TCP keepalive probes; 0 = off

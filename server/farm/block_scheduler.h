@@ -1,15 +1,42 @@
 // One frame's block scheduling, apart from the network: which client renders
-// which ranks (b mod N, or a work queue of one-block ranks), where a lost
-// client's ranks go, which BLOCK and PILOT lines are accepted, when MINIMA
-// can be sent and when the frame is complete. It opens no socket, takes no
-// lock and reads no clock: RenderServer feeds it the frame's events and sends
-// what it returns, so that every decision can be tested without a farm.
+// which blocks, where a lost client's unfinished blocks go, what a client
+// that joins mid-frame takes, which BLOCK and PILOT lines are accepted, when
+// MINIMA can be sent and when the frame is complete. It opens no socket,
+// takes no lock and reads no clock: RenderServer feeds it the frame's events
+// (and, for a client joining a time-limited frame, how far into the frame it
+// is) and sends what it returns, so that every decision can be tested
+// without a farm.
+//
+// Without a time limit the frame is a work queue. Every ready client holds
+// kAhead blocks it can work on (one to render while the next is on its way)
+// and takes the next ones as its results come in; a client that joins takes
+// its blocks at once. Once the queue is empty, a client with room takes a
+// backup copy of a block that one other client holds: the last one of the
+// client with the most left (the block it would reach last), the one held
+// longest among equals (a straggler's, whose results are slow to come). The
+// first copy of a result to arrive is taken and the block is CANCELled at
+// the others. A lost client's unfinished blocks go back to the front of the
+// queue, so they go to whichever clients ask next; its received blocks stay.
+// With snr and contrast the work before MINIMA is the pilots: a client keeps
+// the blocks it piloted (their samples are there) and takes more to pilot,
+// and afterwards the queue and the backups balance the rest. Per-block
+// results do not depend on who renders a block or what else it holds, so
+// the frame is the same bit for bit however the blocks went.
+//
+// Under a time limit every client samples all of its blocks until the limit,
+// so that none is starved: the frame is dealt out whole at the start, in
+// interleaved shares, and nothing is duplicated. A lost client's unfinished
+// blocks are dealt out over all the others; a client that joins takes what
+// nobody holds and, while more than half of the limit is left, its share of
+// the others' blocks (CANCELled there; later, moving them would cost them
+// more samples than it adds).
 //
 // Clients are named by their connection id. The caller checks that a message
 // is of this frame (frame()) and parses it against grid() before passing it on.
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <optional>
 #include <ostream>
@@ -23,87 +50,118 @@
 
 namespace dtracer {
 
-// --balance: mod gives each ready client one rank of b mod N; dynamic makes
-// every block a rank and hands them out as clients finish (a work queue).
-enum class Balance : uint8_t { kMod, kDynamic };
-
 class BlockScheduler {
  public:
-  // A message the caller sends to one client: RENDER of job(rank), or MINIMA
-  // of minima(). Sends are returned in the order they must go out.
+  // Blocks a client of a queued frame holds ready to work on.
+  static constexpr uint32_t kAhead = 2;
+
+  // A message the caller sends to one client: RENDER of job(), MINIMA of
+  // minima(), ASSIGN or CANCEL of `blocks` (increasing). Sends are returned
+  // in the order they must go out.
   struct Send {
-    enum class What : uint8_t { kRender, kMinima };
+    enum class What : uint8_t { kRender, kMinima, kAssign, kCancel };
     What what = What::kRender;
     uint64_t client = 0;
-    uint32_t rank = 0;  // kRender only
+    std::vector<uint32_t> blocks;  // kAssign, kCancel
     bool operator==(const Send&) const = default;
   };
+  using Sends = std::vector<Send>;
   // What became of a BLOCK or PILOT line.
   enum class Receipt : uint8_t {
     kAccepted,  // new: the caller uses it
-    kRepeat,    // already in (a reassigned rank renders it again): dropped
-    kNotOwned,  // not among the sender's ranks: a protocol error
+    kRepeat,    // already in (another copy came first): dropped
+    kNotOwned,  // never assigned to the sender: a protocol error
+  };
+  struct Outcome {
+    Receipt receipt = Receipt::kAccepted;
+    Sends sends;
   };
 
   // `params` as asked; params() is what the clients are told (effective_pilot).
-  BlockScheduler(uint32_t frame, const RenderParams& params, Balance balance);
+  BlockScheduler(uint32_t frame, const RenderParams& params);
 
   uint32_t frame() const { return frame_; }
   const RenderParams& params() const { return params_; }
   const BlockGrid& grid() const { return grid_; }
-  // The work queue applies to fixed sampling without a time limit only: adaptive
-  // minima wait for every block's pilot, and time-limited rounds hold all of a
-  // client's blocks until the end. Otherwise the frame goes by b mod N.
-  bool dynamic() const { return dynamic_; }
+  // The RENDER of this frame.
+  protocol::RenderJob job() const { return {frame_, params_}; }
+  // A time limit: dealt out whole; otherwise a work queue.
+  bool timed() const { return params_.time_limit > 0.0; }
   // snr and contrast (thesis eq. 4.4): every block's PILOT before MINIMA.
   bool wants_pilots() const { return !pilot_metrics_.empty(); }
   // Every block's minimum spp, once every block's pilot is in.
   const std::optional<protocol::Minima>& minima() const { return minima_; }
-  // The RENDER line of a rank of this frame.
-  protocol::RenderJob job(uint32_t rank) const;
   bool complete() const { return remaining_ == 0; }
-  // Ranks of a lost client that nobody was left to take: the next ready client takes them.
-  bool has_orphans() const { return !orphan_ranks_.empty(); }
+  // Blocks wait with no client ready to take them.
+  bool stranded() const { return ready_.empty() && !complete(); }
+  // The blocks `client` holds (assigned, neither received nor cancelled), in
+  // the order it renders them.
+  std::vector<uint32_t> held_by(uint64_t client) const;
 
-  // The clients ready when the frame begins, in id order. With none, the frame
-  // waits for the first client_ready.
-  std::vector<Send> start(std::span<const uint64_t> ready_clients);
-  // A client that has the scene (and its INIT) now.
-  std::vector<Send> client_ready(uint64_t client);
-  // A client's connection closed: its ranks go to the ready clients left.
-  std::vector<Send> client_lost(uint64_t client);
-  // DONE of this frame: under the work queue the client takes the next rank.
-  std::vector<Send> done_received(uint64_t client);
+  // The clients ready when the frame begins. With none, the frame waits for
+  // the first client_ready.
+  Sends start(std::span<const uint64_t> ready_clients);
+  // A client that has the scene (and its INIT) now, `elapsed` seconds after
+  // the frame's first RENDER went out (only a time-limited frame asks).
+  Sends client_ready(uint64_t client, double elapsed = 0.0);
+  // A client's connection closed: its unfinished blocks go to the others.
+  Sends client_lost(uint64_t client);
   // A BLOCK of this frame, its index checked against grid().
-  Receipt block_received(uint64_t client, uint32_t block);
+  Outcome block_received(uint64_t client, uint32_t block);
   // A PILOT of this frame; the last one missing makes MINIMA go to every
-  // client that holds a rank. Of a frame that wants none, no pilot is owned.
-  struct PilotReceipt {
-    Receipt receipt = Receipt::kAccepted;
-    std::vector<Send> sends;
-  };
-  PilotReceipt pilot_received(uint64_t client, uint32_t block, double metric);
+  // client that holds blocks. Of a frame that wants none, no pilot is owned.
+  Outcome pilot_received(uint64_t client, uint32_t block, double metric);
 
  private:
-  void dispatch(std::vector<Send>& sends);
-  void hand_out_next(uint64_t client, std::vector<Send>& sends);
-  void assign_rank(uint64_t client, uint32_t rank, std::vector<Send>& sends);
-  bool owns(uint64_t client, uint32_t block) const;
+  // A client's held blocks are keyed (ASSIGN number, block): the order it
+  // renders them, and how long ago each was given out.
+  using HoldKey = uint64_t;
+  static HoldKey hold_key(uint32_t assignment, uint32_t block) {
+    return (uint64_t{assignment} << 32) | block;
+  }
+  struct BlockState {
+    std::map<uint64_t, HoldKey> holders;  // client -> its key for the block
+    bool received = false;
+    bool queued = false;  // held by nobody and waiting in queue_
+  };
+  struct ClientState {
+    bool rendered = false;             // was sent the RENDER
+    bool has_minima = false;           // was sent MINIMA
+    std::map<HoldKey, uint32_t> held;  // -> block
+    uint32_t workable = 0;             // held blocks it can work on now
+    std::vector<bool> ever;            // per block: was assigned it this frame
+  };
+
+  // Before MINIMA, a piloted block waits: only pilots are work.
+  bool in_pilot_phase() const { return wants_pilots() && !minima_; }
+  bool workable(uint32_t block) const;
+  ClientState& client(uint64_t id);
+  const ClientState* find_client(uint64_t id) const;
+  void hold(uint64_t client, uint32_t block, uint32_t assignment);
+  void release(uint64_t client, uint32_t block);
+  void announce(uint64_t client, std::vector<uint32_t> blocks, Sends& sends);
+  void assign(uint64_t client, std::vector<uint32_t> blocks, Sends& sends);
+  void cancel_elsewhere(uint32_t block, uint64_t keeper, Sends& sends,
+                        std::vector<uint64_t>& cancelled);
+  void refill(uint64_t client, Sends& sends);
+  std::optional<uint32_t> next_queued();
+  std::vector<uint32_t> take_queue();
+  std::optional<uint32_t> backup_for(uint64_t thief) const;
+  void deal(const std::vector<uint32_t>& blocks, Sends& sends);
+  void take_share(uint64_t joiner, Sends& sends);
+  bool owned(uint64_t client, uint32_t block) const;
 
   uint32_t frame_;
   RenderParams params_;
   BlockGrid grid_;
-  bool dynamic_;
-  std::set<uint64_t> ready_;   // clients that may take ranks
-  bool dispatched_ = false;    // N and the first ranks fixed
-  uint32_t client_count_ = 1;  // N of b mod N
-  uint32_t next_rank_ = 0;     // dynamic: the next rank nobody has
-  // Client -> the ranks it renders; a client holds none until it takes one.
-  std::map<uint64_t, std::set<uint32_t>> ranks_of_;
-  // Lost with their client while nobody was left to take them.
-  std::vector<uint32_t> orphan_ranks_;
-  std::vector<uint8_t> received_;  // per block
-  uint32_t remaining_;             // blocks not yet received
+  std::set<uint64_t> ready_;  // clients that may take blocks
+  std::map<uint64_t, ClientState> clients_;
+  std::vector<BlockState> blocks_;
+  // Blocks nobody holds, in the order they go out; entries whose block is no
+  // longer `queued` are stale and skipped.
+  std::deque<uint32_t> queue_;
+  uint32_t next_assignment_ = 0;
+  uint32_t remaining_;  // blocks not yet received
   // Adaptive snr/contrast: per block, NaN until it comes; empty for other methods.
   std::vector<double> pilot_metrics_;
   uint32_t pilots_missing_ = 0;

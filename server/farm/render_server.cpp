@@ -47,23 +47,21 @@ bool constant_time_equal(std::string_view a, std::string_view b) {
   return diff == 0;
 }
 
-// The frame a BLOCK or PILOT line names, read before the full check (which
-// needs that frame's block grid).
-uint32_t frame_of(const Message& message) {
-  uint32_t frame = 0;
-  const std::string text = message.args.empty() ? std::string() : message.args[0];
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), frame);
-  if (error != std::errc() || end != text.data() + text.size() || text.empty()) {
-    throw ProtocolError(Code::kBadLine, std::string(protocol::word(message.code)) + ": frame '" +
-                                            text + "' is not a number");
-  }
-  return frame;
-}
-
-// A PILOT or BLOCK for a block that none of the sender's ranks covers.
+// A PILOT or BLOCK for a block the sender was never given.
 [[noreturn]] void throw_not_owned(const char* what, uint32_t block) {
   throw ProtocolError(Code::kBadSequence, std::string(what) + " " + std::to_string(block) +
                                               " is not this client's to render");
+}
+
+// "3 7 11" (the first few of many, and how many more).
+std::string block_list_text(const std::vector<uint32_t>& blocks) {
+  constexpr size_t kShown = 8;
+  std::string text;
+  for (size_t i = 0; i < std::min(blocks.size(), kShown); ++i) {
+    text += (i ? " " : "") + std::to_string(blocks[i]);
+  }
+  if (blocks.size() > kShown) text += " and " + std::to_string(blocks.size() - kShown) + " more";
+  return text;
 }
 
 class Logger {
@@ -138,7 +136,6 @@ class RenderServer::Impl {
   void on_ready(Connection& connection);
   void on_block(Connection& connection, const Message& message);
   void on_pilot(Connection& connection, const Message& message);
-  void on_done(Connection& connection, uint32_t frame);
   // A peer address that broke the protocol: after max_failures of them it is
   // turned away (Flamenco's blocklist: a client that keeps failing keeps
   // costing the farm its blocks).
@@ -158,29 +155,29 @@ class RenderServer::Impl {
   };
   // The frame in progress: its scheduler decides, this side sends and assembles.
   struct Frame {
-    Frame(uint32_t id, const RenderParams& params, Balance balance, BlockCallback callback)
-        : schedule(id, params, balance),
-          image(params.width, params.height),
-          on_block(std::move(callback)) {}
+    Frame(uint32_t id, const RenderParams& params, BlockCallback callback)
+        : schedule(id, params), image(params.width, params.height), on_block(std::move(callback)) {}
     BlockScheduler schedule;
     FrameImage image;
     BlockCallback on_block;
     MessagePtr minima;  // encoded once for all its clients, when the scheduler first sends it
+    // When its first RENDER went out: a time limit counts from there.
+    std::optional<Clock::time_point> started;
+    double elapsed() const {
+      return started ? std::chrono::duration<double>(Clock::now() - *started).count() : 0.0;
+    }
   };
 
   void accept_next();
   void quit_all(const std::string& why);  // network thread
   void throw_if_stopped() const;          // mutex held
-  // `reassigned_from`: the sends hand over ranks of that (lost) client.
-  void send_all(const std::vector<Send>& sends,
-                const std::string& reassigned_from = {});    // mutex held
+  void send_all(const std::vector<Send>& sends);             // mutex held
   void send_to(uint64_t connection_id, MessagePtr message);  // mutex held
   Frame* frame_for(const Message& message);                  // mutex held
   std::vector<uint64_t> ready_clients() const;               // mutex held; in id order
 
   ServerOptions options_;
   Logger log_;
-  bool said_not_dynamic_ = false;  // logged once, not per frame of a sequence; mutex held
   std::vector<MessagePtr> scene_messages_;  // encoded once, shared by every connection
   asio::io_context io_;
   asio::executor_work_guard<asio::io_context::executor_type> work_;
@@ -234,7 +231,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
   void send(MessagePtr message) {
     if (state_ == State::kClosed || quitting_) return;  // QUIT is the last message
-    if (message->code == Code::kRender) owe(*message);
+    if (message->code == Code::kAssign) owe(*message);
     writes_.push_back(std::move(message));
     if (writes_.size() == 1) write_next();
   }
@@ -330,7 +327,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
         return "an OK of INIT (it has the scene and builds it)";
       default:
         return "BLOCKs of frame " + std::to_string(owed_frame_) + " (" +
-               std::to_string(outstanding_) + " RENDER job(s) without DONE)";
+               std::to_string(outstanding_) + " ASSIGN(s) without DONE)";
     }
   }
 
@@ -340,8 +337,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
     return text;
   }
 
-  void owe(const Message& render) {
-    const uint32_t frame = static_cast<uint32_t>(std::stoul(render.args.at(0)));  // ours: valid
+  void owe(const Message& assign) {
+    const uint32_t frame = protocol::frame_number(assign);  // ours: valid
     if (frame != owed_frame_) {
       owed_frame_ = frame;
       outstanding_ = 0;
@@ -405,7 +402,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
         if (message.code == Code::kDone) {
           const uint32_t frame = protocol::parse_done(message);
           if (frame == owed_frame_ && outstanding_ > 0) --outstanding_;
-          return server_.on_done(*this, frame);
+          return;
         }
         if (message.code == Code::kAlive) return;  // its arrival is all it says
         throw ProtocolError(Code::kBadSequence, "unexpected " +
@@ -511,8 +508,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
   bool close_after_writes_ = false;
   bool quitting_ = false;  // QUIT sent or on its way: reads are drained until the client closes
   bool stop_reading_ = false;
-  // RENDER jobs of owed_frame_ not yet answered by a DONE (one DONE per
-  // RENDER). A newer frame's RENDER makes the older jobs moot.
+  // ASSIGNs of owed_frame_ not yet answered by a DONE (one DONE per
+  // ASSIGN). A newer frame's ASSIGN makes the older ones moot.
   uint32_t owed_frame_ = 0;
   uint32_t outstanding_ = 0;
   Clock::time_point last_heard_;     // the last bytes read, or when it began to owe
@@ -645,24 +642,37 @@ bool RenderServer::Impl::wait_for_ready_clients(size_t count, std::chrono::milli
 }
 
 // Turns the scheduler's decisions into messages, in its order.
-void RenderServer::Impl::send_all(const std::vector<Send>& sends,
-                                  const std::string& reassigned_from) {
+void RenderServer::Impl::send_all(const std::vector<Send>& sends) {
+  const BlockScheduler& schedule = frame_->schedule;
   for (const Send& send : sends) {
-    if (send.what == Send::What::kRender) {
-      const protocol::RenderJob job = frame_->schedule.job(send.rank);
-      if (!reassigned_from.empty()) {
-        log_.line("rank " + std::to_string(send.rank) + " of frame " +
-                  std::to_string(frame_->schedule.frame()) + ": from " + reassigned_from + " to " +
-                  peers_.at(send.client).address);
+    switch (send.what) {
+      case Send::What::kRender: {
+        protocol::RenderJob job = schedule.job();
+        if (!frame_->started) frame_->started = Clock::now();
+        if (schedule.timed()) {
+          // A client that joins late has what is left of the limit; past it,
+          // a sliver, in which it still takes every block's first sample.
+          job.params.time_limit = std::max(job.params.time_limit - frame_->elapsed(), 1e-3);
+        }
+        send_to(send.client, std::make_shared<const Message>(protocol::make_render(job)));
+        break;
       }
-      send_to(send.client, std::make_shared<const Message>(protocol::make_render(job)));
-      continue;
+      case Send::What::kMinima:
+        if (!frame_->minima) {
+          frame_->minima =
+              std::make_shared<const Message>(protocol::make_minima(*schedule.minima()));
+        }
+        send_to(send.client, frame_->minima);
+        break;
+      case Send::What::kAssign:
+        send_to(send.client, std::make_shared<const Message>(
+                                 protocol::make_assign({schedule.frame(), send.blocks})));
+        break;
+      case Send::What::kCancel:
+        send_to(send.client, std::make_shared<const Message>(
+                                 protocol::make_cancel({schedule.frame(), send.blocks})));
+        break;
     }
-    if (!frame_->minima) {
-      frame_->minima =
-          std::make_shared<const Message>(protocol::make_minima(*frame_->schedule.minima()));
-    }
-    send_to(send.client, frame_->minima);
   }
 }
 
@@ -675,7 +685,7 @@ void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {
 // Checks a PILOT or BLOCK against the frame in progress: nullptr for a late
 // message of an earlier frame (harmless, dropped), an error for one never asked.
 RenderServer::Impl::Frame* RenderServer::Impl::frame_for(const Message& message) {
-  const uint32_t frame_id = frame_of(message);
+  const uint32_t frame_id = protocol::frame_number(message);
   if (frame_ && frame_id == frame_->schedule.frame()) return &*frame_;
   if (frame_id != 0 && frame_id <= last_frame_id_) return nullptr;  // frames count from 1
   throw ProtocolError(Code::kBadSequence, std::string(protocol::word(message.code)) +
@@ -701,24 +711,11 @@ uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallba
   boost::lock_guard<boost::mutex> lock(mutex_);
   throw_if_stopped();
   // Replaces a frame in progress: its late blocks are dropped.
-  const Balance balance = options_.dynamic_blocks ? Balance::kDynamic : Balance::kMod;
-  Frame& frame = frame_.emplace(++last_frame_id_, params, balance, std::move(on_block));
-  if (options_.dynamic_blocks && !frame.schedule.dynamic() && !said_not_dynamic_) {
-    log_.line("--balance dynamic applies to fixed sampling without a time limit (--psm off); "
-              "this frame's blocks go by b mod N");
-    said_not_dynamic_ = true;
-  }
+  Frame& frame = frame_.emplace(++last_frame_id_, params, std::move(on_block));
   const std::vector<uint64_t> ready = ready_clients();
   if (ready.empty()) log_.line("no client is ready; the frame starts when one is");
   send_all(frame.schedule.start(ready));
   return frame.schedule.frame();
-}
-
-void RenderServer::Impl::on_done(Connection& connection, uint32_t frame) {
-  boost::lock_guard<boost::mutex> lock(mutex_);
-  if (frame_ && frame_->schedule.frame() == frame) {
-    send_all(frame_->schedule.done_received(connection.id()));
-  }
 }
 
 std::optional<FrameImage> RenderServer::Impl::wait_frame(uint32_t id,
@@ -744,23 +741,19 @@ FrameImage RenderServer::Impl::render_frame(const RenderParams& params, BlockCal
 void RenderServer::Impl::on_ready(Connection& connection) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   peers_.at(connection.id()).ready = true;
-  if (frame_) {
-    // Orphans are ranks of a client lost while nobody was left to take them.
-    const bool orphans = frame_->schedule.has_orphans();
-    send_all(frame_->schedule.client_ready(connection.id()),
-             orphans ? "a client lost earlier" : "");
-  }
+  if (frame_) send_all(frame_->schedule.client_ready(connection.id(), frame_->elapsed()));
   changed_.notify_all();
 }
 
 void RenderServer::Impl::on_block(Connection& connection, const Message& message) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   Frame* frame = frame_for(message);
-  if (frame == nullptr) return;  // the camera moved on, or a reassigned rank came back late
+  if (frame == nullptr) return;  // the camera moved on
   protocol::BlockResult result = protocol::parse_block(message, frame->schedule.grid());
-  const Receipt receipt = frame->schedule.block_received(connection.id(), result.block);
+  const auto [receipt, sends] = frame->schedule.block_received(connection.id(), result.block);
   if (receipt == Receipt::kNotOwned) throw_not_owned("BLOCK", result.block);
-  if (receipt == Receipt::kRepeat) return;  // a reassigned rank renders some blocks again
+  if (receipt == Receipt::kRepeat) return;  // another client's copy came first
+  send_all(sends);
   const Block block = frame->schedule.grid().block(result.block);
   frame->image.set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
   Peer& peer = peers_.at(connection.id());
@@ -774,9 +767,23 @@ void RenderServer::Impl::on_lost(Connection& connection) {
   boost::lock_guard<boost::mutex> lock(mutex_);
   peers_.erase(connection.id());
   if (frame_ && !quitting_) {  // clients leaving after QUIT hand nothing over
-    const bool had_orphans = frame_->schedule.has_orphans();
-    send_all(frame_->schedule.client_lost(connection.id()), connection.peer());
-    if (!had_orphans && frame_->schedule.has_orphans()) {
+    BlockScheduler& schedule = frame_->schedule;
+    const std::vector<uint32_t> unfinished = schedule.held_by(connection.id());
+    const std::vector<Send> sends = schedule.client_lost(connection.id());
+    if (!unfinished.empty()) {
+      std::string where;
+      for (const Send& send : sends) {
+        if (send.what != Send::What::kAssign) continue;
+        where += (where.empty() ? "" : ", ") + block_list_text(send.blocks) + " to " +
+                 peers_.at(send.client).address;
+      }
+      if (where.empty()) where = schedule.stranded() ? "none: no client is left" : "the queue";
+      log_.line(connection.peer() + " was lost with block(s) " + block_list_text(unfinished) +
+                " of frame " + std::to_string(schedule.frame()) + " unfinished; they go to " +
+                where);
+    }
+    send_all(sends);
+    if (schedule.stranded()) {
       log_.line("no client left for this frame's blocks; waiting for one to connect");
     }
   }

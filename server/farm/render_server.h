@@ -34,9 +34,6 @@ struct ServerOptions {
   int keepalive = 10;
   size_t max_connections = 256;  // more are turned away with 506 LIMIT
   uint32_t max_failures = 0;     // protocol failures before an address is refused; 0 = never
-  // Blocks from a work queue (each client takes the next block as it
-  // finishes one) instead of b mod N; only for fixed spp without a time limit.
-  bool dynamic_blocks = false;
   RenderParams init;                         // image and block size announced by INIT
   // SIGTERM and SIGINT stop the server (stop()): headless runs, not the window.
   bool stop_on_signals = false;
@@ -88,8 +85,10 @@ class RenderServer {
   using BlockCallback = std::function<void(const Block&, const FrameImage&)>;
 
   // Starts a frame on the clients that are ready (or on the first that gets
-  // ready) and returns its id at once. A frame in progress is abandoned: its
-  // late blocks are dropped. Blocks of a client lost mid-frame go to the others.
+  // ready) and returns its id at once; clients that get ready later take
+  // part at once (server/farm/block_scheduler.h). A frame in progress is
+  // abandoned: its late blocks are dropped. The unfinished blocks of a client
+  // lost mid-frame go to the others.
   uint32_t begin_frame(const RenderParams& params, BlockCallback on_block = {});
   // The finished frame `id`, or nullopt if it is not done within `timeout`
   // (or was replaced by a newer one).

@@ -2,7 +2,6 @@
 // and no frame data is lost (rendering is deterministic per block, so the
 // frame equals a clean render bit for bit).
 #include <gtest/gtest.h>
-
 #include <signal.h>
 
 #include <atomic>
@@ -17,6 +16,7 @@
 #include "core/util/asio.h"
 #include "server/farm/local_clients.h"
 #include "server/farm/render_server.h"
+#include "tests/support/raw_peer.h"
 #include "tests/support/test_render.h"
 
 namespace dtracer {
@@ -61,11 +61,11 @@ TEST(FarmResilience, KillNineMidFrameLosesNothing) {
   EXPECT_EQ(image.rgb(), clean.rgb());
   EXPECT_EQ(image.samples(), clean.samples());
   EXPECT_EQ(server.clients().size(), 1u);
-  // The log says where the lost rank went, each line stamped in UTC.
+  // The log says what the lost client left unfinished, each line stamped in UTC.
   const std::string text = log.str();
-  EXPECT_TRUE(
-      std::regex_search(text, std::regex("rank [01] of frame 1: from 127\\.0\\.0\\.1:[0-9]+ "
-                                         "to 127\\.0\\.0\\.1:[0-9]+\\n")))
+  EXPECT_TRUE(std::regex_search(
+      text, std::regex("127\\.0\\.0\\.1:[0-9]+ was lost with block\\(s\\) [0-9 ]+ of frame 1 "
+                       "unfinished; they go to (the queue|[0-9 ]+ to 127\\.0\\.0\\.1:[0-9]+)")))
       << text;
   EXPECT_TRUE(std::regex_search(
       text, std::regex("^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\\.[0-9]{3}Z "
@@ -73,8 +73,8 @@ TEST(FarmResilience, KillNineMidFrameLosesNothing) {
       << text;
 }
 
-// A client that takes its rank and then says nothing at all.
-TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
+// A client that takes its blocks and then says nothing at all.
+TEST(FarmResilience, SilentClientIsDroppedAndTheFrameDoesNotWaitForIt) {
   const Scene scene = whitted();
   const RenderParams p = test::small_frame(scene, 4);
   const FrameImage clean = clean_render(scene, p);
@@ -98,7 +98,8 @@ TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
         if (error) return;  // the server dropped us
         parser.feed(std::string_view(buffer.data(), n));
         while (auto m = parser.next()) {
-          if (protocol::has_payload(m->code) || m->code == protocol::Code::kInit) {
+          const auto code = static_cast<unsigned>(m->code);
+          if (code >= 200 && code <= 211) {  // the scene and INIT
             asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
           }
         }
@@ -107,17 +108,158 @@ TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
     ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
     good.emplace(client_thread(server.port()));
     ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
-    const auto start = std::chrono::steady_clock::now();
+    // The good client backs up the mute one's blocks: the frame does not wait for the drop.
     const FrameImage image = server.render_frame(p);
     EXPECT_EQ(image.rgb(), clean.rgb());
-    EXPECT_LT(std::chrono::steady_clock::now() - start, 30s);
+    const auto deadline = std::chrono::steady_clock::now() + 30s;
+    while (server.clients().size() > 1 && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(10ms);
+    }
     EXPECT_NE(log.str().find("silent for"), std::string::npos) << log.str();
     mute.join();
   }
   good->join();
 }
 
-TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
+// Clients that are lost mid-frame in adaptive frames: their unfinished
+// blocks (pilots included) go to the others, and the frame is still the
+// one-client frame bit for bit.
+TEST(FarmResilience, ClientLostMidAdaptiveFrameLosesNothing) {
+  const Scene scene = whitted();
+  for (const PilotMethod method : {PilotMethod::kSnr, PilotMethod::kInterval}) {
+    RenderParams p = test::small_frame(scene, 64);
+    p.pilot = method;
+    const FrameImage clean = clean_render(scene, p);
+    std::ostringstream log;
+    ServerOptions options;
+    options.init = p;
+    std::optional<LocalClients> clients;
+    RenderServer server(scene, options, log);
+    clients.emplace(DTRACER_CLIENT_EXE, server.port(), 3, "");
+    ASSERT_TRUE(server.wait_for_ready_clients(3, 60s));
+    std::atomic<int> blocks{0};
+    const pid_t victim = clients->pid(2);
+    const FrameImage image = server.render_frame(p, [&](const Block&, const FrameImage&) {
+      if (++blocks == 3) kill(victim, SIGKILL);
+    });
+    EXPECT_EQ(image.rgb(), clean.rgb()) << pilot_method_name(method);
+    EXPECT_EQ(image.samples(), clean.samples()) << pilot_method_name(method);
+    EXPECT_EQ(server.clients().size(), 2u);
+  }
+}
+
+// Under a time limit a lost client's blocks are dealt out over the others,
+// which render them until the limit (or give them their first sample, past
+// it): the frame completes, every count honest.
+TEST(FarmResilience, TimeLimitedFrameWithALostClientCompletesWithHonestCounts) {
+  const Scene scene = whitted();
+  RenderParams p = test::small_frame(scene, 1u << 20);  // far more than the limit allows
+  p.time_limit = 1.0;
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::optional<LocalClients> clients;
+  RenderServer server(scene, options, log);
+  clients.emplace(DTRACER_CLIENT_EXE, server.port(), 2, "");
+  ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+  const uint32_t id = server.begin_frame(p);
+  std::this_thread::sleep_for(300ms);  // mid-frame: nothing is sent before the limit
+  kill(clients->pid(1), SIGKILL);
+  const std::optional<FrameImage> image = server.wait_frame(id, 60s);
+  ASSERT_TRUE(image.has_value()) << log.str();
+  for (uint32_t n : image->samples()) {
+    ASSERT_GE(n, 1u);
+    ASSERT_LT(n, p.spp);
+  }
+  EXPECT_NE(log.str().find("was lost with block(s)"), std::string::npos) << log.str();
+}
+
+// A peer that takes its blocks and never delivers them (a straggler at its
+// worst): a client that joins mid-frame takes the rest of the frame, then
+// backup copies of the straggler's blocks, and the frame completes, the
+// same bit for bit.
+TEST(FarmResilience, AClientThatJoinsMidFrameTakesPartAndBacksUpAStraggler) {
+  const Scene scene = whitted();
+  const RenderParams p = test::small_frame(scene, 8);
+  const FrameImage clean = clean_render(scene, p);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::optional<std::thread> joiner;
+  {
+    RenderServer server(scene, options, log);
+    test::RawPeer straggler(server.port());
+    straggler.handshake();
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    const uint32_t id = server.begin_frame(p);
+    const std::optional<protocol::Message> render = straggler.read();
+    ASSERT_TRUE(render && render->code == protocol::Code::kRender);
+    const std::optional<protocol::Message> assign = straggler.read();
+    ASSERT_TRUE(assign && assign->code == protocol::Code::kAssign);
+    EXPECT_FALSE(server.wait_frame(id, 100ms)) << "the frame waits for the straggler's blocks";
+    joiner.emplace(client_thread(server.port()));
+    const std::optional<FrameImage> image = server.wait_frame(id, 60s);
+    ASSERT_TRUE(image.has_value());
+    EXPECT_EQ(image->rgb(), clean.rgb());
+    EXPECT_EQ(image->samples(), clean.samples());
+    // The straggler is told to drop what the joiner delivered for it.
+    const std::optional<protocol::Message> cancel = straggler.read();
+    ASSERT_TRUE(cancel.has_value());
+    EXPECT_EQ(cancel->code, protocol::Code::kCancel);
+    const std::vector<ClientStatus> status = server.clients();
+    ASSERT_EQ(status.size(), 2u);
+    EXPECT_EQ(status[0].blocks, 0u);
+    EXPECT_EQ(status[1].blocks, block_grid(p).block_count());
+  }
+  joiner->join();
+}
+
+// A client that joins a time-limited frame early takes its share of the
+// blocks (the holder is told to CANCEL them) and renders them in what is
+// left of the limit; when the holder is lost, it takes the rest.
+TEST(FarmResilience, AClientThatJoinsATimeLimitedFrameEarlyTakesItsShare) {
+  const Scene scene = whitted();
+  RenderParams p = test::small_frame(scene, 1u << 20);
+  p.time_limit = 2.0;
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::optional<std::thread> joiner;
+  {
+    RenderServer server(scene, options, log);
+    std::optional<test::RawPeer> holder(std::in_place, server.port());
+    holder->handshake();
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    const auto start = std::chrono::steady_clock::now();
+    const uint32_t id = server.begin_frame(p);
+    const std::optional<protocol::Message> render = holder->read();
+    ASSERT_TRUE(render && render->code == protocol::Code::kRender);
+    const std::optional<protocol::Message> assign = holder->read();
+    ASSERT_TRUE(assign && assign->code == protocol::Code::kAssign);
+    const protocol::BlockList all = protocol::parse_assign(*assign, block_grid(p));
+    EXPECT_EQ(all.blocks.size(), block_grid(p).block_count()) << "dealt out whole";
+    joiner.emplace(client_thread(server.port()));
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    if (std::chrono::steady_clock::now() - start > 900ms) {
+      GTEST_SKIP() << "the joiner took more than half the limit to get ready";
+    }
+    const std::optional<protocol::Message> cancel = holder->read();
+    ASSERT_TRUE(cancel.has_value());
+    ASSERT_EQ(cancel->code, protocol::Code::kCancel);
+    const size_t moved = protocol::parse_cancel(*cancel, block_grid(p)).blocks.size();
+    EXPECT_EQ(moved, all.blocks.size() / 2);
+    holder.reset();  // lost: the joiner takes the rest
+    const std::optional<FrameImage> image = server.wait_frame(id, 60s);
+    ASSERT_TRUE(image.has_value());
+    for (uint32_t n : image->samples()) {
+      ASSERT_GE(n, 1u);
+      ASSERT_LT(n, p.spp);
+    }
+  }
+  joiner->join();
+}
+
+TEST(FarmResilience, AClientThatJoinsBetweenFramesTakesPartInTheNext) {
   const Scene scene = whitted();
   const RenderParams p = test::small_frame(scene, 2);
   const FrameImage clean = clean_render(scene, p);
@@ -138,21 +280,20 @@ TEST(FarmResilience, LateJoinerRendersBlocksOfTheNextFrame) {
     ASSERT_EQ(status.size(), 2u);
     const BlockGrid grid = block_grid(p);
     EXPECT_EQ(status[0].blocks + status[1].blocks, 2ull * grid.block_count());
-    EXPECT_EQ(status[1].blocks, grid.block_count() / 2) << "the joiner took rank 1 of frame 2";
+    EXPECT_GT(status[1].blocks, 0u) << "the joiner took blocks of frame 2";
   }
   for (auto& t : clients) t.join();
 }
 
-// --balance dynamic: a work queue of one-block ranks. Same pixels, and the
-// blocks go to whoever is free.
-TEST(FarmResilience, DynamicWorkQueueGivesTheSameFrameAndFeedsEveryClient) {
+// The work queue: blocks go to whoever is free; the same pixels. Idle after
+// their last DONE, nobody is taken for silent.
+TEST(FarmResilience, TheWorkQueueGivesTheSameFrameAndFeedsEveryClient) {
   const Scene scene = whitted();
   const RenderParams p = test::small_frame(scene, 8);
   const FrameImage clean = clean_render(scene, p);
   std::ostringstream log;
   ServerOptions options;
   options.init = p;
-  options.dynamic_blocks = true;
   options.client_timeout = 5.0;
   std::vector<std::thread> clients;
   {
@@ -169,7 +310,6 @@ TEST(FarmResilience, DynamicWorkQueueGivesTheSameFrameAndFeedsEveryClient) {
     EXPECT_EQ(status[0].blocks + status[1].blocks, 2ull * block_grid(p).block_count());
     EXPECT_GT(status[0].blocks, 0u);
     EXPECT_GT(status[1].blocks, 0u);
-    // Idle after their DONEs: nobody is taken for silent.
     std::this_thread::sleep_for(200ms);
     EXPECT_EQ(server.clients().size(), 2u);
   }
@@ -201,7 +341,7 @@ TEST(FarmResilience, AddressThatKeepsFailingIsBlocklisted) {
   };
   EXPECT_FALSE(exchange("garbage\n").empty());  // a 5xx each time
   EXPECT_FALSE(exchange("OK\n").empty());
-  EXPECT_NE(exchange("100 HELLO 1\n").find("blocklisted after 2 failures"), std::string::npos);
+  EXPECT_NE(exchange("100 HELLO 2\n").find("blocklisted after 2 failures"), std::string::npos);
 }
 
 TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {

@@ -4,21 +4,18 @@
 
 #include <thread>
 
-
 #include "client/net/render_client.h"
 #include "core/adaptive/adaptive.h"
 #include "core/loader/scene_loader.h"
 #include "core/protocol/protocol.h"
 #include "core/render/render.h"
-#include "core/util/asio.h"
 #include "server/farm/render_server.h"
+#include "tests/support/raw_peer.h"
 #include "tests/support/test_render.h"
 
 namespace dtracer {
 namespace {
 
-namespace asio = boost::asio;
-using asio::ip::tcp;
 using namespace std::chrono_literals;
 
 Scene whitted_scene() { return test::load_repo_scene("whitted"); }
@@ -130,42 +127,7 @@ TEST(Farm, FrameIsBitIdenticalForOneTwoAndThreeClients) {
   EXPECT_GT(brightest, 0.1f);  // the frame is not black
 }
 
-// A raw TCP peer the test scripts byte by byte.
-class RawPeer {
- public:
-  explicit RawPeer(uint16_t port) : socket_(io_) {
-    socket_.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  }
-  void send(std::string_view bytes) { asio::write(socket_, asio::buffer(bytes)); }
-  void send(const protocol::Message& m) { send(protocol::format(m)); }
-  // The next message, or nullopt once the server has closed the connection.
-  std::optional<protocol::Message> read() {
-    while (true) {
-      if (auto m = parser_.next()) return m;
-      boost::system::error_code error;
-      const size_t n = socket_.read_some(asio::buffer(buffer_), error);
-      if (error) return std::nullopt;
-      parser_.feed(std::string_view(buffer_.data(), n));
-    }
-  }
-  // Says HELLO and acknowledges the scene up to INIT, like a real client.
-  void handshake() {
-    send(protocol::make_hello());
-    ASSERT_EQ(read()->code, protocol::Code::kOk);
-    while (true) {
-      const auto m = read();
-      ASSERT_TRUE(m.has_value());
-      send(protocol::make_ok());
-      if (m->code == protocol::Code::kInit) return;
-    }
-  }
-
- private:
-  asio::io_context io_;
-  tcp::socket socket_;
-  protocol::MessageParser parser_;
-  std::array<char, 65536> buffer_;
-};
+using test::RawPeer;
 
 struct BadInput {
   const char* name;
@@ -219,16 +181,19 @@ TEST(Farm, ClientLostMidFrameWithATruncatedBlockLosesNothing) {
     RenderServer server(scene, options, log);
     good.emplace(server.port(), 1);
     ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
-    // The saboteur joins and gets rank 1 of 2, then sends half a block and dies.
-    std::thread saboteur([port = server.port()] {
+    // The saboteur joins and gets its blocks, then sends half a block and dies.
+    std::thread saboteur([port = server.port(), grid = block_grid(p)] {
       RawPeer peer(port);
       peer.handshake();
       const auto render = peer.read();
       ASSERT_TRUE(render.has_value());
       ASSERT_EQ(render->code, protocol::Code::kRender);
       const protocol::RenderJob job = protocol::parse_render(*render);
-      peer.send("400 BLOCK " + std::to_string(job.frame) + " " + std::to_string(job.rank) +
-                " 4096\n" + std::string(100, '\0'));
+      const auto assign = peer.read();
+      ASSERT_TRUE(assign.has_value());
+      const protocol::BlockList blocks = protocol::parse_assign(*assign, grid);
+      peer.send("400 BLOCK " + std::to_string(job.frame) + " " +
+                std::to_string(blocks.blocks.front()) + " 4096\n" + std::string(100, '\0'));
     });
     ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
     const FrameImage remote = server.render_frame(p);

@@ -286,10 +286,9 @@ TEST(FuzzSmoke, CorpusHoldsTheGeneratedSeeds) {
 TEST(FuzzFindings, RenderRefusesCamerasWhoseRaysAreNaN) {
   const char* const kLines[] = {
       // target x 1.8e19: the minimized fuzzer input
-      "300 RENDER 0 2 0 5 2 2 2 0 3 1 18446744073095516155 5 0 0 0 1 4 pt 5 6 5 off .9 0 1 1024 "
-      "2\n",
+      "300 RENDER 0 5 2 2 2 0 3 1 18446744073095516155 5 0 0 0 1 4 pt 5 6 5 off .9 0 1 1024 2\n",
       // up (1e-30, 0, 0)
-      "300 RENDER 0 1 0 8 8 4 4 0 -3 3 0 0 0 1e-30 0 0 45 rt 5 1 5 off 0.9999 0 1 1024 0\n",
+      "300 RENDER 0 8 8 4 4 0 -3 3 0 0 0 1e-30 0 0 45 rt 5 1 5 off 0.9999 0 1 1024 0\n",
   };
   for (const char* line : kLines) {
     protocol::MessageParser parser;

@@ -258,7 +258,6 @@ void check_camera_rays(const RenderParams& p) {
 
 void check_render_job(const protocol::RenderJob& job) {
   const RenderParams& p = job.params;
-  expect(job.client_count >= 1 && job.rank < job.client_count, "render-range", "bad N or rank");
   for (uint32_t side : {p.width, p.height, p.block_width, p.block_height})
     expect(side >= 1 && side <= protocol::kMaxImageSide, "render-range", "bad image size");
   expect(p.spp >= 1, "render-range", "spp 0 accepted");
@@ -317,6 +316,9 @@ constexpr int kFuzzPacketsBeforeTimeout = 64;
 // only documented errors are caught.
 class SessionModel {
  public:
+  // The end of the stream: what the last frame's run sent.
+  void end() { finish_run(); }
+
   void handle(const Message& m) {
     try {
       dispatch(m);
@@ -336,7 +338,10 @@ class SessionModel {
     return device;
   }
 
-  void reset() { session_.emplace(device()); }
+  void reset() {
+    run_.reset();  // it renders from the session's scene
+    session_.emplace(device());
+  }
 
   void dispatch(const Message& m) {
     if (is_scene_message(m.code)) return on_scene_message(m);
@@ -350,10 +355,18 @@ class SessionModel {
         return on_init(m);
       case Code::kRender:
         return on_render(m);
+      case Code::kAssign:
+      case Code::kCancel:
+      case Code::kMinima:
+        return on_frame_message(m);
       case Code::kBlock:
         return check_block(m, protocol::parse_block(m, grid_), grid_);
       case Code::kDone:
         return (void)protocol::parse_done(m);
+      case Code::kPilot:
+        return (void)protocol::parse_pilot(m, grid_);
+      case Code::kAlive:
+        return (void)protocol::frame_number(m);
       case Code::kQuit:
         return (void)protocol::free_text(m);
       default:
@@ -416,6 +429,8 @@ class SessionModel {
     const protocol::RenderJob job = protocol::parse_render(m);
     check_render_job(job);
     grid_ = block_grid(job.params);
+    finish_run();
+    job_ = job;
     if (!session_->has_scene()) {
       session_->start(job, {});  // the client refuses it (503)
       finding("session-render-before-init", "a RENDER before INIT was accepted");
@@ -429,62 +444,115 @@ class SessionModel {
     const uint64_t samples = uint64_t{job.params.width} * job.params.height * job.params.spp;
     if (samples <= kMaxFuzzFrameSamples && job.params.depth <= kMaxFuzzPathLength &&
         job.params.bounces <= kMaxFuzzPathLength)
-      render_frame(job);
+      start_run(job);
   }
 
-  // The frame as the client renders it, the server's MINIMA played from its
-  // PILOTs: every block of the rank arrives once, well-formed, then one DONE.
-  void render_frame(const protocol::RenderJob& job) {
+  // ASSIGN, CANCEL, MINIMA: checked against the frame's grid; the frame's
+  // run (if it is small enough to render here) takes them and renders what
+  // it holds, the server's MINIMA played from its PILOTs.
+  void on_frame_message(const Message& m) {
+    if (m.code == Code::kMinima) {
+      check_minima(protocol::parse_minima(m, grid_, job_.params.spp));
+    } else {
+      check_block_list(m, m.code == Code::kAssign ? protocol::parse_assign(m, grid_)
+                                                  : protocol::parse_cancel(m, grid_));
+    }
+    if (!run_) return;  // no frame, or one too large to render here
+    if (!run_->wants(m)) {
+      (void)session_->handle(m);  // of an older frame: ignored, else 503
+      return;
+    }
+    if (m.code == Code::kAssign) {
+      for (uint32_t b : protocol::parse_assign(m, grid_).blocks) ++assigned_[b];
+      ++assigns_;
+    }
+    run_->take(m);
+    try {
+      run_->run_to_end([&] { return block_minima(metrics_, job_.params.spp); });
+    } catch (const InputError& e) {
+      finding("session-frame-refused", std::string("a valid frame throws: ") + e.what());
+    }
+  }
+
+  void check_block_list(const Message& m, const protocol::BlockList& list) {
+    expect(!list.blocks.empty() && std::is_sorted(list.blocks.begin(), list.blocks.end()) &&
+               std::adjacent_find(list.blocks.begin(), list.blocks.end()) == list.blocks.end() &&
+               list.blocks.back() < grid_.block_count(),
+           "block-list-range", "an accepted ASSIGN or CANCEL is empty, unordered or out of range");
+    const Message again =
+        m.code == Code::kAssign ? protocol::make_assign(list) : protocol::make_cancel(list);
+    expect(again == m, "block-list-round-trip", "make(parse(m)) differs from m");
+  }
+
+  void check_minima(const protocol::Minima& minima) {
+    expect(minima.per_block.size() == grid_.block_count(), "minima-size",
+           "MINIMA's count differs from the grid's blocks");
+  }
+
+  // The frame's blocks as the client renders them: every block sent as often
+  // as it was assigned (once, unless cancelled first), well-formed, and one
+  // DONE for every ASSIGN.
+  void start_run(const protocol::RenderJob& job) {
     const BlockGrid grid = block_grid(job.params);
-    std::vector<int> sent(grid.block_count(), 0);
-    std::vector<double> metrics(grid.block_count(), 0.0);
-    uint32_t dones = 0;
-    const FrameSink sink = message_sink([&](const Message& out) {
+    sent_.assign(grid.block_count(), 0);
+    assigned_.assign(grid.block_count(), 0);
+    metrics_.assign(grid.block_count(), 0.0);
+    dones_ = assigns_ = 0;
+    packets_ = 0;
+    const FrameSink sink = message_sink([this, grid](const Message& out) {
       switch (out.code) {
         case Code::kBlock: {
           const protocol::BlockResult r = protocol::parse_block(out, grid);
           check_block(out, r, grid);
-          expect(r.frame == job.frame && r.block % job.client_count == job.rank,
-                 "session-block-owner", "the session sent a block of another frame or rank");
-          ++sent[r.block];
+          expect(r.frame == job_.frame && assigned_[r.block] > 0, "session-block-owner",
+                 "the session sent a block of another frame, or one it was not given");
+          ++sent_[r.block];
           break;
         }
         case Code::kPilot: {
           const protocol::PilotResult pilot = protocol::parse_pilot(out, grid);
-          expect(needs_block_minima(job.params.pilot), "session-pilot",
+          expect(needs_block_minima(job_.params.pilot), "session-pilot",
                  "a PILOT for a method that needs no minima");
-          metrics[pilot.block] = pilot.metric;
+          metrics_[pilot.block] = pilot.metric;
           break;
         }
         case Code::kDone:
-          expect(protocol::parse_done(out) == job.frame, "session-done", "DONE of another frame");
-          ++dones;
+          expect(protocol::parse_done(out) == job_.frame, "session-done", "DONE of another frame");
+          ++dones_;
           break;
         default:
           finding("session-sent", "the session sent a message that is no frame result");
       }
     });
-    int packets = 0;
     FrameHooks hooks;
-    hooks.between_packets = [&] { ++packets; };
-    hooks.out_of_time = [&] { return packets > kFuzzPacketsBeforeTimeout; };
-    try {
-      session_->start(job, sink, hooks).run_to_end([&] {
-        return block_minima(metrics, job.params.spp);
-      });
-    } catch (const InputError& e) {
-      finding("session-frame-refused", std::string("a valid RENDER's frame throws: ") + e.what());
+    hooks.between_packets = [this] { ++packets_; };
+    hooks.out_of_time = [this] { return packets_ > kFuzzPacketsBeforeTimeout; };
+    run_.emplace(session_->start(job, sink, hooks));
+  }
+
+  // A frame ends (a newer RENDER, the end of the stream): what its run sent.
+  void finish_run() {
+    if (!run_) return;
+    const bool idle = run_->status() == FrameRun::Status::kIdle;
+    run_.reset();
+    if (!idle) return;  // a cancelled block may still be held: nothing to count
+    for (size_t b = 0; b < sent_.size(); ++b) {
+      expect(sent_[b] <= assigned_[b], "session-blocks",
+             "a block is sent more often than assigned");
     }
-    for (uint32_t b = 0; b < grid.block_count(); ++b) {
-      expect(sent[b] == (b % job.client_count == job.rank ? 1 : 0), "session-blocks",
-             "a block of the rank is not sent exactly once");
-    }
-    expect(dones == 1, "session-done", "a frame is not answered by one DONE");
+    expect(dones_ == assigns_, "session-done", "the ASSIGNs are not answered by one DONE each");
   }
 
   std::optional<ClientSession> session_{std::in_place, device()};
   BlockGrid grid_{1, 1, 1, 1};
   bool scene_in_range_ = true;
+  // The last RENDER's frame, while it is small enough to render here.
+  std::optional<FrameRun> run_;
+  protocol::RenderJob job_;
+  std::vector<int> sent_, assigned_;
+  std::vector<double> metrics_;
+  uint32_t dones_ = 0, assigns_ = 0;
+  int packets_ = 0;
 };
 
 protocol::Limits stream_limits(uint8_t flags) {
@@ -816,7 +884,6 @@ Scene seed_scene_full() {
 
 protocol::RenderJob seed_job(Algorithm algorithm) {
   protocol::RenderJob job;
-  job.client_count = 2;
   job.params.width = 5;
   job.params.height = 2;
   job.params.block_width = 2;
@@ -840,7 +907,10 @@ std::string session_stream(const Scene& scene, Algorithm algorithm) {
   session.push_back(protocol::make_init(job.params));
   session.push_back(protocol::make_render(job));
   const BlockGrid grid = block_grid(job.params);
-  for (uint32_t b = 0; b < grid.block_count(); b += job.client_count) {
+  const std::vector<uint32_t> share = grid.interleaved_share(2, 0);
+  session.push_back(protocol::make_assign({0, share}));
+  session.push_back(protocol::make_cancel({0, {share.back()}}));
+  for (uint32_t b : share) {
     const uint32_t pixels = grid.block(b).pixel_count();
     session.push_back(protocol::make_block(
         {0, b, std::vector<float>(3 * pixels, 0.5f), std::vector<uint32_t>(pixels, 16)}));
@@ -880,6 +950,7 @@ int fuzz_protocol_stream(const uint8_t* data, size_t size) {
     check_reformat(m, limits);
     session.handle(m);
   }
+  session.end();
   return 0;
 }
 
@@ -956,7 +1027,7 @@ std::vector<Seed> protocol_stream_seeds() {
       "OK\nOK done\r\n500 ERROR boom\n501 BADLINE byte 0: bad\n502 BADPAYLOAD\n"
       "503 BADSEQUENCE x\n504 VERSION 2\n505 AUTH no\n506 LIMIT too long\n600 QUIT\n";
   const std::string crlf =
-      "100 HELLO 1\r\nOK\r\n200 VERTICES 0\r\n202 FACES 0\r\n203 FACENORMALS "
+      "100 HELLO 2\r\nOK\r\n200 VERTICES 0\r\n202 FACES 0\r\n203 FACENORMALS "
       "0\r\n204 FACEMATERIALS 0\r\n205 MATERIALS 0\r\n210 INIT 1 1 1 1\r\n";
   return {
       {"session_small", protocol_stream_input(0x00, small)},

@@ -58,7 +58,7 @@ TEST(Real3ds, EveryModelRendersWithBothAlgorithms) {
     // The default camera frames the model from outside, where the file's own
     // lights (koupelna4's are inside a room) may not reach: add one at the eye.
     scene.lights.push_back({"eye", p.camera.position, glm::vec3(1e6f)});
-    const ClientSession session(device, std::move(scene), test::init_info(p));
+    ClientSession session(device, std::move(scene), test::init_info(p));
     for (const Algorithm algorithm : {Algorithm::kRayTracing, Algorithm::kPathTracing}) {
       p.algorithm = algorithm;
       size_t non_finite = 0, lit = 0;

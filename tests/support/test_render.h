@@ -40,12 +40,12 @@ inline protocol::InitInfo init_info(const RenderParams& p) {
   return {p.width, p.height, p.block_width, p.block_height};
 }
 
-// Frame `frame` of `session` as `client_count` clients render it, ranks one
-// after another in this thread, with the server's part played between them:
-// once every rank awaits its minima, MINIMA from all the PILOTs
-// (block_minima, as the server computes them). No time limit.
-inline FrameImage render_frame(const ClientSession& session, const RenderParams& p,
-                               uint32_t client_count = 1) {
+// Frame 0 of `session` as clients holding `shares` of its blocks render it
+// (one run per share, in this thread, one after another), with the server's
+// part played between them: once every run awaits its minima, MINIMA from
+// all the PILOTs (block_minima, as the server computes them). No time limit.
+inline FrameImage render_shares(ClientSession& session, const RenderParams& p,
+                                const std::vector<std::vector<uint32_t>>& shares) {
   FrameImage image(p.width, p.height);
   const BlockGrid grid = block_grid(p);
   std::vector<double> metrics(grid.block_count(), 0.0);
@@ -55,32 +55,45 @@ inline FrameImage render_frame(const ClientSession& session, const RenderParams&
   };
   sink.pilot = [&](const protocol::PilotResult& pilot) { metrics[pilot.block] = pilot.metric; };
   std::vector<FrameRun> runs;
-  runs.reserve(client_count);
-  for (uint32_t rank = 0; rank < client_count; ++rank)
-    runs.push_back(session.start({0, client_count, rank, p}, sink));
-  std::vector<FrameRun::Status> status(client_count);
-  auto advance = [&](uint32_t rank) {
+  runs.reserve(shares.size());
+  for (const std::vector<uint32_t>& share : shares) {
+    runs.push_back(session.start({0, p}, sink));
+    runs.back().assign(share);
+  }
+  auto advance = [&](FrameRun& run) {
+    FrameRun::Status status;
     do {
-      status[rank] = runs[rank].step();
-    } while (status[rank] == FrameRun::Status::kWorking);
+      status = run.step();
+    } while (status == FrameRun::Status::kWorking);
+    return status;
   };
-  for (uint32_t rank = 0; rank < client_count; ++rank) advance(rank);
-  if (needs_block_minima(p.pilot)) {
+  bool awaiting = false;
+  for (FrameRun& run : runs)
+    awaiting = advance(run) == FrameRun::Status::kAwaitingMinima || awaiting;
+  if (awaiting) {
     const std::vector<uint32_t> minima = block_minima(metrics, p.spp);
-    for (uint32_t rank = 0; rank < client_count; ++rank) {
-      if (status[rank] != FrameRun::Status::kAwaitingMinima) continue;
-      runs[rank].set_minima(minima);
-      advance(rank);
+    for (FrameRun& run : runs) {
+      run.set_minima(minima);
+      advance(run);
     }
   }
-  for (FrameRun& run : runs) run.finish();
   return image;
+}
+
+// The frame as `client_count` clients render it, each an interleaved share.
+inline FrameImage render_frame(ClientSession& session, const RenderParams& p,
+                               uint32_t client_count = 1) {
+  const BlockGrid grid = block_grid(p);
+  std::vector<std::vector<uint32_t>> shares;
+  for (uint32_t i = 0; i < client_count; ++i)
+    shares.push_back(grid.interleaved_share(client_count, i));
+  return render_shares(session, p, shares);
 }
 
 // The frame of `scene` in this process, one client.
 inline FrameImage render_locally(const Scene& scene, const RenderParams& p) {
   EmbreeDevice device;
-  const ClientSession session(device, scene, init_info(p));
+  ClientSession session(device, scene, init_info(p));
   return render_frame(session, p);
 }
 
