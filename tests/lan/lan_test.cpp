@@ -38,9 +38,12 @@ constexpr auto kBound = 90s;  // hang guard for any one process
 
 // A frame as the server's command line words (besides scene, I/O and farm).
 using FrameWords = std::vector<std::string>;
-// Long enough (seconds on two cores) for a link to go down while it renders.
-const FrameWords kLongFrame = {"--size", "96x64", "--block", "16x16", "--algorithm",
-                               "pt",     "--psm", "off",     "--spp", "384"};
+// Long enough for a link to go down while it renders and for the server to
+// notice (--client-timeout 2 s): 384 spp took 1.1 s with three clients on
+// the CI host, and backups let the others finish before any drop. Blocks are
+// small so that a healthy client answers well within the timeout under load.
+const FrameWords kLongFrame = {"--size", "96x64", "--block", "8x8",   "--algorithm",
+                               "pt",     "--psm", "off",     "--spp", "3072"};
 // The default sampling (adaptive), path traced.
 const FrameWords kAdaptiveFrame = {"--size",      "96x64", "--block", "16x16",
                                    "--algorithm", "pt",    "--spp",   "16"};
