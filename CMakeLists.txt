@@ -39,7 +39,8 @@ if(DTRACER_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DTRACER_FUZZ AND 
   endif()
 endif()
 
-# What each role needs: a compute client only Embree, Boost and GLM
+# What each role needs: a compute client only Embree, Boost, GLM, zstd (scene
+# payloads) and OpenSSL's libcrypto (SHA-256 scene ids)
 # (scripts/install-deps.sh client, then -DDTRACER_SERVER=OFF); the server, the
 # tests and the benchmarks also assimp, OpenImageIO, CLI11, GLFW, OpenGL and
 # Dear ImGui.
@@ -50,6 +51,8 @@ find_package(Boost 1.74 REQUIRED COMPONENTS thread chrono)
 find_package(glm REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 if(DTRACER_SERVER)
   find_package(assimp REQUIRED)
   # Debian 12's OpenImageIOConfig.cmake names OpenCV and PyImath paths that its

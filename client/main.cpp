@@ -2,11 +2,10 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <cstdlib>
 #include <iostream>
-
-#include <CLI/CLI.hpp>
 
 #include "client/net/render_client.h"
 
@@ -39,7 +38,11 @@ int main(int argc, char** argv) {
       "dtracer compute client: connects to a dtracer_server, receives the scene and renders "
       "the image blocks of its rank until the server says QUIT.\n"
       "Usage: dtracer_client HOST PORT [--token T] [--retry] [--keepalive S] "
-      "[--read-timeout S]\n"
+      "[--read-timeout S] [--scene-cache DIR] [--scene-cache-size MB]\n"
+      "Scenes are named by content (SHA-256): the last one stays in memory across "
+      "reconnects, and with --scene-cache each scene received is kept in DIR too, so a "
+      "reconnect, a server restart or a client restart with the same scene ships only its "
+      "id.\n"
       "The server may be silent for ever between frames (a user at the display); TCP "
       "keepalive notices a host that vanished. The read timeout applies only while the "
       "client waits for something it was promised: the rest of a message, the reply to "
@@ -63,7 +66,16 @@ int main(int argc, char** argv) {
                  "(see above); 0 = no limit")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 86400.0));
+  app.add_option("--scene-cache", options.scene_cache,
+                 "DIR: keep the scenes received there (one file per scene id, verified on use; "
+                 "the clients of a machine may share it)");
+  double cache_megabytes = double(options.scene_cache_bytes >> 20);
+  app.add_option("--scene-cache-size", cache_megabytes,
+                 "MB the scene cache may hold; the least recently used scenes go first")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e9));
   CLI11_PARSE(app, argc, argv);
+  options.scene_cache_bytes = static_cast<uint64_t>(cache_megabytes * (1 << 20));
   if (options.token.empty()) {
     if (const char* token = std::getenv("DTRACER_TOKEN")) options.token = token;
   }

@@ -1,9 +1,10 @@
 # The layers under the processes, in dependency order (each folder's header
 # comments say what it holds; docs/architecture.md has the map).
 
-# util: errors, the sRGB curve, atomic file writes, TCP keepalive, the Asio include.
-dtracer_layer(util util/atomic_file.cpp util/keepalive.cpp)
-dtracer_add_tests(util/keepalive_test.cpp)
+# util: errors, the sRGB curve, atomic file writes, TCP keepalive, SHA-256, the Asio include.
+dtracer_layer(util util/atomic_file.cpp util/keepalive.cpp util/sha256.cpp)
+target_link_libraries(dtracer_util PUBLIC OpenSSL::Crypto)
+dtracer_add_tests(util/keepalive_test.cpp util/sha256_test.cpp)
 
 # scene: the flat arrays the thesis ships, cameras and camera paths, validation.
 dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)
@@ -25,10 +26,12 @@ dtracer_layer(adaptive adaptive/adaptive.cpp)
 target_link_libraries(dtracer_adaptive PUBLIC dtracer::frame Boost::headers)
 dtracer_add_tests(adaptive/adaptive_test.cpp)
 
-# protocol: the sans-IO line/payload codec, typed messages, scene <-> messages.
-dtracer_layer(protocol protocol/protocol.cpp protocol/scene_codec.cpp)
-target_link_libraries(dtracer_protocol PUBLIC dtracer::frame)
-dtracer_add_tests(protocol/protocol_test.cpp protocol/scene_codec_test.cpp)
+# protocol: the sans-IO line/payload codec, typed messages, payload packing
+# (zstd), scene <-> messages.
+dtracer_layer(protocol protocol/protocol.cpp protocol/payload_packing.cpp protocol/scene_codec.cpp)
+target_link_libraries(dtracer_protocol PUBLIC dtracer::frame PRIVATE PkgConfig::ZSTD)
+dtracer_add_tests(protocol/protocol_test.cpp protocol/payload_packing_test.cpp
+                  protocol/scene_codec_test.cpp)
 
 # render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
 # tracing) and the adaptive block renderer.

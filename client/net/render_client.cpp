@@ -189,8 +189,9 @@ class ServerLink {
 // arrived for it and dropping it when a newer frame or QUIT is waiting.
 class SocketClient {
  public:
-  SocketClient(ServerLink& link, const std::atomic<bool>* stop)
-      : link_(link), stop_(stop), session_(device_) {}
+  SocketClient(ServerLink& link, const std::atomic<bool>* stop, const EmbreeDevice& device,
+               SceneStore& store)
+      : link_(link), stop_(stop), session_(device, DecodeLimits{}, &store) {}
 
   // Until INIT the server owes us the rest of the scene; after it, nothing.
   const char* promised() const { return session_.has_scene() ? nullptr : "the scene"; }
@@ -266,16 +267,22 @@ class SocketClient {
 
   ServerLink& link_;
   const std::atomic<bool>* stop_;
-  EmbreeDevice device_;
   ClientSession session_;
   Clock::time_point last_sent_ = Clock::now();
 };
 
 enum class Ending { kQuit, kStopped, kRefused, kFailed };
 
+// What outlives a connection: the Embree device and the scenes held.
+struct ClientState {
+  EmbreeDevice device;
+  SceneStore store;
+};
+
 // One connection, from connect to QUIT or failure. Resets `backoff` once the
 // server accepted our HELLO.
-Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& backoff) {
+Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& backoff,
+                   ClientState& state) {
   const std::string server = options.host + ":" + std::to_string(options.port);
   asio::io_context io;
   std::optional<ServerLink> link;
@@ -290,7 +297,7 @@ Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& bac
     }
     protocol::expect_ok(reply);
     backoff.reset();
-    SocketClient session(*link, options.stop);
+    SocketClient session(*link, options.stop, state.device, state.store);
     while (session.handle(link->read(session.promised()))) {
     }
     return Ending::kQuit;
@@ -352,8 +359,12 @@ void set_keepalive(int fd, double idle_seconds) {
 int run_client(const ClientOptions& options, std::ostream& log) {
   const std::string server = options.host + ":" + std::to_string(options.port);
   Backoff backoff(options.retry_seed);
+  ClientState state{
+      {},
+      SceneStore(options.scene_cache, options.scene_cache_bytes,
+                 [&log](const std::string& text) { log << "dtracer_client: " << text << "\n"; })};
   while (true) {
-    const Ending ending = run_session(options, log, backoff);
+    const Ending ending = run_session(options, log, backoff, state);
     if (ending == Ending::kQuit || ending == Ending::kStopped) return 0;
     if (ending == Ending::kRefused || !options.retry) return 1;
     const Backoff::Duration delay = backoff.next();

@@ -29,6 +29,12 @@ struct ClientOptions {
   // or a lost connection, until QUIT (or a refused HELLO, or `stop`).
   bool retry = false;
   uint64_t retry_seed = 0;  // seeds the backoff's jitter
+  // Scenes by id: the last one stays in memory across reconnects; with a
+  // directory, each scene received is also kept there (at most
+  // scene_cache_bytes in all, least recently used removed first), so that a
+  // restarted client need not receive it again either.
+  std::string scene_cache;
+  uint64_t scene_cache_bytes = uint64_t{1} << 30;
   // Set (e.g. by a signal handler) to leave at the next packet boundary:
   // nothing half-written, the connection closed, run_client returns 0.
   const std::atomic<bool>* stop = nullptr;

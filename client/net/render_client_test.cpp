@@ -63,7 +63,7 @@ TEST(RenderClient, ServerGoingAwayIsOneClearLine) {
 
 TEST(RenderClient, GarbageFromTheServerIsNamedAndAnswered) {
   std::string log;
-  EXPECT_EQ(run_against("OK\n200 VERTICES -5\n", log), 1);
+  EXPECT_EQ(run_against("OK\n200 VERTICES raw 5 -5\n", log), 1);
   EXPECT_NE(log.find("sent bad input"), std::string::npos) << log;
   EXPECT_NE(log.find("VERTICES"), std::string::npos) << log;
 }
@@ -142,7 +142,7 @@ int run_against_silent(const std::string& bytes, std::string& log_text) {
 
 TEST(RenderClient, SilenceInTheMiddleOfAMessageTimesOutNamingTheWait) {
   std::string log;
-  const std::string half = "OK\n200 VERTICES 36\n" + std::string(10, '\0');
+  const std::string half = "OK\n200 VERTICES raw 36 36\n" + std::string(10, '\0');
   EXPECT_EQ(run_against_silent(half, log), 1);
   EXPECT_NE(log.find("waiting for the rest of a message"), std::string::npos) << log;
   EXPECT_NE(log.find("0.5 s"), std::string::npos) << log;

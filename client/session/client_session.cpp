@@ -132,19 +132,24 @@ void FrameRun::run_to_end(const std::function<std::vector<uint32_t>()>& minima) 
 
 // ---- ClientSession ----
 
-ClientSession::ClientSession(const EmbreeDevice& device, DecodeLimits limits)
-    : device_(device), decoder_(limits) {}
+ClientSession::ClientSession(const EmbreeDevice& device, DecodeLimits limits, SceneStore* store)
+    : device_(device),
+      limits_(limits),
+      own_store_(store == nullptr ? std::make_unique<SceneStore>() : nullptr),
+      store_(store == nullptr ? *own_store_ : *store),
+      decoder_(limits) {}
 
 ClientSession::ClientSession(const EmbreeDevice& device, Scene scene,
                              const protocol::InitInfo& init)
     : ClientSession(device) {
-  scene_ = std::make_unique<Scene>(std::move(scene));
-  trace_ = std::make_unique<TraceScene>(device_, *scene_);
+  ready_ = std::make_shared<const ReadyScene>(device_, std::move(scene));
   init_ = init;
 }
 
 std::optional<Message> ClientSession::handle(const Message& m) {
   switch (m.code) {
+    case Code::kScene:
+      return announce(m);
     case Code::kInit:
       init(m);
       return protocol::make_ok();
@@ -155,24 +160,74 @@ std::optional<Message> ClientSession::handle(const Message& m) {
         throw std::runtime_error("the server reported an error: " +
                                  std::string(protocol::free_text(m)));
       }
-      decoder_.accept(m);  // refuses what is no scene message (503)
+      take_scene_message(m);
       return protocol::make_ok();
+  }
+}
+
+Message ClientSession::announce(const Message& m) {
+  const std::string id = protocol::parse_scene(m);
+  if (announced_)
+    throw protocol::ProtocolError(Code::kBadSequence,
+                                  "SCENE: another SCENE before the INIT of " + *announced_);
+  announced_ = id;
+  if ((stored_ = store_.in_memory(id))) return protocol::make_have(id);
+  if ((stored_unbuilt_ = store_.from_disk(id, limits_))) return protocol::make_have(id);
+  recording_.clear();
+  recording_overflowed_ = false;
+  return protocol::make_ok();
+}
+
+void ClientSession::take_scene_message(const Message& m) {
+  if (is_scene_message(m.code)) {
+    if (!announced_)
+      throw protocol::ProtocolError(
+          Code::kBadSequence, std::string(protocol::word(m.code)) + " before SCENE announced it");
+    if (stored_ || stored_unbuilt_)
+      throw protocol::ProtocolError(
+          Code::kBadSequence,
+          std::string(protocol::word(m.code)) + " after HAVE: this client has the scene");
+  }
+  decoder_.accept(m);  // refuses what is no scene message (503)
+  if (!store_.records() || recording_overflowed_) return;
+  recording_ += protocol::format(m);
+  if (recording_.size() > store_.max_bytes()) {  // too large to keep: stop holding it
+    recording_overflowed_ = true;
+    store_.too_large(*announced_, recording_.size());
+    recording_ = std::string();
   }
 }
 
 void ClientSession::init(const Message& m) {
   const protocol::InitInfo info = protocol::parse_init(m);
-  scene_ = std::make_unique<Scene>(decoder_.finish());  // which readies it for the next scene
-  trace_ = std::make_unique<TraceScene>(device_, *scene_);
+  if (!announced_) throw protocol::ProtocolError(Code::kBadSequence, "INIT before SCENE");
+  const std::string id = *std::exchange(announced_, std::nullopt);
+  from_store_ = stored_ || stored_unbuilt_;
+  if (stored_) {
+    ready_ = std::exchange(stored_, nullptr);
+  } else if (stored_unbuilt_) {
+    ready_ = std::make_shared<const ReadyScene>(device_, std::move(*stored_unbuilt_));
+    stored_unbuilt_.reset();
+  } else {
+    DecodedScene decoded = decoder_.finish();  // which readies it for the next scene
+    if (decoded.id != id)
+      throw protocol::ProtocolError(
+          Code::kBadPayload,
+          "INIT: the scene received has id " + decoded.id + ", not " + id + " as SCENE announced");
+    ready_ = std::make_shared<const ReadyScene>(device_, std::move(decoded.scene));
+    if (!recording_overflowed_) store_.record(id, recording_);
+    recording_ = std::string();
+  }
+  store_.keep(id, ready_);
   init_ = info;
 }
 
 FrameRun ClientSession::start(const protocol::RenderJob& job, FrameSink sink,
                               FrameHooks hooks) const {
-  if (!trace_) {
+  if (!ready_) {
     throw protocol::ProtocolError(Code::kBadSequence, "RENDER before the scene's INIT");
   }
-  return FrameRun(*scene_, *trace_, job, std::move(sink), std::move(hooks));
+  return FrameRun(ready_->scene, ready_->trace, job, std::move(sink), std::move(hooks));
 }
 
 }  // namespace dtracer

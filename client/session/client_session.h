@@ -19,6 +19,7 @@
 #include <optional>
 #include <vector>
 
+#include "client/session/scene_store.h"
 #include "core/protocol/protocol.h"
 #include "core/protocol/scene_codec.h"
 #include "core/render/adaptive_render.h"
@@ -116,15 +117,22 @@ class FrameRun {
 // or from a scene in this process, as if its messages and INIT had come.
 class ClientSession {
  public:
-  explicit ClientSession(const EmbreeDevice& device, DecodeLimits limits = {});
+  // `store` holds the scenes this client has (it may outlive the session,
+  // across reconnects); none: the session keeps one of its own, memory only.
+  explicit ClientSession(const EmbreeDevice& device, DecodeLimits limits = {},
+                         SceneStore* store = nullptr);
   ClientSession(const EmbreeDevice& device, Scene scene, const protocol::InitInfo& init);
 
-  // A scene message (200..209, 211) or INIT: taken in (INIT builds the scene
-  // and its Embree structures); the answer is OK. A new scene may follow INIT
-  // and replaces the old one at its INIT. MINIMA outside a frame (of one
-  // already finished or abandoned) is ignored: no answer. A 5xx throws
-  // std::runtime_error with its text; anything else, or bad contents, throws
-  // ProtocolError. RENDER and QUIT are the caller's (start(), and leaving).
+  // SCENE: answered 404 HAVE if the store holds that id (then INIT takes the
+  // scene from it), else OK, and the scene messages (200..209, 211) that
+  // follow are taken in, each answered OK. INIT builds the scene and its
+  // Embree structures (unless the store had them), checks that what arrived
+  // has the announced id (502 if not), keeps it in the store, and is answered
+  // OK. A new SCENE may follow INIT; its scene replaces the old one at its
+  // INIT. MINIMA outside a frame (of one already finished or abandoned) is
+  // ignored: no answer. A 5xx throws std::runtime_error with its text;
+  // anything else, or bad contents, throws ProtocolError. RENDER and QUIT are
+  // the caller's (start(), and leaving).
   std::optional<protocol::Message> handle(const protocol::Message& m);
 
   // A RENDER's frame, rendered at the RENDER's sizes (INIT's are the ones to
@@ -132,19 +140,34 @@ class ClientSession {
   // must outlive the run.
   FrameRun start(const protocol::RenderJob& job, FrameSink sink, FrameHooks hooks = {}) const;
 
-  bool has_scene() const { return trace_ != nullptr; }
-  const Scene& scene() const { return *scene_; }
-  const TraceScene& trace() const { return *trace_; }
+  bool has_scene() const { return ready_ != nullptr; }
+  const Scene& scene() const { return ready_->scene; }
+  const TraceScene& trace() const { return ready_->trace; }
   // The sizes of the last INIT.
   const protocol::InitInfo& init() const { return init_; }
+  // Whether the last INIT's scene came from the store (nothing was shipped).
+  bool scene_was_stored() const { return from_store_; }
 
  private:
+  protocol::Message announce(const protocol::Message& m);
+  void take_scene_message(const protocol::Message& m);
   void init(const protocol::Message& m);
 
   const EmbreeDevice& device_;
+  DecodeLimits limits_;
+  std::unique_ptr<SceneStore> own_store_;
+  SceneStore& store_;
   SceneDecoder decoder_;
-  std::unique_ptr<Scene> scene_;
-  std::unique_ptr<TraceScene> trace_;
+  // Between SCENE and INIT: the id announced, and either the store's scene
+  // (built, or decoded from disk) or the messages arriving (and their bytes,
+  // for the disk cache).
+  std::optional<std::string> announced_;
+  std::shared_ptr<const ReadyScene> stored_;
+  std::optional<Scene> stored_unbuilt_;
+  std::string recording_;
+  bool recording_overflowed_ = false;
+  std::shared_ptr<const ReadyScene> ready_;
+  bool from_store_ = false;
   protocol::InitInfo init_;
 };
 

@@ -284,7 +284,9 @@ TEST(ClientSession, TheSceneArrivesAsMessages) {
     EXPECT_EQ(e.reply(), Code::kBadSequence);
     EXPECT_NE(std::string(e.what()).find("before the scene's INIT"), std::string::npos);
   }
-  for (const Message& m : encode_scene(tiny_scene())) {
+  const EncodedScene encoded = encode_scene(tiny_scene());
+  EXPECT_EQ(session.handle(protocol::make_scene(encoded.id)), protocol::make_ok());
+  for (const Message& m : encoded.messages) {
     const std::optional<Message> reply = session.handle(m);
     ASSERT_TRUE(reply);
     EXPECT_EQ(reply->code, Code::kOk);

@@ -27,6 +27,46 @@ std::string base_name(const std::string& name) {
   return slash == std::string::npos ? name : name.substr(slash + 1);
 }
 
+// Texel i's channel c among `channels`: grey (and grey + alpha) maps repeat
+// their one channel, alpha is dropped.
+size_t channel_at(size_t texel, int c, int channels) {
+  return texel * channels + std::min(c, channels < 3 ? 0 : c);
+}
+
+// An 8-bit map keeps its bytes: they are sRGB-encoded, and kSrgb8ToLinear
+// decodes them exactly as the float path below would.
+bool read_8bit(OIIO::ImageInput& in, Texture& texture) {
+  const int channels = in.spec().nchannels;
+  const size_t texels = size_t(texture.width) * texture.height;
+  std::vector<uint8_t> pixels(texels * channels);
+  if (!in.read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, pixels.data())) return false;
+  texture.srgb8.resize(texels * 3);
+  for (size_t i = 0; i < texels; ++i)
+    for (int c = 0; c < 3; ++c) texture.srgb8[i * 3 + c] = pixels[channel_at(i, c, channels)];
+  return true;
+}
+
+// Deeper maps (16-bit, half, float; also 8-bit channels of mixed formats)
+// become linear floats in [0, 1]; those tagged sRGB, and bytes, are decoded. (Values above 1 are
+// clamped: a diffuse map is a reflectance.)
+bool read_linear(OIIO::ImageInput& in, Texture& texture) {
+  const OIIO::ImageSpec& spec = in.spec();
+  const int channels = spec.nchannels;
+  const size_t texels = size_t(texture.width) * texture.height;
+  std::vector<float> pixels(texels * channels);
+  if (!in.read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, pixels.data())) return false;
+  const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 ||
+                       spec.get_string_attribute("oiio:ColorSpace") == "sRGB";
+  texture.rgb.resize(texels * 3);
+  for (size_t i = 0; i < texels; ++i) {
+    for (int c = 0; c < 3; ++c) {
+      const float v = std::clamp(pixels[channel_at(i, c, channels)], 0.0f, 1.0f);
+      texture.rgb[i * 3 + c] = encoded ? srgb_decode(v) : v;
+    }
+  }
+  return true;
+}
+
 std::optional<Texture> read_texture(const std::filesystem::path& path, std::string& problem) {
   auto in = OIIO::ImageInput::open(path.string());
   if (!in) {
@@ -45,21 +85,11 @@ std::optional<Texture> read_texture(const std::filesystem::path& path, std::stri
   texture.file = path.filename().string();
   texture.width = static_cast<uint32_t>(spec.width);
   texture.height = static_cast<uint32_t>(spec.height);
-  const int channels = spec.nchannels;
-  std::vector<float> pixels(size_t(spec.width) * spec.height * channels);
-  if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, pixels.data())) {
+  const bool is_8bit = spec.format == OIIO::TypeDesc::UINT8 && spec.channelformats.empty();
+  const bool ok = is_8bit ? read_8bit(*in, texture) : read_linear(*in, texture);
+  if (!ok) {
     problem = in->geterror();
     return std::nullopt;
-  }
-  const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 ||
-                       spec.get_string_attribute("oiio:ColorSpace") == "sRGB";
-  texture.rgb.resize(size_t(texture.width) * texture.height * 3);
-  for (size_t i = 0; i < size_t(texture.width) * texture.height; ++i) {
-    for (int c = 0; c < 3; ++c) {
-      // Grey (and grey + alpha) maps repeat their one channel.
-      const float v = std::clamp(pixels[i * channels + std::min(c, channels < 3 ? 0 : c)], 0.0f, 1.0f);
-      texture.rgb[i * 3 + c] = encoded ? srgb_decode(v) : v;
-    }
   }
   return texture;
 }

@@ -19,7 +19,8 @@ std::optional<std::filesystem::path> find_file_ignoring_case(const std::filesyst
 
 // Loads each distinct map once into scene.textures and points materials at
 // it. A missing or unreadable map is a warning; that material keeps its kd.
-// 8-bit maps are sRGB-encoded: they are decoded to linear reflectance.
+// 8-bit maps keep their sRGB-encoded bytes (Texture::srgb8, decoded at lookup);
+// maps of more bits per channel become linear floats (Texture::rgb).
 void load_textures(Scene& scene, const std::filesystem::path& model_directory, LoadReport& report);
 
 }  // namespace dtracer

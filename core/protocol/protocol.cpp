@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include "core/scene/scene.h"
+#include "core/util/sha256.h"
 
 namespace dtracer::protocol {
 namespace {
@@ -46,18 +47,23 @@ constexpr Shape kText = Shape::kText;
 constexpr std::array kSpecs = {
     Spec{Code::kOk, "OK", kE, kText, 0, 1, "OK [text]"},
     Spec{Code::kHello, "HELLO", kC, kArgs, 1, 2, "100 HELLO <version> [token]"},
-    Spec{Code::kVertices, "VERTICES", kS, kPay, 0, 0, "200 VERTICES <LGT>"},
-    Spec{Code::kVertexNormals, "VERTEXNORMALS", kS, kPay, 0, 0, "201 VERTEXNORMALS <LGT>"},
-    Spec{Code::kFaces, "FACES", kS, kPay, 0, 0, "202 FACES <LGT>"},
-    Spec{Code::kFaceNormals, "FACENORMALS", kS, kPay, 0, 0, "203 FACENORMALS <LGT>"},
-    Spec{Code::kFaceMaterials, "FACEMATERIALS", kS, kPay, 0, 0, "204 FACEMATERIALS <LGT>"},
-    Spec{Code::kMaterials, "MATERIALS", kS, kPay, 0, 0, "205 MATERIALS <LGT>"},
-    Spec{Code::kLights, "LIGHTS", kS, kPay, 0, 0, "206 LIGHTS <LGT>"},
-    Spec{Code::kAreaLights, "AREALIGHTS", kS, kPay, 0, 0, "207 AREALIGHTS <LGT>"},
-    Spec{Code::kTexCoords, "TEXCOORDS", kS, kPay, 0, 0, "208 TEXCOORDS <LGT>"},
-    Spec{Code::kTexture, "TEXTURE", kS, kPay, 3, 3, "209 TEXTURE <index> <W> <H> <LGT>"},
+    Spec{Code::kVertices, "VERTICES", kS, kPay, 2, 2, "200 VERTICES <packing> <raw> <LGT>"},
+    Spec{Code::kVertexNormals, "VERTEXNORMALS", kS, kPay, 2, 2,
+         "201 VERTEXNORMALS <packing> <raw> <LGT>"},
+    Spec{Code::kFaces, "FACES", kS, kPay, 2, 2, "202 FACES <packing> <raw> <LGT>"},
+    Spec{Code::kFaceNormals, "FACENORMALS", kS, kPay, 2, 2,
+         "203 FACENORMALS <packing> <raw> <LGT>"},
+    Spec{Code::kFaceMaterials, "FACEMATERIALS", kS, kPay, 2, 2,
+         "204 FACEMATERIALS <packing> <raw> <LGT>"},
+    Spec{Code::kMaterials, "MATERIALS", kS, kPay, 2, 2, "205 MATERIALS <packing> <raw> <LGT>"},
+    Spec{Code::kLights, "LIGHTS", kS, kPay, 2, 2, "206 LIGHTS <packing> <raw> <LGT>"},
+    Spec{Code::kAreaLights, "AREALIGHTS", kS, kPay, 2, 2, "207 AREALIGHTS <packing> <raw> <LGT>"},
+    Spec{Code::kTexCoords, "TEXCOORDS", kS, kPay, 2, 2, "208 TEXCOORDS <packing> <raw> <LGT>"},
+    Spec{Code::kTexture, "TEXTURE", kS, kPay, 6, 6,
+         "209 TEXTURE <index> <W> <H> <srgb8|f32> <packing> <raw> <LGT>"},
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
-    Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 0, 0, "211 FACESMOOTH <LGT>"},
+    Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 2, 2, "211 FACESMOOTH <packing> <raw> <LGT>"},
+    Spec{Code::kScene, "SCENE", kS, kArgs, 1, 1, "212 SCENE <id>"},
     Spec{Code::kRender, "RENDER", kS, kArgs, 27, 27,
          "300 RENDER <frame> <N> <rank> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> "
          "<uy> <uz> <fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> "
@@ -67,6 +73,7 @@ constexpr std::array kSpecs = {
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
     Spec{Code::kPilot, "PILOT", kC, kArgs, 3, 3, "402 PILOT <frame> <block-index> <metric>"},
     Spec{Code::kAlive, "ALIVE", kC, kArgs, 1, 1, "403 ALIVE <frame>"},
+    Spec{Code::kHave, "HAVE", kC, kArgs, 1, 1, "404 HAVE <id>"},
     Spec{Code::kError, "ERROR", kE, kText, 0, 1, "500 ERROR <text>"},
     Spec{Code::kBadLine, "BADLINE", kE, kText, 0, 1, "501 BADLINE <text>"},
     Spec{Code::kBadPayload, "BADPAYLOAD", kE, kText, 0, 1, "502 BADPAYLOAD <text>"},
@@ -324,8 +331,9 @@ void check_camera_rays(const RenderParams& p) {
     for (const float y : {0.0f, float(p.height)}) {
       const glm::vec3 d = glm::normalize(rays.direction(x, y));
       if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) {
-        bad_line("RENDER camera: its rays are not finite in single precision (view or up "
-                 "vector too large or too small)");
+        bad_line(
+            "RENDER camera: its rays are not finite in single precision (view or up "
+            "vector too large or too small)");
       }
     }
   }
@@ -379,24 +387,27 @@ PeerError::PeerError(Code code, std::string what) : InputError(std::move(what)),
 
 // ---- Formatting ----
 
-std::string format_header(const Message& m) {
-  const Spec& spec = spec_or_throw(m.code);
+std::string format_header(Code code, const std::vector<std::string>& args, size_t payload_size) {
+  const Spec& spec = spec_or_throw(code);
   const std::string what = "protocol: " + std::string(spec.word) + ": ";
-  if (m.args.size() < spec.min_args || m.args.size() > spec.max_args)
+  if (args.size() < spec.min_args || args.size() > spec.max_args)
     throw std::invalid_argument(what + "wrong argument count, expected \"" +
                                 std::string(spec.usage) + "\"");
-  if (!spec.payload() && !m.payload.empty())
+  if (!spec.payload() && payload_size != 0)
     throw std::invalid_argument(what + "this message has no payload");
-  std::string line =
-      m.code == Code::kOk ? "OK" : number_text(m.code) + " " + std::string(spec.word);
-  for (const std::string& arg : m.args) {
+  std::string line = code == Code::kOk ? "OK" : number_text(code) + " " + std::string(spec.word);
+  for (const std::string& arg : args) {
     const bool valid =
         spec.free_text() ? std::all_of(arg.begin(), arg.end(), is_printable) : is_token(arg);
     if (!valid) throw std::invalid_argument(what + "bad argument " + quote(arg));
     if (!arg.empty()) line += " " + arg;
   }
-  if (spec.payload()) line += " " + std::to_string(m.payload.size());
+  if (spec.payload()) line += " " + std::to_string(payload_size);
   return line + "\n";
+}
+
+std::string format_header(const Message& m) {
+  return format_header(m.code, m.args, m.payload.size());
 }
 
 std::string format(const Message& m) {
@@ -700,10 +711,10 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
 }
 
 Message make_pilot(const PilotResult& pilot) {
-  return Message{Code::kPilot,
-                 {std::to_string(pilot.frame), std::to_string(pilot.block),
-                  float_text(pilot.metric)},
-                 {}};
+  return Message{
+      Code::kPilot,
+      {std::to_string(pilot.frame), std::to_string(pilot.block), float_text(pilot.metric)},
+      {}};
 }
 
 PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {
@@ -741,6 +752,32 @@ Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp) {
     minima.per_block.push_back(n);
   }
   return minima;
+}
+
+namespace {
+
+std::string parse_scene_id(const Message& m, Code code) {
+  expect_code(m, code);
+  check_args(m, 1);
+  if (!is_sha256_hex(m.args[0]))
+    bad_line(std::string(word(code)) + " id: " + quote(m.args[0]) +
+             " is not 64 lowercase hex digits (a SHA-256)");
+  return m.args[0];
+}
+
+}  // namespace
+
+Message make_scene(std::string_view id) {
+  return Message{Code::kScene, {std::string(id)}, {}};
+}
+std::string parse_scene(const Message& m) {
+  return parse_scene_id(m, Code::kScene);
+}
+Message make_have(std::string_view id) {
+  return Message{Code::kHave, {std::string(id)}, {}};
+}
+std::string parse_have(const Message& m) {
+  return parse_scene_id(m, Code::kHave);
 }
 
 Message make_alive(uint32_t frame) {

@@ -22,7 +22,7 @@
 
 namespace dtracer::protocol {
 
-inline constexpr int kVersion = 1;
+inline constexpr int kVersion = 2;
 
 // The numeric code of a line; kOk is the line "OK", which has no number.
 enum class Code : uint16_t {
@@ -40,12 +40,14 @@ enum class Code : uint16_t {
   kTexture = 209,
   kInit = 210,
   kFaceSmooth = 211,
+  kScene = 212,
   kRender = 300,
   kMinima = 301,
   kBlock = 400,
   kDone = 401,
   kPilot = 402,
   kAlive = 403,
+  kHave = 404,
   kError = 500,
   kBadLine = 501,
   kBadPayload = 502,
@@ -110,6 +112,9 @@ std::string format(const Message& m);
 // Just the line, "\n" included: lets a writer send a large payload from the
 // Message itself (scatter/gather) instead of a copy. format = header + payload.
 std::string format_header(const Message& m);
+// The same line for a message with these args and a payload of `payload_size`
+// bytes that the caller holds elsewhere.
+std::string format_header(Code code, const std::vector<std::string>& args, size_t payload_size);
 
 // Incremental parser: feed() any split of the byte stream, then drain next().
 // It checks the code, the word, the arity and LGT (against Limits, before any
@@ -258,6 +263,15 @@ struct Minima {
 Message make_minima(const Minima& minima);
 // The count must equal the grid's blocks; each minimum within 1..spp.
 Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp);
+
+// 212 SCENE: the scene the server is about to send, named by its id
+// (scene_codec.h: SHA-256 of its messages unpacked). The client answers OK
+// (send it) or 404 HAVE with the same id (it holds that scene: the server
+// sends INIT next). An id is 64 lowercase hex digits, checked (501).
+Message make_scene(std::string_view id);
+std::string parse_scene(const Message& m);
+Message make_have(std::string_view id);
+std::string parse_have(const Message& m);
 
 // 403 ALIVE: a client still at work on `frame` (keeps the server's timeout
 // from taking it for dead during a long block).

@@ -37,7 +37,7 @@ RenderJob sample_job() {
   p.range = 0.7f;
   p.stop_range = 1000.0f / 3.0f;
   p.seed = 18446744073709551615ull;
-  p.camera.position = {0.1f, -0.0f, 1e-45f};  // decimal-unfriendly, negative zero, denormal
+  p.camera.position = {0.1f, -0.0f, 1e-45f};         // decimal-unfriendly, negative zero, denormal
   p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
   p.camera.up = {0.0f, 0.0f, 1.0f};
   p.camera.vertical_fov_degrees = 39.597755f;
@@ -72,10 +72,14 @@ std::vector<Message> one_of_each() {
   for (Code code : {Code::kVertices, Code::kVertexNormals, Code::kFaces, Code::kFaceNormals,
                     Code::kFaceMaterials, Code::kMaterials, Code::kLights, Code::kAreaLights,
                     Code::kTexCoords, Code::kFaceSmooth})
-    messages.push_back(Message{code, {}, bytes_of_floats({1.0f, 2.0f, 3.0f})});
-  messages.push_back(Message{Code::kVertices, {}, {}});  // an empty payload
-  messages.push_back(
-      Message{Code::kTexture, {"0", "1", "1"}, bytes_of_floats({0.25f, 0.5f, 0.75f})});
+    messages.push_back(Message{code, {"raw", "12"}, bytes_of_floats({1.0f, 2.0f, 3.0f})});
+  messages.push_back(Message{Code::kVertices, {"raw", "0"}, {}});  // an empty payload
+  messages.push_back(Message{Code::kVertices, {"zstd", "480"}, "packed bytes"});
+  messages.push_back(Message{
+      Code::kTexture, {"0", "1", "1", "f32", "raw", "12"}, bytes_of_floats({0.25f, 0.5f, 0.75f})});
+  messages.push_back(Message{Code::kTexture, {"0", "1", "1", "srgb8", "raw", "3"}, "\x01\x80\xff"});
+  messages.push_back(make_scene(std::string(64, 'a')));
+  messages.push_back(make_have(std::string(64, 'f')));
   for (Code code : {Code::kError, Code::kBadLine, Code::kBadPayload, Code::kBadSequence,
                     Code::kBadVersion, Code::kBadAuth, Code::kLimit})
     messages.push_back(make_error(code, "what  went wrong: \"x\""));
@@ -83,7 +87,7 @@ std::vector<Message> one_of_each() {
   // A payload holding every byte value, '\n' and '\r' included.
   std::string all_bytes;
   for (int b = 0; b < 256; ++b) all_bytes += static_cast<char>(b);
-  messages.push_back(Message{Code::kFaceSmooth, {}, all_bytes});
+  messages.push_back(Message{Code::kFaceSmooth, {"raw", "256"}, all_bytes});
   return messages;
 }
 
@@ -142,16 +146,21 @@ void expect_line_error(std::string_view bytes, Code reply, std::string_view need
 TEST(ProtocolFormat, WritesTheExactWireBytes) {
   EXPECT_EQ(format(make_ok()), "OK\n");
   EXPECT_EQ(format(make_ok("fine")), "OK fine\n");
-  EXPECT_EQ(format(make_hello("tok")), "100 HELLO 1 tok\n");
-  EXPECT_EQ(format(make_hello()), "100 HELLO 1\n");
+  EXPECT_EQ(format(make_hello("tok")), "100 HELLO 2 tok\n");
+  EXPECT_EQ(format(make_hello()), "100 HELLO 2\n");
+  const std::string id = "b8ad047213b1882722055c2f7a7e98061bb9c61a19d80ef694af2c130495fd3f";
+  EXPECT_EQ(format(make_scene(id)), "212 SCENE " + id + "\n");
+  EXPECT_EQ(format(make_have(id)), "404 HAVE " + id + "\n");
   EXPECT_EQ(format(make_done(12)), "401 DONE 12\n");
   EXPECT_EQ(format(make_quit()), "600 QUIT\n");
   EXPECT_EQ(format(make_error(Code::kBadSequence, "no HELLO")), "503 BADSEQUENCE no HELLO\n");
   const std::string payload = bytes_of_floats({1.0f, 0.0f, -2.0f});
-  EXPECT_EQ(format(Message{Code::kVertices, {}, payload}), "200 VERTICES 12\n" + payload);
+  EXPECT_EQ(format(Message{Code::kVertices, {"raw", "12"}, payload}),
+            "200 VERTICES raw 12 12\n" + payload);
   EXPECT_EQ(payload.substr(0, 4), std::string("\x00\x00\x80\x3f", 4));  // 1.0f, little-endian
-  EXPECT_EQ(format_header(Message{Code::kTexture, {"2", "4", "1"}, std::string(48, 'x')}),
-            "209 TEXTURE 2 4 1 48\n");
+  EXPECT_EQ(format_header(Message{
+                Code::kTexture, {"2", "4", "1", "f32", "zstd", "48"}, std::string(20, 'x')}),
+            "209 TEXTURE 2 4 1 f32 zstd 48 20\n");
   RenderParams params;
   params.width = 100;
   params.height = 50;
@@ -328,19 +337,20 @@ TEST(ProtocolParser, AcceptsCrLf) {
   const Message m = parse_one("401 DONE 3\r\n");
   EXPECT_EQ(m, make_done(3));
   const std::string payload = bytes_of_floats({1, 2, 3});
-  EXPECT_EQ(parse_one("200 VERTICES 12\r\n" + payload), (Message{Code::kVertices, {}, payload}));
+  EXPECT_EQ(parse_one("200 VERTICES raw 12 12\r\n" + payload),
+            (Message{Code::kVertices, {"raw", "12"}, payload}));
   EXPECT_EQ(parse_one("OK\r\n"), make_ok());
 }
 
 TEST(ProtocolParser, TruncatedPayloadWaitsForTheRest) {
   const std::string payload = bytes_of_floats({1, 2, 3});
-  const std::string bytes = "200 VERTICES 12\n" + payload;
+  const std::string bytes = "200 VERTICES raw 12 12\n" + payload;
   MessageParser parser;
-  parser.feed(bytes.substr(0, 16 + 5));
+  parser.feed(bytes.substr(0, 23 + 5));
   EXPECT_EQ(parser.next(), std::nullopt);
-  EXPECT_EQ(parser.buffered(), 21u);
-  parser.feed(bytes.substr(21));
-  EXPECT_EQ(parser.next(), (Message{Code::kVertices, {}, payload}));
+  EXPECT_EQ(parser.buffered(), 28u);
+  parser.feed(bytes.substr(28));
+  EXPECT_EQ(parser.next(), (Message{Code::kVertices, {"raw", "12"}, payload}));
   EXPECT_EQ(parser.buffered(), 0u);
 }
 
@@ -376,30 +386,31 @@ TEST(ProtocolErrors, OverlongLineInOneBigFeed) {
 }
 
 TEST(ProtocolErrors, BadPayloadLength) {
-  expect_line_error("200 VERTICES -12\n", Code::kBadLine, "negative payload length");
-  expect_line_error("200 VERTICES 99999999999999999999999999\n", Code::kLimit, "exceeds the limit");
-  expect_line_error("200 VERTICES 12abc\n", Code::kBadLine, "not a decimal number");
-  expect_line_error("200 VERTICES +12\n", Code::kBadLine, "not a decimal number");
-  expect_line_error("200 VERTICES\n", Code::kBadLine, "missing <LGT>");
-  expect_line_error("209 TEXTURE 0 1 1\n", Code::kBadLine, "missing <LGT>");
+  expect_line_error("200 VERTICES raw 12 -12\n", Code::kBadLine, "negative payload length");
+  expect_line_error("200 VERTICES raw 1 99999999999999999999999999\n", Code::kLimit,
+                    "exceeds the limit");
+  expect_line_error("200 VERTICES raw 12 12abc\n", Code::kBadLine, "not a decimal number");
+  expect_line_error("200 VERTICES raw 12 +12\n", Code::kBadLine, "not a decimal number");
+  expect_line_error("200 VERTICES raw 12\n", Code::kBadLine, "missing <LGT>");
+  expect_line_error("209 TEXTURE 0 1 1 f32 raw 12\n", Code::kBadLine, "missing <LGT>");
   expect_line_error("400 BLOCK 1 2 3 16\n", Code::kBadLine, "wrong argument count");
-  expect_line_error("200 VERTICES 101\n", Code::kLimit, "exceeds the limit of 100 bytes",
+  expect_line_error("200 VERTICES raw 101 101\n", Code::kLimit, "exceeds the limit of 100 bytes",
                     Limits{.max_payload = 100});
 }
 
 TEST(ProtocolParser, PayloadAtTheLimitIsAcceptedAndHeldAsItArrives) {
   MessageParser parser(Limits{.max_payload = 1000});
-  parser.feed("200 VERTICES 1000\n");
-  EXPECT_EQ(parser.buffered(), 18u);  // the line only
+  parser.feed("200 VERTICES raw 1000 1000\n");
+  EXPECT_EQ(parser.buffered(), 27u);  // the line only
   parser.feed("xyz");
-  EXPECT_EQ(parser.buffered(), 21u);
+  EXPECT_EQ(parser.buffered(), 30u);
 }
 
 TEST(ProtocolErrors, BadCodesAndWords) {
   expect_line_error("999 FOO\n", Code::kBadLine, "unknown code 999");
   expect_line_error("000 OK\n", Code::kBadLine, "unknown code 000");
-  expect_line_error("200 FACES 0\n", Code::kBadLine, "code 200 is VERTICES, not \"FACES\"");
-  expect_line_error("200 vertices 0\n", Code::kBadLine, "code 200 is VERTICES");
+  expect_line_error("200 FACES raw 0 0\n", Code::kBadLine, "code 200 is VERTICES, not \"FACES\"");
+  expect_line_error("200 vertices raw 0 0\n", Code::kBadLine, "code 200 is VERTICES");
   expect_line_error("401\n", Code::kBadLine, "code 401 is DONE");
   expect_line_error("GET / HTTP/1.1\r\n", Code::kBadLine, "expected a 3-digit code or OK");
   expect_line_error("OKAY\n", Code::kBadLine, "expected a 3-digit code or OK");
@@ -416,7 +427,7 @@ TEST(ProtocolErrors, BadTokens) {
   expect_line_error("401 DONE 1\r\r\n", Code::kBadLine, "0x0D");
   expect_line_error("401 DONE \xc3\xa9\n", Code::kBadLine, "0xC3");
   expect_line_error("100 HELLO\n", Code::kBadLine, "wrong argument count");
-  expect_line_error("100 HELLO 1 a b\n", Code::kBadLine, "wrong argument count");
+  expect_line_error("100 HELLO 2 a b\n", Code::kBadLine, "wrong argument count");
 }
 
 TEST(ProtocolErrors, ErrorNamesTheByteOffsetAndIsSticky) {
@@ -513,16 +524,25 @@ TEST(ProtocolRoundTrip, EveryPilotMethodAndThePilotExchange) {
   }
   const BlockGrid grid(64, 32, 16, 16);  // 8 blocks
   EXPECT_EQ(parse_pilot(make_pilot({2, 7, 0.5}), grid), (PilotResult{2, 7, 0.5}));
-  expect_protocol_error([&] { parse_pilot(make_pilot({2, 8, 0.5}), grid); }, Code::kBadLine,
-                        "PILOT block-index: 8 is not below the block count 8");
-  expect_protocol_error([&] { parse_pilot(make_pilot({2, 1, -1.0}), grid); }, Code::kBadLine,
-                        "PILOT metric: -1 is negative");
+  expect_protocol_error(
+      [&] {
+        parse_pilot(make_pilot({2, 8, 0.5}), grid);
+      },
+      Code::kBadLine, "PILOT block-index: 8 is not below the block count 8");
+  expect_protocol_error(
+      [&] {
+        parse_pilot(make_pilot({2, 1, -1.0}), grid);
+      },
+      Code::kBadLine, "PILOT metric: -1 is negative");
   const Minima minima{2, {1, 2, 3, 4, 5, 6, 7, 8}};
   EXPECT_EQ(parse_minima(make_minima(minima), grid, 8), minima);
   expect_protocol_error([&] { parse_minima(make_minima(minima), grid, 7); }, Code::kBadPayload,
                         "block 7 minimum 8 is not within 1..7");
-  expect_protocol_error([&] { parse_minima(make_minima({2, {1, 2}}), grid, 8); },
-                        Code::kBadPayload, "expected 32");
+  expect_protocol_error(
+      [&] {
+        parse_minima(make_minima({2, {1, 2}}), grid, 8);
+      },
+      Code::kBadPayload, "expected 32");
 }
 
 TEST(ProtocolErrors, DegenerateCameras) {
@@ -563,6 +583,17 @@ TEST(ProtocolErrors, BadBlocks) {
                         "not finite");
 }
 
+TEST(ProtocolErrors, SceneIds) {
+  const std::string id(64, '0');
+  EXPECT_EQ(parse_scene(make_scene(id)), id);
+  EXPECT_EQ(parse_have(make_have(id)), id);
+  expect_protocol_error([] { parse_scene(make_scene("abc")); }, Code::kBadLine,
+                        "SCENE id: \"abc\" is not 64 lowercase hex digits");
+  expect_protocol_error([] { parse_have(make_have(std::string(64, 'A'))); }, Code::kBadLine,
+                        "HAVE id");
+  expect_protocol_error([&] { parse_have(make_scene(id)); }, Code::kBadSequence, "expected HAVE");
+}
+
 TEST(ProtocolErrors, UnexpectedMessages) {
   expect_protocol_error([] { parse_render(make_done(1)); }, Code::kBadSequence,
                         "expected RENDER, got 401 DONE");
@@ -593,7 +624,11 @@ TEST(ProtocolCodes, TableIsConsistent) {
   EXPECT_EQ(word(static_cast<Code>(299)), "");
   EXPECT_EQ(code_from_number(211), Code::kFaceSmooth);
   EXPECT_EQ(code_from_number(0), std::nullopt);
-  EXPECT_EQ(code_from_number(212), std::nullopt);
+  EXPECT_EQ(code_from_number(212), Code::kScene);
+  EXPECT_EQ(code_from_number(213), std::nullopt);
+  EXPECT_EQ(code_from_number(404), Code::kHave);
+  EXPECT_EQ(sender(Code::kScene), Sender::kServer);
+  EXPECT_EQ(sender(Code::kHave), Sender::kClient);
   EXPECT_EQ(sender(Code::kHello), Sender::kClient);
   EXPECT_EQ(sender(Code::kRender), Sender::kServer);
   EXPECT_EQ(sender(Code::kBadLine), Sender::kEither);

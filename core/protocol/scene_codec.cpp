@@ -1,7 +1,5 @@
 #include "core/protocol/scene_codec.h"
 
-#include "core/scene/scene_validate.h"
-
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -9,11 +7,15 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/protocol/payload_packing.h"
+#include "core/scene/scene_validate.h"
+
 namespace dtracer {
 namespace {
 
 using protocol::Code;
 using protocol::Message;
+using protocol::Packing;
 using protocol::PayloadReader;
 using protocol::PayloadWriter;
 using protocol::ProtocolError;
@@ -24,7 +26,16 @@ constexpr size_t kVec2Bytes = 8;
 constexpr size_t kMaterialBytes = 44;
 constexpr size_t kLightBytes = 24;
 constexpr size_t kAreaLightHeaderBytes = 8;
-constexpr size_t kTexelBytes = 12;
+
+// How TEXTURE's texels are written: an 8-bit map's bytes (sRGB-encoded, as
+// in the file), or linear floats for a map of more bits.
+enum class TexelFormat : uint8_t { kSrgb8, kF32 };
+constexpr std::string_view texel_format_word(TexelFormat f) {
+  return f == TexelFormat::kSrgb8 ? "srgb8" : "f32";
+}
+constexpr size_t texel_bytes(TexelFormat f) {
+  return f == TexelFormat::kSrgb8 ? 3 : 12;
+}
 
 // Tolerates the rounding of r + t = 1 written as two decimal fractions.
 constexpr float kFractionSlack = 1e-6f;
@@ -48,32 +59,39 @@ std::string number(float v) {
 
 // ---- Encoding ----
 
-Message payload_message(Code code, std::string payload) {
-  return Message{code, {}, std::move(payload)};
+// A scene message before packing: its own arguments and its raw payload.
+struct RawMessage {
+  Code code;
+  std::vector<std::string> args;  // without <packing> <raw>
+  std::string payload;
+};
+
+RawMessage payload_message(Code code, std::string payload) {
+  return RawMessage{code, {}, std::move(payload)};
 }
 
 template <typename Vec>
-Message encode_floats(Code code, const std::vector<Vec>& values) {
+RawMessage encode_floats(Code code, const std::vector<Vec>& values) {
   PayloadWriter writer(values.size() * sizeof(Vec));
   for (const Vec& v : values)
     for (int i = 0; i < Vec::length(); ++i) writer.f32(v[i]);
   return payload_message(code, writer.take());
 }
 
-Message encode_faces(const std::vector<glm::uvec3>& faces) {
+RawMessage encode_faces(const std::vector<glm::uvec3>& faces) {
   PayloadWriter writer(faces.size() * kVec3Bytes);
   for (const glm::uvec3& f : faces)
     for (int i = 0; i < 3; ++i) writer.u32(f[i]);
   return payload_message(Code::kFaces, writer.take());
 }
 
-Message encode_u32s(Code code, const std::vector<uint32_t>& values) {
+RawMessage encode_u32s(Code code, const std::vector<uint32_t>& values) {
   PayloadWriter writer(values.size() * 4);
   for (uint32_t v : values) writer.u32(v);
   return payload_message(code, writer.take());
 }
 
-Message encode_face_smooth(const std::vector<uint8_t>& smooth) {
+RawMessage encode_face_smooth(const std::vector<uint8_t>& smooth) {
   PayloadWriter writer(smooth.size());
   for (uint8_t s : smooth) writer.u8(s);
   return payload_message(Code::kFaceSmooth, writer.take());
@@ -83,7 +101,7 @@ void write_vec3(PayloadWriter& writer, const glm::vec3& v) {
   for (int i = 0; i < 3; ++i) writer.f32(v[i]);
 }
 
-Message encode_materials(const std::vector<Material>& materials) {
+RawMessage encode_materials(const std::vector<Material>& materials) {
   PayloadWriter writer(materials.size() * kMaterialBytes);
   for (const Material& m : materials) {
     write_vec3(writer, m.diffuse);
@@ -97,7 +115,7 @@ Message encode_materials(const std::vector<Material>& materials) {
   return payload_message(Code::kMaterials, writer.take());
 }
 
-Message encode_lights(const std::vector<PointLight>& lights) {
+RawMessage encode_lights(const std::vector<PointLight>& lights) {
   PayloadWriter writer(lights.size() * kLightBytes);
   for (const PointLight& light : lights) {
     write_vec3(writer, light.position);
@@ -106,7 +124,7 @@ Message encode_lights(const std::vector<PointLight>& lights) {
   return payload_message(Code::kLights, writer.take());
 }
 
-Message encode_area_lights(const std::vector<AreaLight>& lights) {
+RawMessage encode_area_lights(const std::vector<AreaLight>& lights) {
   PayloadWriter writer;
   for (const AreaLight& light : lights) {
     if (light.faces.size() > std::numeric_limits<uint32_t>::max())
@@ -118,17 +136,53 @@ Message encode_area_lights(const std::vector<AreaLight>& lights) {
   return payload_message(Code::kAreaLights, writer.take());
 }
 
-Message encode_texture(uint32_t index, const Texture& texture) {
-  if (texture.rgb.size() != uint64_t{texture.width} * texture.height * 3)
+RawMessage encode_texture(uint32_t index, const Texture& texture) {
+  const uint64_t values = uint64_t{texture.width} * texture.height * 3;
+  const TexelFormat format = texture.is_8bit() ? TexelFormat::kSrgb8 : TexelFormat::kF32;
+  const size_t held = texture.is_8bit() ? texture.srgb8.size() : texture.rgb.size();
+  if (held != values || (texture.is_8bit() && !texture.rgb.empty()))
     throw std::invalid_argument("encode_scene: texture " + std::to_string(index) + " (" +
-                                texture.file + ") holds " + std::to_string(texture.rgb.size()) +
-                                " floats, not W*H*3");
-  PayloadWriter writer(texture.rgb.size() * 4);
-  for (float v : texture.rgb) writer.f32(v);
-  return Message{
-      Code::kTexture,
-      {std::to_string(index), std::to_string(texture.width), std::to_string(texture.height)},
-      writer.take()};
+                                texture.file + ") holds " + std::to_string(held) + " " +
+                                std::string(texel_format_word(format)) +
+                                " values (and one array only), not W*H*3");
+  std::string payload;
+  if (format == TexelFormat::kSrgb8) {
+    payload.assign(texture.srgb8.begin(), texture.srgb8.end());
+  } else {
+    PayloadWriter writer(texture.rgb.size() * 4);
+    for (float v : texture.rgb) writer.f32(v);
+    payload = writer.take();
+  }
+  return RawMessage{Code::kTexture,
+                    {std::to_string(index), std::to_string(texture.width),
+                     std::to_string(texture.height), std::string(texel_format_word(format))},
+                    std::move(payload)};
+}
+
+// The <packing> <raw> arguments that end every scene message's line.
+std::vector<std::string> with_packing(std::vector<std::string> args, Packing packing,
+                                      size_t raw_size) {
+  args.emplace_back(protocol::packing_word(packing));
+  args.push_back(std::to_string(raw_size));
+  return args;
+}
+
+// The id covers each message as it would be sent unpacked: its line (with
+// `raw <size>`) and its raw payload.
+void hash_unpacked(Sha256& hash, Code code, const std::vector<std::string>& args,
+                   std::string_view payload) {
+  hash.update(protocol::format_header(code, with_packing(args, Packing::kRaw, payload.size()),
+                                      payload.size()));
+  hash.update(payload);
+}
+
+Message packed(RawMessage raw) {
+  const size_t raw_size = raw.payload.size();
+  if (std::optional<std::string> zstd = protocol::zstd_pack(raw.payload))
+    return Message{raw.code, with_packing(std::move(raw.args), Packing::kZstd, raw_size),
+                   std::move(*zstd)};
+  return Message{raw.code, with_packing(std::move(raw.args), Packing::kRaw, raw_size),
+                 std::move(raw.payload)};
 }
 
 // ---- Decoding ----
@@ -220,13 +274,68 @@ Material read_material(PayloadReader& reader, size_t index) {
   return m;
 }
 
-uint32_t parse_texture_arg(const std::string& token, const char* field) {
-  uint32_t value = 0;
+template <typename T>
+T parse_arg(const std::string& token, const std::string& what, const char* kind) {
+  T value = 0;
   const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
-  if (error != std::errc() || end != token.data() + token.size())
-    throw ProtocolError(Code::kBadLine, std::string("TEXTURE ") + field + ": \"" + token +
-                                            "\" is not an unsigned 32-bit integer");
+  if (error != std::errc() || token.empty() || end != token.data() + token.size())
+    throw ProtocolError(Code::kBadLine, what + ": \"" + token + "\" is not " + kind);
   return value;
+}
+
+uint32_t parse_texture_arg(const std::string& token, const char* field) {
+  return parse_arg<uint32_t>(token, std::string("TEXTURE ") + field, "an unsigned 32-bit integer");
+}
+
+// The end of a scene message's line: <packing> <raw>.
+struct PackedForm {
+  Packing packing = Packing::kRaw;
+  uint64_t raw_size = 0;
+  std::vector<std::string> args;  // the message's own arguments, before those two
+};
+
+PackedForm packed_form(const Message& m) {
+  if (m.args.size() < 2)
+    throw ProtocolError(Code::kBadLine, name(m.code) + ": expected <packing> <raw> before <LGT>");
+  PackedForm form;
+  const std::string& packing = m.args[m.args.size() - 2];
+  const std::optional<Packing> known = protocol::packing_from_word(packing);
+  if (!known)
+    throw ProtocolError(Code::kBadLine,
+                        name(m.code) + " packing: \"" + packing + "\" is neither raw nor zstd");
+  form.packing = *known;
+  form.raw_size =
+      parse_arg<uint64_t>(m.args.back(), name(m.code) + " raw", "an unsigned 64-bit byte count");
+  form.args.assign(m.args.begin(), m.args.end() - 2);
+  return form;
+}
+
+// The most raw bytes a message of `code` may unpack to under `limits`
+// (TEXTURE's exact size comes from its header).
+uint64_t raw_size_limit(Code code, const DecodeLimits& limits) {
+  switch (code) {
+    case Code::kVertices:
+    case Code::kVertexNormals:
+      return uint64_t{limits.max_vertices} * kVec3Bytes;
+    case Code::kTexCoords:
+      return uint64_t{limits.max_vertices} * kVec2Bytes;
+    case Code::kFaces:
+    case Code::kFaceNormals:
+      return uint64_t{limits.max_faces} * kVec3Bytes;
+    case Code::kFaceMaterials:
+      return uint64_t{limits.max_faces} * 4;
+    case Code::kFaceSmooth:
+      return limits.max_faces;
+    case Code::kMaterials:
+      return uint64_t{limits.max_materials} * kMaterialBytes;
+    case Code::kLights:
+      return uint64_t{limits.max_lights} * kLightBytes;
+    case Code::kAreaLights:
+      return uint64_t{limits.max_area_lights} * kAreaLightHeaderBytes +
+             limits.max_area_light_faces * 4;
+    default:
+      return 0;
+  }
 }
 
 // Every index in `indices` must be below `count`; names the first that is not.
@@ -261,54 +370,109 @@ bool is_scene_message(Code code) {
   return (code >= Code::kVertices && code <= Code::kTexture) || code == Code::kFaceSmooth;
 }
 
-std::vector<Message> encode_scene(const Scene& scene) {
-  std::vector<Message> messages;
-  messages.push_back(encode_floats(Code::kVertices, scene.vertices));
+uint64_t EncodedScene::wire_bytes() const {
+  uint64_t bytes = 0;
+  for (const Message& m : messages) bytes += protocol::format_header(m).size() + m.payload.size();
+  return bytes;
+}
+
+EncodedScene encode_scene(const Scene& scene) {
+  std::vector<RawMessage> raw;
+  raw.push_back(encode_floats(Code::kVertices, scene.vertices));
   if (!scene.vertex_normals.empty())
-    messages.push_back(encode_floats(Code::kVertexNormals, scene.vertex_normals));
-  messages.push_back(encode_faces(scene.faces));
-  messages.push_back(encode_floats(Code::kFaceNormals, scene.face_normals));
-  messages.push_back(encode_u32s(Code::kFaceMaterials, scene.face_materials));
-  messages.push_back(encode_materials(scene.materials));
-  if (!scene.lights.empty()) messages.push_back(encode_lights(scene.lights));
-  if (!scene.area_lights.empty()) messages.push_back(encode_area_lights(scene.area_lights));
-  if (!scene.texcoords.empty())
-    messages.push_back(encode_floats(Code::kTexCoords, scene.texcoords));
+    raw.push_back(encode_floats(Code::kVertexNormals, scene.vertex_normals));
+  raw.push_back(encode_faces(scene.faces));
+  raw.push_back(encode_floats(Code::kFaceNormals, scene.face_normals));
+  raw.push_back(encode_u32s(Code::kFaceMaterials, scene.face_materials));
+  raw.push_back(encode_materials(scene.materials));
+  if (!scene.lights.empty()) raw.push_back(encode_lights(scene.lights));
+  if (!scene.area_lights.empty()) raw.push_back(encode_area_lights(scene.area_lights));
+  if (!scene.texcoords.empty()) raw.push_back(encode_floats(Code::kTexCoords, scene.texcoords));
   for (size_t i = 0; i < scene.textures.size(); ++i)
-    messages.push_back(encode_texture(static_cast<uint32_t>(i), scene.textures[i]));
-  if (!scene.face_smooth.empty()) messages.push_back(encode_face_smooth(scene.face_smooth));
-  return messages;
+    raw.push_back(encode_texture(static_cast<uint32_t>(i), scene.textures[i]));
+  if (!scene.face_smooth.empty()) raw.push_back(encode_face_smooth(scene.face_smooth));
+  EncodedScene encoded;
+  Sha256 hash;
+  for (RawMessage& m : raw) {
+    hash_unpacked(hash, m.code, m.args, m.payload);
+    encoded.messages.push_back(packed(std::move(m)));
+  }
+  encoded.id = hash.hex_digest();
+  return encoded;
+}
+
+DecodedScene decode_scene_recording(std::string_view bytes, DecodeLimits limits) {
+  protocol::MessageParser parser;
+  SceneDecoder decoder(limits);
+  parser.feed(bytes);
+  while (std::optional<Message> m = parser.next()) decoder.accept(*m);
+  if (parser.buffered() != 0)
+    bad_payload("scene recording: it ends inside a message (" + std::to_string(parser.buffered()) +
+                " bytes of it)");
+  return decoder.finish();
 }
 
 SceneDecoder::SceneDecoder(DecodeLimits limits) : limits_(limits) {}
+
+struct SceneDecoder::TextureHeader {
+  std::string what;  // "TEXTURE <index>"
+  uint32_t index = 0, width = 0, height = 0;
+  TexelFormat format = TexelFormat::kSrgb8;
+  uint64_t texels = 0;
+};
 
 void SceneDecoder::accept(const Message& m) {
   if (!is_scene_message(m.code)) reject_non_scene(m);
   if (m.code != Code::kTexture && !received_.insert(m.code).second)
     throw ProtocolError(Code::kBadSequence, name(m.code) + ": sent twice");
+  const PackedForm form = packed_form(m);
+  std::optional<TextureHeader> texture;
+  // The raw size is bounded before anything is unpacked (and allocated); a
+  // raw payload is counted in records below.
+  if (m.code == Code::kTexture) {
+    texture = check_texture_header(Message{m.code, form.args, {}});
+    const uint64_t expected = texture->texels * texel_bytes(texture->format);
+    if (form.raw_size != expected)
+      bad_payload(texture->what + ": payload length " + std::to_string(form.raw_size) +
+                  ", expected " + std::to_string(expected) + " for " + form.args[1] + "x" +
+                  form.args[2] + " RGB " + form.args[3]);
+  } else if (form.packing == Packing::kZstd && form.raw_size > raw_size_limit(m.code, limits_)) {
+    over_limit(name(m.code) + ": raw size " + std::to_string(form.raw_size) +
+               " bytes exceeds the limit of " + std::to_string(raw_size_limit(m.code, limits_)) +
+               " (the decode limits)");
+  }
+  Message unpacked{m.code, {}, {}};
+  if (form.packing == Packing::kZstd) {
+    unpacked.payload = protocol::zstd_unpack(m.payload, form.raw_size, name(m.code));
+  } else if (m.payload.size() != form.raw_size) {
+    bad_payload(name(m.code) + ": raw payload of " + std::to_string(m.payload.size()) +
+                " bytes, but the line declares " + std::to_string(form.raw_size));
+  }
+  const Message& body = form.packing == Packing::kZstd ? unpacked : m;
+  hash_unpacked(hash_, m.code, form.args, body.payload);
   switch (m.code) {
     case Code::kVertices:
-      return accept_vertices(m);
+      return accept_vertices(body);
     case Code::kVertexNormals:
-      return accept_vertex_normals(m);
+      return accept_vertex_normals(body);
     case Code::kFaces:
-      return accept_faces(m);
+      return accept_faces(body);
     case Code::kFaceNormals:
-      return accept_face_normals(m);
+      return accept_face_normals(body);
     case Code::kFaceMaterials:
-      return accept_face_materials(m);
+      return accept_face_materials(body);
     case Code::kMaterials:
-      return accept_materials(m);
+      return accept_materials(body);
     case Code::kLights:
-      return accept_lights(m);
+      return accept_lights(body);
     case Code::kAreaLights:
-      return accept_area_lights(m);
+      return accept_area_lights(body);
     case Code::kTexCoords:
-      return accept_texcoords(m);
+      return accept_texcoords(body);
     case Code::kTexture:
-      return accept_texture(m);
+      return accept_texture(*texture, body.payload);
     case Code::kFaceSmooth:
-      return accept_face_smooth(m);
+      return accept_face_smooth(body);
     default:
       return;  // not a scene message: rejected above
   }
@@ -373,6 +537,10 @@ void SceneDecoder::accept_area_lights(const Message& m) {
       bad_payload(field_name(m.code, "light", index, "face count") + " " + std::to_string(count) +
                   " needs " + std::to_string(uint64_t{count} * 4) + " bytes, only " +
                   std::to_string(reader.remaining()) + " left");
+    area_light_faces_ += count;
+    if (area_light_faces_ > limits_.max_area_light_faces)
+      over_limit("AREALIGHTS: more than the limit of " +
+                 std::to_string(limits_.max_area_light_faces) + " faces in all area lights");
     light.faces.resize(count);
     for (uint32_t& face : light.faces) face = reader.u32();
     scene_.area_lights.push_back(std::move(light));
@@ -387,44 +555,61 @@ void SceneDecoder::accept_texcoords(const Message& m) {
       scene_.texcoords[i][axis] = read_finite(reader, m.code, "texcoord", i, "");
 }
 
-void SceneDecoder::accept_texture(const Message& m) {
-  if (m.args.size() != 3) throw ProtocolError(Code::kBadLine, "TEXTURE: expected <index> <W> <H>");
-  const uint32_t index = parse_texture_arg(m.args[0], "index");
-  const uint32_t width = parse_texture_arg(m.args[1], "W");
-  const uint32_t height = parse_texture_arg(m.args[2], "H");
-  const std::string what = "TEXTURE " + m.args[0];
-  if (index >= limits_.max_textures)
+SceneDecoder::TextureHeader SceneDecoder::check_texture_header(const Message& m) const {
+  if (m.args.size() != 4)
+    throw ProtocolError(Code::kBadLine, "TEXTURE: expected <index> <W> <H> <srgb8|f32>");
+  TextureHeader header;
+  header.index = parse_texture_arg(m.args[0], "index");
+  header.width = parse_texture_arg(m.args[1], "W");
+  header.height = parse_texture_arg(m.args[2], "H");
+  header.what = "TEXTURE " + m.args[0];
+  const std::string& what = header.what;
+  if (m.args[3] == texel_format_word(TexelFormat::kSrgb8)) {
+    header.format = TexelFormat::kSrgb8;
+  } else if (m.args[3] == texel_format_word(TexelFormat::kF32)) {
+    header.format = TexelFormat::kF32;
+  } else {
+    throw ProtocolError(Code::kBadLine,
+                        what + " format: \"" + m.args[3] + "\" is neither srgb8 nor f32");
+  }
+  if (header.index >= limits_.max_textures)
     over_limit(what + ": index exceeds the limit of " + std::to_string(limits_.max_textures) +
                " textures");
-  if (textures_.count(index) != 0) throw ProtocolError(Code::kBadSequence, what + ": sent twice");
-  if (width == 0 || height == 0)
+  if (textures_.count(header.index) != 0)
+    throw ProtocolError(Code::kBadSequence, what + ": sent twice");
+  if (header.width == 0 || header.height == 0)
     throw ProtocolError(Code::kBadLine, what + ": W and H must be at least 1");
-  if (width > limits_.max_texture_side || height > limits_.max_texture_side)
+  if (header.width > limits_.max_texture_side || header.height > limits_.max_texture_side)
     over_limit(what + ": " + m.args[1] + "x" + m.args[2] + " exceeds the limit of " +
                std::to_string(limits_.max_texture_side) + " per side");
-  const uint64_t texels = uint64_t{width} * height;
-  if (texels > limits_.max_texture_texels || total_texels_ + texels > limits_.max_total_texels)
-    over_limit(what + ": " + std::to_string(texels) + " texels exceed the limit of " +
+  header.texels = uint64_t{header.width} * header.height;
+  if (header.texels > limits_.max_texture_texels ||
+      total_texels_ + header.texels > limits_.max_total_texels)
+    over_limit(what + ": " + std::to_string(header.texels) + " texels exceed the limit of " +
                std::to_string(limits_.max_texture_texels) + " per texture or " +
                std::to_string(limits_.max_total_texels) + " in all");
-  if (m.payload.size() != texels * kTexelBytes)
-    bad_payload(what + ": payload length " + std::to_string(m.payload.size()) + ", expected " +
-                std::to_string(texels * kTexelBytes) + " for " + m.args[1] + "x" + m.args[2] +
-                " RGB f32");
+  return header;
+}
+
+void SceneDecoder::accept_texture(const TextureHeader& header, const std::string& payload) {
   Texture texture;
-  texture.width = width;
-  texture.height = height;
-  texture.rgb.resize(texels * 3);
-  PayloadReader reader(m.payload, what);
-  for (size_t i = 0; i < texture.rgb.size(); ++i) {
-    const float v = reader.f32();
-    if (!(std::isfinite(v) && v >= 0))
-      bad_payload(what + ": texel " + std::to_string(i / 3) + " value " + number(v) +
-                  " is not finite and >= 0");
-    texture.rgb[i] = v;
+  texture.width = header.width;
+  texture.height = header.height;
+  if (header.format == TexelFormat::kSrgb8) {
+    texture.srgb8.assign(payload.begin(), payload.end());  // every byte is a valid code
+  } else {
+    texture.rgb.resize(header.texels * 3);
+    PayloadReader reader(payload, header.what);
+    for (size_t i = 0; i < texture.rgb.size(); ++i) {
+      const float v = reader.f32();
+      if (!(std::isfinite(v) && v >= 0))
+        bad_payload(header.what + ": texel " + std::to_string(i / 3) + " value " + number(v) +
+                    " is not finite and >= 0");
+      texture.rgb[i] = v;
+    }
   }
-  total_texels_ += texels;
-  textures_.emplace(index, std::move(texture));
+  total_texels_ += header.texels;
+  textures_.emplace(header.index, std::move(texture));
 }
 
 void SceneDecoder::accept_face_smooth(const Message& m) {
@@ -438,7 +623,7 @@ void SceneDecoder::accept_face_smooth(const Message& m) {
   }
 }
 
-Scene SceneDecoder::finish() {
+DecodedScene SceneDecoder::finish() {
   for (Code required :
        {Code::kVertices, Code::kFaces, Code::kFaceNormals, Code::kFaceMaterials, Code::kMaterials})
     if (received_.count(required) == 0)
@@ -447,9 +632,9 @@ Scene SceneDecoder::finish() {
   collect_textures();
   check_counts();
   check_references();
-  Scene scene = std::move(scene_);
+  DecodedScene decoded{std::move(scene_), hash_.hex_digest()};
   *this = SceneDecoder(limits_);
-  return scene;
+  return decoded;
 }
 
 // TEXTURE messages may come in any order but must number 0..k-1.

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "core/util/srgb.h"
+
 namespace dtracer {
 namespace {
 
@@ -13,6 +15,10 @@ uint32_t wrap(int64_t i, uint32_t size) {
 
 glm::vec3 texel(const Texture& t, uint32_t x, uint32_t y) {
   const size_t i = (size_t{y} * t.width + x) * 3;
+  if (t.is_8bit()) {
+    return {kSrgb8ToLinear[t.srgb8[i]], kSrgb8ToLinear[t.srgb8[i + 1]],
+            kSrgb8ToLinear[t.srgb8[i + 2]]};
+  }
   return {t.rgb[i], t.rgb[i + 1], t.rgb[i + 2]};
 }
 

@@ -1,10 +1,13 @@
 #include "core/render/texture.h"
 
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include "core/loader/texture_loader.h"
+#include "core/util/srgb.h"
 #include "tests/support/shared_data.h"
 
 namespace dtracer {
@@ -63,7 +66,7 @@ TEST(TextureLoader, MissingMapIsAWarningAndTheMaterialStaysPlain) {
   EXPECT_TRUE(scene.texcoords.empty());  // nothing looks them up
 }
 
-TEST(TextureLoader, LoadsRealMapsWithCaseMismatchAsLinear) {
+TEST(TextureLoader, LoadsRealMapsWithCaseMismatchAsTheirBytes) {
   const std::optional<std::filesystem::path> dir = shared_data("real3ds/assimp-bsd");
   if (!dir) GTEST_SKIP() << "the shared data is absent";
   Scene scene;
@@ -78,8 +81,52 @@ TEST(TextureLoader, LoadsRealMapsWithCaseMismatchAsLinear) {
   EXPECT_EQ(scene.materials[0].texture, 0);
   const Texture& t = scene.textures[0];
   EXPECT_GT(t.width, 0u);
-  EXPECT_EQ(t.rgb.size(), size_t{t.width} * t.height * 3);
-  for (float v : t.rgb) ASSERT_TRUE(v >= 0.0f && v <= 1.0f);
+  ASSERT_TRUE(t.is_8bit()) << "a JPEG is 8-bit: its bytes are kept";
+  EXPECT_EQ(t.srgb8.size(), size_t{t.width} * t.height * 3);
+  EXPECT_TRUE(t.rgb.empty());
+}
+
+// An 8-bit map kept as bytes renders bit for bit as the float path did:
+// OpenImageIO's byte-to-float conversion, then srgb_decode.
+TEST(TextureLoader, EightBitTexelsDecodeExactlyAsTheFloatPathDid) {
+  const std::optional<std::filesystem::path> dir = shared_data("real3ds/sponza-dabrovic");
+  if (!dir) GTEST_SKIP() << "the shared data is absent";
+  const std::filesystem::path map = *dir / "KAMEN.jpg";
+  Scene scene;
+  Material m;
+  m.texture_file = map.filename().string();
+  scene.materials = {m};
+  LoadReport report;
+  load_textures(scene, *dir, report);
+  ASSERT_EQ(scene.textures.size(), 1u);
+  const Texture& t = scene.textures[0];
+  auto in = OIIO::ImageInput::open(map.string());
+  ASSERT_TRUE(in);
+  ASSERT_EQ(in->spec().nchannels, 3);
+  std::vector<float> floats(t.srgb8.size());
+  ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, floats.data()));
+  for (size_t i = 0; i < floats.size(); ++i)
+    ASSERT_EQ(kSrgb8ToLinear[t.srgb8[i]], srgb_decode(std::clamp(floats[i], 0.0f, 1.0f))) << i;
+  // And every code, as OpenImageIO converts a byte.
+  for (int code = 0; code < 256; ++code) {
+    const unsigned char byte = static_cast<unsigned char>(code);
+    float converted = 0;
+    ASSERT_TRUE(OIIO::convert_pixel_values(OIIO::TypeDesc::UINT8, &byte, OIIO::TypeDesc::FLOAT,
+                                           &converted, 1));
+    EXPECT_EQ(kSrgb8ToLinear[code], srgb_decode(converted)) << code;
+  }
+}
+
+TEST(Texture, EightBitAndFloatTexturesSampleAlike) {
+  Texture bytes;
+  bytes.width = bytes.height = 2;
+  bytes.srgb8 = {255, 0, 0, 0, 255, 0, 0, 0, 255, 188, 188, 188};
+  Texture floats = bytes;
+  floats.srgb8.clear();
+  for (uint8_t b : bytes.srgb8) floats.rgb.push_back(srgb_decode(b * (1.0f / 255.0f)));
+  for (const glm::vec2 uv : {glm::vec2(0.25f, 0.75f), glm::vec2(0.5f, 0.5f), glm::vec2(0.9f, 0.1f)})
+    EXPECT_EQ(sample_texture(bytes, uv), sample_texture(floats, uv));
+  EXPECT_NEAR(sample_texture(bytes, {0.75f, 0.25f}).x, 0.5029f, 1e-4f);  // code 188
 }
 
 }  // namespace

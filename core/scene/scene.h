@@ -5,12 +5,11 @@
 
 #include <cmath>
 #include <cstdint>
-#include <string>
-#include <vector>
-
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <string>
+#include <vector>
 
 namespace dtracer {
 
@@ -60,11 +59,18 @@ struct Object {
   uint32_t face_count = 0;
 };
 
+// A diffuse map, row-major from the top, width*height RGB texels. Exactly one
+// of the two arrays holds them: an 8-bit map keeps its file's sRGB-encoded
+// bytes (a quarter of the memory and of the wire; kSrgb8ToLinear decodes a
+// byte), a map of more than 8 bits per channel (16-bit, float) keeps linear
+// floats so that its precision is not crushed.
 struct Texture {
   std::string file;
   uint32_t width = 0;
   uint32_t height = 0;
-  std::vector<float> rgb;  // linear, row-major from the top, width*height*3
+  std::vector<uint8_t> srgb8;  // sRGB-encoded bytes, width*height*3; or empty
+  std::vector<float> rgb;      // linear, width*height*3; or empty
+  bool is_8bit() const { return !srgb8.empty(); }
 };
 
 struct Scene {

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 
 namespace dtracer {
 
@@ -17,6 +19,18 @@ inline float srgb_encode(float linear) {
 inline float srgb_decode(float encoded) {
   return encoded <= 0.04045f ? encoded / 12.92f : std::pow((encoded + 0.055f) / 1.055f, 2.4f);
 }
+
+// The linear value of each 8-bit sRGB code: what an 8-bit texture map's byte
+// means. Built with the arithmetic of the float path that textures took
+// before they were kept as bytes: OpenImageIO's byte to float, which is
+// byte * (1/255) (not byte / 255: the two differ in the last bit for 126
+// codes), then srgb_decode. So a map kept as bytes renders bit for bit as it
+// did as floats (TextureLoader.EightBitTexelsDecodeExactlyAsTheFloatPathDid).
+inline const std::array<float, 256> kSrgb8ToLinear = [] {
+  std::array<float, 256> table{};
+  for (int i = 0; i < 256; ++i) table[i] = srgb_decode(static_cast<float>(i) * (1.0f / 255.0f));
+  return table;
+}();
 
 // The display mapping before the curve: clamp(L / range) to [0, 1]; NaN gives 0.
 inline float display_fraction(float radiance, float range) {

@@ -2,15 +2,14 @@
 
 #include <array>
 #include <atomic>
+#include <boost/thread/condition_variable.hpp>
+#include <boost/thread/mutex.hpp>
+#include <boost/thread/thread.hpp>
 #include <charconv>
 #include <cstdio>
 #include <deque>
 #include <map>
 #include <optional>
-
-#include <boost/thread/condition_variable.hpp>
-#include <boost/thread/mutex.hpp>
-#include <boost/thread/thread.hpp>
 
 #include "core/protocol/scene_codec.h"
 #include "core/util/asio.h"
@@ -134,6 +133,8 @@ class RenderServer::Impl {
   // Called by connections, on the network thread.
   const ServerOptions& options() const { return options_; }
   const std::vector<MessagePtr>& scene_messages() const { return scene_messages_; }
+  const std::string& scene_id() const { return scene_id_; }
+  const MessagePtr& scene_announcement() const { return scene_announcement_; }
   Logger& log() { return log_; }
   void on_ready(Connection& connection);
   void on_block(Connection& connection, const Message& message);
@@ -153,7 +154,7 @@ class RenderServer::Impl {
     std::shared_ptr<Connection> connection;
     std::string address;
     bool ready = false;
-    uint64_t blocks = 0;                  // blocks it delivered, all frames
+    uint64_t blocks = 0;  // blocks it delivered, all frames
     Clock::time_point last_block{};
   };
   // The frame in progress: its scheduler decides, this side sends and assembles.
@@ -180,8 +181,10 @@ class RenderServer::Impl {
 
   ServerOptions options_;
   Logger log_;
-  bool said_not_dynamic_ = false;  // logged once, not per frame of a sequence; mutex held
-  std::vector<MessagePtr> scene_messages_;  // encoded once, shared by every connection
+  bool said_not_dynamic_ = false;           // logged once, not per frame of a sequence; mutex held
+  std::vector<MessagePtr> scene_messages_;  // encoded and packed once, shared by every connection
+  std::string scene_id_;
+  MessagePtr scene_announcement_;  // 212 SCENE <id>
   asio::io_context io_;
   asio::executor_work_guard<asio::io_context::executor_type> work_;
   tcp::acceptor acceptor_;
@@ -252,11 +255,13 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void refuse(const std::string& why) {
     server_.log().line(peer_ + ": refused: " + why);
     auto self = shared_from_this();
-    auto line = std::make_shared<std::string>(protocol::format(protocol::make_error(Code::kLimit, why)));
-    asio::async_write(socket_, asio::buffer(*line), [self, line](boost::system::error_code, size_t) {
-      boost::system::error_code ignored;
-      self->socket_.close(ignored);
-    });
+    auto line =
+        std::make_shared<std::string>(protocol::format(protocol::make_error(Code::kLimit, why)));
+    asio::async_write(socket_, asio::buffer(*line),
+                      [self, line](boost::system::error_code, size_t) {
+                        boost::system::error_code ignored;
+                        self->socket_.close(ignored);
+                      });
   }
 
   void quit(const std::string& why) {
@@ -267,7 +272,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   }
 
  private:
-  enum class State { kHello, kScene, kInit, kReady, kClosed };
+  enum class State { kHello, kAnnounced, kScene, kInit, kReady, kClosed };
 
   // Before HELLO a peer has said nothing about itself: it may send no
   // payload at all, so it cannot make the server buffer one.
@@ -295,8 +300,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
     watchdog_.async_wait([self = shared_from_this(), timeout](boost::system::error_code error) {
       if (error || self->state_ == State::kClosed) return;
       self->note_acknowledged();
-      const bool owes = self->outstanding_ > 0 || self->state_ == State::kScene ||
-                        self->state_ == State::kInit || self->state_ == State::kHello;
+      const bool owes = self->outstanding_ > 0 || self->state_ == State::kAnnounced ||
+                        self->state_ == State::kScene || self->state_ == State::kInit ||
+                        self->state_ == State::kHello;
       if (const std::optional<double> silent = silent_too_long(
               owes, self->last_heard_, self->last_progress_, Clock::now(), timeout)) {
         // Closed at once: a hung client may not read an error line either.
@@ -322,6 +328,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
     switch (state_) {
       case State::kHello:
         return "HELLO";
+      case State::kAnnounced:
+        return "an answer to SCENE (OK or HAVE)";
       case State::kScene:
         return "an OK of the scene (message " + std::to_string(scene_step_) + " of " +
                std::to_string(server_.scene_messages().size()) + ", " +
@@ -362,8 +370,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (state_ == State::kClosed) return;
     if (error) {
       if (error != asio::error::operation_aborted && !(quitting_ && error == asio::error::eof)) {
-        server_.log().line(peer_ + ": " + (error == asio::error::eof ? std::string("disconnected")
-                                                                      : error.message()));
+        server_.log().line(
+            peer_ + ": " +
+            (error == asio::error::eof ? std::string("disconnected") : error.message()));
       }
       return close();
     }
@@ -391,13 +400,18 @@ class Connection : public std::enable_shared_from_this<Connection> {
     switch (state_) {
       case State::kHello:
         return on_hello(message);
+      case State::kAnnounced:
+        return on_scene_answer(message);
       case State::kScene:
         protocol::expect_ok(message);
         return send_scene_step();
       case State::kInit:
         protocol::expect_ok(message);
         state_ = State::kReady;
-        server_.log().line(peer_ + ": has the scene");
+        server_.log().line(peer_ + ": has the scene (" +
+                           (scene_step_ == 0 ? std::string("it had it: nothing shipped")
+                                             : std::to_string(bytes_written_) + " bytes sent") +
+                           ")");
         return server_.on_ready(*this);
       case State::kReady:
         if (message.code == Code::kBlock) return server_.on_block(*this, message);
@@ -408,9 +422,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
           return server_.on_done(*this, frame);
         }
         if (message.code == Code::kAlive) return;  // its arrival is all it says
-        throw ProtocolError(Code::kBadSequence, "unexpected " +
-                                                    std::string(protocol::word(message.code)) +
-                                                    " while rendering");
+        throw ProtocolError(
+            Code::kBadSequence,
+            "unexpected " + std::string(protocol::word(message.code)) + " while rendering");
       case State::kClosed:
         return;
     }
@@ -420,8 +434,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
     const protocol::Hello hello = protocol::parse_hello(message);
     if (hello.version != protocol::kVersion) {
       throw ProtocolError(Code::kBadVersion, "protocol version " + std::to_string(hello.version) +
-                                              " not supported (this server speaks " +
-                                              std::to_string(protocol::kVersion) + ")");
+                                                 " not supported (this server speaks " +
+                                                 std::to_string(protocol::kVersion) + ")");
     }
     const std::string& token = server_.options().token;
     if (!token.empty() && !constant_time_equal(hello.token, token)) {
@@ -430,6 +444,20 @@ class Connection : public std::enable_shared_from_this<Connection> {
     server_.log().line(peer_ + ": connected");
     parser_.set_max_payload(server_.options().limits.max_payload);
     send(std::make_shared<const Message>(protocol::make_ok()));
+    state_ = State::kAnnounced;
+    send(server_.scene_announcement());
+  }
+
+  // OK: send the scene; HAVE: it holds this scene already, INIT is next.
+  void on_scene_answer(const Message& message) {
+    if (message.code == Code::kHave) {
+      if (protocol::parse_have(message) != server_.scene_id())
+        throw ProtocolError(Code::kBadSequence, "HAVE names another scene than SCENE announced");
+      state_ = State::kInit;
+      send(std::make_shared<const Message>(protocol::make_init(server_.options().init)));
+      return;
+    }
+    protocol::expect_ok(message);
     state_ = State::kScene;
     send_scene_step();
   }
@@ -528,7 +556,12 @@ RenderServer::Impl::Impl(const Scene& scene, const ServerOptions& options, std::
       signals_(io_) {
   listen_on(acceptor_, options.listen_address, options.port);
   port_ = acceptor_.local_endpoint().port();
-  for (Message& message : encode_scene(scene)) {
+  EncodedScene encoded = encode_scene(scene);
+  log_.line("scene " + encoded.id + ": " + std::to_string(encoded.messages.size()) + " messages, " +
+            std::to_string(encoded.wire_bytes()) + " bytes to send");
+  scene_id_ = encoded.id;
+  scene_announcement_ = std::make_shared<const Message>(protocol::make_scene(encoded.id));
+  for (Message& message : encoded.messages) {
     scene_messages_.push_back(std::make_shared<const Message>(std::move(message)));
   }
   if (options.stop_on_signals) {
@@ -622,8 +655,9 @@ std::vector<ClientStatus> RenderServer::Impl::clients() const {
   std::vector<ClientStatus> out;
   for (const auto& [id, peer] : peers_) {
     out.push_back({id, peer.address, peer.ready, peer.blocks,
-                   peer.blocks ? std::chrono::duration<double>(Clock::now() - peer.last_block).count()
-                               : -1.0});
+                   peer.blocks
+                       ? std::chrono::duration<double>(Clock::now() - peer.last_block).count()
+                       : -1.0});
   }
   return out;
 }
@@ -704,8 +738,9 @@ uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallba
   const Balance balance = options_.dynamic_blocks ? Balance::kDynamic : Balance::kMod;
   Frame& frame = frame_.emplace(++last_frame_id_, params, balance, std::move(on_block));
   if (options_.dynamic_blocks && !frame.schedule.dynamic() && !said_not_dynamic_) {
-    log_.line("--balance dynamic applies to fixed sampling without a time limit (--psm off); "
-              "this frame's blocks go by b mod N");
+    log_.line(
+        "--balance dynamic applies to fixed sampling without a time limit (--psm off); "
+        "this frame's blocks go by b mod N");
     said_not_dynamic_ = true;
   }
   const std::vector<uint64_t> ready = ready_clients();
@@ -786,9 +821,15 @@ void RenderServer::Impl::on_lost(Connection& connection) {
 RenderServer::RenderServer(const Scene& scene, const ServerOptions& options, std::ostream& log)
     : impl_(std::make_unique<Impl>(scene, options, log)) {}
 RenderServer::~RenderServer() = default;
-uint16_t RenderServer::port() const { return impl_->port(); }
-std::vector<ClientStatus> RenderServer::clients() const { return impl_->clients(); }
-void RenderServer::stop(const std::string& why) { impl_->stop(why, 0); }
+uint16_t RenderServer::port() const {
+  return impl_->port();
+}
+std::vector<ClientStatus> RenderServer::clients() const {
+  return impl_->clients();
+}
+void RenderServer::stop(const std::string& why) {
+  impl_->stop(why, 0);
+}
 bool RenderServer::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
   return impl_->wait_for_ready_clients(count, timeout);
 }

@@ -2,7 +2,6 @@
 // and no frame data is lost (rendering is deterministic per block, so the
 // frame equals a clean render bit for bit).
 #include <gtest/gtest.h>
-
 #include <signal.h>
 
 #include <atomic>
@@ -26,7 +25,9 @@ using namespace std::chrono_literals;
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
-Scene whitted() { return test::load_repo_scene("whitted"); }
+Scene whitted() {
+  return test::load_repo_scene("whitted");
+}
 
 // A real client on a thread, until the server says QUIT or drops it.
 std::thread client_thread(uint16_t port) {
@@ -98,7 +99,8 @@ TEST(FarmResilience, SilentClientIsDroppedAndItsBlocksReassigned) {
         if (error) return;  // the server dropped us
         parser.feed(std::string_view(buffer.data(), n));
         while (auto m = parser.next()) {
-          if (protocol::has_payload(m->code) || m->code == protocol::Code::kInit) {
+          if (protocol::has_payload(m->code) || m->code == protocol::Code::kInit ||
+              m->code == protocol::Code::kScene) {
             asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
           }
         }
@@ -201,7 +203,7 @@ TEST(FarmResilience, AddressThatKeepsFailingIsBlocklisted) {
   };
   EXPECT_FALSE(exchange("garbage\n").empty());  // a 5xx each time
   EXPECT_FALSE(exchange("OK\n").empty());
-  EXPECT_NE(exchange("100 HELLO 1\n").find("blocklisted after 2 failures"), std::string::npos);
+  EXPECT_NE(exchange("100 HELLO 2\n").find("blocklisted after 2 failures"), std::string::npos);
 }
 
 TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {

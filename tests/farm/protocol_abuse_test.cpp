@@ -268,20 +268,23 @@ const std::string kNotCode = "expected a 3-digit code";
 const std::string kUnprintable = "is not printable ASCII";
 
 const std::vector<Abuse> kLengths = {
-    {"Negative", Before::kNothing, "200 VERTICES -1\n", Code::kBadLine, "negative payload length"},
-    {"TwoToThe63", Before::kNothing, "200 VERTICES 9223372036854775808\n", Code::kLimit,
+    {"Negative", Before::kNothing, "200 VERTICES raw 1 -1\n", Code::kBadLine,
+     "negative payload length"},
+    {"TwoToThe63", Before::kNothing, "200 VERTICES raw 1 9223372036854775808\n", Code::kLimit,
      kOverLimit},
-    {"TwoToThe64", Before::kNothing, "200 VERTICES 18446744073709551616\n", Code::kLimit,
+    {"TwoToThe64", Before::kNothing, "200 VERTICES raw 1 18446744073709551616\n", Code::kLimit,
      kOverLimit},
     {"ThirtyDigits", Before::kHandshake, "400 BLOCK 1 0 999999999999999999999999999999\n",
      Code::kLimit, kOverLimit},
     {"JustOverTheLimit", Before::kHandshake, "400 BLOCK 1 0 1073741825\n", Code::kLimit,
      kOverLimit},
-    {"NonNumeric", Before::kNothing, "200 VERTICES abc\n", Code::kBadLine, "not a decimal number"},
-    {"Hex", Before::kNothing, "200 VERTICES 0x10\n", Code::kBadLine, "not a decimal number"},
+    {"NonNumeric", Before::kNothing, "200 VERTICES raw 1 abc\n", Code::kBadLine,
+     "not a decimal number"},
+    {"Hex", Before::kNothing, "200 VERTICES raw 1 0x10\n", Code::kBadLine, "not a decimal number"},
     {"Exponent", Before::kHandshake, "400 BLOCK 1 0 1e3\n", Code::kBadLine, "not a decimal number"},
-    {"PlusSign", Before::kNothing, "200 VERTICES +5\n", Code::kBadLine, "not a decimal number"},
-    {"Missing", Before::kNothing, "200 VERTICES\n", Code::kBadLine, "missing <LGT>"},
+    {"PlusSign", Before::kNothing, "200 VERTICES raw 1 +5\n", Code::kBadLine,
+     "not a decimal number"},
+    {"Missing", Before::kNothing, "200 VERTICES raw 12\n", Code::kBadLine, "missing <LGT>"},
     {"MissingAfterArguments", Before::kHandshake, "400 BLOCK 1 0\n", Code::kBadLine,
      "missing <LGT>"},
     {"Empty", Before::kHandshake, "400 BLOCK 1 0 \n", Code::kBadLine, "empty token"},
@@ -295,7 +298,7 @@ const std::vector<Abuse> kLongLines = {
      kTooLong},
     {"OneByteOverTheLimit", Before::kNothing, "OK " + std::string(4094, 'x') + "\n", Code::kLimit,
      kTooLong},
-    {"LongHelloToken", Before::kNothing, "100 HELLO 1 " + std::string(5000, 't') + "\n",
+    {"LongHelloToken", Before::kNothing, "100 HELLO 2 " + std::string(5000, 't') + "\n",
      Code::kLimit, kTooLong},
     // 4096 bytes is allowed: this one is refused for its place, not its size.
     {"AtTheLimitIsNotTooLong", Before::kNothing, "OK " + std::string(4093, 'x') + "\n",
@@ -307,14 +310,14 @@ const std::vector<Abuse> kUnknownCommands = {
     {"UnknownCodeAfterHandshake", Before::kHandshake, "299 WHAT\n", Code::kBadLine,
      "unknown code 299"},
     {"CodeZero", Before::kNothing, "000 OK\n", Code::kBadLine, "unknown code 000"},
-    {"WordWithoutCode", Before::kNothing, "HELLO 1\n", Code::kBadLine, kNotCode},
+    {"WordWithoutCode", Before::kNothing, "HELLO 2\n", Code::kBadLine, kNotCode},
     {"LowerCaseWord", Before::kNothing, "100 hello 1\n", Code::kBadLine, "is HELLO, not"},
     {"WrongWordForCode", Before::kNothing, "100 VERTICES 1\n", Code::kBadLine, "is HELLO, not"},
     {"MemcachedGet", Before::kNothing, "get foo\r\n", Code::kBadLine, kNotCode},
     {"MemcachedStats", Before::kHandshake, "stats\r\n", Code::kBadLine, kNotCode},
     {"RedisInline", Before::kNothing, "*1\r\n$4\r\nPING\r\n", Code::kBadLine, kNotCode},
-    {"DoubleSpace", Before::kNothing, "100  HELLO 1\n", Code::kBadLine, "is HELLO, not"},
-    {"TrailingSpace", Before::kNothing, "100 HELLO 1 \n", Code::kBadLine, "empty token"},
+    {"DoubleSpace", Before::kNothing, "100  HELLO 2\n", Code::kBadLine, "is HELLO, not"},
+    {"TrailingSpace", Before::kNothing, "100 HELLO 2 \n", Code::kBadLine, "empty token"},
     {"EmptyLine", Before::kNothing, "\n", Code::kBadLine, "empty line"},
     {"EmptyLineCrLf", Before::kHandshake, "\r\n", Code::kBadLine, "empty line"},
 };
@@ -324,7 +327,7 @@ const std::vector<Abuse> kOutOfOrder = {
     {"InitFromClient", Before::kNothing, "210 INIT 8 8 4 4\n", Code::kBadSequence,
      "expected HELLO, got 210 INIT"},
     // Before HELLO no payload is allowed at all (nothing is buffered for it).
-    {"SceneFromClient", Before::kNothing, "200 VERTICES 12\n" + std::string(12, '\0'),
+    {"SceneFromClient", Before::kNothing, "200 VERTICES raw 12 12\n" + std::string(12, '\0'),
      Code::kLimit, "exceeds the limit of 0 bytes"},
     {"DoneBeforeHello", Before::kNothing, "401 DONE 0\n", Code::kBadSequence,
      "expected HELLO, got 401 DONE"},
@@ -332,20 +335,20 @@ const std::vector<Abuse> kOutOfOrder = {
      "expected OK, got 400 BLOCK"},
     {"RenderFromClient", Before::kHandshake, render_line(), Code::kBadSequence,
      "unexpected RENDER"},
-    {"HelloTwice", Before::kHandshake, "100 HELLO 1\n", Code::kBadSequence, "unexpected HELLO"},
+    {"HelloTwice", Before::kHandshake, "100 HELLO 2\n", Code::kBadSequence, "unexpected HELLO"},
     {"OkWhileRendering", Before::kHandshake, "OK\n", Code::kBadSequence, "unexpected OK"},
     {"BlockForAFrameNeverAsked", Before::kHandshake, "400 BLOCK 77 0 0\n", Code::kBadSequence,
      "never asked for"},
     {"BlockWithBadFrame", Before::kHandshake, "400 BLOCK x 0 0\n", Code::kBadLine,
      "is not a number"},
-    {"HelloAndGarbageInOneWrite", Before::kNothing, "100 HELLO 1\nGARBAGE\n", Code::kBadLine,
+    {"HelloAndGarbageInOneWrite", Before::kNothing, "100 HELLO 2\nGARBAGE\n", Code::kBadLine,
      kNotCode},
     {"TenThousandLines", Before::kNothing, repeat("OK\n", 10000), Code::kBadSequence,
      "expected HELLO, got OK"},
 };
 
 const std::vector<Abuse> kTruncated = {
-    {"PayloadBeforeHello", Before::kNothing, "200 VERTICES 1000\n" + std::string(10, '\0'),
+    {"PayloadBeforeHello", Before::kNothing, "200 VERTICES raw 1000 1000\n" + std::string(10, '\0'),
      Code::kLimit, "exceeds the limit of 0 bytes", true},
     {"BlockPayload", Before::kHandshake, "400 BLOCK 1 0 4096\n" + std::string(100, '\0'),
      std::nullopt, "disconnected", true},
@@ -358,9 +361,9 @@ const std::vector<Abuse> kTruncated = {
 const std::vector<Abuse> kBinary = {
     {"NulBytes", Before::kNothing, std::string("\0\0\0\n", 4), Code::kBadLine,
      "byte 0x00 at column 1"},
-    {"NulInHello", Before::kNothing, std::string("100 HELLO 1\0\n", 13), Code::kBadLine,
+    {"NulInHello", Before::kNothing, std::string("100 HELLO 2\0\n", 13), Code::kBadLine,
      "byte 0x00 at column 12"},
-    {"HighBitBytes", Before::kNothing, "100 HELLO 1 \xff\xfe\n", Code::kBadLine,
+    {"HighBitBytes", Before::kNothing, "100 HELLO 2 \xff\xfe\n", Code::kBadLine,
      "byte 0xFF at column 13"},
     {"BareCarriageReturn", Before::kNothing, "100 HELLO\r1\n", Code::kBadLine, "byte 0x0D"},
     {"Garbage", Before::kNothing, garbage(4096, 100), Code::kBadLine, kUnprintable},
@@ -380,21 +383,22 @@ const std::vector<Abuse> kHttp = {
 };
 
 const std::vector<Abuse> kVersions = {
-    {"Two", Before::kNothing, "100 HELLO 2\n", Code::kBadVersion, "protocol version 2"},
+    {"One", Before::kNothing, "100 HELLO 1\n", Code::kBadVersion, "protocol version 1"},
+    {"Three", Before::kNothing, "100 HELLO 3\n", Code::kBadVersion, "protocol version 3"},
     {"Zero", Before::kNothing, "100 HELLO 0\n", Code::kBadVersion, "protocol version 0"},
     {"Negative", Before::kNothing, "100 HELLO -1\n", Code::kBadVersion, "protocol version -1"},
     {"TwoToThe63", Before::kNothing, "100 HELLO 9223372036854775808\n", Code::kBadLine,
      "is not an integer"},
     {"NotANumber", Before::kNothing, "100 HELLO one\n", Code::kBadLine, "is not an integer"},
-    {"Decimal", Before::kNothing, "100 HELLO 1.0\n", Code::kBadLine, "is not an integer"},
+    {"Decimal", Before::kNothing, "100 HELLO 2.0\n", Code::kBadLine, "is not an integer"},
     {"Missing", Before::kNothing, "100 HELLO\n", Code::kBadLine, "wrong argument count"},
-    {"ExtraArgument", Before::kNothing, "100 HELLO 1 token extra\n", Code::kBadLine,
+    {"ExtraArgument", Before::kNothing, "100 HELLO 2 token extra\n", Code::kBadLine,
      "wrong argument count"},
-    {"MissingToken", Before::kNothing, "100 HELLO 1\n", Code::kBadAuth, "wrong or missing token",
+    {"MissingToken", Before::kNothing, "100 HELLO 2\n", Code::kBadAuth, "wrong or missing token",
      false, true},
-    {"WrongToken", Before::kNothing, "100 HELLO 1 guess\n", Code::kBadAuth,
+    {"WrongToken", Before::kNothing, "100 HELLO 2 guess\n", Code::kBadAuth,
      "wrong or missing token", false, true},
-    {"TokenPrefix", Before::kNothing, "100 HELLO 1 s3cre\n", Code::kBadAuth,
+    {"TokenPrefix", Before::kNothing, "100 HELLO 2 s3cre\n", Code::kBadAuth,
      "wrong or missing token", false, true},
 };
 
@@ -495,7 +499,7 @@ TEST(ProtocolAbuseChurn, TwoHundredConnectionsOpenAndClose) {
       for (int i = 0; i < 50; ++i) {
         peers.push_back(std::make_unique<RawPeer>(server.port()));
         ASSERT_TRUE(peers.back()->connected());
-        static const char* const kSent[] = {"", "100 HEL", "100 HELLO 1\n", "\x80\x81\n"};
+        static const char* const kSent[] = {"", "100 HEL", "100 HELLO 2\n", "\x80\x81\n"};
         peers.back()->send(kSent[i % 4]);
       }
       for (size_t i = 0; i < peers.size(); ++i) {
@@ -525,7 +529,7 @@ TEST(ProtocolAbuseChurn, SilentAndNonReadingPeersDoNotBlockOthers) {
     RenderServer server(tiny_scene(), options, log);
     RawPeer silent(server.port());
     RawPeer deaf(server.port());
-    deaf.send("100 HELLO 1\n");
+    deaf.send("100 HELLO 2\n");
     good.emplace(server.port(), "");
     expect_serves_a_frame(server, 1);
     silent.close();
@@ -552,7 +556,7 @@ TEST(ProtocolAbuseBugs, BlockForFrameZeroBeforeAnyFrameIsRefused) {
 // connections or idle time. Here 64 KiB of an announced 1 GiB get no reply.
 TEST(ProtocolAbuseBugs, PayloadBeforeHelloIsRefusedBeforeItIsBuffered) {
   run_abuse({"HugePayloadBeforeHello", Before::kNothing,
-             "200 VERTICES 1073741824\n" + std::string(65536, '\0'), Code::kLimit,
+             "200 VERTICES raw 1073741824 1073741824\n" + std::string(65536, '\0'), Code::kLimit,
              "exceeds the limit of 0 bytes"});
 }
 

@@ -34,13 +34,21 @@ constexpr size_t kReadSize = 32 << 10;
 constexpr auto kReadPause = 20ms;  // about 1.6 MB/s
 
 // About 4 MB of geometry: more than the peer's buffers hold, and more than
-// kTimeout of reading at the pace above.
+// kTimeout of reading at the pace above. The corners are jittered with
+// hashed offsets so that packing (zstd) cannot shrink the scene much.
 Scene large_scene() {
   Scene s;
   const uint32_t material = test::add_material(s, test::diffuse_material({0.8f, 0.8f, 0.8f}));
+  uint32_t state = 12345;
+  const auto jitter = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return static_cast<float>(state >> 8) * 0x1p-25f;  // [0, 0.5)
+  };
   for (int i = 0; i < 64000; ++i) {
     const float x = static_cast<float>(i % 256), y = static_cast<float>(i / 256);
-    test::add_triangle(s, {x, y, 0}, {x + 1, y, 0}, {x, y + 1, 0}, material);
+    test::add_triangle(s, {x + jitter(), y + jitter(), jitter()},
+                       {x + 1 + jitter(), y + jitter(), jitter()},
+                       {x + jitter(), y + 1 + jitter(), jitter()}, material);
   }
   s.lights = {PointLight{"lamp", {0, 0, 10}, {5, 5, 5}}};
   return s;
@@ -151,7 +159,9 @@ TEST(SlowLink, PeerThatStopsReadingIsStillDropped) {
   options.client_timeout = kTimeout;
   RenderServer server(large_scene(), options, log);
   const int fd = connect_slow(server.port());
-  ASSERT_TRUE(send_all(fd, protocol::format(protocol::make_hello())));
+  // HELLO and the answer to SCENE (send the scene), then it reads no more.
+  ASSERT_TRUE(send_all(
+      fd, protocol::format(protocol::make_hello()) + protocol::format(protocol::make_ok())));
   ASSERT_TRUE(wait_for_clients(server, 1, 5s));
   EXPECT_TRUE(wait_for_clients(server, 0, 10s)) << "the deaf peer was kept";
   ::close(fd);

@@ -334,8 +334,8 @@ TEST(FuzzFindings, DecoderRefusesAreaLightsTheClientCannotSample) {
   for (const Scene& scene : kScenes) {
     SceneDecoder decoder;
     try {
-      for (const protocol::Message& m : encode_scene(scene)) decoder.accept(m);
-      const Scene decoded = decoder.finish();
+      for (const protocol::Message& m : encode_scene(scene).messages) decoder.accept(m);
+      const Scene decoded = decoder.finish().scene;
       EXPECT_NO_THROW(AreaLights{decoded}) << "accepted, but the path tracer cannot sample it";
     } catch (const protocol::ProtocolError& e) {
       EXPECT_EQ(e.reply(), protocol::Code::kBadPayload) << e.what();  // refused: fixed

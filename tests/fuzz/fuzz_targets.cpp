@@ -155,7 +155,8 @@ void check_textures(const Scene& s, const DecodeLimits& limits) {
     expect(t.width >= 1 && t.height >= 1 && t.width <= limits.max_texture_side &&
                t.height <= limits.max_texture_side && texels <= limits.max_texture_texels,
            "decode-limit", "a texture size is out of range");
-    expect(t.rgb.size() == texels * 3, "decode-count", "texture rgb size is not W*H*3");
+    expect(t.is_8bit() ? t.srgb8.size() == texels * 3 && t.rgb.empty() : t.rgb.size() == texels * 3,
+           "decode-count", "a texture does not hold W*H*3 values in one form");
     expect(
         std::all_of(t.rgb.begin(), t.rgb.end(), [](float v) { return std::isfinite(v) && v >= 0; }),
         "decode-nonfinite", "a texel is not finite and >= 0");
@@ -200,12 +201,16 @@ void check_renderable(const Scene& s) {
 
 // What was decoded encodes to messages that decode to the same messages.
 void check_round_trip(const Scene& s, const DecodeLimits& limits) {
-  const std::vector<Message> messages = encode_scene(s);
+  const EncodedScene encoded = encode_scene(s);
   try {
     SceneDecoder again(limits);
-    for (const Message& m : messages) again.accept(m);
-    expect(encode_scene(again.finish()) == messages, "decode-round-trip",
-           "decode(encode(scene)) differs from scene");
+    for (const Message& m : encoded.messages) again.accept(m);
+    const DecodedScene decoded = again.finish();
+    expect(decoded.id == encoded.id, "decode-round-trip",
+           "the decoded id differs from the encoded");
+    const EncodedScene re_encoded = encode_scene(decoded.scene);
+    expect(re_encoded.messages == encoded.messages && re_encoded.id == encoded.id,
+           "decode-round-trip", "decode(encode(scene)) differs from scene");
   } catch (const InputError& e) {
     finding("decode-round-trip", std::string("re-encoded scene refused: ") + e.what());
   }
@@ -225,7 +230,7 @@ void check_decoder_reset(SceneDecoder& decoder) {
 void finish_and_check(SceneDecoder& decoder, const DecodeLimits& limits) {
   std::optional<Scene> scene;
   try {
-    scene = decoder.finish();
+    scene = decoder.finish().scene;
   } catch (const ProtocolError& e) {
     expect(e.reply() == Code::kBadPayload || e.reply() == Code::kBadSequence, "decode-finish-code",
            "finish() failed with a code other than 502 or 503");
@@ -346,6 +351,10 @@ class SessionModel {
         return protocol::expect_ok(m);
       case Code::kHello:
         return check_hello(m);
+      case Code::kScene:
+        return on_scene(m);
+      case Code::kHave:
+        return (void)protocol::parse_have(m);
       case Code::kInit:
         return on_init(m);
       case Code::kRender:
@@ -374,6 +383,16 @@ class SessionModel {
     const protocol::Hello hello = protocol::parse_hello(m);
     expect(hello.token == (m.args.size() == 2 ? m.args[1] : std::string()), "hello-token",
            "HELLO token differs from the line's");
+  }
+
+  // A SCENE is answered OK (the session holds no scene of that id yet) or
+  // HAVE with the same id (it does: the one it built last).
+  void on_scene(const Message& m) {
+    const std::string id = protocol::parse_scene(m);
+    const std::optional<Message> reply = session_->handle(m);
+    expect(reply && (reply->code == Code::kOk ||
+                     (reply->code == Code::kHave && protocol::parse_have(*reply) == id)),
+           "session-scene-reply", "SCENE is answered neither OK nor HAVE of its id");
   }
 
   void on_scene_message(const Message& m) {
@@ -726,7 +745,7 @@ constexpr Code kOtherCodes[] = {Code::kOk,     Code::kHello, Code::kInit,
 DecodeLimits decoder_limits(uint8_t flags) {
   if ((flags & 1) == 0) return {};
   // Small enough that inputs of a few hundred bytes reach every limit.
-  return DecodeLimits{64, 64, 8, 8, 8, 4, 16, 64, 96};
+  return DecodeLimits{64, 64, 8, 8, 8, 4, 16, 64, 96, 64};
 }
 
 class ByteReader {
@@ -760,8 +779,12 @@ Message next_decoder_message(uint8_t tag, ByteReader& in) {
   }
   Message m{kSceneCodes[tag], {}, {}};
   const uint16_t length = in.u16();
-  if (m.code == Code::kTexture)
+  if (m.code == Code::kTexture) {
     for (int i = 0; i < 3; ++i) m.args.push_back(std::to_string(in.u16()));
+    m.args.push_back(in.u8() == 0 ? "srgb8" : "f32");
+  }
+  m.args.push_back(in.u8() == 0 ? "raw" : "zstd");
+  m.args.push_back(std::to_string(in.u16()));
   m.payload = in.bytes(length);
   return m;
 }
@@ -809,8 +832,8 @@ Scene seed_scene_full() {
   textured.texture = 1;
   s.materials.push_back(textured);
   s.area_lights = {AreaLight{"panel", 100, {1}}, AreaLight{"both", 2.5f, {0, 1}}};
-  s.textures = {Texture{"a.png", 2, 1, {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f}},
-                Texture{"b.png", 1, 2, {1, 1, 1, 0, 0, 0}}};
+  s.textures = {Texture{"a.png", 2, 1, {}, {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f}},
+                Texture{"b.png", 1, 2, {255, 255, 255, 0, 0, 0}, {}}};
   return s;
 }
 
@@ -832,7 +855,10 @@ protocol::RenderJob seed_job(Algorithm algorithm) {
 // who sends what).
 std::string session_stream(const Scene& scene, Algorithm algorithm) {
   std::vector<Message> session = {protocol::make_hello("s3cret"), protocol::make_ok()};
-  for (Message& m : encode_scene(scene)) {
+  EncodedScene encoded = encode_scene(scene);
+  session.push_back(protocol::make_scene(encoded.id));
+  session.push_back(protocol::make_ok());
+  for (Message& m : encoded.messages) {
     session.push_back(std::move(m));
     session.push_back(protocol::make_ok());
   }
@@ -942,7 +968,16 @@ std::string scene_decoder_input(uint8_t flags, const std::vector<Message>& messa
       throw std::invalid_argument("scene_decoder_input: not a scene message");
     out += static_cast<char>(code - std::begin(kSceneCodes));
     put_u16(out, m.payload.size());
-    for (const std::string& arg : m.args) put_u16(out, std::stoul(arg));
+    const size_t own = m.args.size() - 2;  // then <packing> <raw>
+    for (size_t i = 0; i < own; ++i) {
+      if (i == 3) {
+        out += static_cast<char>(m.args[i] == "srgb8" ? 0 : 1);
+      } else {
+        put_u16(out, std::stoul(m.args[i]));
+      }
+    }
+    out += static_cast<char>(m.args[own] == "raw" ? 0 : 1);
+    put_u16(out, std::stoul(m.args[own + 1]));
     out += m.payload;
   }
   if (finish) out += static_cast<char>(kDecoderFinishTag);
@@ -955,9 +990,10 @@ std::vector<Seed> protocol_stream_seeds() {
   const std::string replies =
       "OK\nOK done\r\n500 ERROR boom\n501 BADLINE byte 0: bad\n502 BADPAYLOAD\n"
       "503 BADSEQUENCE x\n504 VERSION 2\n505 AUTH no\n506 LIMIT too long\n600 QUIT\n";
-  const std::string crlf =
-      "100 HELLO 1\r\nOK\r\n200 VERTICES 0\r\n202 FACES 0\r\n203 FACENORMALS "
-      "0\r\n204 FACEMATERIALS 0\r\n205 MATERIALS 0\r\n210 INIT 1 1 1 1\r\n";
+  const std::string crlf = "100 HELLO 2\r\nOK\r\n212 SCENE " + encode_scene(Scene{}).id +
+                           "\r\nOK\r\n200 VERTICES raw 0 0\r\n202 FACES raw 0 0\r\n203 "
+                           "FACENORMALS raw 0 0\r\n204 FACEMATERIALS raw 0 0\r\n205 MATERIALS "
+                           "raw 0 0\r\n210 INIT 1 1 1 1\r\n";
   return {
       {"session_small", protocol_stream_input(0x00, small)},
       {"session_full", protocol_stream_input(0x00, full)},
@@ -970,8 +1006,8 @@ std::vector<Seed> protocol_stream_seeds() {
 }
 
 std::vector<Seed> scene_decoder_seeds() {
-  const std::vector<Message> small = encode_scene(seed_scene_small());
-  const std::vector<Message> full = encode_scene(seed_scene_full());
+  const std::vector<Message> small = encode_scene(seed_scene_small()).messages;
+  const std::vector<Message> full = encode_scene(seed_scene_full()).messages;
   const std::vector<Message> reversed(full.rbegin(), full.rend());
   return {
       {"small", scene_decoder_input(0, small, true)},
@@ -980,7 +1016,7 @@ std::vector<Seed> scene_decoder_seeds() {
       {"full_reversed", scene_decoder_input(0, reversed, true)},
       {"small_then_full",
        scene_decoder_input(0, small, true) + scene_decoder_input(0, full, true).substr(1)},
-      {"empty_scene", scene_decoder_input(0, encode_scene(Scene{}), true)},
+      {"empty_scene", scene_decoder_input(0, encode_scene(Scene{}).messages, true)},
   };
 }
 

@@ -34,8 +34,8 @@ std::vector<fs::path> real_models() {
 
 Scene through_the_wire(const Scene& scene) {
   SceneDecoder decoder;
-  for (const protocol::Message& m : encode_scene(scene)) decoder.accept(m);
-  return decoder.finish();
+  for (const protocol::Message& m : encode_scene(scene).messages) decoder.accept(m);
+  return decoder.finish().scene;
 }
 
 TEST(Real3ds, EveryModelRendersWithBothAlgorithms) {
