@@ -21,3 +21,15 @@ add_executable(dtracer_export peer/export_scene.cpp)
 target_link_libraries(dtracer_export PRIVATE dtracer::render dtracer::loader)
 add_executable(dtracer_shadow_probe peer/shadow_probe.cpp)
 target_link_libraries(dtracer_shadow_probe PRIVATE dtracer::render dtracer::loader)
+
+# ship: what shipping a scene costs: the payloads packed (zstd against lz4,
+# when liblz4 is there) and stub clients for time-until-ready on capped links
+# (bench/ship/ship_bench.sh).
+add_executable(dtracer_stub_clients ship/stub_clients.cpp)
+target_link_libraries(dtracer_stub_clients PRIVATE Threads::Threads)
+pkg_check_modules(LZ4 QUIET IMPORTED_TARGET liblz4)
+if(LZ4_FOUND)
+  add_executable(dtracer_payload_bench ship/payload_bench.cpp)
+  target_link_libraries(dtracer_payload_bench PRIVATE dtracer::protocol dtracer::loader
+                                                      PkgConfig::ZSTD PkgConfig::LZ4)
+endif()

@@ -19,7 +19,7 @@ server=(
 )
 all=(
   "${server[@]}"
-  libgtest-dev libbenchmark-dev
+  libgtest-dev libbenchmark-dev liblz4-dev
   xvfb xauth libgl1-mesa-dri
 )
 case "$role" in

@@ -5,14 +5,18 @@
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <array>
 #include <atomic>
+#include <filesystem>
 #include <future>
 #include <sstream>
 #include <thread>
 
 #include "client/net/render_client.h"
 #include "core/protocol/protocol.h"
+#include "core/protocol/scene_codec.h"
 #include "core/util/asio.h"
 #include "server/farm/render_server.h"
 #include "tests/support/test_render.h"
@@ -37,7 +41,7 @@ uint16_t free_port() {
 // client is told to stop (so a failing test cannot hang) and -1 comes back.
 class RetryingClient {
  public:
-  explicit RetryingClient(uint16_t port) {
+  explicit RetryingClient(uint16_t port, ClientOptions options = {}) : options_(options) {
     options_.port = port;
     options_.retry = true;
     options_.retry_seed = 1;
@@ -66,15 +70,18 @@ class RetryingClient {
 };
 
 // A server on `port` that waits for one client, renders frame `p` with it
-// (bit for bit the in-process frame) and goes, saying QUIT.
-void serve_one_frame(const Scene& scene, const RenderParams& p, uint16_t port) {
+// (bit for bit the in-process frame) and goes, saying QUIT. Returns its log.
+std::string serve_one_frame(const Scene& scene, const RenderParams& p, uint16_t port) {
   std::ostringstream log;
   ServerOptions options;
   options.port = port;
   options.init = p;
-  RenderServer server(scene, options, log);
-  ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
-  EXPECT_EQ(server.render_frame(p).rgb(), test::render_locally(scene, p).rgb());
+  {
+    RenderServer server(scene, options, log);
+    EXPECT_TRUE(server.wait_for_ready_clients(1, 60s));
+    EXPECT_EQ(server.render_frame(p).rgb(), test::render_locally(scene, p).rgb());
+  }
+  return log.str();
 }
 
 TEST(ClientLifecycle, RetryWaitsForTheServerAndExitsZeroOnQuit) {
@@ -83,7 +90,7 @@ TEST(ClientLifecycle, RetryWaitsForTheServerAndExitsZeroOnQuit) {
   const uint16_t port = free_port();
   RetryingClient client(port);
   std::this_thread::sleep_for(300ms);  // refused at least once
-  serve_one_frame(scene, p, port);  // then QUIT
+  serve_one_frame(scene, p, port);     // then QUIT
   EXPECT_EQ(client.result(60s), 0) << client.log();
   EXPECT_NE(client.log().find("retrying in"), std::string::npos) << client.log();
 }
@@ -109,6 +116,67 @@ TEST(ClientLifecycle, RetryReconnectsAfterADropToANewServer) {
   EXPECT_EQ(client.result(60s), 0) << client.log();
   EXPECT_NE(client.log().find("the server closed the connection"), std::string::npos)
       << client.log();
+}
+
+// A server that ships the whole scene, then its host goes (closed without
+// QUIT); the same scene on a restarted server is known to the reconnecting
+// client by its id: nothing but SCENE, HAVE and INIT travel.
+TEST(ClientLifecycle, ARestartedServerWithTheSameSceneShipsOnlyItsId) {
+  const Scene scene = test::load_repo_scene("whitted");
+  const RenderParams p = test::small_frame(scene, 2);
+  const uint16_t port = free_port();
+  RetryingClient client(port);
+  {
+    asio::io_context io;
+    tcp::acceptor acceptor(io, tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    tcp::socket socket(io);
+    acceptor.accept(socket);
+    protocol::MessageParser parser;
+    std::array<char, 4096> buffer;
+    auto read = [&] {
+      while (true) {
+        if (std::optional<protocol::Message> m = parser.next()) return *m;
+        parser.feed(std::string_view(buffer.data(), socket.read_some(asio::buffer(buffer))));
+      }
+    };
+    auto send = [&](const protocol::Message& m) {
+      asio::write(socket, asio::buffer(protocol::format(m)));
+    };
+    EXPECT_EQ(read().code, protocol::Code::kHello);
+    send(protocol::make_ok());
+    const EncodedScene encoded = encode_scene(scene);
+    send(protocol::make_scene(encoded.id));
+    EXPECT_EQ(read(), protocol::make_ok()) << "a client without the scene asks for it";
+    for (const protocol::Message& m : encoded.messages) {
+      send(m);
+      EXPECT_EQ(read(), protocol::make_ok());
+    }
+    send(protocol::make_init(p));
+    EXPECT_EQ(read(), protocol::make_ok());
+  }  // gone without QUIT
+  const std::string log = serve_one_frame(scene, p, port);
+  EXPECT_EQ(client.result(60s), 0) << client.log();
+  EXPECT_NE(log.find("has the scene (it had it: nothing shipped)"), std::string::npos) << log;
+}
+
+// With --scene-cache a client that restarts (nothing in memory) finds the
+// scene in the directory.
+TEST(ClientLifecycle, ASceneCacheDirectoryServesARestartedClient) {
+  const Scene scene = test::load_repo_scene("whitted");
+  const RenderParams p = test::small_frame(scene, 2);
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("dtracer_cache_test_" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  ClientOptions options;
+  options.scene_cache = dir.string();
+  for (const char* expected : {" bytes sent)", "(it had it: nothing shipped)"}) {
+    const uint16_t port = free_port();
+    RetryingClient client(port, options);  // a new process each time: nothing in memory
+    const std::string log = serve_one_frame(scene, p, port);
+    EXPECT_EQ(client.result(60s), 0) << client.log();
+    EXPECT_NE(log.find(expected), std::string::npos) << log << client.log();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 // The dtracer_client process, started with `args` after HOST PORT.
