@@ -104,7 +104,7 @@ for scene in "${scenes[@]}"; do
   for label in "${labels[@]}"; do
     for rate in "${rates[@]}"; do
       row=$(awk -F'\t' -v s="$(basename "$scene")" -v b="$label" -v r="$rate" \
-        '$1 == s && $2 == b && $3 == r { printf "%s s | ", $5; bytes = $6 } END { printf "%s", bytes }' \
+        '$1 == s && $2 == b && $3 == r { printf "%s s | ", $5; if ($6 > bytes) bytes = $6 } END { printf "%s", bytes }' \
         "$results")
       echo "| $(basename "$scene") | $label | $rate | $row |"
     done

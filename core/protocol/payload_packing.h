@@ -18,10 +18,11 @@ enum class Packing : uint8_t { kRaw, kZstd };
 std::string_view packing_word(Packing packing);  // "raw", "zstd"
 std::optional<Packing> packing_from_word(std::string_view word);
 
-// zstd's level for scene payloads. Level 3 (zstd's default): sponza's
-// payloads shrink 2.4x at several hundred MB/s; higher levels gain a few
-// per cent for many times the server's start-up time (docs/performance.md,
-// *Shipping the scene*).
+// zstd's level for scene payloads. Level 3 (zstd's default) shrinks Sponza's
+// payloads 2.41x (lz4: 1.60x) and unpacks at about 500 MB/s, faster than a
+// 1 Gbit/s link delivers; level 9 saves 7 % more for three times the
+// server's packing time, level 19 23 % more for fifty times (measured with
+// dtracer_payload_bench: docs/performance.md, *Shipping the scene*).
 inline constexpr int kZstdLevel = 3;
 
 // `raw` compressed, or nullopt when that would not save at least an eighth:

@@ -331,9 +331,8 @@ void check_camera_rays(const RenderParams& p) {
     for (const float y : {0.0f, float(p.height)}) {
       const glm::vec3 d = glm::normalize(rays.direction(x, y));
       if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) {
-        bad_line(
-            "RENDER camera: its rays are not finite in single precision (view or up "
-            "vector too large or too small)");
+        bad_line("RENDER camera: its rays are not finite in single precision (view or up "
+                 "vector too large or too small)");
       }
     }
   }
@@ -711,10 +710,10 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
 }
 
 Message make_pilot(const PilotResult& pilot) {
-  return Message{
-      Code::kPilot,
-      {std::to_string(pilot.frame), std::to_string(pilot.block), float_text(pilot.metric)},
-      {}};
+  return Message{Code::kPilot,
+                 {std::to_string(pilot.frame), std::to_string(pilot.block),
+                  float_text(pilot.metric)},
+                 {}};
 }
 
 PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {

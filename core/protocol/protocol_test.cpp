@@ -37,7 +37,7 @@ RenderJob sample_job() {
   p.range = 0.7f;
   p.stop_range = 1000.0f / 3.0f;
   p.seed = 18446744073709551615ull;
-  p.camera.position = {0.1f, -0.0f, 1e-45f};         // decimal-unfriendly, negative zero, denormal
+  p.camera.position = {0.1f, -0.0f, 1e-45f};  // decimal-unfriendly, negative zero, denormal
   p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
   p.camera.up = {0.0f, 0.0f, 1.0f};
   p.camera.vertical_fov_degrees = 39.597755f;

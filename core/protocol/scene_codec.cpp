@@ -1,14 +1,14 @@
 #include "core/protocol/scene_codec.h"
 
+#include "core/protocol/payload_packing.h"
+#include "core/scene/scene_validate.h"
+
 #include <array>
 #include <charconv>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
-
-#include "core/protocol/payload_packing.h"
-#include "core/scene/scene_validate.h"
 
 namespace dtracer {
 namespace {

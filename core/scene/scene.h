@@ -5,11 +5,12 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
+#include <vector>
+
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
-#include <string>
-#include <vector>
 
 namespace dtracer {
 

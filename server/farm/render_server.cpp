@@ -2,14 +2,15 @@
 
 #include <array>
 #include <atomic>
-#include <boost/thread/condition_variable.hpp>
-#include <boost/thread/mutex.hpp>
-#include <boost/thread/thread.hpp>
 #include <charconv>
 #include <cstdio>
 #include <deque>
 #include <map>
 #include <optional>
+
+#include <boost/thread/condition_variable.hpp>
+#include <boost/thread/mutex.hpp>
+#include <boost/thread/thread.hpp>
 
 #include "core/protocol/scene_codec.h"
 #include "core/util/asio.h"
@@ -154,7 +155,7 @@ class RenderServer::Impl {
     std::shared_ptr<Connection> connection;
     std::string address;
     bool ready = false;
-    uint64_t blocks = 0;  // blocks it delivered, all frames
+    uint64_t blocks = 0;                  // blocks it delivered, all frames
     Clock::time_point last_block{};
   };
   // The frame in progress: its scheduler decides, this side sends and assembles.
@@ -181,7 +182,7 @@ class RenderServer::Impl {
 
   ServerOptions options_;
   Logger log_;
-  bool said_not_dynamic_ = false;           // logged once, not per frame of a sequence; mutex held
+  bool said_not_dynamic_ = false;  // logged once, not per frame of a sequence; mutex held
   std::vector<MessagePtr> scene_messages_;  // encoded and packed once, shared by every connection
   std::string scene_id_;
   MessagePtr scene_announcement_;  // 212 SCENE <id>
@@ -255,13 +256,11 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void refuse(const std::string& why) {
     server_.log().line(peer_ + ": refused: " + why);
     auto self = shared_from_this();
-    auto line =
-        std::make_shared<std::string>(protocol::format(protocol::make_error(Code::kLimit, why)));
-    asio::async_write(socket_, asio::buffer(*line),
-                      [self, line](boost::system::error_code, size_t) {
-                        boost::system::error_code ignored;
-                        self->socket_.close(ignored);
-                      });
+    auto line = std::make_shared<std::string>(protocol::format(protocol::make_error(Code::kLimit, why)));
+    asio::async_write(socket_, asio::buffer(*line), [self, line](boost::system::error_code, size_t) {
+      boost::system::error_code ignored;
+      self->socket_.close(ignored);
+    });
   }
 
   void quit(const std::string& why) {
@@ -370,9 +369,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (state_ == State::kClosed) return;
     if (error) {
       if (error != asio::error::operation_aborted && !(quitting_ && error == asio::error::eof)) {
-        server_.log().line(
-            peer_ + ": " +
-            (error == asio::error::eof ? std::string("disconnected") : error.message()));
+        server_.log().line(peer_ + ": " + (error == asio::error::eof ? std::string("disconnected")
+                                                                      : error.message()));
       }
       return close();
     }
@@ -422,9 +420,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
           return server_.on_done(*this, frame);
         }
         if (message.code == Code::kAlive) return;  // its arrival is all it says
-        throw ProtocolError(
-            Code::kBadSequence,
-            "unexpected " + std::string(protocol::word(message.code)) + " while rendering");
+        throw ProtocolError(Code::kBadSequence, "unexpected " +
+                                                    std::string(protocol::word(message.code)) +
+                                                    " while rendering");
       case State::kClosed:
         return;
     }
@@ -434,8 +432,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
     const protocol::Hello hello = protocol::parse_hello(message);
     if (hello.version != protocol::kVersion) {
       throw ProtocolError(Code::kBadVersion, "protocol version " + std::to_string(hello.version) +
-                                                 " not supported (this server speaks " +
-                                                 std::to_string(protocol::kVersion) + ")");
+                                              " not supported (this server speaks " +
+                                              std::to_string(protocol::kVersion) + ")");
     }
     const std::string& token = server_.options().token;
     if (!token.empty() && !constant_time_equal(hello.token, token)) {
@@ -557,8 +555,8 @@ RenderServer::Impl::Impl(const Scene& scene, const ServerOptions& options, std::
   listen_on(acceptor_, options.listen_address, options.port);
   port_ = acceptor_.local_endpoint().port();
   EncodedScene encoded = encode_scene(scene);
-  log_.line("scene " + encoded.id + ": " + std::to_string(encoded.messages.size()) + " messages, " +
-            std::to_string(encoded.wire_bytes()) + " bytes to send");
+  log_.line("scene " + encoded.id + ": " + std::to_string(encoded.messages.size()) +
+            " messages, " + std::to_string(encoded.wire_bytes()) + " bytes to send");
   scene_id_ = encoded.id;
   scene_announcement_ = std::make_shared<const Message>(protocol::make_scene(encoded.id));
   for (Message& message : encoded.messages) {
@@ -655,9 +653,8 @@ std::vector<ClientStatus> RenderServer::Impl::clients() const {
   std::vector<ClientStatus> out;
   for (const auto& [id, peer] : peers_) {
     out.push_back({id, peer.address, peer.ready, peer.blocks,
-                   peer.blocks
-                       ? std::chrono::duration<double>(Clock::now() - peer.last_block).count()
-                       : -1.0});
+                   peer.blocks ? std::chrono::duration<double>(Clock::now() - peer.last_block).count()
+                               : -1.0});
   }
   return out;
 }
@@ -738,9 +735,8 @@ uint32_t RenderServer::Impl::begin_frame(const RenderParams& params, BlockCallba
   const Balance balance = options_.dynamic_blocks ? Balance::kDynamic : Balance::kMod;
   Frame& frame = frame_.emplace(++last_frame_id_, params, balance, std::move(on_block));
   if (options_.dynamic_blocks && !frame.schedule.dynamic() && !said_not_dynamic_) {
-    log_.line(
-        "--balance dynamic applies to fixed sampling without a time limit (--psm off); "
-        "this frame's blocks go by b mod N");
+    log_.line("--balance dynamic applies to fixed sampling without a time limit (--psm off); "
+              "this frame's blocks go by b mod N");
     said_not_dynamic_ = true;
   }
   const std::vector<uint64_t> ready = ready_clients();
@@ -821,15 +817,9 @@ void RenderServer::Impl::on_lost(Connection& connection) {
 RenderServer::RenderServer(const Scene& scene, const ServerOptions& options, std::ostream& log)
     : impl_(std::make_unique<Impl>(scene, options, log)) {}
 RenderServer::~RenderServer() = default;
-uint16_t RenderServer::port() const {
-  return impl_->port();
-}
-std::vector<ClientStatus> RenderServer::clients() const {
-  return impl_->clients();
-}
-void RenderServer::stop(const std::string& why) {
-  impl_->stop(why, 0);
-}
+uint16_t RenderServer::port() const { return impl_->port(); }
+std::vector<ClientStatus> RenderServer::clients() const { return impl_->clients(); }
+void RenderServer::stop(const std::string& why) { impl_->stop(why, 0); }
 bool RenderServer::wait_for_ready_clients(size_t count, std::chrono::milliseconds timeout) {
   return impl_->wait_for_ready_clients(count, timeout);
 }

@@ -2,6 +2,7 @@
 // and no frame data is lost (rendering is deterministic per block, so the
 // frame equals a clean render bit for bit).
 #include <gtest/gtest.h>
+
 #include <signal.h>
 
 #include <atomic>
@@ -25,9 +26,7 @@ using namespace std::chrono_literals;
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
-Scene whitted() {
-  return test::load_repo_scene("whitted");
-}
+Scene whitted() { return test::load_repo_scene("whitted"); }
 
 // A real client on a thread, until the server says QUIT or drops it.
 std::thread client_thread(uint16_t port) {
