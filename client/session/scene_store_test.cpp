@@ -64,8 +64,9 @@ class SceneStoreTest : public ::testing::Test {
     const EncodedScene encoded = encode_scene(scene);
     const Message answer =
         *session.handle(protocol::make_scene(announced.empty() ? encoded.id : announced));
-    if (answer.code == Code::kOk)
+    if (answer.code == Code::kOk) {
       for (const Message& m : encoded.messages) EXPECT_EQ(session.handle(m), protocol::make_ok());
+    }
     EXPECT_EQ(session.handle(protocol::make_init(frame())), protocol::make_ok());
     return answer;
   }

@@ -117,6 +117,37 @@ TEST(TextureLoader, EightBitTexelsDecodeExactlyAsTheFloatPathDid) {
   }
 }
 
+// A map of more than 8 bits per channel is not crushed to bytes: it stays
+// linear floats, and travels as f32.
+TEST(TextureLoader, SixteenBitMapsKeepTheirPrecision) {
+  const auto dir = std::filesystem::temp_directory_path() / "dtracer_texture_16bit";
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / "deep.tif";
+  {
+    auto out = OIIO::ImageOutput::create(file.string());
+    ASSERT_TRUE(out);
+    const OIIO::ImageSpec spec(2, 1, 3, OIIO::TypeDesc::UINT16);
+    ASSERT_TRUE(out->open(file.string(), spec));
+    const uint16_t pixels[6] = {0, 1, 257, 32768, 65534, 65535};
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT16, pixels));
+    out->close();
+  }
+  Scene scene;
+  Material m;
+  m.texture_file = "deep.tif";
+  scene.materials = {m};
+  LoadReport report;
+  load_textures(scene, dir, report);
+  ASSERT_EQ(scene.textures.size(), 1u) << (report.warnings.empty() ? "" : report.warnings[0]);
+  const Texture& t = scene.textures[0];
+  EXPECT_FALSE(t.is_8bit());
+  ASSERT_EQ(t.rgb.size(), 6u);
+  EXPECT_GT(t.rgb[1], 0.0f) << "1/65535 survives; as a byte it would be 0";
+  EXPECT_LT(t.rgb[1], t.rgb[2]);
+  EXPECT_LT(t.rgb[4], 1.0f);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Texture, EightBitAndFloatTexturesSampleAlike) {
   Texture bytes;
   bytes.width = bytes.height = 2;
