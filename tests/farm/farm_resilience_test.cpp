@@ -26,7 +26,9 @@ using namespace std::chrono_literals;
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
-Scene whitted() { return test::load_repo_scene("whitted"); }
+Scene whitted() {
+  return test::load_repo_scene("whitted");
+}
 
 // A real client on a thread, until the server says QUIT or drops it.
 std::thread client_thread(uint16_t port) {
@@ -99,7 +101,7 @@ TEST(FarmResilience, SilentClientIsDroppedAndTheFrameDoesNotWaitForIt) {
         parser.feed(std::string_view(buffer.data(), n));
         while (auto m = parser.next()) {
           const auto code = static_cast<unsigned>(m->code);
-          if (code >= 200 && code <= 211) {  // the scene and INIT
+          if (code >= 200 && code <= 212) {  // SCENE, the scene and INIT
             asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
           }
         }

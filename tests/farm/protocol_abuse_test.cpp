@@ -268,20 +268,23 @@ const std::string kNotCode = "expected a 3-digit code";
 const std::string kUnprintable = "is not printable ASCII";
 
 const std::vector<Abuse> kLengths = {
-    {"Negative", Before::kNothing, "200 VERTICES -1\n", Code::kBadLine, "negative payload length"},
-    {"TwoToThe63", Before::kNothing, "200 VERTICES 9223372036854775808\n", Code::kLimit,
+    {"Negative", Before::kNothing, "200 VERTICES raw 1 -1\n", Code::kBadLine,
+     "negative payload length"},
+    {"TwoToThe63", Before::kNothing, "200 VERTICES raw 1 9223372036854775808\n", Code::kLimit,
      kOverLimit},
-    {"TwoToThe64", Before::kNothing, "200 VERTICES 18446744073709551616\n", Code::kLimit,
+    {"TwoToThe64", Before::kNothing, "200 VERTICES raw 1 18446744073709551616\n", Code::kLimit,
      kOverLimit},
     {"ThirtyDigits", Before::kHandshake, "400 BLOCK 1 0 999999999999999999999999999999\n",
      Code::kLimit, kOverLimit},
     {"JustOverTheLimit", Before::kHandshake, "400 BLOCK 1 0 1073741825\n", Code::kLimit,
      kOverLimit},
-    {"NonNumeric", Before::kNothing, "200 VERTICES abc\n", Code::kBadLine, "not a decimal number"},
-    {"Hex", Before::kNothing, "200 VERTICES 0x10\n", Code::kBadLine, "not a decimal number"},
+    {"NonNumeric", Before::kNothing, "200 VERTICES raw 1 abc\n", Code::kBadLine,
+     "not a decimal number"},
+    {"Hex", Before::kNothing, "200 VERTICES raw 1 0x10\n", Code::kBadLine, "not a decimal number"},
     {"Exponent", Before::kHandshake, "400 BLOCK 1 0 1e3\n", Code::kBadLine, "not a decimal number"},
-    {"PlusSign", Before::kNothing, "200 VERTICES +5\n", Code::kBadLine, "not a decimal number"},
-    {"Missing", Before::kNothing, "200 VERTICES\n", Code::kBadLine, "missing <LGT>"},
+    {"PlusSign", Before::kNothing, "200 VERTICES raw 1 +5\n", Code::kBadLine,
+     "not a decimal number"},
+    {"Missing", Before::kNothing, "200 VERTICES raw 12\n", Code::kBadLine, "missing <LGT>"},
     {"MissingAfterArguments", Before::kHandshake, "400 BLOCK 1 0\n", Code::kBadLine,
      "missing <LGT>"},
     {"Empty", Before::kHandshake, "400 BLOCK 1 0 \n", Code::kBadLine, "empty token"},
@@ -324,8 +327,8 @@ const std::vector<Abuse> kOutOfOrder = {
     {"InitFromClient", Before::kNothing, "210 INIT 8 8 4 4\n", Code::kBadSequence,
      "expected HELLO, got 210 INIT"},
     // Before HELLO no payload is allowed at all (nothing is buffered for it).
-    {"SceneFromClient", Before::kNothing, "200 VERTICES 12\n" + std::string(12, '\0'), Code::kLimit,
-     "exceeds the limit of 0 bytes"},
+    {"SceneFromClient", Before::kNothing, "200 VERTICES raw 12 12\n" + std::string(12, '\0'),
+     Code::kLimit, "exceeds the limit of 0 bytes"},
     {"DoneBeforeHello", Before::kNothing, "401 DONE 0\n", Code::kBadSequence,
      "expected HELLO, got 401 DONE"},
     {"BlockBeforeInit", Before::kHello, "400 BLOCK 1 0 0\n", Code::kBadSequence,
@@ -345,7 +348,7 @@ const std::vector<Abuse> kOutOfOrder = {
 };
 
 const std::vector<Abuse> kTruncated = {
-    {"PayloadBeforeHello", Before::kNothing, "200 VERTICES 1000\n" + std::string(10, '\0'),
+    {"PayloadBeforeHello", Before::kNothing, "200 VERTICES raw 1000 1000\n" + std::string(10, '\0'),
      Code::kLimit, "exceeds the limit of 0 bytes", true},
     {"BlockPayload", Before::kHandshake, "400 BLOCK 1 0 4096\n" + std::string(100, '\0'),
      std::nullopt, "disconnected", true},
@@ -382,6 +385,7 @@ const std::vector<Abuse> kHttp = {
 const std::vector<Abuse> kVersions = {
     {"One", Before::kNothing, "100 HELLO 1\n", Code::kBadVersion,
      "protocol version 1 not supported (this server speaks 2)"},
+    {"Three", Before::kNothing, "100 HELLO 3\n", Code::kBadVersion, "protocol version 3"},
     {"Zero", Before::kNothing, "100 HELLO 0\n", Code::kBadVersion, "protocol version 0"},
     {"Negative", Before::kNothing, "100 HELLO -1\n", Code::kBadVersion, "protocol version -1"},
     {"TwoToThe63", Before::kNothing, "100 HELLO 9223372036854775808\n", Code::kBadLine,
@@ -553,7 +557,7 @@ TEST(ProtocolAbuseBugs, BlockForFrameZeroBeforeAnyFrameIsRefused) {
 // connections or idle time. Here 64 KiB of an announced 1 GiB get no reply.
 TEST(ProtocolAbuseBugs, PayloadBeforeHelloIsRefusedBeforeItIsBuffered) {
   run_abuse({"HugePayloadBeforeHello", Before::kNothing,
-             "200 VERTICES 1073741824\n" + std::string(65536, '\0'), Code::kLimit,
+             "200 VERTICES raw 1073741824 1073741824\n" + std::string(65536, '\0'), Code::kLimit,
              "exceeds the limit of 0 bytes"});
 }
 

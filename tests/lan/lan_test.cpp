@@ -182,11 +182,12 @@ TEST_F(LanTest, LinkDownMidFrameTheOthersFinishIt) {
     EXPECT_EQ(describe(clients[node]->wait(kBound)), "exit 0");
 }
 
-// The scene crosses a 2 Mbit/s link in several times --client-timeout: the
-// node is kept while it takes the bytes, joins and renders the frame alone.
+// The scene (167 KB packed) crosses a 512 kbit/s link in several times
+// --client-timeout: the node is kept while it takes the bytes, joins and
+// renders the frame alone.
 TEST_F(LanTest, SlowLinkNodeJoinsAndRenders) {
   Lan lan(1);
-  lan.cap(0, "2mbit");
+  lan.cap(0, "512kbit");
   const FrameWords frame = {"--size", "96x64", "--block", "16x16"};  // Whitted, adaptive
   auto server = start_server(lan, frame, 1, "0.5");
   auto client = start_client(lan, 0);
