@@ -2,9 +2,10 @@
 // measures every block's render cost on one single-threaded client, then
 // simulates the farm for N = 1..64 clients under three assignments and
 // prints the balance mean / max of the per-client cost (1 = perfect):
-//   mod     block b to client b mod N (the thesis, what dtracer does)
+//   mod     block b to client b mod N (the thesis; the farm's time-limited frames)
 //   strips  contiguous runs of blocks, one per client
-//   dynamic a work queue: each block to the client that is free first
+//   dynamic a work queue: each block to the client that is free first (the
+//           farm's frames without a time limit)
 #include <algorithm>
 #include <chrono>
 #include <iostream>
