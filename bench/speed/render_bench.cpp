@@ -61,7 +61,7 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 // Renders every `stride`-th block; returns seconds and fills `stats`. The
 // kernel alone on a sample of blocks, not a client's frame, so not the
-// client session's loop over a rank's blocks (client/session).
+// client session's loop over the blocks it was assigned (client/session).
 double render_blocks(LoadedScene& s, const RenderParams& p, uint32_t stride, TraceStats& stats) {
   const BlockGrid grid = block_grid(p);
   const auto start = std::chrono::steady_clock::now();

@@ -1,6 +1,7 @@
 // The compute client: single-threaded and synchronous. It says HELLO,
-// receives the scene, builds its Embree scene on INIT, renders the blocks of
-// its rank for every RENDER, and sends each block back as it finishes.
+// receives the scene (or names the one it holds), builds its Embree scene on
+// INIT, renders the blocks each ASSIGN of a RENDER's frame names, and sends
+// each block back as it finishes.
 #pragma once
 
 #include <atomic>

@@ -260,7 +260,7 @@ struct BlockResult {
 Message make_block(const BlockResult& result);
 // Checks the block index against `grid`, the payload size against that block
 // and every radiance value finite and >= 0. Frame and ownership are the
-// caller's to check (it knows the current frame and the client's rank).
+// caller's to check (it knows the current frame and whom it gave the block).
 BlockResult parse_block(const Message& m, const BlockGrid& grid);
 
 // 402 PILOT: a block's pilot metric (adaptive methods snr and contrast).
