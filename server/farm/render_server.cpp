@@ -300,8 +300,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
       const bool owes = self->outstanding_ > 0 || self->state_ == State::kAnnounced ||
                         self->state_ == State::kScene || self->state_ == State::kInit ||
                         self->state_ == State::kHello;
-      if (const std::optional<double> silent = silent_too_long(
-              owes, self->last_heard_, self->last_progress_, Clock::now(), timeout)) {
+      // Once it renders, what S writes are short lines that a live client
+      // answers with ALIVE within 200 ms: their bytes moving is no excuse.
+      const Clock::time_point progress =
+          self->state_ == State::kReady ? self->last_heard_ : self->last_progress_;
+      if (const std::optional<double> silent =
+              silent_too_long(owes, self->last_heard_, progress, Clock::now(), timeout)) {
         // Closed at once: a hung client may not read an error line either.
         self->server_.log().line(self->peer_ + ": silent for " + seconds(*silent) +
                                  " s while it owed " + self->owed() + "; dropped");
@@ -347,12 +351,15 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
   void owe(const Message& assign) {
     const uint32_t frame = protocol::frame_number(assign);  // ours: valid
+    // The clock starts when a client that owed nothing starts to owe (then
+    // ALIVE lines keep a slow client in). One that still owes an older
+    // frame's blocks keeps its silence: a newer frame is no answer from it.
+    if (outstanding_ == 0) last_heard_ = Clock::now();
     if (frame != owed_frame_) {
       owed_frame_ = frame;
       outstanding_ = 0;
     }
-    // The clock starts when the client starts to owe (then ALIVE lines keep a slow client in).
-    if (outstanding_++ == 0) last_heard_ = Clock::now();
+    ++outstanding_;
   }
 
   void read_more() {

@@ -44,6 +44,32 @@ FrameImage clean_render(const Scene& scene, const RenderParams& p) {
   return test::render_locally(scene, p);
 }
 
+// A client on a thread that answers the scene like a real one, takes its
+// blocks and then says nothing at all (no BLOCK, no DONE, no ALIVE), until
+// the server drops it.
+std::thread mute_client(uint16_t port) {
+  return std::thread([port] {
+    asio::io_context io;
+    tcp::socket socket(io);
+    socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    protocol::MessageParser parser;
+    asio::write(socket, asio::buffer(protocol::format(protocol::make_hello())));
+    std::array<char, 65536> buffer;
+    while (true) {
+      boost::system::error_code error;
+      const size_t n = socket.read_some(asio::buffer(buffer), error);
+      if (error) return;  // the server dropped us
+      parser.feed(std::string_view(buffer.data(), n));
+      while (auto m = parser.next()) {
+        const auto code = static_cast<unsigned>(m->code);
+        if (code >= 200 && code <= 212) {  // SCENE, the scene and INIT
+          asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
+        }
+      }
+    }
+  });
+}
+
 TEST(FarmResilience, KillNineMidFrameLosesNothing) {
   const Scene scene = whitted();
   const RenderParams p = test::small_frame(scene, 64);
@@ -87,26 +113,7 @@ TEST(FarmResilience, SilentClientIsDroppedAndTheFrameDoesNotWaitForIt) {
   std::optional<std::thread> good;
   {
     RenderServer server(scene, options, log);
-    std::thread mute([port = server.port()] {
-      asio::io_context io;
-      tcp::socket socket(io);
-      socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-      protocol::MessageParser parser;
-      asio::write(socket, asio::buffer(protocol::format(protocol::make_hello())));
-      std::array<char, 65536> buffer;
-      while (true) {  // answers the scene like a client, then goes quiet
-        boost::system::error_code error;
-        const size_t n = socket.read_some(asio::buffer(buffer), error);
-        if (error) return;  // the server dropped us
-        parser.feed(std::string_view(buffer.data(), n));
-        while (auto m = parser.next()) {
-          const auto code = static_cast<unsigned>(m->code);
-          if (code >= 200 && code <= 212) {  // SCENE, the scene and INIT
-            asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
-          }
-        }
-      }
-    });
+    std::thread mute = mute_client(server.port());
     ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
     good.emplace(client_thread(server.port()));
     ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
@@ -117,6 +124,36 @@ TEST(FarmResilience, SilentClientIsDroppedAndTheFrameDoesNotWaitForIt) {
     while (server.clients().size() > 1 && std::chrono::steady_clock::now() < deadline) {
       std::this_thread::sleep_for(10ms);
     }
+    EXPECT_NE(log.str().find("silent for"), std::string::npos) << log.str();
+    mute.join();
+  }
+  good->join();
+}
+
+// Backups finish every frame without a silent client, and each new frame
+// gives it blocks again: frames that each end well within --client-timeout
+// must not restart its silence, or it is never dropped and costs every
+// frame its blocks' backups.
+TEST(FarmResilience, SilentClientIsDroppedThoughEveryFrameEndsBeforeTheTimeout) {
+  const Scene scene = whitted();
+  const RenderParams p = test::small_frame(scene, 1);
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  options.client_timeout = 0.5;
+  std::optional<std::thread> good;
+  {
+    RenderServer server(scene, options, log);
+    std::thread mute = mute_client(server.port());
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    good.emplace(client_thread(server.port()));
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    // Frame after frame, each far shorter than the timeout; 40 timeouts as a hang guard.
+    const auto give_up = std::chrono::steady_clock::now() + 20s;
+    while (server.clients().size() > 1 && std::chrono::steady_clock::now() < give_up) {
+      server.render_frame(p);
+    }
+    EXPECT_EQ(server.clients().size(), 1u) << "the silent client was never dropped";
     EXPECT_NE(log.str().find("silent for"), std::string::npos) << log.str();
     mute.join();
   }
