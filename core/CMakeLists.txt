@@ -10,9 +10,17 @@ dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)
 target_link_libraries(dtracer_scene PUBLIC dtracer::util glm::glm)
 dtracer_add_tests(scene/camera_path_test.cpp)
 
+# The kernel's one SIMD target (core/sampling/simd.h): the render and sampling
+# layers are compiled for AVX2 + FMA (x86-64-v3) with static dispatch and no
+# FMA contraction, so every node runs the same instructions and gets the same
+# bits (docs/performance.md, "One target"). Highway's headers need no library
+# at run time. (x86-64-v3 has no AES/PCLMUL, which Highway's SSE4 test asks for.)
+set(DTRACER_KERNEL_OPTIONS -march=x86-64-v3 -ffp-contract=off -DHWY_DISABLE_PCLMUL_AES)
+
 # sampling: per-(seed, pixel, sample) numbers, warps with their pdfs, discrete CDFs.
 dtracer_layer(sampling sampling/pixel_sampler.cpp sampling/warps.cpp sampling/discrete_cdf.cpp)
 target_link_libraries(dtracer_sampling PUBLIC glm::glm)
+target_compile_options(dtracer_sampling PRIVATE ${DTRACER_KERNEL_OPTIONS})
 dtracer_add_tests(sampling/pixel_sampler_test.cpp sampling/rng_test.cpp sampling/warps_test.cpp)
 
 # frame: what one frame is: its parameters, its block grid, block pixels, the assembled image.
@@ -33,10 +41,11 @@ dtracer_add_tests(protocol/protocol_test.cpp protocol/scene_codec_test.cpp)
 # render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
 # tracing) and the adaptive block renderer.
 dtracer_layer(render render/trace_scene.cpp render/phong.cpp render/area_lights.cpp render/light_selection.cpp
-              render/texture.cpp render/whitted.cpp render/path_tracer.cpp render/render.cpp
+              render/surface.cpp render/texture.cpp render/whitted.cpp render/path_tracer.cpp render/render.cpp
               render/adaptive_render.cpp)
 target_link_libraries(dtracer_render PUBLIC dtracer::sampling dtracer::frame dtracer::adaptive
                                             embree)
+target_compile_options(dtracer_render PRIVATE ${DTRACER_KERNEL_OPTIONS})
 dtracer_add_tests(render/phong_test.cpp render/texture_test.cpp render/whitted_test.cpp
                   render/path_tracer_test.cpp render/light_selection_test.cpp)
 

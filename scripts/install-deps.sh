@@ -11,6 +11,7 @@ role=${1:-all}
 client=(
   build-essential cmake ninja-build pkg-config
   libembree-dev libboost-dev libboost-thread-dev libglm-dev libpcg-cpp-dev libcli11-dev
+  libhwy-dev
 )
 server=(
   "${client[@]}"

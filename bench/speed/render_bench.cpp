@@ -3,10 +3,12 @@
 // Counters: rays/s (closest + shadow), camera_rays/s (= paths/s),
 // `occupancy` (active lanes per traced packet), and `ceiling_ratio`: the
 // kernel's rays/s over raw Embree's on the very same rays (recorded packets
-// traced again with nothing else done).
+// traced again with nothing else done). Times are the thread's CPU time.
 #include <benchmark/benchmark.h>
 
-#include <chrono>
+#include <time.h>
+
+#include <map>
 #include <filesystem>
 
 #include "core/loader/scene_loader.h"
@@ -55,20 +57,24 @@ RenderParams frame_params(const Scene& scene, uint32_t w, uint32_t h, Algorithm 
   return p;
 }
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+// The thread's CPU time: the machine is shared (other builds, other
+// clients), and a render descheduled for a while has not worked for it.
+double cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-// Renders every `stride`-th block; returns seconds and fills `stats`. The
+// Renders every `stride`-th block; returns CPU seconds and fills `stats`. The
 // kernel alone on a sample of blocks, not a client's frame, so not the
 // client session's loop over a rank's blocks (client/session).
 double render_blocks(LoadedScene& s, const RenderParams& p, uint32_t stride, TraceStats& stats) {
   const BlockGrid grid = block_grid(p);
-  const auto start = std::chrono::steady_clock::now();
+  const double start = cpu_seconds();
   for (uint32_t b = 0; b < grid.block_count(); b += stride) {
     benchmark::DoNotOptimize(render_block(s.scene, *s.trace, grid.block(b), p, &stats));
   }
-  return seconds_since(start);
+  return cpu_seconds() - start;
 }
 
 // Kernel rays/s divided by raw Embree rays/s on the same recorded rays.
@@ -80,9 +86,9 @@ double ceiling_ratio(LoadedScene& s, const RenderParams& p, uint32_t stride) {
   recording.record = &packets;
   render_blocks(s, p, stride, recording);
   ScopedFlushDenormals flush;
-  const auto start = std::chrono::steady_clock::now();
+  const double start = cpu_seconds();
   for (RecordedPacket& packet : packets) RayPacket8::replay(s.trace->handle(), packet);
-  const double raw_seconds = seconds_since(start);
+  const double raw_seconds = cpu_seconds() - start;
   return raw_seconds / kernel_seconds;
 }
 

@@ -1,33 +1,74 @@
 #include "core/render/path_tracer.h"
 
-#include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "core/render/ray_packet.h"
+#include "core/render/phong_simd.h"
+#include "core/render/surface_simd.h"
 #include "core/render/texture.h"
-#include "core/sampling/warps.h"
+#include "core/sampling/simd.h"
 
 namespace dtracer {
+
+using namespace simd;
+
 namespace {
 
-// A new ray towards `direction` starts off the side of the surface it leaves by.
-glm::vec3 leave(const SurfaceHit& hit, const glm::vec3& direction) {
-  return offset_origin(hit, glm::dot(direction, hit.side) >= 0.0f ? hit.side : -hit.side);
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+// The lanes whose scatterings + `more` are at most `limit` (B).
+M8 lanes_within(const uint32_t* scatterings, uint32_t more, uint32_t limit) {
+  bool within[kLanes];
+  for (int i = 0; i < kLanes; ++i) within[i] = scatterings[i] + more <= limit;
+  return load_mask(within);
 }
 
-PhongParams phong_of(const Material& m, const EventWeights& weights) {
-  // weights hold (1-r-t) kd and (1-r-t) ks: the Phong part's share of energy.
-  return {weights[static_cast<size_t>(Event::kDiffuse)],
-          weights[static_cast<size_t>(Event::kGlossy)], m.exponent};
-}
-
-bool scatters_diffusely(const EventWeights& w) {
-  return !is_black(w[static_cast<size_t>(Event::kDiffuse)]) ||
-         !is_black(w[static_cast<size_t>(Event::kGlossy)]);
+// The Phong part's share of each event's energy: (1-r-t) kd, (1-r-t) ks, r, t.
+EventWeights8 event_weights(const V3& kd, const V3& ks, F8 reflection, F8 refraction) {
+  const F8 phong = max(zero(), splat(1.0f) - reflection - refraction);
+  return {{phong * kd,
+           phong * ks,
+           {reflection, reflection, reflection},
+           {refraction, refraction, refraction}}};
 }
 
 }  // namespace
+
+// One camera sample per lane, advanced a scattering event at a time.
+struct PathTracer::Paths {
+  V3 origin, direction, throughput;
+  // The density (event probability x direction pdf) with which the last
+  // event chose `direction`, for weighing an emitter it hits against that
+  // emitter's shadow ray. Infinite where no shadow ray competes (camera,
+  // mirror and transmission rays; a ray through the surface): full weight.
+  F8 scatter_pdf;
+  // The hit the last event happened at (point and shading normal), where a
+  // light picked among many was picked: its probability enters the MIS weight.
+  V3 last_point, last_normal;
+  V3 radiance;                        // the estimate so far
+  uint32_t scatterings[kLanes] = {};  // events so far: the camera ray has had none
+  bool active[kLanes] = {};
+  PixelSampler sampler[kLanes];
+};
+
+// Where the active paths landed on scattering surfaces (SurfaceHit, eight lanes).
+struct PathTracer::Hits {
+  V3 point, side, normal;
+  F8 offset, ior;
+  M8 front_side, on_surface;
+  PhongParams8 phong;  // kd and ks scaled by (1 - r - t), as in weights
+  EventWeights8 weights;
+  EventProbabilities8 probabilities;
+  bool on[kLanes] = {};
+};
+
+// One light point per lane (an area light's sample or a point light), picked
+// with probability `selected`.
+struct PathTracer::LightSamples {
+  glm::vec3 point[kLanes], normal[kLanes], radiance[kLanes];  // radiance: a point's intensity
+  float offset[kLanes] = {}, area[kLanes] = {}, selected[kLanes] = {};
+  bool is_area[kLanes] = {}, taken[kLanes] = {};
+};
 
 PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
                        Roulette roulette, TraceStats& stats)
@@ -39,104 +80,140 @@ PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bou
       roulette_(roulette),
       stats_(stats) {}
 
-// The event probabilities at a hit, Russian roulette included: the chance
-// that the path ends here sits in the kAbsorbed slot.
-EventProbabilities PathTracer::probabilities(const Path& path, const EventWeights& weights) const {
-  if (roulette_ == Roulette::kThesis) return event_probabilities(weights);
-  if (path.scatterings < kRouletteStart) return scattering_probabilities(weights, 1.0f);
-  const glm::vec3& t = path.throughput;
-  const float survival = std::max({t.x, t.y, t.z}) * scattering_albedo(weights);
-  return scattering_probabilities(weights, survival);
-}
-
 void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) const {
-  Path paths[kPacketWidth];
+  Paths paths;
+  glm::vec3 directions[kLanes] = {};
   for (int lane = 0; lane < camera.count; ++lane) {
-    Path& p = paths[lane];
-    p.origin = camera.origin;
-    p.direction = camera.direction[lane];
-    p.sampler = camera.sampler[lane];
-    p.active = true;
+    directions[lane] = camera.direction[lane];
+    paths.sampler[lane] = camera.sampler[lane];
+    paths.active[lane] = true;
   }
+  paths.origin = splat(camera.origin);
+  paths.direction = load3(directions);
+  paths.throughput = splat(glm::vec3(1.0f));
+  paths.scatter_pdf = splat(kInfinity);
+  paths.last_point = paths.last_normal = paths.radiance = zero3();
   for (bool coherent = true;; coherent = false) {
     Hits hits;
-    if (!intersect(paths, coherent, hits, radiance)) return;
+    if (!intersect(paths, coherent, hits)) break;
     // Random numbers are drawn per path in a fixed order: the light
     // samples, then the event and its direction.
-    add_direct_light(paths, hits, radiance);
-    for (int lane = 0; lane < kPacketWidth; ++lane) {
-      if (hits.on_surface[lane]) {
-        scatter(paths[lane], hits.hit[lane], hits.weights[lane], hits.probabilities[lane]);
-      }
-    }
+    add_direct_light(paths, hits);
+    scatter(paths, hits);
   }
+  glm::vec3 sums[kLanes];
+  store3(paths.radiance, sums);
+  for (int lane = 0; lane < camera.count; ++lane) radiance[lane] += sums[lane];
 }
 
 // Traces the active paths. Emitters count where the path may see them and
 // end it (lights reflect nothing); misses end it (black beyond). Returns
 // whether any path stands on a scattering surface.
-bool PathTracer::intersect(Path* paths, bool coherent, Hits& hits, PacketRadiance& radiance) const {
+bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
+  glm::vec3 origin[kLanes], direction[kLanes];
+  store3(paths.origin, origin);
+  store3(paths.direction, direction);
   RayPacket8 packet;
-  for (int lane = 0; lane < kPacketWidth; ++lane) {
-    if (paths[lane].active) packet.set(lane, paths[lane].origin, paths[lane].direction);
+  for (int lane = 0; lane < kLanes; ++lane) {
+    if (paths.active[lane]) packet.set(lane, origin[lane], direction[lane]);
   }
   if (!packet.any()) return false;
   packet.intersect(trace_.handle(), coherent, stats_);
+  alignas(32) uint32_t face[kLanes];
+  alignas(32) float u[kLanes], v[kLanes];
+  bool landed[kLanes];
+  for (int lane = 0; lane < kLanes; ++lane) {
+    landed[lane] = paths.active[lane] && packet.hit(lane);
+    paths.active[lane] = false;
+    face[lane] = landed[lane] ? packet.face(lane) : 0;
+    u[lane] = landed[lane] ? packet.u(lane) : 0.0f;
+    v[lane] = landed[lane] ? packet.v(lane) : 0.0f;
+  }
+  const M8 on = load_mask(landed);
+  if (!simd::any(on)) return false;
+  const SurfaceHits8 h =
+      make_surface_hits(scene_, face, hn::Load(DF(), u), hn::Load(DF(), v), paths.direction, on);
+  glm::vec3 kd[kLanes], ks[kLanes], emitted[kLanes] = {};
+  alignas(32) float exponent[kLanes], reflection[kLanes], refraction[kLanes], ior[kLanes],
+      emission_weight[kLanes] = {};
+  bool emits[kLanes] = {};
+  glm::vec3 point[kLanes], geometric_normal[kLanes];
+  bool front[kLanes];
+  store3(h.point, point);
+  store3(h.geometric_normal, geometric_normal);
+  store_mask(h.front_side, front);
   bool any = false;
-  for (int lane = 0; lane < kPacketWidth; ++lane) {
-    Path& path = paths[lane];
-    if (!path.active) continue;
-    if (!packet.hit(lane)) {
-      path.active = false;
-      continue;
-    }
-    const SurfaceHit hit =
-        make_surface_hit(scene_, packet.face(lane), packet.u(lane), packet.v(lane), path.direction);
-    if (lights_.emits(hit.face)) {
-      if (hit.front_side) {
-        radiance[lane] += path.throughput * lights_.emitted(hit.face) * emission_weight(path, hit);
+  for (int lane = 0; lane < kLanes; ++lane) {
+    kd[lane] = ks[lane] = glm::vec3(0.0f);
+    exponent[lane] = reflection[lane] = refraction[lane] = 0.0f;
+    ior[lane] = 1.0f;
+    if (!landed[lane]) continue;
+    if (lights_.emits(face[lane])) {
+      if (!front[lane]) continue;
+      emits[lane] = true;
+      emitted[lane] = lights_.emitted(face[lane]);
+      // The MIS weight against the shadow ray the last hit sent to a point
+      // on the same light.
+      const float scatter_pdf = simd::lane(paths.scatter_pdf, lane);
+      if (std::isinf(scatter_pdf)) {
+        emission_weight[lane] = 1.0f;
+        continue;
       }
-      path.active = false;
+      const glm::vec3 to_light = point[lane] - origin[lane];
+      const float cos_light = -glm::dot(direction[lane], geometric_normal[lane]);
+      const uint32_t light = lights_.light_of(face[lane]);
+      const float light_pdf =
+          selection_.probability(simd::lane(paths.last_point, lane),
+                                 simd::lane(paths.last_normal, lane), light) *
+          lights_.solid_angle_pdf(light, glm::dot(to_light, to_light), cos_light);
+      emission_weight[lane] = simd::lane(power_heuristic(splat(scatter_pdf), splat(light_pdf)), 0);
       continue;
     }
-    const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-    hits.hit[lane] = hit;
-    hits.weights[lane] = phong_event_weights({diffuse_at(scene_, m, hit), m.specular, m.exponent},
-                                             m.reflection, m.refraction);
-    hits.probabilities[lane] = probabilities(path, hits.weights[lane]);
-    hits.on_surface[lane] = true;
+    const Material& m = scene_.materials[scene_.face_materials[face[lane]]];
+    kd[lane] = m.diffuse;
+    if (m.texture >= 0) {
+      SurfaceHit at;
+      at.face = face[lane];
+      at.u = u[lane];
+      at.v = v[lane];
+      kd[lane] = diffuse_at(scene_, m, at);
+    }
+    ks[lane] = m.specular;
+    exponent[lane] = m.exponent;
+    reflection[lane] = m.reflection;
+    refraction[lane] = m.refraction;
+    ior[lane] = m.ior;
+    paths.active[lane] = hits.on[lane] = true;
     any = true;
   }
-  return any;
-}
-
-// The MIS weight of an emitter the path's last ray hit, against the shadow
-// ray the last hit sent to a point on the same light.
-float PathTracer::emission_weight(const Path& path, const SurfaceHit& light_hit) const {
-  if (std::isinf(path.scatter_pdf)) return 1.0f;
-  const glm::vec3 to_light = light_hit.point - path.origin;
-  const float cos_light = -glm::dot(path.direction, light_hit.geometric_normal);
-  const uint32_t light = lights_.light_of(light_hit.face);
-  const float light_pdf = selection_.probability(path.last_point, path.last_normal, light) *
-                          lights_.solid_angle_pdf(light, glm::dot(to_light, to_light), cos_light);
-  return power_heuristic(path.scatter_pdf, light_pdf);
-}
-
-// f_r for a light sample towards wi, each Phong part weighed against its own
-// sampling. Where the path cannot scatter again (scatterings + 2 > B) no
-// lobe ray is traced and the light sample stands alone.
-glm::vec3 PathTracer::light_sample_brdf(const Path& path, const Hits& hits, int lane,
-                                        const glm::vec3& wi, float light_pdf) const {
-  const SurfaceHit& hit = hits.hit[lane];
-  const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-  const PhongLobes f =
-      phong_lobes(phong_of(m, hits.weights[lane]), hit.normal, wi, -path.direction);
-  if (path.scatterings + 2 > bounces_) return f.diffuse + f.glossy;
-  const EventProbabilities& p = hits.probabilities[lane];
-  const float diffuse_pdf = p[static_cast<size_t>(Event::kDiffuse)] * f.diffuse_pdf;
-  const float glossy_pdf = p[static_cast<size_t>(Event::kGlossy)] * f.glossy_pdf;
-  return f.diffuse * power_heuristic(light_pdf, diffuse_pdf) +
-         f.glossy * power_heuristic(light_pdf, glossy_pdf);
+  const M8 lit = load_mask(emits);
+  if (simd::any(lit)) {
+    paths.radiance = paths.radiance + select_zero(lit, paths.throughput * load3(emitted) *
+                                                           hn::Load(DF(), emission_weight));
+  }
+  if (!any) return false;
+  hits.point = h.point;
+  hits.side = h.side;
+  hits.normal = h.normal;
+  hits.offset = h.offset;
+  hits.ior = hn::Load(DF(), ior);
+  hits.front_side = h.front_side;
+  hits.on_surface = load_mask(hits.on);
+  hits.weights =
+      event_weights(load3(kd), load3(ks), hn::Load(DF(), reflection), hn::Load(DF(), refraction));
+  hits.phong = {hits.weights.w[static_cast<size_t>(Event::kDiffuse)],
+                hits.weights.w[static_cast<size_t>(Event::kGlossy)], hn::Load(DF(), exponent)};
+  // The event probabilities, Russian roulette included: the chance that the
+  // path ends here sits in the kAbsorbed slot.
+  if (roulette_ == Roulette::kThesis) {
+    hits.probabilities = event_probabilities(hits.weights);
+  } else {
+    const M8 sure = lanes_within(paths.scatterings, 1, kRouletteStart);
+    const F8 survival = select(sure, splat(1.0f),
+                               max_component(paths.throughput) * scattering_albedo(hits.weights));
+    hits.probabilities = scattering_probabilities(hits.weights, survival);
+  }
+  return true;
 }
 
 // Next-event estimation, where a path stands on a diffuse or glossy surface
@@ -144,166 +221,210 @@ glm::vec3 PathTracer::light_sample_brdf(const Path& path, const Hits& hits, int 
 // to one picked per hit when there are many (LightSelection). A light point
 // is uniform on the light's area, MIS-weighted against the diffuse or glossy
 // ray that may find the same light.
-void PathTracer::add_direct_light(Path* paths, const Hits& hits, PacketRadiance& radiance) const {
+void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
+  const M8 diffusely = hn::Not(hn::And(is_black(hits.weights.w[0]), is_black(hits.weights.w[1])));
+  bool takes[kLanes];
+  store_mask(
+      hn::And(hn::And(hits.on_surface, diffusely), lanes_within(paths.scatterings, 1, bounces_)),
+      takes);
   const uint32_t area_count = selection_.area_light_count();
+  glm::vec3 point[kLanes], normal[kLanes];
   if (!selection_.samples_every_light()) {
-    RayPacket8 shadow;
-    glm::vec3 contribution[kPacketWidth];
-    for (int lane = 0; lane < kPacketWidth; ++lane) {
-      if (!takes_direct_light(paths[lane], hits, lane)) continue;
-      glm::vec2 u = paths[lane].sampler.uniform2();
-      const SurfaceHit& hit = hits.hit[lane];
-      const LightSelection::Pick pick = selection_.pick(hit.point, hit.normal, u.x);
+    store3(hits.point, point);
+    store3(hits.normal, normal);
+  }
+  const auto sample_area = [&](LightSamples& s, int lane, uint32_t light, glm::vec2 u,
+                               float selected) {
+    const LightPoint p = lights_.sample(light, u);
+    s.point[lane] = p.point;
+    s.normal[lane] = p.normal;
+    s.radiance[lane] = p.radiance;
+    s.offset[lane] = p.offset;
+    s.area[lane] = lights_.area(light);
+    s.selected[lane] = selected;
+    s.is_area[lane] = s.taken[lane] = true;
+  };
+  const auto sample_point = [&](LightSamples& s, int lane, const PointLight& light,
+                                float selected) {
+    s.point[lane] = light.position;
+    s.normal[lane] = glm::vec3(0.0f);
+    s.radiance[lane] = light.intensity;
+    s.selected[lane] = selected;
+    s.taken[lane] = true;
+  };
+  if (!selection_.samples_every_light()) {
+    LightSamples samples;
+    for (int lane = 0; lane < kLanes; ++lane) {
+      if (!takes[lane]) continue;
+      glm::vec2 u = paths.sampler[lane].uniform2();
+      const LightSelection::Pick pick = selection_.pick(point[lane], normal[lane], u.x);
       u.x = pick.remapped_u;
       if (pick.light < area_count) {
-        sample_area_light(paths[lane], hits, lane, pick.light, u, pick.probability, shadow,
-                          contribution);
+        sample_area(samples, lane, pick.light, u, pick.probability);
       } else {
-        sample_point_light(paths[lane], hits, lane, scene_.lights[pick.light - area_count],
-                           pick.probability, shadow, contribution);
+        sample_point(samples, lane, scene_.lights[pick.light - area_count], pick.probability);
       }
     }
-    add_unblocked(shadow, contribution, radiance);
+    add_light_samples(paths, hits, samples);
     return;
   }
   for (uint32_t light = 0; light < area_count; ++light) {
-    RayPacket8 shadow;
-    glm::vec3 contribution[kPacketWidth];
-    for (int lane = 0; lane < kPacketWidth; ++lane) {
-      if (!takes_direct_light(paths[lane], hits, lane)) continue;
-      const glm::vec2 u = paths[lane].sampler.uniform2();
-      sample_area_light(paths[lane], hits, lane, light, u, 1.0f, shadow, contribution);
+    LightSamples samples;
+    for (int lane = 0; lane < kLanes; ++lane) {
+      if (takes[lane]) sample_area(samples, lane, light, paths.sampler[lane].uniform2(), 1.0f);
     }
-    add_unblocked(shadow, contribution, radiance);
+    add_light_samples(paths, hits, samples);
   }
   for (const PointLight& light : scene_.lights) {
-    RayPacket8 shadow;
-    glm::vec3 contribution[kPacketWidth];
-    for (int lane = 0; lane < kPacketWidth; ++lane) {
-      if (!takes_direct_light(paths[lane], hits, lane)) continue;
-      sample_point_light(paths[lane], hits, lane, light, 1.0f, shadow, contribution);
+    LightSamples samples;
+    for (int lane = 0; lane < kLanes; ++lane) {
+      if (takes[lane]) sample_point(samples, lane, light, 1.0f);
     }
-    add_unblocked(shadow, contribution, radiance);
+    add_light_samples(paths, hits, samples);
   }
 }
 
-// Sets `lane` of `shadow` to a ray towards the point u picks on area light
-// `light`, chosen with probability `selected`, and the radiance it brings if
-// unblocked; leaves the lane unset where the point cannot contribute.
-void PathTracer::sample_area_light(const Path& path, const Hits& hits, int lane, uint32_t light,
-                                   glm::vec2 u, float selected, RayPacket8& shadow,
-                                   glm::vec3* contribution) const {
-  const LightPoint point = lights_.sample(light, u);
-  const SurfaceHit& hit = hits.hit[lane];
-  const glm::vec3 origin = offset_origin(hit, hit.side);
-  const glm::vec3 to_light = point.point - origin;
-  const float distance2 = glm::dot(to_light, to_light);
-  const glm::vec3 wi = to_light / std::sqrt(distance2);
-  const float cos_surface = glm::dot(wi, hit.normal);
-  const float cos_light = -glm::dot(wi, point.normal);  // front side only
-  if (cos_surface <= 0.0f || cos_light <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) return;
+// Traces a shadow ray to each lane's light point and adds what it brings if
+// unblocked. An area light's point is weighed against each Phong part's own
+// sampling (power heuristic) where the path may still scatter towards it
+// (scatterings + 2 <= B); a point light has no area, so no path can hit it
+// and it stands alone.
+void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSamples& s) const {
+  const M8 taken = load_mask(s.taken);
+  if (!simd::any(taken)) return;
+  const M8 is_area = load_mask(s.is_area);
+  const V3 origin = hits.point + hits.side * hits.offset;
+  const V3 to_light = load3(s.point) - origin;
+  const F8 distance2 = dot(to_light, to_light);
+  const F8 distance = sqrt(distance2);
+  const V3 wi = to_light / distance;
+  const F8 cos_surface = dot(wi, hits.normal);
+  const F8 cos_light = -dot(wi, load3(s.normal));  // front side only
+  M8 valid =
+      hn::And(taken, hn::And(hn::Gt(cos_surface, zero()), hn::Gt(dot(wi, hits.side), zero())));
+  valid = hn::And(valid, hn::Or(hn::Not(is_area), hn::Gt(cos_light, zero())));
+  const F8 selected = hn::Load(DF(), s.selected);
   // Area sampling: pdf = 1/A, in solid angle d^2 / (A cos').
-  const float light_pdf = selected * lights_.solid_angle_pdf(light, distance2, cos_light);
-  contribution[lane] = path.throughput * light_sample_brdf(path, hits, lane, wi, light_pdf) *
-                       point.radiance * (cos_surface / light_pdf);
-  if (is_black(contribution[lane])) return;
-  shadow.set(lane, origin, to_light, shadow_ray_end(to_light, point, cos_light));
-}
-
-// The same for a point light (no area, so no MIS: no path can hit it).
-void PathTracer::sample_point_light(const Path& path, const Hits& hits, int lane,
-                                    const PointLight& light, float selected, RayPacket8& shadow,
-                                    glm::vec3* contribution) const {
-  const SurfaceHit& hit = hits.hit[lane];
-  const glm::vec3 origin = offset_origin(hit, hit.side);
-  const glm::vec3 to_light = light.position - origin;
-  const float distance2 = glm::dot(to_light, to_light);
-  const glm::vec3 wi = to_light / std::sqrt(distance2);
-  const float cos_surface = glm::dot(wi, hit.normal);
-  if (cos_surface <= 0.0f || glm::dot(wi, hit.side) <= 0.0f) return;
-  const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-  const glm::vec3 f = phong_eval(phong_of(m, hits.weights[lane]), hit.normal, wi, -path.direction);
-  contribution[lane] =
-      path.throughput * f * light.intensity * (cos_surface / (distance2 * selected));
-  if (is_black(contribution[lane])) return;
-  shadow.set(lane, origin, to_light, kShadowRayEnd);
-}
-
-// Next-event estimation happens where a path stands on a diffuse or glossy
-// surface and may still scatter (scatterings < B).
-bool PathTracer::takes_direct_light(const Path& path, const Hits& hits, int lane) const {
-  return hits.on_surface[lane] && path.scatterings < bounces_ &&
-         scatters_diffusely(hits.weights[lane]);
-}
-
-// Traces the shadow packet; each lane whose ray reaches the light adds its
-// contribution.
-void PathTracer::add_unblocked(RayPacket8& shadow, const glm::vec3* contribution,
-                               PacketRadiance& radiance) const {
-  if (!shadow.any()) return;
-  shadow.occluded(trace_.handle(), false, stats_);
-  for (int lane = 0; lane < kPacketWidth; ++lane) {
-    if (shadow.active(lane) && !shadow.blocked(lane)) radiance[lane] += contribution[lane];
+  const F8 light_pdf = selected * (distance2 / (hn::Load(DF(), s.area) * cos_light));
+  const PhongLobes8 f = phong_lobes(hits.phong, hits.normal, wi, -paths.direction);
+  const F8 diffuse_pdf = hits.probabilities.p[static_cast<size_t>(Event::kDiffuse)] * f.diffuse_pdf;
+  const F8 glossy_pdf = hits.probabilities.p[static_cast<size_t>(Event::kGlossy)] * f.glossy_pdf;
+  const M8 mis = hn::And(is_area, lanes_within(paths.scatterings, 2, bounces_));
+  const V3 brdf = select(mis,
+                         f.diffuse * power_heuristic(light_pdf, diffuse_pdf) +
+                             f.glossy * power_heuristic(light_pdf, glossy_pdf),
+                         f.diffuse + f.glossy);
+  const F8 scale = select(is_area, cos_surface / light_pdf, cos_surface / (distance2 * selected));
+  const V3 contribution = paths.throughput * brdf * load3(s.radiance) * scale;
+  valid = hn::AndNot(is_black(contribution), valid);
+  if (!simd::any(valid)) return;
+  // A shadow ray spans origin to light point (t = 1) and stops short of it:
+  // of the light's own triangle by its rounding scale over the cosine there
+  // (shadow_ray_end in area_lights.h), of a point light by kShadowRayEnd.
+  const F8 margin =
+      splat(4.0f) * hn::Load(DF(), s.offset) / (distance * max(cos_light, splat(1e-6f)));
+  const F8 area_end = max(zero(), min(splat(kShadowRayEnd), splat(1.0f) - margin));
+  alignas(32) float end[kLanes];
+  hn::Store(select(is_area, area_end, splat(kShadowRayEnd)), DF(), end);
+  glm::vec3 origins[kLanes], directions[kLanes];
+  store3(origin, origins);
+  store3(to_light, directions);
+  bool lanes[kLanes];
+  store_mask(valid, lanes);
+  RayPacket8 shadow;
+  for (int lane = 0; lane < kLanes; ++lane) {
+    if (lanes[lane]) shadow.set(lane, origins[lane], directions[lane], end[lane]);
   }
+  shadow.occluded(trace_.handle(), false, stats_);
+  bool reached[kLanes];
+  for (int lane = 0; lane < kLanes; ++lane) {
+    reached[lane] = shadow.active(lane) && !shadow.blocked(lane);
+  }
+  paths.radiance = paths.radiance + select_zero(load_mask(reached), contribution);
 }
 
 // Picks the next event (Russian roulette: absorption ends the path) and
 // turns the path. A diffuse or glossy ray is traced only if its hit can still
 // scatter towards a light (scatterings + 2 <= B): at the last event the
-// light samples stand alone (see light_sample_brdf). A specular ray is
+// light samples stand alone (see add_light_samples). A specular ray is
 // traced if its hit can show an emitter (scatterings + 1 <= B).
-void PathTracer::scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights,
-                         const EventProbabilities& probabilities) const {
+void PathTracer::scatter(Paths& paths, const Hits& hits) const {
   // One pair picks the event and, rescaled, the direction: the directions of
   // each event stay stratified.
-  glm::vec2 u = path.sampler.uniform2();
-  const EventChoice choice = choose_event(probabilities, u.x);
-  u.x = choice.remapped_u;
-  const glm::vec3 wo = -path.direction;
-  const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-  const uint32_t after = path.scatterings + 1;
-  glm::vec3 wi{0.0f}, weight{0.0f};
-  switch (choice.event) {
-    case Event::kAbsorbed:
-      path.active = false;
-      return;
-    case Event::kDiffuse:
-      if (after + 1 > bounces_) break;
-      wi = sample_phong_diffuse(hit.normal, u);
-      weight = weights[static_cast<size_t>(Event::kDiffuse)];
-      path.scatter_pdf = choice.probability * phong_diffuse_pdf(hit.normal, wi);
-      break;
-    case Event::kGlossy:
-      if (after + 1 > bounces_) break;
-      wi = sample_phong_glossy(m.exponent, hit.normal, wo, u);
-      weight = weights[static_cast<size_t>(Event::kGlossy)] *
-               phong_glossy_weight(m.exponent, glm::dot(wi, hit.normal));
-      path.scatter_pdf = choice.probability * phong_glossy_pdf(m.exponent, hit.normal, wi, wo);
-      break;
-    case Event::kMirror:
-    case Event::kTransmission: {
-      if (after > bounces_) break;
-      weight = weights[static_cast<size_t>(choice.event)];
-      const float eta = hit.front_side ? 1.0f / m.ior : m.ior;
-      if (choice.event == Event::kMirror || !refract(path.direction, hit.normal, eta, wi)) {
-        wi = mirror_direction(hit.normal, wo);  // total internal reflection reflects
-      }
-      path.scatter_pdf = std::numeric_limits<float>::infinity();
-      break;
-    }
+  alignas(32) float ux[kLanes] = {}, uy[kLanes] = {};
+  for (int lane = 0; lane < kLanes; ++lane) {
+    if (!hits.on[lane]) continue;
+    const glm::vec2 u = paths.sampler[lane].uniform2();
+    ux[lane] = u.x;
+    uy[lane] = u.y;
   }
-  if (is_black(weight)) {
-    path.active = false;
-    return;
+  const EventChoice8 choice = choose_event(hits.probabilities, hn::Load(DF(), ux));
+  const F8 u = choice.remapped_u, v = hn::Load(DF(), uy);
+  const V3 wo = -paths.direction;
+  const M8 lobes_traced = lanes_within(paths.scatterings, 2, bounces_);
+  const M8 specular_traced = lanes_within(paths.scatterings, 1, bounces_);  // + 1 <= B
+  const auto is = [&](Event e) {
+    return hn::And(
+        hits.on_surface,
+        hn::RebindMask(DF(), hn::Eq(choice.event, hn::Set(DI(), static_cast<int32_t>(e)))));
+  };
+  V3 wi = zero3(), weight = zero3();
+  F8 pdf = paths.scatter_pdf;
+  const M8 diffuse = hn::And(is(Event::kDiffuse), lobes_traced);
+  if (simd::any(diffuse)) {
+    const V3 d = sample_phong_diffuse(hits.normal, u, v);
+    wi = select(diffuse, d, wi);
+    weight = select(diffuse, hits.weights.w[static_cast<size_t>(Event::kDiffuse)], weight);
+    pdf = select(diffuse, choice.probability * phong_diffuse_pdf(hits.normal, d), pdf);
   }
+  const M8 glossy = hn::And(is(Event::kGlossy), lobes_traced);
+  if (simd::any(glossy)) {
+    const F8 n = hits.phong.exponent;
+    const V3 g = sample_phong_glossy(n, hits.normal, wo, u, v);
+    wi = select(glossy, g, wi);
+    weight = select(glossy,
+                    hits.weights.w[static_cast<size_t>(Event::kGlossy)] *
+                        phong_glossy_weight(n, dot(g, hits.normal)),
+                    weight);
+    pdf = select(glossy, choice.probability * phong_glossy_pdf(n, hits.normal, g, wo), pdf);
+  }
+  const M8 mirror = hn::And(is(Event::kMirror), specular_traced);
+  const M8 transmission = hn::And(is(Event::kTransmission), specular_traced);
+  const M8 specular = hn::Or(mirror, transmission);
+  if (simd::any(specular)) {
+    // Snell's law about the normal on the incoming side; total internal
+    // reflection reflects.
+    const F8 eta = select(hits.front_side, splat(1.0f) / hits.ior, hits.ior);
+    const F8 cos_i = -dot(paths.direction, hits.normal);
+    const F8 sin2_t = eta * eta * max(zero(), splat(1.0f) - cos_i * cos_i);
+    const M8 refracts = hn::And(transmission, hn::Lt(sin2_t, splat(1.0f)));
+    const V3 t =
+        normalize(eta * paths.direction + (eta * cos_i - sqrt(splat(1.0f) - sin2_t)) * hits.normal);
+    const V3 r = mirror_direction(hits.normal, wo);
+    wi = select(specular, select(refracts, t, r), wi);
+    weight = select(mirror, hits.weights.w[static_cast<size_t>(Event::kMirror)], weight);
+    weight =
+        select(transmission, hits.weights.w[static_cast<size_t>(Event::kTransmission)], weight);
+    pdf = select(specular, splat(kInfinity), pdf);
+  }
+  const M8 alive = hn::AndNot(is_black(weight), hits.on_surface);
   // Through the surface no shadow ray went: whatever emitter it meets counts fully.
-  if (glm::dot(wi, hit.side) <= 0.0f) path.scatter_pdf = std::numeric_limits<float>::infinity();
-  path.throughput *= weight / choice.probability;
-  path.last_point = hit.point;
-  path.last_normal = hit.normal;
-  path.origin = leave(hit, wi);
-  path.direction = wi;
-  path.scatterings = after;
+  const F8 toward_side = dot(wi, hits.side);
+  pdf = select(hn::Le(toward_side, zero()), splat(kInfinity), pdf);
+  const V3 leave_side = select(hn::Ge(toward_side, zero()), hits.side, -hits.side);
+  paths.throughput =
+      select(alive, paths.throughput * (weight / choice.probability), paths.throughput);
+  paths.scatter_pdf = select(alive, pdf, paths.scatter_pdf);
+  paths.last_point = select(alive, hits.point, paths.last_point);
+  paths.last_normal = select(alive, hits.normal, paths.last_normal);
+  paths.origin = select(alive, hits.point + leave_side * hits.offset, paths.origin);
+  paths.direction = select(alive, wi, paths.direction);
+  bool goes_on[kLanes];
+  store_mask(alive, goes_on);
+  for (int lane = 0; lane < kLanes; ++lane) {
+    paths.active[lane] = goes_on[lane];
+    paths.scatterings[lane] += goes_on[lane] ? 1u : 0u;
+  }
 }
 
 }  // namespace dtracer

@@ -10,16 +10,13 @@
 // Eight paths advance together so every ray is traced in an Embree packet.
 #pragma once
 
-#include <limits>
-#include <vector>
+#include <cstdint>
 
 #include "core/frame/render_params.h"
 #include "core/render/area_lights.h"
 #include "core/render/camera_packets.h"
 #include "core/render/light_selection.h"
-#include "core/render/phong.h"
 #include "core/render/ray_packet.h"
-#include "core/render/surface.h"
 #include "core/render/trace_scene.h"
 #include "core/scene/scene.h"
 
@@ -39,48 +36,18 @@ class PathTracer {
   // Adds each camera sample's radiance estimate to radiance[lane].
   void trace(const CameraPacket& packet, PacketRadiance& radiance) const;
 
-  // One camera sample's path, advanced a scattering event at a time.
-  struct Path {
-    glm::vec3 origin{0.0f};
-    glm::vec3 direction{0.0f};  // unit
-    glm::vec3 throughput{1.0f};
-    uint32_t scatterings = 0;  // events so far: the camera ray has had none
-    // The density (event probability x direction pdf) with which the last
-    // event chose `direction`, for weighing an emitter it hits against that
-    // emitter's shadow ray. Infinite where no shadow ray competes (camera,
-    // mirror and transmission rays; a ray through the surface): full weight.
-    float scatter_pdf = std::numeric_limits<float>::infinity();
-    // The hit the last event happened at (point and shading normal), where a
-    // light picked among many was picked: its probability enters the MIS weight.
-    glm::vec3 last_point{0.0f};
-    glm::vec3 last_normal{0.0f};
-    bool active = false;
-    PixelSampler sampler;
-  };
-  // Where the packet's active paths landed on scattering surfaces.
-  struct Hits {
-    SurfaceHit hit[kPacketWidth];
-    EventWeights weights[kPacketWidth];
-    EventProbabilities probabilities[kPacketWidth];
-    bool on_surface[kPacketWidth] = {};
-  };
+  // The packet's eight paths and where they stand, in structure-of-arrays
+  // form (path_tracer.cpp): every step past the ray casts is done for all
+  // eight lanes at once in the kernel's vectors (core/sampling/simd.h).
+  struct Paths;
+  struct Hits;
+  struct LightSamples;
 
  private:
-  EventProbabilities probabilities(const Path& path, const EventWeights& weights) const;
-  bool intersect(Path* paths, bool coherent, Hits& hits, PacketRadiance& radiance) const;
-  void add_direct_light(Path* paths, const Hits& hits, PacketRadiance& radiance) const;
-  void sample_area_light(const Path& path, const Hits& hits, int lane, uint32_t light, glm::vec2 u,
-                         float selected, RayPacket8& shadow, glm::vec3* contribution) const;
-  void sample_point_light(const Path& path, const Hits& hits, int lane, const PointLight& light,
-                          float selected, RayPacket8& shadow, glm::vec3* contribution) const;
-  bool takes_direct_light(const Path& path, const Hits& hits, int lane) const;
-  float emission_weight(const Path& path, const SurfaceHit& light_hit) const;
-  glm::vec3 light_sample_brdf(const Path& path, const Hits& hits, int lane, const glm::vec3& wi,
-                              float light_pdf) const;
-  void add_unblocked(RayPacket8& shadow, const glm::vec3* contribution,
-                     PacketRadiance& radiance) const;
-  void scatter(Path& path, const SurfaceHit& hit, const EventWeights& weights,
-               const EventProbabilities& probabilities) const;
+  bool intersect(Paths& paths, bool coherent, Hits& hits) const;
+  void add_direct_light(Paths& paths, const Hits& hits) const;
+  void add_light_samples(Paths& paths, const Hits& hits, const LightSamples& samples) const;
+  void scatter(Paths& paths, const Hits& hits) const;
 
   const Scene& scene_;
   const TraceScene& trace_;

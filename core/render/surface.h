@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
@@ -20,7 +19,7 @@ struct SurfaceHit {
   float offset;                // distance that clears the point's rounding error
   bool front_side;             // the ray arrived against the geometric normal
   uint32_t face;
-  float u, v;                  // barycentrics of vertices 1 and 2
+  float u, v;  // barycentrics of vertices 1 and 2
 };
 
 // A new ray leaves `point` from `side` (a unit normal) without hitting the
@@ -42,7 +41,9 @@ inline float max_abs_component(const glm::vec3& v) {
 // itself: it stops just short of it, whatever the distance.
 inline constexpr float kShadowRayEnd = 1.0f - 0x1p-20f;
 
-inline bool is_black(const glm::vec3& c) { return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f; }
+inline bool is_black(const glm::vec3& c) {
+  return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f;
+}
 
 // Mirror direction of `direction` about `normal` (unit).
 inline glm::vec3 reflect(const glm::vec3& direction, const glm::vec3& normal) {
@@ -60,35 +61,9 @@ inline bool refract(const glm::vec3& direction, const glm::vec3& normal, float e
   return true;
 }
 
-inline SurfaceHit make_surface_hit(const Scene& scene, uint32_t face, float u, float v,
-                                   const glm::vec3& ray_direction) {
-  const glm::uvec3 index = scene.faces[face];
-  const glm::vec3& a = scene.vertices[index.x];
-  const glm::vec3& b = scene.vertices[index.y];
-  const glm::vec3& c = scene.vertices[index.z];
-  SurfaceHit hit;
-  hit.face = face;
-  hit.u = u;
-  hit.v = v;
-  hit.point = a * (1.0f - u - v) + b * u + c * v;
-  hit.offset =
-      kRelativeOffset * std::max({max_abs_component(a), max_abs_component(b), max_abs_component(c)});
-  hit.geometric_normal = scene.face_normals[face];
-  hit.front_side = glm::dot(ray_direction, hit.geometric_normal) < 0.0f;
-  const glm::vec3 facing = hit.front_side ? hit.geometric_normal : -hit.geometric_normal;
-  hit.side = facing;
-  hit.normal = facing;
-  if (!scene.face_smooth.empty() && scene.face_smooth[face] != 0) {
-    const glm::vec3 interpolated = scene.vertex_normals[index.x] * (1.0f - u - v) +
-                                   scene.vertex_normals[index.y] * u +
-                                   scene.vertex_normals[index.z] * v;
-    const float length = glm::length(interpolated);
-    if (length > 0.0f) {
-      const glm::vec3 shading = interpolated / length;
-      hit.normal = glm::dot(shading, facing) < 0.0f ? -shading : shading;
-    }
-  }
-  return hit;
-}
+// The hit of a ray travelling along `ray_direction` on `face` at barycentrics
+// (u, v): one lane of make_surface_hits (surface_simd.h), the kernel's.
+SurfaceHit make_surface_hit(const Scene& scene, uint32_t face, float u, float v,
+                            const glm::vec3& ray_direction);
 
 }  // namespace dtracer

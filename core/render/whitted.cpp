@@ -5,14 +5,12 @@
 #include <limits>
 #include <stdexcept>
 
-#include "core/render/phong.h"
+#include "core/render/phong_simd.h"
 #include "core/render/ray_packet.h"
-#include "core/render/surface.h"
+#include "core/render/surface_simd.h"
 #include "core/render/texture.h"
 
 namespace dtracer {
-
-
 
 WhittedIntegrator::WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth,
                                      TraceStats& stats)
@@ -35,13 +33,36 @@ void WhittedIntegrator::trace(const CameraPacket& camera, PacketRadiance& radian
   }
 }
 
-void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
-                                     PacketRadiance& radiance) {
+void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, PacketRadiance& radiance) {
   RayPacket8 packet;
   for (int lane = 0; lane < rays.count; ++lane) {
     packet.set(lane, rays.origin[lane], rays.direction[lane]);
   }
   packet.intersect(trace_.handle(), rays.depth == 0, stats_);
+
+  // The hits, reconstructed in eight lanes at once.
+  alignas(32) uint32_t face[kPacketWidth];
+  alignas(32) float u[kPacketWidth], v[kPacketWidth];
+  glm::vec3 directions[kPacketWidth];
+  bool landed[kPacketWidth];
+  for (int lane = 0; lane < kPacketWidth; ++lane) {
+    landed[lane] = lane < rays.count && packet.hit(lane);
+    face[lane] = landed[lane] ? packet.face(lane) : 0;
+    u[lane] = landed[lane] ? packet.u(lane) : 0.0f;
+    v[lane] = landed[lane] ? packet.v(lane) : 0.0f;
+    directions[lane] = landed[lane] ? rays.direction[lane] : glm::vec3(0.0f);
+  }
+  const SurfaceHits8 h =
+      make_surface_hits(scene_, face, simd::hn::Load(simd::DF(), u), simd::hn::Load(simd::DF(), v),
+                        simd::load3(directions), simd::load_mask(landed));
+  glm::vec3 points[kPacketWidth], sides[kPacketWidth], normals[kPacketWidth];
+  alignas(32) float offsets[kPacketWidth];
+  bool fronts[kPacketWidth];
+  simd::store3(h.point, points);
+  simd::store3(h.side, sides);
+  simd::store3(h.normal, normals);
+  simd::hn::Store(h.offset, simd::DF(), offsets);
+  simd::store_mask(h.front_side, fronts);
 
   SurfaceHit hits[kPacketWidth];
   glm::vec3 phong_weight[kPacketWidth];
@@ -50,14 +71,22 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
   WhittedRayPacket mirror, refracted;
   mirror.depth = refracted.depth = rays.depth + 1;
   for (int lane = 0; lane < rays.count; ++lane) {
-    if (!packet.hit(lane)) continue;
+    if (!landed[lane]) continue;
     const glm::vec3& d = rays.direction[lane];
-    const SurfaceHit& hit = hits[lane] =
-        make_surface_hit(scene_, packet.face(lane), packet.u(lane), packet.v(lane), d);
+    SurfaceHit& hit = hits[lane];
+    hit.point = points[lane];
+    hit.side = sides[lane];
+    hit.normal = normals[lane];
+    hit.offset = offsets[lane];
+    hit.front_side = fronts[lane];
+    hit.face = face[lane];
+    hit.u = u[lane];
+    hit.v = v[lane];
     const Material& m = scene_.materials[scene_.face_materials[hit.face]];
     phong_weight[lane] = rays.weight[lane] * (1.0f - m.reflection - m.refraction);
     phong[lane] = {diffuse_at(scene_, m, hit), m.specular, m.exponent};
-    lit[lane] = !is_black(phong_weight[lane]) && !(is_black(phong[lane].kd) && is_black(m.specular));
+    lit[lane] =
+        !is_black(phong_weight[lane]) && !(is_black(phong[lane].kd) && is_black(m.specular));
     if (rays.depth >= depth_limit_) continue;
 
     glm::vec3 mirror_weight = rays.weight[lane] * m.reflection;
@@ -77,33 +106,57 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays,
     }
   }
 
-  // Direct term: one shadow packet per point light.
+  if (refracted.count > 0) push(refracted);
+  if (mirror.count > 0) push(mirror);
+
+  // Direct term: one shadow packet per point light, shaded in eight lanes at once.
+  glm::vec3 point[kPacketWidth] = {}, side[kPacketWidth] = {}, normal[kPacketWidth] = {},
+            kd[kPacketWidth] = {}, ks[kPacketWidth] = {}, weight[kPacketWidth] = {},
+            direction[kPacketWidth] = {};
+  alignas(32) float offset[kPacketWidth] = {}, exponent[kPacketWidth] = {};
+  for (int lane = 0; lane < rays.count; ++lane) {
+    if (!lit[lane]) continue;
+    point[lane] = hits[lane].point;
+    side[lane] = hits[lane].side;
+    normal[lane] = hits[lane].normal;
+    offset[lane] = hits[lane].offset;
+    kd[lane] = phong[lane].kd;
+    ks[lane] = phong[lane].ks;
+    exponent[lane] = phong[lane].exponent;
+    weight[lane] = phong_weight[lane];
+    direction[lane] = rays.direction[lane];
+  }
+  using namespace simd;
+  const M8 shaded = load_mask(lit);
+  if (scene_.lights.empty() || !simd::any(shaded)) return;
+  const V3 n = load3(normal), wo = -load3(direction), w = load3(weight);
+  const V3 origin = load3(point) + load3(side) * hn::Load(DF(), offset);
+  const PhongParams8 params{load3(kd), load3(ks), hn::Load(DF(), exponent)};
+  glm::vec3 origins[kPacketWidth];
+  store3(origin, origins);
   for (const PointLight& light : scene_.lights) {
+    const V3 to_light = splat(light.position) - origin;
+    bool toward[kPacketWidth];
+    store_mask(hn::And(shaded, hn::Gt(dot(to_light, n), zero())), toward);
+    glm::vec3 directions[kPacketWidth];
+    store3(to_light, directions);
     RayPacket8 shadow;
-    glm::vec3 to_light[kPacketWidth];
     for (int lane = 0; lane < rays.count; ++lane) {
-      if (!lit[lane]) continue;
-      const glm::vec3 origin = offset_origin(hits[lane], hits[lane].side);
-      to_light[lane] = light.position - origin;
-      if (glm::dot(to_light[lane], hits[lane].normal) <= 0.0f) continue;
-      shadow.set(lane, origin, to_light[lane], kShadowRayEnd);
+      if (toward[lane]) shadow.set(lane, origins[lane], directions[lane], kShadowRayEnd);
     }
     if (!shadow.any()) continue;
     shadow.occluded(trace_.handle(), rays.depth == 0, stats_);
+    const F8 distance2 = dot(to_light, to_light);
+    const V3 wi = to_light / sqrt(distance2);
+    const F8 cos_theta = dot(wi, n);
+    const PhongLobes8 f = phong_lobes(params, n, wi, wo);
+    glm::vec3 add[kPacketWidth];
+    store3(w * (f.diffuse + f.glossy) * splat(light.intensity) * (cos_theta / distance2), add);
     for (int lane = 0; lane < rays.count; ++lane) {
-      if (!shadow.active(lane) || shadow.blocked(lane)) continue;
-      const SurfaceHit& hit = hits[lane];
-      const float distance2 = glm::dot(to_light[lane], to_light[lane]);
-      const glm::vec3 wi = to_light[lane] / std::sqrt(distance2);
-      const float cos_theta = glm::dot(wi, hit.normal);
-      const glm::vec3 f = phong_eval(phong[lane], hit.normal, wi, -rays.direction[lane]);
-      radiance[rays.sample_lane[lane]] +=
-          phong_weight[lane] * f * light.intensity * (cos_theta / distance2);
+      if (shadow.active(lane) && !shadow.blocked(lane))
+        radiance[rays.sample_lane[lane]] += add[lane];
     }
   }
-
-  if (refracted.count > 0) push(refracted);
-  if (mirror.count > 0) push(mirror);
 }
 
 }  // namespace dtracer

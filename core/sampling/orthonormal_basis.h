@@ -14,13 +14,8 @@ struct OrthonormalBasis {
   // Duff et al. 2017, "Building an Orthonormal Basis, Revisited": branchless
   // and continuous except across z = 0, with no precision loss near n = -z
   // (Frisvad's 2012 version breaks down there). `normal` must be unit length.
-  explicit OrthonormalBasis(const glm::vec3& normal) : n(normal) {
-    const float sign = std::copysign(1.0f, n.z);
-    const float a = -1.0f / (sign + n.z);
-    const float b = n.x * n.y * a;
-    s = glm::vec3(1.0f + sign * n.x * n.x * a, sign * b, -sign * n.x);
-    t = glm::vec3(b, sign + n.y * n.y * a, -n.y);
-  }
+  // One lane of OrthonormalBasis8 (warps_simd.h), the kernel's basis.
+  explicit OrthonormalBasis(const glm::vec3& normal);
 
   glm::vec3 to_local(const glm::vec3& v) const {
     return {glm::dot(v, s), glm::dot(v, t), glm::dot(v, n)};

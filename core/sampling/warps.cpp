@@ -4,39 +4,30 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/sampling/orthonormal_basis.h"
+#include "core/sampling/warps_simd.h"
+
 namespace dtracer {
 namespace {
 
-constexpr float kPi = std::numbers::pi_v<float>;
-constexpr float kInvPi = std::numbers::inv_pi_v<float>;
-constexpr float kInv2Pi = 0.5f * std::numbers::inv_pi_v<float>;
-
-// The largest float below 1: keeps u = 1 (a caller's rounding) inside [0, 1).
-constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
+using warp_constants::kInv2Pi;
+using warp_constants::kOneMinusEpsilon;
+using warp_constants::kPi;
 
 }  // namespace
 
 glm::vec2 sample_concentric_disk(glm::vec2 u) {
-  const glm::vec2 p = 2.0f * u - 1.0f;
-  if (p.x == 0.0f && p.y == 0.0f) return {0.0f, 0.0f};
-  float r, phi;
-  if (std::abs(p.x) > std::abs(p.y)) {
-    r = p.x;
-    phi = 0.25f * kPi * (p.y / p.x);
-  } else {
-    r = p.y;
-    phi = 0.5f * kPi - 0.25f * kPi * (p.x / p.y);
-  }
-  return {r * std::cos(phi), r * std::sin(phi)};
+  simd::F8 x, y;
+  sample_concentric_disk(simd::splat(u.x), simd::splat(u.y), x, y);
+  return {simd::lane(x, 0), simd::lane(y, 0)};
 }
 
 glm::vec3 sample_cosine_hemisphere(glm::vec2 u) {
-  const glm::vec2 d = sample_concentric_disk(u);
-  return {d.x, d.y, std::sqrt(std::max(0.0f, 1.0f - d.x * d.x - d.y * d.y))};
+  return simd::lane(sample_cosine_hemisphere(simd::splat(u.x), simd::splat(u.y)), 0);
 }
 
 float cosine_hemisphere_pdf(float cos_theta) {
-  return cos_theta > 0.0f ? cos_theta * kInvPi : 0.0f;
+  return simd::lane(cosine_hemisphere_pdf(simd::splat(cos_theta)), 0);
 }
 
 glm::vec3 sample_uniform_hemisphere(glm::vec2 u) {
@@ -56,29 +47,15 @@ float local_one_minus_cos(const glm::vec3& d) {
 }
 
 float cos_power(float one_minus_cos, float n) {
-  if (!(one_minus_cos < 1.0f)) return 0.0f;  // cos <= 0 (or NaN): outside the lobe
-  if (n == 0.0f) return 1.0f;                // also avoids 0 * log(0) = NaN
-  // exp(n log(cos)) with log(cos) = log1p(-(1 - cos)): no digit of 1 - cos is lost.
-  return std::exp(n * std::log1p(-std::max(one_minus_cos, 0.0f)));
+  return simd::lane(cos_power(simd::splat(one_minus_cos), simd::splat(n)), 0);
 }
 
 glm::vec3 sample_phong_lobe(glm::vec2 u, float n) {
-  n = std::max(n, 0.0f);
-  // Inverting the cdf cos^(n+1) with 1 - u: cos = (1 - u)^(1/(n+1)). In the
-  // 1 - cos form, log1p and expm1 keep full relative precision however narrow
-  // the lobe; u = 0 gives the axis (pdf > 0), never the horizon (pdf = 0).
-  const float log_cos = std::log1p(-std::min(u.x, kOneMinusEpsilon)) / (n + 1.0f);
-  const float one_minus_cos = -std::expm1(log_cos);
-  // sin from (1 - cos)(1 + cos), not sqrt(1 - cos^2): exact to float precision
-  // at 1e-3 rad, and x^2 + y^2 + z^2 = 1 holds up to rounding.
-  const float sin_alpha = std::sqrt(one_minus_cos * (2.0f - one_minus_cos));
-  const float phi = 2.0f * kPi * u.y;
-  return {sin_alpha * std::cos(phi), sin_alpha * std::sin(phi), 1.0f - one_minus_cos};
+  return simd::lane(sample_phong_lobe(simd::splat(u.x), simd::splat(u.y), simd::splat(n)), 0);
 }
 
 float phong_lobe_pdf_1mcos(float one_minus_cos_alpha, float n) {
-  n = std::max(n, 0.0f);
-  return (n + 1.0f) * kInv2Pi * cos_power(one_minus_cos_alpha, n);
+  return simd::lane(phong_lobe_pdf_1mcos(simd::splat(one_minus_cos_alpha), simd::splat(n)), 0);
 }
 
 float phong_lobe_pdf(float cos_alpha, float n) {
@@ -99,11 +76,15 @@ glm::vec3 sample_uniform_triangle(glm::vec2 u) {
 }
 
 float power_heuristic(float own, float other) {
-  if (std::isinf(own)) return 1.0f;
-  if (!(own > 0.0f)) return 0.0f;
-  // As a ratio, so no square overflows: an infinite `other` gives 0.
-  const float ratio = other / own;
-  return 1.0f / (1.0f + ratio * ratio);
+  return simd::lane(power_heuristic(simd::splat(own), simd::splat(other)), 0);
+}
+
+// One lane of the eight-lane basis (warps_simd.h).
+OrthonormalBasis::OrthonormalBasis(const glm::vec3& normal) {
+  const OrthonormalBasis8 basis(simd::splat(normal));
+  s = simd::lane(basis.s, 0);
+  t = simd::lane(basis.t, 0);
+  n = simd::lane(basis.n, 0);
 }
 
 }  // namespace dtracer

@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <glm/geometric.hpp>
+#include <initializer_list>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -36,8 +39,9 @@ TEST(OrthonormalBasis, IsRightHandedOrthonormalForAnyNormal) {
                                     glm::normalize(glm::vec3(1e-4f, 0, -1)),
                                     glm::normalize(glm::vec3(0, 1e-7f, -1))};
   for (int i = 0; i < 10000; ++i)
-    normals.push_back(OrthonormalBasis({0, 0, 1}).to_world(sample_uniform_hemisphere(rng.uniform2())) *
-                      (i % 2 ? 1.0f : -1.0f));
+    normals.push_back(
+        OrthonormalBasis({0, 0, 1}).to_world(sample_uniform_hemisphere(rng.uniform2())) *
+        (i % 2 ? 1.0f : -1.0f));
   for (const glm::vec3& n : normals) {
     const OrthonormalBasis f(n);
     ASSERT_NEAR(glm::length(f.s), 1.0f, 1e-6f);
@@ -348,6 +352,35 @@ TEST(PowerHeuristic, WeightsSumToOneAndHandleTheLimits) {
   EXPECT_EQ(power_heuristic(inf, 5.0f), 1.0f);
   EXPECT_EQ(power_heuristic(inf, inf), 1.0f);
   EXPECT_EQ(power_heuristic(5.0f, inf), 0.0f);
+}
+
+// The kernel's math is built for one target (core/sampling/simd.h), so its
+// bits must not depend on the CPU that runs it (an AVX2 or AVX-512 node of
+// one farm). A digest of the warps' outputs over a fixed grid of inputs,
+// pinned here: a node whose CPU gave different bits fails this test. (A
+// deliberate change of the math changes it too; then pin the new digest.)
+TEST(KernelMath, GivesThePinnedBitsOnThisCpu) {
+  uint64_t digest = 1469598103934665603ull;  // FNV-1a
+  const auto add = [&](float v) {
+    uint32_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    digest = (digest ^ bits) * 1099511628211ull;
+  };
+  for (int i = 0; i < 64; ++i) {
+    for (int j = 0; j < 64; ++j) {
+      const glm::vec2 u{(static_cast<float>(i) + 0.37f) / 64.0f,
+                        (static_cast<float>(j) + 0.61f) / 64.0f};
+      const glm::vec3 c = sample_cosine_hemisphere(u);
+      const glm::vec3 p = sample_phong_lobe(u, std::exp2(static_cast<float>(j % 21)));
+      for (const float v : {c.x, c.y, c.z, p.x, p.y, p.z}) add(v);
+      add(cos_power(u.x, 1000.0f * u.y));
+      add(phong_lobe_pdf_1mcos(u.x * 0.01f, 1e4f * u.y));
+      add(power_heuristic(u.x, u.y));
+      const OrthonormalBasis basis(glm::normalize(glm::vec3(u.x - 0.5f, u.y - 0.5f, 0.3f)));
+      for (const float v : {basis.s.x, basis.s.y, basis.s.z, basis.t.x, basis.t.y}) add(v);
+    }
+  }
+  EXPECT_EQ(digest, 0x2fe779c567f39071ull) << std::hex << digest;
 }
 
 }  // namespace

@@ -1,0 +1,175 @@
+// The kernel's vectors: eight float lanes (one per path of a packet) through
+// Google Highway, compiled for one fixed target, AVX2 with FMA (x86-64-v3,
+// set for the whole build in CMakeLists.txt), with static dispatch. Every
+// node of a farm runs the same instructions on the same eight lanes whatever
+// its CPU (an AVX-512 node runs this AVX2 code too), and Highway's vector
+// math uses only correctly rounded operations (no approximate reciprocals,
+// which differ between Intel and AMD), so a pixel has the same bits wherever
+// it is rendered (docs/performance.md, "One target").
+//
+// SoA: a V3 is eight 3-vectors, x, y and z each a vector of eight lanes.
+#pragma once
+
+#include <hwy/highway.h>
+
+#include <cstdint>
+#include <glm/vec3.hpp>
+
+static_assert(HWY_STATIC_TARGET == HWY_AVX2,
+              "the kernel is built for AVX2 + FMA only (x86-64-v3, see CMakeLists.txt)");
+
+namespace dtracer::simd {
+
+namespace hn = hwy::HWY_NAMESPACE;
+
+inline constexpr int kLanes = 8;
+using DF = hn::FixedTag<float, kLanes>;
+using DI = hn::FixedTag<int32_t, kLanes>;
+using DU = hn::FixedTag<uint32_t, kLanes>;
+using F8 = hn::Vec<DF>;
+using I8 = hn::Vec<DI>;
+using U8 = hn::Vec<DU>;
+using M8 = hn::Mask<DF>;
+
+inline F8 splat(float v) {
+  return hn::Set(DF(), v);
+}
+inline F8 zero() {
+  return hn::Zero(DF());
+}
+inline F8 load(const float* p) {
+  return hn::LoadU(DF(), p);
+}
+inline void store(F8 v, float* p) {
+  hn::StoreU(v, DF(), p);
+}
+inline float lane(F8 v, int i) {
+  return hn::ExtractLane(v, static_cast<size_t>(i));
+}
+inline M8 no_lanes() {
+  return hn::FirstN(DF(), 0);
+}
+inline M8 all_lanes() {
+  return hn::FirstN(DF(), kLanes);
+}
+inline F8 select(M8 m, F8 yes, F8 no) {
+  return hn::IfThenElse(m, yes, no);
+}
+inline F8 select_zero(M8 m, F8 yes) {
+  return hn::IfThenElseZero(m, yes);
+}
+inline bool any(M8 m) {
+  return !hn::AllFalse(DF(), m);
+}
+// Lane i of a mask as a bool array.
+inline void store_mask(M8 m, bool* out) {
+  alignas(32) int32_t bits[kLanes];
+  hn::Store(hn::VecFromMask(DI(), hn::RebindMask(DI(), m)), DI(), bits);
+  for (int i = 0; i < kLanes; ++i) out[i] = bits[i] != 0;
+}
+inline M8 load_mask(const bool* in) {
+  alignas(32) int32_t bits[kLanes];
+  for (int i = 0; i < kLanes; ++i) bits[i] = in[i] ? -1 : 0;
+  return hn::RebindMask(DF(), hn::MaskFromVec(hn::Load(DI(), bits)));
+}
+
+// IEEE operations only (Highway's + - * / and these): each is correctly
+// rounded, so the order written is the order computed (the build has
+// -ffp-contract=off; no fused forms here).
+inline F8 operator-(F8 a) {
+  return hn::Neg(a);
+}
+inline F8 min(F8 a, F8 b) {
+  return hn::Min(a, b);
+}
+inline F8 max(F8 a, F8 b) {
+  return hn::Max(a, b);
+}
+inline F8 abs(F8 a) {
+  return hn::Abs(a);
+}
+inline F8 sqrt(F8 a) {
+  return hn::Sqrt(a);
+}
+inline F8 floor(F8 a) {
+  return hn::Floor(a);
+}
+
+struct V3 {
+  F8 x, y, z;
+};
+
+inline V3 splat(const glm::vec3& v) {
+  return {splat(v.x), splat(v.y), splat(v.z)};
+}
+inline V3 zero3() {
+  return {zero(), zero(), zero()};
+}
+inline V3 operator+(const V3& a, const V3& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+inline V3 operator-(const V3& a, const V3& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+inline V3 operator-(const V3& a) {
+  return {-a.x, -a.y, -a.z};
+}
+inline V3 operator*(const V3& a, const V3& b) {
+  return {a.x * b.x, a.y * b.y, a.z * b.z};
+}
+inline V3 operator*(const V3& a, F8 s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+inline V3 operator*(F8 s, const V3& a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+inline V3 operator/(const V3& a, F8 s) {
+  return {a.x / s, a.y / s, a.z / s};
+}
+// glm's order: x*x + y*y + z*z, left to right.
+inline F8 dot(const V3& a, const V3& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+inline V3 normalize(const V3& a) {
+  return a * (splat(1.0f) / sqrt(dot(a, a)));
+}
+inline V3 select(M8 m, const V3& yes, const V3& no) {
+  return {select(m, yes.x, no.x), select(m, yes.y, no.y), select(m, yes.z, no.z)};
+}
+inline V3 select_zero(M8 m, const V3& yes) {
+  return {select_zero(m, yes.x), select_zero(m, yes.y), select_zero(m, yes.z)};
+}
+inline F8 max_component(const V3& a) {
+  return max(max(a.x, a.y), a.z);
+}
+// max(x, y, z, 0): the brightest channel of a colour.
+inline F8 max_channel(const V3& a) {
+  return max(max_component(a), zero());
+}
+inline M8 is_black(const V3& c) {
+  const F8 z = zero();
+  return hn::And(hn::And(hn::Le(c.x, z), hn::Le(c.y, z)), hn::Le(c.z, z));
+}
+inline glm::vec3 lane(const V3& v, int i) {
+  return {lane(v.x, i), lane(v.y, i), lane(v.z, i)};
+}
+
+// Eight glm::vec3 in and out of SoA form.
+inline V3 load3(const glm::vec3* v) {
+  alignas(32) float x[kLanes], y[kLanes], z[kLanes];
+  for (int i = 0; i < kLanes; ++i) {
+    x[i] = v[i].x;
+    y[i] = v[i].y;
+    z[i] = v[i].z;
+  }
+  return {hn::Load(DF(), x), hn::Load(DF(), y), hn::Load(DF(), z)};
+}
+inline void store3(const V3& v, glm::vec3* out) {
+  alignas(32) float x[kLanes], y[kLanes], z[kLanes];
+  hn::Store(v.x, DF(), x);
+  hn::Store(v.y, DF(), y);
+  hn::Store(v.z, DF(), z);
+  for (int i = 0; i < kLanes; ++i) out[i] = {x[i], y[i], z[i]};
+}
+
+}  // namespace dtracer::simd

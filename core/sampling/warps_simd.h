@@ -1,0 +1,98 @@
+// The warps of warps.h for eight lanes at once: the one implementation (the
+// scalar functions of warps.h run it on one lane). Only for translation
+// units built for the kernel's target (core/sampling, core/render).
+#pragma once
+
+#include <hwy/contrib/math/math-inl.h>
+
+#include <numbers>
+
+#include "core/sampling/simd.h"
+
+namespace dtracer {
+
+namespace warp_constants {
+inline constexpr float kPi = std::numbers::pi_v<float>;
+inline constexpr float kInvPi = std::numbers::inv_pi_v<float>;
+inline constexpr float kInv2Pi = 0.5f * std::numbers::inv_pi_v<float>;
+// The largest float below 1: keeps u = 1 (a caller's rounding) inside [0, 1).
+inline constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
+}  // namespace warp_constants
+
+// Shirley-Chiu concentric map onto the unit disk.
+inline void sample_concentric_disk(simd::F8 ux, simd::F8 uy, simd::F8& x, simd::F8& y) {
+  using namespace simd;
+  using warp_constants::kPi;
+  const F8 px = splat(2.0f) * ux - splat(1.0f), py = splat(2.0f) * uy - splat(1.0f);
+  const M8 centre = hn::And(hn::Eq(px, zero()), hn::Eq(py, zero()));
+  const M8 wide = hn::Gt(abs(px), abs(py));
+  const F8 r = select(wide, px, py);
+  const F8 phi = select(wide, splat(0.25f * kPi) * (py / px),
+                        splat(0.5f * kPi) - splat(0.25f * kPi) * (px / py));
+  x = select(centre, zero(), r * hn::Cos(DF(), phi));
+  y = select(centre, zero(), r * hn::Sin(DF(), phi));
+}
+
+inline simd::V3 sample_cosine_hemisphere(simd::F8 ux, simd::F8 uy) {
+  using namespace simd;
+  F8 x, y;
+  sample_concentric_disk(ux, uy, x, y);
+  return {x, y, sqrt(max(zero(), splat(1.0f) - x * x - y * y))};
+}
+
+inline simd::F8 cosine_hemisphere_pdf(simd::F8 cos_theta) {
+  using namespace simd;
+  return select_zero(hn::Gt(cos_theta, zero()), cos_theta * splat(warp_constants::kInvPi));
+}
+
+// cos(alpha)^n = exp(n log1p(-(1 - cos))); 0 outside the lobe (and for NaN), 1 at n = 0.
+inline simd::F8 cos_power(simd::F8 one_minus_cos, simd::F8 n) {
+  using namespace simd;
+  const M8 inside = hn::Lt(one_minus_cos, splat(1.0f));
+  const F8 power = hn::Exp(DF(), n * hn::Log1p(DF(), -max(one_minus_cos, zero())));
+  return select_zero(inside, select(hn::Eq(n, zero()), splat(1.0f), power));
+}
+
+// The Phong lobe about +z, pdf (n+1)/(2 pi) cos^n(alpha), in the 1 - cos form.
+inline simd::V3 sample_phong_lobe(simd::F8 ux, simd::F8 uy, simd::F8 n) {
+  using namespace simd;
+  using namespace warp_constants;
+  n = max(n, zero());
+  const F8 log_cos = hn::Log1p(DF(), -min(ux, splat(kOneMinusEpsilon))) / (n + splat(1.0f));
+  const F8 one_minus_cos = -hn::Expm1(DF(), log_cos);
+  const F8 sin_alpha = sqrt(one_minus_cos * (splat(2.0f) - one_minus_cos));
+  const F8 phi = splat(2.0f * kPi) * uy;
+  return {sin_alpha * hn::Cos(DF(), phi), sin_alpha * hn::Sin(DF(), phi),
+          splat(1.0f) - one_minus_cos};
+}
+
+inline simd::F8 phong_lobe_pdf_1mcos(simd::F8 one_minus_cos_alpha, simd::F8 n) {
+  using namespace simd;
+  n = max(n, zero());
+  return (n + splat(1.0f)) * splat(warp_constants::kInv2Pi) * cos_power(one_minus_cos_alpha, n);
+}
+
+// Veach's power heuristic: 1 for an infinite `own`, 0 for own <= 0 or NaN.
+inline simd::F8 power_heuristic(simd::F8 own, simd::F8 other) {
+  using namespace simd;
+  const F8 ratio = other / own;
+  const F8 w = splat(1.0f) / (splat(1.0f) + ratio * ratio);
+  const M8 infinite = hn::Eq(own, splat(std::numeric_limits<float>::infinity()));
+  return select(infinite, splat(1.0f), select_zero(hn::Gt(own, zero()), w));
+}
+
+// OrthonormalBasis (orthonormal_basis.h) around eight unit normals: local to world.
+struct OrthonormalBasis8 {
+  simd::V3 s, t, n;
+  explicit OrthonormalBasis8(const simd::V3& normal) : n(normal) {
+    using namespace simd;
+    const F8 sign = hn::CopySign(splat(1.0f), n.z);
+    const F8 a = splat(-1.0f) / (sign + n.z);
+    const F8 b = n.x * n.y * a;
+    s = {splat(1.0f) + sign * n.x * n.x * a, sign * b, -sign * n.x};
+    t = {b, sign + n.y * n.y * a, -n.y};
+  }
+  simd::V3 to_world(const simd::V3& v) const { return s * v.x + t * v.y + n * v.z; }
+};
+
+}  // namespace dtracer
