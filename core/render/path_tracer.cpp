@@ -137,11 +137,17 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   alignas(32) float exponent[kLanes], reflection[kLanes], refraction[kLanes], ior[kLanes],
       emission_weight[kLanes] = {};
   bool emits[kLanes] = {};
+  // An emitter's lane needs its hit as one vector (rare: those paths end).
+  bool hits_emitter = false;
+  for (int lane = 0; lane < kLanes; ++lane)
+    hits_emitter |= landed[lane] && lights_.emits(face[lane]);
   glm::vec3 point[kLanes], geometric_normal[kLanes];
   bool front[kLanes];
-  store3(h.point, point);
-  store3(h.geometric_normal, geometric_normal);
-  store_mask(h.front_side, front);
+  if (hits_emitter) {
+    store3(h.point, point);
+    store3(h.geometric_normal, geometric_normal);
+    store_mask(h.front_side, front);
+  }
   bool any = false;
   for (int lane = 0; lane < kLanes; ++lane) {
     kd[lane] = ks[lane] = glm::vec3(0.0f);

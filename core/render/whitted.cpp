@@ -52,9 +52,10 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, PacketRadianc
     v[lane] = landed[lane] ? packet.v(lane) : 0.0f;
     directions[lane] = landed[lane] ? rays.direction[lane] : glm::vec3(0.0f);
   }
+  const simd::V3 ray_directions = simd::load3(directions);
   const SurfaceHits8 h =
       make_surface_hits(scene_, face, simd::hn::Load(simd::DF(), u), simd::hn::Load(simd::DF(), v),
-                        simd::load3(directions), simd::load_mask(landed));
+                        ray_directions, simd::load_mask(landed));
   glm::vec3 points[kPacketWidth], sides[kPacketWidth], normals[kPacketWidth];
   alignas(32) float offsets[kPacketWidth];
   bool fronts[kPacketWidth];
@@ -109,28 +110,22 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, PacketRadianc
   if (refracted.count > 0) push(refracted);
   if (mirror.count > 0) push(mirror);
 
-  // Direct term: one shadow packet per point light, shaded in eight lanes at once.
-  glm::vec3 point[kPacketWidth] = {}, side[kPacketWidth] = {}, normal[kPacketWidth] = {},
-            kd[kPacketWidth] = {}, ks[kPacketWidth] = {}, weight[kPacketWidth] = {},
-            direction[kPacketWidth] = {};
-  alignas(32) float offset[kPacketWidth] = {}, exponent[kPacketWidth] = {};
-  for (int lane = 0; lane < rays.count; ++lane) {
-    if (!lit[lane]) continue;
-    point[lane] = hits[lane].point;
-    side[lane] = hits[lane].side;
-    normal[lane] = hits[lane].normal;
-    offset[lane] = hits[lane].offset;
-    kd[lane] = phong[lane].kd;
-    ks[lane] = phong[lane].ks;
-    exponent[lane] = phong[lane].exponent;
-    weight[lane] = phong_weight[lane];
-    direction[lane] = rays.direction[lane];
-  }
+  // Direct term: one shadow packet per point light, shaded in eight lanes at
+  // once on the hits as reconstructed.
   using namespace simd;
   const M8 shaded = load_mask(lit);
   if (scene_.lights.empty() || !simd::any(shaded)) return;
-  const V3 n = load3(normal), wo = -load3(direction), w = load3(weight);
-  const V3 origin = load3(point) + load3(side) * hn::Load(DF(), offset);
+  glm::vec3 kd[kPacketWidth], ks[kPacketWidth], weight[kPacketWidth];
+  alignas(32) float exponent[kPacketWidth];
+  for (int lane = 0; lane < kPacketWidth; ++lane) {
+    const bool on = lane < rays.count && lit[lane];
+    kd[lane] = on ? phong[lane].kd : glm::vec3(0.0f);
+    ks[lane] = on ? phong[lane].ks : glm::vec3(0.0f);
+    exponent[lane] = on ? phong[lane].exponent : 0.0f;
+    weight[lane] = on ? phong_weight[lane] : glm::vec3(0.0f);
+  }
+  const V3 n = h.normal, wo = -ray_directions, w = load3(weight);
+  const V3 origin = h.point + h.side * h.offset;
   const PhongParams8 params{load3(kd), load3(ks), hn::Load(DF(), exponent)};
   glm::vec3 origins[kPacketWidth];
   store3(origin, origins);
@@ -138,11 +133,11 @@ void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, PacketRadianc
     const V3 to_light = splat(light.position) - origin;
     bool toward[kPacketWidth];
     store_mask(hn::And(shaded, hn::Gt(dot(to_light, n), zero())), toward);
-    glm::vec3 directions[kPacketWidth];
-    store3(to_light, directions);
+    glm::vec3 to_lights[kPacketWidth];
+    store3(to_light, to_lights);
     RayPacket8 shadow;
     for (int lane = 0; lane < rays.count; ++lane) {
-      if (toward[lane]) shadow.set(lane, origins[lane], directions[lane], kShadowRayEnd);
+      if (toward[lane]) shadow.set(lane, origins[lane], to_lights[lane], kShadowRayEnd);
     }
     if (!shadow.any()) continue;
     shadow.occluded(trace_.handle(), rays.depth == 0, stats_);
