@@ -6,6 +6,15 @@ if(benchmark_FOUND)
   target_compile_definitions(dtracer_bench PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}")
 endif()
+# The vector math libraries compared (docs/performance.md): only where SLEEF
+# is installed (Debian libsleef-dev); the kernel itself uses Highway alone.
+find_library(SLEEF_LIBRARY sleef)
+if(benchmark_FOUND AND SLEEF_LIBRARY)
+  add_executable(dtracer_vector_math speed/vector_math_bench.cpp)
+  target_compile_options(dtracer_vector_math PRIVATE ${DTRACER_KERNEL_OPTIONS})
+  target_link_libraries(dtracer_vector_math PRIVATE dtracer::sampling benchmark::benchmark
+                                                    ${SLEEF_LIBRARY})
+endif()
 add_executable(dtracer_load_balance speed/load_balance.cpp)
 target_link_libraries(dtracer_load_balance PRIVATE dtracer::render dtracer::loader)
 
