@@ -51,6 +51,17 @@ find_package(Boost 1.74 REQUIRED COMPONENTS thread chrono)
 find_package(glm REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
+# Google Highway (header-only here: static dispatch) for the kernel's vectors.
+find_path(HWY_INCLUDE_DIR hwy/highway.h)
+if(NOT HWY_INCLUDE_DIR)
+  message(FATAL_ERROR "Google Highway's headers are missing: install libhwy-dev (scripts/install-deps.sh)")
+endif()
+# The kernel's one SIMD target (core/sampling/simd.h): core/render and
+# core/sampling are compiled for AVX2 + FMA (x86-64-v3) with static dispatch and
+# no FMA contraction, so every node runs the same instructions and gets the same
+# bits (docs/performance.md, "The kernel's vectors"). (x86-64-v3 has no
+# AES/PCLMUL, which Highway's SSE4 detection would ask for.)
+set(DTRACER_KERNEL_OPTIONS -march=x86-64-v3 -ffp-contract=off -DHWY_DISABLE_PCLMUL_AES)
 if(DTRACER_SERVER)
   find_package(assimp REQUIRED)
   # Debian 12's OpenImageIOConfig.cmake names OpenCV and PyImath paths that its

@@ -10,13 +10,6 @@ dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)
 target_link_libraries(dtracer_scene PUBLIC dtracer::util glm::glm)
 dtracer_add_tests(scene/camera_path_test.cpp)
 
-# The kernel's one SIMD target (core/sampling/simd.h): the render and sampling
-# layers are compiled for AVX2 + FMA (x86-64-v3) with static dispatch and no
-# FMA contraction, so every node runs the same instructions and gets the same
-# bits (docs/performance.md, "One target"). Highway's headers need no library
-# at run time. (x86-64-v3 has no AES/PCLMUL, which Highway's SSE4 test asks for.)
-set(DTRACER_KERNEL_OPTIONS -march=x86-64-v3 -ffp-contract=off -DHWY_DISABLE_PCLMUL_AES)
-
 # sampling: per-(seed, pixel, sample) numbers, warps with their pdfs, discrete CDFs.
 dtracer_layer(sampling sampling/pixel_sampler.cpp sampling/warps.cpp sampling/discrete_cdf.cpp)
 target_link_libraries(dtracer_sampling PUBLIC glm::glm)
