@@ -14,14 +14,15 @@
 
 namespace dtracer {
 
-inline constexpr int kPacketWidth = 8;
+inline constexpr int kPacketWidth = PixelSampler::kBatch;
 
 struct CameraPacket {
   glm::vec3 origin{0.0f};
-  glm::vec3 direction[kPacketWidth];   // unit
-  uint32_t pixel[kPacketWidth];        // index of the pixel within the block
-  uint32_t sample[kPacketWidth];       // the pixel's sample index
-  PixelSampler sampler[kPacketWidth];  // each sample's numbers, past the camera's two dimensions
+  glm::vec3 direction[kPacketWidth];       // unit
+  uint32_t pixel[kPacketWidth];            // index of the pixel within the block
+  PixelSampler::Batch<uint32_t> sample{};  // the pixel's sample index
+  // Each sample's numbers, past the camera's two dimensions.
+  PixelSampler::Batch<PixelSampler> sampler;
   int count = 0;
 };
 
@@ -35,6 +36,12 @@ struct PixelSamples {
 // Radiance of each lane's camera sample, filled by an integrator.
 using PacketRadiance = std::array<glm::vec3, kPacketWidth>;
 
+// Fills the packet's directions and samplers, lanes [0, count), from each
+// lane's pixel (in the frame) and sample index: all lanes at once.
+void aim_camera_packet(CameraPacket& packet, uint64_t seed, const CameraRays& camera,
+                       const PixelSampler::Batch<uint32_t>& x,
+                       const PixelSampler::Batch<uint32_t>& y);
+
 // Each sample is uniform over its pixel's square (a box filter), from the
 // sample's own sequence (dimensions 0 and 1), so it is the same whoever
 // renders it; integrators draw the rest of the path from that sequence.
@@ -43,24 +50,27 @@ void for_each_camera_packet(const Block& block, std::span<const PixelSamples> wo
                             const CameraRays& camera, Visit&& visit) {
   CameraPacket packet;
   packet.origin = camera.origin();
+  PixelSampler::Batch<uint32_t> x{}, y{};
   for (const PixelSamples& item : work) {
-    const uint32_t x = block.x + item.pixel % block.width;
-    const uint32_t y = block.y + item.pixel / block.width;
+    const uint32_t pixel_x = block.x + item.pixel % block.width;
+    const uint32_t pixel_y = block.y + item.pixel / block.width;
     for (uint32_t s = item.first; s < item.first + item.count; ++s) {
       const int lane = packet.count++;
-      PixelSampler& sampler = packet.sampler[lane] = PixelSampler(seed, x, y, s);
-      const glm::vec2 jitter = sampler.uniform2();
-      packet.direction[lane] = glm::normalize(
-          camera.direction(static_cast<float>(x) + jitter.x, static_cast<float>(y) + jitter.y));
+      x[lane] = pixel_x;
+      y[lane] = pixel_y;
       packet.pixel[lane] = item.pixel;
       packet.sample[lane] = s;
       if (packet.count == kPacketWidth) {
+        aim_camera_packet(packet, seed, camera, x, y);
         visit(packet);
         packet.count = 0;
       }
     }
   }
-  if (packet.count > 0) visit(packet);
+  if (packet.count > 0) {
+    aim_camera_packet(packet, seed, camera, x, y);
+    visit(packet);
+  }
 }
 
 }  // namespace dtracer

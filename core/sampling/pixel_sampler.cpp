@@ -42,4 +42,32 @@ uint32_t reversed_sobol_dimension1(uint32_t index) {
          t[3][index >> 24];
 }
 
+// Each loop is one step of the constructor and uniform2() for all lanes, so
+// each vectorizes on its own (the 64-bit hashes too) and the lanes' numbers
+// are those of the scalar code: the same integer and float operations.
+void PixelSampler::first_pairs(uint64_t frame_seed, const Batch<uint32_t>& x,
+                               const Batch<uint32_t>& y, const Batch<uint32_t>& sample,
+                               Batch<PixelSampler>& samplers, Batch<float>& u, Batch<float>& v) {
+  Batch<uint64_t> key;
+  Batch<uint32_t> reversed_index, index, shuffle_seed, x_seed, y_seed;
+  for (int i = 0; i < kBatch; ++i) key[i] = pixel_key(frame_seed, x[i], y[i]);
+  for (int i = 0; i < kBatch; ++i) reversed_index[i] = reverse_bits(sample[i]);
+  for (int i = 0; i < kBatch; ++i) {
+    const Seeds seeds = dimension_seeds(key[i], 1);
+    shuffle_seed[i] = seeds.shuffle;
+    x_seed[i] = seeds.x;
+    y_seed[i] = seeds.y;
+  }
+  for (int i = 0; i < kBatch; ++i) index[i] = shuffled_index(reversed_index[i], shuffle_seed[i]);
+  for (int i = 0; i < kBatch; ++i) u[i] = owen_scrambled(index[i], x_seed[i]);
+  for (int i = 0; i < kBatch; ++i) {
+    v[i] = owen_scrambled(reversed_sobol_dimension1(index[i]), y_seed[i]);
+  }
+  for (int i = 0; i < kBatch; ++i) {
+    samplers[i].pixel_key_ = key[i];
+    samplers[i].reversed_index_ = reversed_index[i];
+    samplers[i].dimension_ = 1;
+  }
+}
+
 }  // namespace dtracer

@@ -12,6 +12,7 @@
 // Measured against independent pcg32 streams in docs/performance.md.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <glm/vec2.hpp>
 
@@ -56,8 +57,20 @@ class PixelSampler {
 
   PixelSampler() = default;
   PixelSampler(uint64_t frame_seed, uint32_t pixel_x, uint32_t pixel_y, uint32_t sample_index)
-      : pixel_key_(mix_bits(frame_seed ^ mix_bits((uint64_t{pixel_y} << 32) | pixel_x))),
+      : pixel_key_(pixel_key(frame_seed, pixel_x, pixel_y)),
         reversed_index_(reverse_bits(sample_index)) {}
+
+  // Eight samples' camera pair at once: samplers[i] and (u[i], v[i]) are bit
+  // for bit what PixelSampler(frame_seed, x[i], y[i], sample[i]) and its
+  // first uniform2() give. Written as loops over the eight lanes, which the
+  // compiler vectorizes: at 1 spp every pixel draws this, and one sample at
+  // a time it cost about a tenth of a Whitted frame (docs/performance.md).
+  static constexpr int kBatch = 8;
+  template <class T>
+  using Batch = std::array<T, kBatch>;
+  static void first_pairs(uint64_t frame_seed, const Batch<uint32_t>& x, const Batch<uint32_t>& y,
+                          const Batch<uint32_t>& sample, Batch<PixelSampler>& samplers,
+                          Batch<float>& u, Batch<float>& v);
 
   // Uniform in [0, 1), 24 bits: the next dimension.
   float uniform() {
@@ -78,15 +91,19 @@ class PixelSampler {
   }
 
  private:
+  static uint64_t pixel_key(uint64_t frame_seed, uint32_t pixel_x, uint32_t pixel_y) {
+    return mix_bits(frame_seed ^ mix_bits((uint64_t{pixel_y} << 32) | pixel_x));
+  }
   // Independent hashes for shuffling the sample order and scrambling each axis.
   struct Seeds {
     uint32_t shuffle, x, y;
   };
-  Seeds next_dimension() {
-    const uint64_t h = mix_bits(pixel_key_ + 0x9e3779b97f4a7c15ull * ++dimension_);
+  static Seeds dimension_seeds(uint64_t pixel_key, uint32_t dimension) {
+    const uint64_t h = mix_bits(pixel_key + 0x9e3779b97f4a7c15ull * dimension);
     const uint32_t x = static_cast<uint32_t>(h >> 32);
     return {static_cast<uint32_t>(h), x, x * 0x9e3779b9u + 0x7f4a7c15u};
   }
+  Seeds next_dimension() { return dimension_seeds(pixel_key_, ++dimension_); }
   // Past the stratified draws: a counter-based hash of (pixel, sample, dimension).
   uint64_t independent() {
     return mix_bits(mix_bits(pixel_key_ + 0x9e3779b97f4a7c15ull * ++dimension_) ^ reversed_index_);
@@ -95,7 +112,10 @@ class PixelSampler {
   // index (Burley's shuffle), which maps each aligned block of 2^k indices
   // onto another, so the first 2^k samples are still a net.
   uint32_t shuffled_index(const Seeds& seeds) const {
-    return reverse_bits(laine_karras_permutation(reversed_index_, seeds.shuffle));
+    return shuffled_index(reversed_index_, seeds.shuffle);
+  }
+  static uint32_t shuffled_index(uint32_t reversed_index, uint32_t shuffle_seed) {
+    return reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
   }
   // Owen's scramble of a Sobol value given bit-reversed, as a [0, 1) float.
   static float owen_scrambled(uint32_t reversed_value, uint32_t seed) {
