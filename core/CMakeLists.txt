@@ -4,7 +4,7 @@
 # util: errors, the sRGB curve, atomic file writes, TCP keepalive, SHA-256, the Asio include.
 dtracer_layer(util util/atomic_file.cpp util/keepalive.cpp util/sha256.cpp)
 target_link_libraries(dtracer_util PUBLIC OpenSSL::Crypto)
-dtracer_add_tests(util/keepalive_test.cpp util/sha256_test.cpp)
+dtracer_add_tests(util/keepalive_test.cpp util/sha256_test.cpp util/srgb_test.cpp)
 
 # scene: the flat arrays the thesis ships, cameras and camera paths, validation.
 dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)

@@ -25,8 +25,7 @@ ImageFormat image_format_for(const std::filesystem::path& path) {
 }
 
 uint8_t display_value(float radiance, float range) {
-  const float srgb = srgb_encode(display_fraction(radiance, range));
-  return static_cast<uint8_t>(std::lround(std::clamp(srgb, 0.0f, 1.0f) * 255.0f));
+  return srgb8_code(display_fraction(radiance, range));
 }
 
 std::vector<uint8_t> display_rgb8(const FrameImage& frame, float range) {
@@ -89,7 +88,8 @@ FrameImage read_linear_image(const std::filesystem::path& path) {
   const int spp_channel = spec.channelindex("spp");
   for (size_t i = 0; i < all.samples.size(); ++i) {
     std::copy_n(pixels.begin() + i * spec.nchannels, 3, all.rgb.begin() + 3 * i);
-    if (spp_channel >= 0) all.samples[i] = static_cast<uint32_t>(pixels[i * spec.nchannels + spp_channel]);
+    if (spp_channel >= 0)
+      all.samples[i] = static_cast<uint32_t>(pixels[i * spec.nchannels + spp_channel]);
   }
   Block whole{0, 0, 0, static_cast<uint32_t>(spec.width), static_cast<uint32_t>(spec.height)};
   frame.set_block(whole, all);

@@ -1,12 +1,16 @@
 // The sRGB transfer curve (IEC 61966-2-1), the one definition that the image
-// files, the adaptive stop's 8-bit tolerance and the texture decoder share.
-// The display's fragment shader applies the same curve on the GPU.
+// files (through srgb8_code, the curve's 8-bit codes by table), the adaptive
+// stop's 8-bit tolerance and the texture decoder share. The display's
+// fragment shader applies the same curve on the GPU.
 #pragma once
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <stdexcept>
 
 namespace dtracer {
 
@@ -32,9 +36,75 @@ inline const std::array<float, 256> kSrgb8ToLinear = [] {
   return table;
 }();
 
-// The display mapping before the curve: clamp(L / range) to [0, 1]; NaN gives 0.
+// The display mapping before the curve: clamp(L / range) to [0, 1]; NaN
+// stays NaN (std::clamp passes it through) and encodes as code 0.
 inline float display_fraction(float radiance, float range) {
   return std::clamp(radiance / range, 0.0f, 1.0f);
+}
+
+// The 8-bit code of a display fraction by the curve: the definition of the
+// bytes the image files hold (lround(NaN) casts to 0).
+inline uint8_t srgb8_by_curve(float fraction) {
+  return static_cast<uint8_t>(std::lround(std::clamp(srgb_encode(fraction), 0.0f, 1.0f) * 255.0f));
+}
+
+// srgb8_by_curve's codes without a pow. The code is a monotone step function
+// of the fraction, and non-negative floats order as their bit patterns, so
+// threshold[k] (k >= 1) is the smallest float whose code is k, found once by
+// bisection over the bits of [0, 1]. A fraction's top bits (bits >> 15) name
+// a bucket so narrow (1/256 of an octave, under one code of the curve) that
+// it holds at most one threshold: the code is the bucket's first code, plus
+// one past that threshold. Equal to the curve at every float in [0, 1]
+// (checked exhaustively: Srgb8Code.DISABLED_EqualsTheCurveAtEveryFloatInZeroOne).
+class Srgb8Table {
+ public:
+  Srgb8Table() {
+    threshold_.fill(std::numeric_limits<float>::infinity());  // [0] unused, [256] never reached
+    for (int code = 1; code < 256; ++code) {
+      uint32_t lo = 0, hi = std::bit_cast<uint32_t>(1.0f);  // srgb8_by_curve(1) = 255
+      while (lo < hi) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        if (srgb8_by_curve(std::bit_cast<float>(mid)) >= code) {
+          hi = mid;
+        } else {
+          lo = mid + 1;
+        }
+      }
+      threshold_[code] = std::bit_cast<float>(lo);
+    }
+    for (uint32_t bucket = 0; bucket < kBuckets; ++bucket) {
+      const float first = std::bit_cast<float>(bucket << kBucketShift);
+      const float last = std::bit_cast<float>(((bucket + 1) << kBucketShift) - 1);
+      const auto reached = std::upper_bound(threshold_.begin() + 1, threshold_.end() - 1, first);
+      first_code_[bucket] = static_cast<uint8_t>(reached - (threshold_.begin() + 1));
+      if (first_code_[bucket] < 255 && threshold_[first_code_[bucket] + 2u] <= last) {
+        throw std::logic_error("srgb8 table: two steps of the curve in one bucket");
+      }
+    }
+  }
+
+  uint8_t code(float fraction) const {
+    if (!(fraction > 0.0f)) return 0;  // and NaN, as lround(NaN) casts to 0
+    if (fraction >= 1.0f) return 255;
+    const uint8_t first = first_code_[std::bit_cast<uint32_t>(fraction) >> kBucketShift];
+    return first + (fraction >= threshold_[first + 1u] ? 1 : 0);
+  }
+  const std::array<float, 257>& thresholds() const { return threshold_; }
+
+ private:
+  static constexpr int kBucketShift = 15;
+  static constexpr uint32_t kBuckets = (std::bit_cast<uint32_t>(1.0f) >> kBucketShift) + 1;
+  std::array<float, 257> threshold_;
+  std::array<uint8_t, kBuckets> first_code_;
+};
+
+inline const Srgb8Table& srgb8_table() {
+  static const Srgb8Table table;
+  return table;
+}
+
+inline uint8_t srgb8_code(float fraction) {
+  return srgb8_table().code(fraction);
 }
 
 }  // namespace dtracer
