@@ -15,10 +15,11 @@ dtracer_layer(sampling sampling/pixel_sampler.cpp sampling/warps.cpp sampling/di
 target_link_libraries(dtracer_sampling PUBLIC glm::glm)
 dtracer_add_tests(sampling/pixel_sampler_test.cpp sampling/rng_test.cpp sampling/warps_test.cpp)
 
-# frame: what one frame is: its parameters, its block grid, block pixels, the assembled image.
-dtracer_layer(frame frame/frame_image.cpp)
+# frame: what one frame is: its parameters, its block grid, block pixels, the assembled image,
+# the error estimate.
+dtracer_layer(frame frame/frame_image.cpp frame/error_estimate.cpp)
 target_link_libraries(dtracer_frame PUBLIC dtracer::scene)
-dtracer_add_tests(frame/block_grid_test.cpp)
+dtracer_add_tests(frame/block_grid_test.cpp frame/error_estimate_test.cpp)
 
 # adaptive: the thesis's pilot metrics and minima, the Student-t and half-buffer stops.
 dtracer_layer(adaptive adaptive/adaptive.cpp)

@@ -4,6 +4,6 @@ dtracer_add_tests(app/cli_test.cpp app/gui_test.cpp
                   farm/slow_link_test.cpp farm/client_lifecycle_test.cpp
                   lan/lan_test.cpp lan/lan.cpp
                   scenes/real3ds_test.cpp scenes/real3ds_render_test.cpp
-                  scenes/reference_scenes_test.cpp scenes/unbiased_test.cpp
+                  scenes/reference_scenes_test.cpp scenes/unbiased_test.cpp scenes/error_estimate_test.cpp
                   scenes/scene_contract_test.cpp
                   fuzz/fuzz_smoke_test.cpp fuzz/fuzz_targets.cpp)

@@ -34,6 +34,9 @@
 //               time if it missed by more than 5 %), the two timed --repeat times in
 //               alternation, with its error maps: equal-time RMSE, 99.9th
 //               percentile and max of the per-pixel error.
+//   estimate    the frames' own error estimate against the measured RMSE, for
+//               fixed --fixed-spp, each --methods x --max-spp and interval runs
+//               to each --target-error (not in the default; accuracy_estimate.csv).
 //   stop-cost   microseconds per call of the stopping tests (not in the default).
 //   tables      renders nothing: rewrites accuracy_time.csv from DIR's CSVs.
 // accuracy_time.csv (Fig. 6.5/6.6) is written whenever fixed and adaptive data
@@ -134,7 +137,7 @@ Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
   std::vector<BlockRadiance> blocks(grid.block_count());
   FrameSink sink;  // each thread writes only its own blocks
   sink.block = [&](protocol::BlockResult r) {
-    blocks[r.block] = {std::move(r.rgb), std::move(r.samples)};
+    blocks[r.block] = {std::move(r.rgb), std::move(r.samples), std::move(r.variance)};
   };
   sink.pilot = [&](const protocol::PilotResult& pilot) { out.metrics[pilot.block] = pilot.metric; };
   std::vector<uint32_t> rounds(threads, 0);
@@ -455,6 +458,7 @@ struct Options {
   std::vector<double> ci{0.9999};
   std::vector<float> stop_ranges{RenderParams{}.stop_range};
   std::vector<uint32_t> equal_time_spp;  // default: the largest --max-spp
+  std::vector<double> target_errors;     // estimate study: interval runs to these targets
   bool plot = true;
   std::string python = "python3";
   fs::path plot_script = fs::path(DTRACER_SOURCE_DIR) / "bench" / "accuracy" / "plot_accuracy.py";
@@ -537,7 +541,7 @@ Reference load_or_render_reference(const Options& o, const Loaded& s) {
     write_image(image_path, f.image, 1.0f);
     FrameImage var(o.width, o.height);
     const BlockGrid whole(o.width, o.height, o.width, o.height);
-    var.set_block(whole.block(0), BlockRadiance{f.variance, f.image.samples()});
+    var.set_block(whole.block(0), BlockRadiance{f.variance, f.image.samples(), {}});
     write_image(var_path, var, 1.0f);
     ref.image = std::move(f.image);
     ref.variance = std::move(f.variance);
@@ -981,6 +985,93 @@ void write_time_table(const Options& o) {
 // What one stopping test costs, on synthetic pixels of n samples (display
 // values uniform in [0.2, 0.8], so the CI test computes its quantile and the
 // first channel fails), against the CPU cost of one camera sample.
+// How far the frames' own error estimate (core/frame/error_estimate.h, what
+// the server reports and the EXR's variance channel holds) is from the error
+// measured against the reference, for fixed sampling at --fixed-spp, every
+// --methods x --max-spp, and interval at the largest --max-spp with each
+// --target-error. Besides the frame's ratio: the share of pixels whose
+// squared error is within four times their estimate (two standard
+// deviations), and the ratio over the 1 % of pixels of the largest estimate,
+// where a firefly's pixel lands when its samples saw it.
+void study_estimate(const Options& o, const Loaded& s, const Reference& ref) {
+  CsvTable table(o.out / "accuracy_estimate.csv",
+                 {"scene", "mode", "spp", "target_error", "avg_spp", "estimated_rmse", "rmse",
+                  "ratio", "rmse_raw", "ref_noise", "within_2sigma", "top1_ratio"},
+                 {"scene", "mode", "spp", "target_error"});
+  struct Run {
+    std::string mode;
+    RenderParams params;
+  };
+  std::vector<Run> plan;
+  for (uint32_t spp : o.fixed_spp) {
+    RenderParams p = base_params(o, s.scene());
+    p.spp = spp;
+    plan.push_back({"fixed", p});
+  }
+  for (const std::string& method : o.methods) {
+    for (uint32_t spp : o.max_spp) {
+      RenderParams p = base_params(o, s.scene());
+      p.spp = spp;
+      p.pilot = *pilot_method_from_name(method);
+      plan.push_back({method, p});
+    }
+  }
+  for (double target : o.target_errors) {
+    RenderParams p = base_params(o, s.scene());
+    p.spp = *std::max_element(o.max_spp.begin(), o.max_spp.end());
+    p.pilot = PilotMethod::kInterval;
+    p.target_error = target;
+    plan.push_back({"interval", p});
+  }
+  for (const Run& run : plan) {
+    const Frame f = render_frame(s, run.params, o.threads);
+    const ErrorStats e = error_against(f.image, ref);
+    const FrameImage& image = f.image;
+    const size_t n = image.samples().size();
+    // Per pixel: the squared error with the reference's own noise taken out.
+    std::vector<std::pair<float, double>> by_estimate;  // (estimate, squared error)
+    size_t within = 0, estimated = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (image.samples()[i] < 2) continue;
+      const double d2 = double(e.per_pixel[i]) * e.per_pixel[i];
+      const double noise = ref.variance.empty() ? 0.0
+                                                : double(ref.variance[3 * i]) +
+                                                      ref.variance[3 * i + 1] +
+                                                      ref.variance[3 * i + 2];
+      by_estimate.emplace_back(image.variance()[i], d2 - noise);
+      within += d2 <= 4.0 * (double(image.variance()[i]) + noise);
+      ++estimated;
+    }
+    std::sort(by_estimate.begin(), by_estimate.end(),
+              [](const auto& a, const auto& b) { return a.first > b.first; });
+    double top_estimate = 0.0, top_error = 0.0;
+    for (size_t i = 0; i < std::max<size_t>(1, by_estimate.size() / 100) && i < by_estimate.size();
+         ++i) {
+      top_estimate += by_estimate[i].first;
+      top_error += by_estimate[i].second;
+    }
+    const double estimate = image.estimated_rmse();
+    const double avg_spp = double(f.samples) / double(n);
+    std::cerr << "estimate " << run.mode << " " << run.params.spp << " spp"
+              << (run.params.target_error > 0 ? " target " + num(run.params.target_error) : "")
+              << ": avg " << num(avg_spp, 4) << " spp, estimated RMSE " << num(estimate, 4)
+              << ", measured " << num(e.rmse, 4) << " (ratio " << num(estimate / e.rmse, 3)
+              << ")\n";
+    table.put({{"scene", o.name},
+               {"mode", run.mode},
+               {"spp", std::to_string(run.params.spp)},
+               {"target_error", num(run.params.target_error)},
+               {"avg_spp", num(avg_spp)},
+               {"estimated_rmse", num(estimate)},
+               {"rmse", num(e.rmse)},
+               {"ratio", num(estimate / e.rmse)},
+               {"rmse_raw", num(e.rmse_raw)},
+               {"ref_noise", num(std::sqrt(ref.noise_ms))},
+               {"within_2sigma", num(estimated ? double(within) / double(estimated) : 0.0)},
+               {"top1_ratio", num(top_error > 0 ? std::sqrt(top_estimate / top_error) : 0.0)}});
+  }
+}
+
 void study_stop_cost(const Options& o) {
   std::ofstream out(o.out / "accuracy_stop_cost.csv");
   out << "n,student_t_quantile_us,confidence_interval_converged_us,half_buffer_converged_us\n";
@@ -1026,6 +1117,7 @@ int run(const Options& o) {
 
   write_image(o.out / "reference.png", ref.image, 1.0f);  // to find things in the maps
   if (has_study(o, "fixed")) study_fixed(o, s, ref);
+  if (has_study(o, "estimate")) study_estimate(o, s, ref);
   std::vector<AdaptiveRun> runs;
   if (has_study(o, "adaptive") || has_study(o, "equal-time")) study_adaptive(o, s, ref, runs);
   if (has_study(o, "equal-time")) study_equal_time(o, s, ref, runs);
@@ -1072,7 +1164,7 @@ int main(int argc, char** argv) {
       "--out DIR [options]"};
   std::vector<std::string> positionals;
   std::string size, block = "32x32", reference, studies, fixed_spp, methods, max_spp, ci, stop_ranges,
-                                     equal_spp;
+                                     equal_spp, target_errors;
   app.add_option("words", positionals, "SCENE.3ds [CONFIG]")->required()->expected(1, 2);
   app.add_option("--reference", reference, "reference image (EXR, linear radiance)");
   app.add_option("--reference-spp", o.reference_spp,
@@ -1096,8 +1188,8 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out, "output directory (CSV, maps, cached reference)")->required();
   app.add_option("--name", o.name, "scene name in the CSV (default: the scene file's stem)");
   app.add_option("--study", studies,
-                 "fixed,adaptive,equal-time,stop-cost,tables (default fixed,adaptive,equal-time; "
-                 "tables only rewrites accuracy_time.csv and plots)");
+                 "fixed,adaptive,equal-time,estimate,stop-cost,tables (default "
+                 "fixed,adaptive,equal-time; tables only rewrites accuracy_time.csv and plots)");
   app.add_option("--fixed-spp", fixed_spp, "spp of the fixed study (default 1,2,4,...,256)");
   app.add_option("--methods", methods,
                  "adaptive methods (default snr,contrast,halfbuffer,interval)");
@@ -1108,6 +1200,9 @@ int main(int argc, char** argv) {
   app.add_option("--equal-time-spp", equal_spp,
                  "max spp of the adaptive runs that get an equal-time fixed render (default: the "
                  "largest --max-spp)");
+  app.add_option("--target-error", target_errors,
+                 "estimate study: also interval runs at the largest --max-spp stopping at each "
+                 "of these RMSE targets (comma-separated)");
   app.add_flag("!--no-plot", o.plot, "do not run the plot script");
   app.add_option("--python", o.python, "python interpreter for the plot script");
   app.add_option("--plot-script", o.plot_script, "path of plot_accuracy.py");
@@ -1134,7 +1229,7 @@ int main(int argc, char** argv) {
     if (!studies.empty()) o.studies = parse_list<std::string>(studies);
     for (const std::string& s : o.studies) {
       if (s != "fixed" && s != "adaptive" && s != "equal-time" && s != "stop-cost" &&
-          s != "tables")
+          s != "tables" && s != "estimate")
         throw CLI::ValidationError("--study", "unknown study '" + s + "'");
     }
     if (!fixed_spp.empty()) o.fixed_spp = parse_list<uint32_t>(fixed_spp);
@@ -1155,6 +1250,11 @@ int main(int argc, char** argv) {
       if (!(r > 0.0f)) throw CLI::ValidationError("--stop-range", "stop ranges are positive");
     }
     if (!equal_spp.empty()) o.equal_time_spp = parse_list<uint32_t>(equal_spp);
+    if (!target_errors.empty()) o.target_errors = parse_list<double>(target_errors);
+    for (double t : o.target_errors) {
+      if (!(t > 0.0 && std::isfinite(t)))
+        throw CLI::ValidationError("--target-error", "targets are finite and positive");
+    }
     for (uint32_t v : o.fixed_spp)
       if (v == 0) throw CLI::ValidationError("--fixed-spp", "spp are positive");
     for (uint32_t v : o.max_spp)

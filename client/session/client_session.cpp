@@ -96,7 +96,8 @@ bool FrameRun::out_of_time() {
 void FrameRun::send_block(uint32_t block, BlockRadiance pixels) {
   if (renderer_) renderer_->remove_block(block);
   if (sink_.block)
-    sink_.block({job_.frame, block, std::move(pixels.rgb), std::move(pixels.samples)});
+    sink_.block({job_.frame, block, std::move(pixels.rgb), std::move(pixels.samples),
+                 std::move(pixels.variance)});
   release(block);
 }
 

@@ -109,7 +109,7 @@ TEST_F(ClientSessionTest, AFixedFrameSplitOverClientsIsTheOneClientFrameBitForBi
       for (auto& [b, result] : r.blocks) {
         EXPECT_EQ(result.frame, 5u);
         ++times[b];
-        image.set_block(grid.block(b), BlockRadiance{result.rgb, result.samples});
+        image.set_block(grid.block(b), BlockRadiance{result.rgb, result.samples, result.variance});
       }
     }
     ASSERT_EQ(times.size(), grid.block_count()) << n << " clients";
@@ -243,7 +243,7 @@ TEST_F(ClientSessionTest, AnySplitOfTheFrameIsTheOneClientFrameBitForBit) {
   auto sink = [&image, &grid, &metrics](Recorded& r) {
     FrameSink s = r.sink();
     s.block = [&image, &grid, order = &r.block_order](protocol::BlockResult b) {
-      image.set_block(grid.block(b.block), BlockRadiance{b.rgb, b.samples});
+      image.set_block(grid.block(b.block), BlockRadiance{b.rgb, b.samples, b.variance});
       order->push_back(b.block);
     };
     s.pilot = [&metrics](const protocol::PilotResult& pilot) {

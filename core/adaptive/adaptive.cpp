@@ -105,7 +105,8 @@ double student_t_quantile(double level, uint32_t n) {
   }
   if (n < by_n.size() && by_n[n] > 0.0) return by_n[n];
   const boost::math::students_t distribution(static_cast<double>(n - 1));
-  const double t = boost::math::quantile(boost::math::complement(distribution, (1.0 - level) / 2.0));
+  const double t =
+      boost::math::quantile(boost::math::complement(distribution, (1.0 - level) / 2.0));
   if (n < (1u << 20)) {
     if (n >= by_n.size()) by_n.resize(n + 1, 0.0);
     by_n[n] = t;
@@ -170,6 +171,23 @@ bool confidence_interval_converged(const PixelEstimate& p, double level, uint32_
          interval_excess(p, level, levels, pooled_variance) < 1.0;
 }
 
+double error_deviation(std::span<const float> variance, std::span<const PixelEstimate> pixels) {
+  double sum = 0.0;
+  size_t counted = 0;
+  for (size_t i = 0; i < variance.size() && i < pixels.size(); ++i) {
+    if (pixels[i].count < 2) continue;
+    sum += std::sqrt(double(pixels[i].count) * double(variance[i]));
+    ++counted;
+  }
+  return counted > 0 ? sum / double(counted) : 0.0;
+}
+
+double target_excess(double variance, uint32_t n, double deviation, double target) {
+  if (variance <= 0.0) return 0.0;  // no noise seen (yet): nothing to stop for
+  const double own_deviation = std::sqrt(double(n) * variance);
+  return variance * deviation / (target * target * own_deviation);
+}
+
 uint32_t next_round_samples(uint32_t n, double excess, const RenderParams& params) {
   const uint32_t round = round_samples(params.spp);
   const uint32_t left = params.spp - std::min(n, params.spp);
@@ -212,6 +230,11 @@ uint32_t next_samples(BlockPixels block, uint32_t pixel, const RenderParams& par
   const uint32_t least = std::min(std::max(minimum, 2u), params.spp);
   if (p.count < least)
     return params.time_limit > 0.0 ? next_round_samples(p.count, 1.0, params) : least - p.count;
+  if (params.target_error > 0.0 && params.pilot != PilotMethod::kOff) {
+    const double excess =
+        target_excess(block.variance[pixel], p.count, block.deviation, params.target_error);
+    return excess < 1.0 ? 0 : next_round_samples(p.count, excess, params);
+  }
   switch (params.pilot) {
     case PilotMethod::kOff:
       return next_round_samples(p.count, 1.0, params);

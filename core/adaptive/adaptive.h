@@ -78,7 +78,24 @@ struct PixelEstimate {
 struct BlockPixels {
   std::span<const PixelEstimate> pixels;
   uint32_t width = 0;
+  // With a target error: each pixel's estimated variance of its mean
+  // (core/frame/error_estimate.h) and the block's error_deviation.
+  std::span<const float> variance = {};
+  double deviation = 0.0;
 };
+
+// --target-error E. Spending n_i samples on pixel i whose samples deviate by
+// s_i, a block's squared error sum_i s_i^2 / n_i is least for its samples
+// when n_i ~ s_i (the allocation ci_tolerance_levels aims at), and equals
+// E^2 per pixel once n_i = s_i * mean(s) / E^2. So a pixel stops once its
+// variance of the mean V_i = s_i^2 / n_i is within E^2 * s_i / mean(s): the
+// block then meets E on the mean, and so does the frame. Everything is of
+// the block's own samples, so the image does not depend on the client count.
+// s_i = sqrt(n_i * V_i), from the estimate that knows the sampler's strata.
+double error_deviation(std::span<const float> variance, std::span<const PixelEstimate> pixels);
+// V_i over its stop: below 1 the pixel has met its share; like
+// interval_excess, a pixel would stop near n * excess samples.
+double target_excess(double variance, uint32_t n, double deviation, double target);
 
 // Student-t quantile t_{(1+level)/2, n-1} (Boost.Math).
 double student_t_quantile(double level, uint32_t n);

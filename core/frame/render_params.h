@@ -96,7 +96,11 @@ struct RenderParams {
   PilotMethod pilot = PilotMethod::kOff;
   double confidence = 0.9999;  // CI level for adaptive stopping
   double time_limit = 0.0;     // seconds per frame, 0 = none
-  float range = 1.0f;          // display range of PNG/BMP and the viewer: clamp(L / range)
+  // The RMSE a frame stops at (0 = none): with an adaptive method, each
+  // pixel's stop becomes its share of this target (core/adaptive/adaptive.h,
+  // target_excess) in place of the method's own test.
+  double target_error = 0.0;
+  float range = 1.0f;  // display range of PNG/BMP and the viewer: clamp(L / range)
   // The range the adaptive stop judges at: its statistics see clamp(L / stop_range),
   // and a pixel of n samples stops once its interval spans less than sqrt(n / spp)
   // 8-bit sRGB levels of that mapping (core/adaptive/adaptive.h). Much wider than

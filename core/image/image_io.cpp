@@ -51,14 +51,21 @@ void write_with_oiio(const std::filesystem::path& path, const OIIO::ImageSpec& s
 }
 
 void write_exr(const std::filesystem::path& path, const FrameImage& frame) {
-  OIIO::ImageSpec spec(static_cast<int>(frame.width()), static_cast<int>(frame.height()), 4,
+  OIIO::ImageSpec spec(static_cast<int>(frame.width()), static_cast<int>(frame.height()), 5,
                        OIIO::TypeDesc::FLOAT);
-  spec.channelnames = {"R", "G", "B", "spp"};
+  spec.channelnames = {"R", "G", "B", "spp", "variance"};
   spec.attribute("compression", "zip");
-  std::vector<float> pixels(size_t{frame.width()} * frame.height() * 4);
+  // What the variance channel holds, for whoever opens the file (exrheader, oiiotool --info -v).
+  spec.attribute("dtracer:variance",
+                 "estimated variance of the pixel's mean, summed over R, G, B "
+                 "(E|pixel - truth|^2; mean over pixels = MSE); 0 where spp < 2");
+  if (const double rmse = frame.estimated_rmse(); std::isfinite(rmse))
+    spec.attribute("dtracer:estimatedRMSE", static_cast<float>(rmse));
+  std::vector<float> pixels(size_t{frame.width()} * frame.height() * 5);
   for (size_t i = 0; i < frame.samples().size(); ++i) {
-    std::copy_n(frame.rgb().begin() + 3 * i, 3, pixels.begin() + 4 * i);
-    pixels[4 * i + 3] = static_cast<float>(frame.samples()[i]);
+    std::copy_n(frame.rgb().begin() + 3 * i, 3, pixels.begin() + 5 * i);
+    pixels[5 * i + 3] = static_cast<float>(frame.samples()[i]);
+    pixels[5 * i + 4] = frame.variance()[i];
   }
   write_with_oiio(path, spec, pixels.data());
 }
@@ -87,9 +94,13 @@ FrameImage read_linear_image(const std::filesystem::path& path) {
   all.rgb.resize(size_t(spec.width) * spec.height * 3);
   all.samples.assign(size_t(spec.width) * spec.height, 0);
   const int spp_channel = spec.channelindex("spp");
+  const int variance_channel = spec.channelindex("variance");
+  if (variance_channel >= 0) all.variance.assign(all.samples.size(), 0.0f);
   for (size_t i = 0; i < all.samples.size(); ++i) {
     std::copy_n(pixels.begin() + i * spec.nchannels, 3, all.rgb.begin() + 3 * i);
-    if (spp_channel >= 0) all.samples[i] = static_cast<uint32_t>(pixels[i * spec.nchannels + spp_channel]);
+    if (spp_channel >= 0)
+      all.samples[i] = static_cast<uint32_t>(pixels[i * spec.nchannels + spp_channel]);
+    if (variance_channel >= 0) all.variance[i] = pixels[i * spec.nchannels + variance_channel];
   }
   Block whole{0, 0, 0, static_cast<uint32_t>(spec.width), static_cast<uint32_t>(spec.height)};
   frame.set_block(whole, all);

@@ -1,6 +1,9 @@
-// Writing frames: EXR holds linear radiance (plus the per-pixel sample count
-// as channel `spp`); BMP and PNG hold the display mapping clamp(L / range)
-// with the sRGB transfer curve, 8 bits.
+// Writing frames: EXR holds linear radiance, the per-pixel sample count as
+// channel `spp` and the estimated variance of the pixel's mean, summed over
+// R, G, B, as channel `variance` (core/frame/error_estimate.h: its mean over
+// pixels is the estimated MSE, and the header's dtracer:estimatedRMSE the
+// root of that); BMP and PNG hold the display mapping clamp(L / range) with
+// the sRGB transfer curve, 8 bits.
 #pragma once
 
 #include <cstdint>
@@ -22,7 +25,8 @@ std::vector<uint8_t> display_rgb8(const FrameImage& frame, float range);
 // Throws std::runtime_error naming the file and OIIO's message on failure.
 void write_image(const std::filesystem::path& path, const FrameImage& frame, float range);
 
-// Linear RGB of an EXR (or any OIIO-readable image), for tests and references.
+// Linear RGB of an EXR (or any OIIO-readable image), with its spp and
+// variance channels where it has them, for tests and references.
 FrameImage read_linear_image(const std::filesystem::path& path);
 
 }  // namespace dtracer

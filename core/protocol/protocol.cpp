@@ -58,10 +58,10 @@ constexpr std::array kSpecs = {
     Spec{Code::kTexture, "TEXTURE", kS, kPay, 3, 3, "209 TEXTURE <index> <W> <H> <LGT>"},
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
     Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 0, 0, "211 FACESMOOTH <LGT>"},
-    Spec{Code::kRender, "RENDER", kS, kArgs, 26, 26,
+    Spec{Code::kRender, "RENDER", kS, kArgs, 27, 27,
          "300 RENDER <frame> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> <uy> <uz> "
          "<fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> <stop-range> "
-         "<seed> <roulette>"},
+         "<seed> <roulette> <target-error>"},
     Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
     Spec{Code::kAssign, "ASSIGN", kS, kPay, 1, 1, "302 ASSIGN <frame> <LGT>"},
     Spec{Code::kCancel, "CANCEL", kS, kPay, 1, 1, "303 CANCEL <frame> <LGT>"},
@@ -613,12 +613,13 @@ Message make_render(const RenderJob& job) {
   args.push_back(float_text(p.stop_range));
   args.push_back(std::to_string(p.seed));
   args.push_back(std::string(name_of<Roulette>(kRouletteNames, p.roulette)));
+  args.push_back(float_text(p.target_error));
   return Message{Code::kRender, std::move(args), {}};
 }
 
 RenderJob parse_render(const Message& m) {
   expect_code(m, Code::kRender);
-  check_args(m, 26);
+  check_args(m, 27);
   const std::vector<std::string>& a = m.args;
   RenderJob job;
   RenderParams& p = job.params;
@@ -649,16 +650,21 @@ RenderJob parse_render(const Message& m) {
   if (!(p.stop_range > 0)) bad_line("RENDER stop-range: " + a[23] + " is not positive");
   p.seed = parse_integer<uint64_t>(a[24], "RENDER seed", "an unsigned 64-bit integer");
   p.roulette = parse_roulette(a[25]);
+  p.target_error = parse_finite<double>(a[26], "RENDER target-error");
+  if (p.target_error < 0) bad_line("RENDER target-error: " + a[26] + " is negative");
   check_camera_rays(p);
   return job;
 }
 
 Message make_block(const BlockResult& result) {
-  if (result.rgb.size() != 3 * result.samples.size())
-    throw std::invalid_argument("protocol: BLOCK: rgb must hold 3 floats per sample count");
-  PayloadWriter writer(4 * (result.rgb.size() + result.samples.size()));
+  if (result.rgb.size() != 3 * result.samples.size() ||
+      result.variance.size() != result.samples.size())
+    throw std::invalid_argument(
+        "protocol: BLOCK: rgb must hold 3 floats and variance 1 per sample count");
+  PayloadWriter writer(4 * (result.rgb.size() + result.samples.size() + result.variance.size()));
   for (float v : result.rgb) writer.f32(v);
   for (uint32_t n : result.samples) writer.u32(n);
+  for (float v : result.variance) writer.f32(v);
   return Message{
       Code::kBlock, {std::to_string(result.frame), std::to_string(result.block)}, writer.take()};
 }
@@ -686,10 +692,10 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   const Block block = grid.block(result.block);
   const std::string what = "BLOCK " + m.args[1];
   const uint64_t pixels = block.pixel_count();
-  if (m.payload.size() != 16 * pixels)
+  if (m.payload.size() != 20 * pixels)
     bad_payload(what + ": payload length " + std::to_string(m.payload.size()) + ", expected " +
-                std::to_string(16 * pixels) + " for a " + std::to_string(block.width) + "x" +
-                std::to_string(block.height) + " block (16 bytes per pixel)");
+                std::to_string(20 * pixels) + " for a " + std::to_string(block.width) + "x" +
+                std::to_string(block.height) + " block (20 bytes per pixel)");
   PayloadReader reader(m.payload, what);
   result.rgb.resize(3 * pixels);
   for (size_t i = 0; i < result.rgb.size(); ++i) {
@@ -701,6 +707,18 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   }
   result.samples.resize(pixels);
   for (uint32_t& n : result.samples) n = reader.u32();
+  result.variance.resize(pixels);
+  for (size_t i = 0; i < pixels; ++i) {
+    const float v = reader.f32();
+    if (!(std::isfinite(v) && v >= 0))
+      bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
+                  " is not finite and >= 0");
+    if (v > 0 && result.samples[i] < 2)
+      bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
+                  " from " + std::to_string(result.samples[i]) +
+                  " sample(s): an estimate needs two (send 0)");
+    result.variance[i] = v;
+  }
   return result;
 }
 

@@ -244,17 +244,20 @@ BlockList parse_assign(const Message& m, const BlockGrid& grid);
 BlockList parse_cancel(const Message& m, const BlockGrid& grid);
 
 // One image block: `rgb` is w*h*3 linear radiance, `samples` w*h sample counts,
-// both row-major over the block's clipped size.
+// `variance` w*h estimated variances of the pixel means (summed over R, G, B;
+// core/frame/error_estimate.h), all row-major over the block's clipped size.
 struct BlockResult {
   uint32_t frame = 0;
   uint32_t block = 0;
   std::vector<float> rgb;
   std::vector<uint32_t> samples;
+  std::vector<float> variance;
   bool operator==(const BlockResult&) const = default;
 };
 Message make_block(const BlockResult& result);
-// Checks the block index against `grid`, the payload size against that block
-// and every radiance value finite and >= 0. Frame and ownership are the
+// Checks the block index against `grid`, the payload size against that block,
+// every radiance and variance value finite and >= 0, and the variance 0 where
+// a pixel has fewer than two samples. Frame and ownership are the
 // caller's to check (it knows the current frame and the client's rank).
 BlockResult parse_block(const Message& m, const BlockGrid& grid);
 

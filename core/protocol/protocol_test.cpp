@@ -35,6 +35,7 @@ RenderJob sample_job() {
   p.range = 0.7f;
   p.stop_range = 1000.0f / 3.0f;
   p.seed = 18446744073709551615ull;
+  p.target_error = 0.1 / 3.0;
   p.camera.position = {0.1f, -0.0f, 1e-45f};         // decimal-unfriendly, negative zero, denormal
   p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
   p.camera.up = {0.0f, 0.0f, 1.0f};
@@ -48,6 +49,7 @@ BlockResult sample_block() {
   block.block = 1;
   block.rgb = {0.5f, 1.0f, 2.0f, 0.0f, 1e-3f, 1e6f};  // a 1x2 block
   block.samples = {16, 17};
+  block.variance = {0.25f, 1e-7f};
   return block;
 }
 
@@ -168,10 +170,10 @@ TEST(ProtocolFormat, RenderLineUsesShortestFloats) {
   job.params.range = 1.0f;
   job.params.stop_range = 1024.0f;
   job.params.seed = 42;
-  EXPECT_EQ(
-      format(make_render(job)),
-      "300 RENDER 7 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42 "
-      "throughput\n");
+  job.params.target_error = 0.0;
+  EXPECT_EQ(format(make_render(job)),
+            "300 RENDER 7 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42 "
+            "throughput 0\n");
 }
 
 TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
@@ -182,7 +184,8 @@ TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
   EXPECT_THROW(format(Message{Code::kError, {"line\nbreak"}, {}}), std::invalid_argument);
   EXPECT_THROW(format(Message{static_cast<Code>(999), {}, {}}), std::invalid_argument);
   EXPECT_THROW(make_error(Code::kOk, "x"), std::invalid_argument);
-  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f}, {1}}), std::invalid_argument);
+  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f}, {1}, {0.0f}}), std::invalid_argument);
+  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f, 1.0f, 1.0f}, {1}, {}}), std::invalid_argument);
 }
 
 TEST(ProtocolRoundTrip, EveryMessageTypeParsesBackEqual) {
@@ -495,6 +498,9 @@ TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(24, "18446744073709551616", Code::kBadLine, "RENDER seed");
   expect_render_error(25, "always", Code::kBadLine,
                       "RENDER roulette: \"always\" is not a roulette (throughput or thesis)");
+  expect_render_error(26, "-0.01", Code::kBadLine, "RENDER target-error: -0.01 is negative");
+  expect_render_error(26, "nan", Code::kBadLine,
+                      "RENDER target-error: \"nan\" is not a finite number");
 }
 
 TEST(ProtocolRoundTrip, EveryRoulette) {
@@ -607,9 +613,13 @@ TEST(ProtocolErrors, BadBlocks) {
   m.args[1] = "2";
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadLine,
                         "block-index: 2 is not below the block count 2");
-  m.args[1] = "0";  // the 2x2 block wants 64 bytes, this carries 32
+  m.args[1] = "0";  // the 2x2 block wants 80 bytes, this carries 40
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
-                        "payload length 32, expected 64 for a 2x2");
+                        "payload length 40, expected 80 for a 2x2");
+  m = make_block(sample_block());
+  m.payload.resize(32);  // a version 2 client's BLOCK: no variance
+  expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
+                        "payload length 32, expected 40 for a 1x2 block (20 bytes per pixel)");
   BlockResult bad = sample_block();
   bad.rgb[4] = std::numeric_limits<float>::quiet_NaN();
   expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
@@ -622,6 +632,24 @@ TEST(ProtocolErrors, BadBlocks) {
   bad.rgb[2] = std::numeric_limits<float>::infinity();
   expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
                         "not finite");
+  bad = sample_block();
+  bad.variance[1] = std::numeric_limits<float>::quiet_NaN();
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "BLOCK 1: variance nan of pixel 1 is not finite and >= 0");
+  bad = sample_block();
+  bad.variance[0] = -0.5f;
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance -0.5 of pixel 0 is not finite and >= 0");
+  bad = sample_block();
+  bad.variance[0] = std::numeric_limits<float>::infinity();
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance inf of pixel 0");
+  bad = sample_block();
+  bad.samples[1] = 1;  // one sample has no spread to estimate from
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance 1e-07 of pixel 1 from 1 sample(s): an estimate needs two");
+  bad.variance[1] = 0.0f;
+  EXPECT_EQ(parse_block(make_block(bad), grid), bad);
 }
 
 TEST(ProtocolErrors, UnexpectedMessages) {

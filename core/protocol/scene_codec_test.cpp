@@ -464,7 +464,8 @@ std::string example_session() {
   for (uint32_t b : blocks) {
     const uint32_t pixels = grid.block(b).pixel_count();
     session.emplace_back('C', make_block(BlockResult{0, b, std::vector<float>(3 * pixels, 0.5f),
-                                                     std::vector<uint32_t>(pixels, 16)}));
+                                                     std::vector<uint32_t>(pixels, 16),
+                                                     std::vector<float>(pixels, 0.01f)}));
   }
   session.emplace_back('C', make_done(0));
   session.emplace_back('S', make_quit());

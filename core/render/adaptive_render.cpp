@@ -19,6 +19,7 @@ void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>
       scene_, trace_, state.block, params_, work, stats_,
       [&](uint32_t pixel, uint32_t sample, const glm::vec3& radiance) {
         state.pixels[pixel].add(radiance, params_.stop_range, sample);
+        state.moments[pixel].add(radiance);
       },
       out_of_time);
 }
@@ -28,6 +29,7 @@ void AdaptiveRenderer::add_block(uint32_t block_index) {
   BlockState& state = blocks_[block_index];
   state.block = grid_.block(block_index);
   state.pixels.assign(state.block.pixel_count(), PixelEstimate{});
+  state.moments.assign(state.block.pixel_count(), PixelMoments{});
   state.open.resize(state.pixels.size());
   for (uint32_t i = 0; i < state.open.size(); ++i) state.open[i] = {i, 0};
 }
@@ -65,7 +67,13 @@ uint32_t AdaptiveRenderer::minimum(uint32_t block_index) const {
 
 bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_index) {
   state.judged = true;
-  const BlockPixels block{state.pixels, state.block.width};
+  BlockPixels block{state.pixels, state.block.width};
+  std::vector<float> variance;  // the target's measure, once per round
+  if (params_.target_error > 0.0) {
+    variance = variance_of_means(state.moments);
+    block.variance = variance;
+    block.deviation = error_deviation(variance, state.pixels);
+  }
   const uint32_t least = minimum(block_index);
   // Only the open pixels are judged: a stopped pixel stays stopped.
   std::erase_if(state.open, [&](OpenPixel& open) {
@@ -156,6 +164,7 @@ BlockRadiance AdaptiveRenderer::result(uint32_t block_index) const {
     out.rgb.insert(out.rgb.end(), {mean.x, mean.y, mean.z});
     out.samples.push_back(p.count);
   }
+  out.variance = variance_of_means(state.moments);
   return out;
 }
 

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/adaptive/adaptive.h"
+#include "core/frame/error_estimate.h"
 #include "core/render/render.h"
 
 namespace dtracer {
@@ -66,8 +67,9 @@ class AdaptiveRenderer {
   struct BlockState {
     Block block;
     std::vector<PixelEstimate> pixels;
-    std::vector<OpenPixel> open;  // in pixel index order
-    uint32_t pilot_taken = 0;  // pilot samples every pixel has
+    std::vector<PixelMoments> moments;  // the same samples, for the error estimate
+    std::vector<OpenPixel> open;        // in pixel index order
+    uint32_t pilot_taken = 0;           // pilot samples every pixel has
     uint32_t rounds = 0;
     bool complete = false;
     bool judged = false;  // `open` reflects every pixel's current samples

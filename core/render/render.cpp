@@ -1,5 +1,6 @@
 #include "core/render/render.h"
 
+#include "core/frame/error_estimate.h"
 #include "core/render/camera_packets.h"
 #include "core/render/path_tracer.h"
 #include "core/render/whitted.h"
@@ -41,8 +42,12 @@ BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Bl
   std::vector<PixelSamples> work(block.pixel_count());
   for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, params.spp};
   std::vector<glm::vec3> sum(block.pixel_count(), glm::vec3(0.0f));
+  std::vector<PixelMoments> moments(block.pixel_count());  // for the error estimate alone
   render_samples(scene, trace, block, params, work, stats != nullptr ? *stats : local_stats,
-                 [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) { sum[pixel] += radiance; },
+                 [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) {
+                   sum[pixel] += radiance;
+                   moments[pixel].add(radiance);
+                 },
                  [&] {
                    if (between_packets) between_packets();
                    return false;
@@ -56,6 +61,7 @@ BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Bl
     out.rgb[3 * i + 1] = sum[i].y * inverse_spp;
     out.rgb[3 * i + 2] = sum[i].z * inverse_spp;
   }
+  out.variance = variance_of_means(moments);
   return out;
 }
 

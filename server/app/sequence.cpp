@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <iostream>
 #include <mutex>
 #include <sstream>
@@ -44,12 +45,18 @@ class Progress {
     blocks_total_ = blocks;
     blocks_done_ = 0;
     clients_ = clients;
+    estimated_pixels_ = 0;
+    variance_sum_ = 0.0;
   }
 
-  void block_done(uint64_t samples) {
+  // A block's camera samples, and over its pixels of two samples or more,
+  // their count and the sum of their estimated variances of the mean.
+  void block_done(uint64_t samples, uint64_t estimated_pixels, double variance_sum) {
     std::lock_guard<std::mutex> lock(mutex_);
     ++blocks_done_;
     samples_ += samples;
+    estimated_pixels_ += estimated_pixels;
+    variance_sum_ += variance_sum;
     if (tty_ && Clock::now() - last_draw_ > std::chrono::milliseconds(100)) draw();
   }
 
@@ -61,7 +68,9 @@ class Progress {
       if (frames_done_ == frames_) std::cerr << "\n";
     } else {
       std::cerr << "dtracer_server: frame " << frame.index << " (" << frames_done_ << "/"
-                << frames_ << ") in " << seconds << " s, " << clients_ << " client(s), " << rate() << " samples/s, ETA " << clock_text(eta()) << "\n";
+                << frames_ << ") in " << seconds << " s, " << clients_ << " client(s), "
+                << rate() << " samples/s, estimated RMSE " << rmse_text() << ", ETA "
+                << clock_text(eta()) << "\n";
     }
   }
 
@@ -73,6 +82,13 @@ class Progress {
 
  private:
   double rate() const { return samples_ / std::max(1e-9, seconds_since(start_)); }
+  // Of the current frame's blocks so far (core/frame/error_estimate.h).
+  std::string rmse_text() const {
+    if (estimated_pixels_ == 0) return "n/a (one sample per pixel)";
+    std::ostringstream text;
+    text << std::setprecision(4) << std::sqrt(variance_sum_ / double(estimated_pixels_));
+    return text.str();
+  }
   double eta() const {
     const size_t rendered = frames_done_ - skipped_;
     if (rendered == 0) return 0.0;
@@ -84,7 +100,7 @@ class Progress {
     line << "\r[frames " << frames_done_;
     if (frames_ > 0) line << "/" << frames_;  // real time: not known in advance
     line << "] [blocks " << blocks_done_ << "/"
-         << blocks_total_ << "] [clients " << clients_ << "] "
+         << blocks_total_ << "] [clients " << clients_ << "] [RMSE~ " << rmse_text() << "] "
          << static_cast<uint64_t>(rate()) << " samples/s  ETA " << clock_text(eta()) << "   ";
     std::cerr << line.str() << std::flush;
   }
@@ -98,6 +114,8 @@ class Progress {
   uint32_t blocks_total_ = 0, blocks_done_ = 0;
   size_t clients_ = 0;
   double samples_ = 0.0;
+  uint64_t estimated_pixels_ = 0;
+  double variance_sum_ = 0.0;
   Clock::time_point last_draw_{};
 };
 
@@ -119,13 +137,18 @@ FrameImage render_one(RenderServer& server, RenderParams params, const CameraVie
   params.camera = camera;
   progress.frame_started(block_grid(params).block_count());
   return server.render_frame(params, [&progress](const Block& block, const FrameImage& image) {
-    uint64_t samples = 0;
+    uint64_t samples = 0, estimated = 0;
+    double variance = 0.0;
     for (uint32_t y = block.y; y < block.y + block.height; ++y) {
       for (uint32_t x = block.x; x < block.x + block.width; ++x) {
-        samples += image.samples()[size_t{y} * image.width() + x];
+        const size_t i = size_t{y} * image.width() + x;
+        samples += image.samples()[i];
+        if (image.samples()[i] < 2) continue;
+        ++estimated;
+        variance += image.variance()[i];
       }
     }
-    progress.block_done(samples);
+    progress.block_done(samples, estimated, variance);
   });
 }
 

@@ -64,6 +64,14 @@ const CLI::Validator kFinitePositive(
       return {};
     },
     "POSITIVE");
+const CLI::Validator kFiniteNonNegative(
+    [](const std::string& text) -> std::string {
+      double value = 0.0;
+      if (!CLI::detail::lexical_cast(text, value) || !std::isfinite(value) || !(value >= 0.0))
+        return "'" + text + "' is not a finite number >= 0";
+      return {};
+    },
+    "NONNEGATIVE");
 
 }  // namespace
 
@@ -142,6 +150,12 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--time-limit", p.time_limit,
                  "seconds per frame; each client returns what it has then (0 = none)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--target-error", p.target_error,
+                 "the estimated RMSE a frame stops at (linear radiance; 0 = none): each pixel "
+                 "stops once its estimated error meets its share of it, in place of --psm's own "
+                 "test, at most --spp; with --time-limit, whichever comes first. Needs an "
+                 "adaptive --psm")
+      ->check(kFiniteNonNegative);
   app.add_option("-o,--output", command.outputs,
                  "output image(s): .exr (linear), .png, .bmp; %04d in the name numbers the "
                  "frames of a sequence");
@@ -191,6 +205,10 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     }
     p.algorithm = algorithm == "pt" ? Algorithm::kPathTracing : Algorithm::kRayTracing;
     p.pilot = *pilot_method_from_name(psm);
+    if (p.target_error > 0 && p.pilot == PilotMethod::kOff) {
+      throw CLI::ValidationError("--target-error",
+                                 "needs an adaptive --psm (--psm off takes exactly --spp)");
+    }
     p.roulette = *value_named<Roulette>(kRouletteNames, roulette);
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;

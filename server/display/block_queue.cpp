@@ -10,13 +10,16 @@ BlockCopy copy_block(uint64_t generation, const Block& block, const FrameImage& 
   copy.block = block;
   std::vector<float>& rgb = copy.pixels.rgb;
   std::vector<uint32_t>& samples = copy.pixels.samples;
+  std::vector<float>& variance = copy.pixels.variance;
   rgb.resize(size_t{block.pixel_count()} * 3);
   samples.resize(block.pixel_count());
+  variance.resize(block.pixel_count());
   for (uint32_t row = 0; row < block.height; ++row) {
     const size_t from = size_t{block.y + row} * frame.width() + block.x;
     const size_t to = size_t{row} * block.width;
     std::copy_n(frame.rgb().begin() + from * 3, block.width * 3, rgb.begin() + to * 3);
     std::copy_n(frame.samples().begin() + from, block.width, samples.begin() + to);
+    std::copy_n(frame.variance().begin() + from, block.width, variance.begin() + to);
   }
   return copy;
 }

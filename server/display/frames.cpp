@@ -44,7 +44,12 @@ bool FrameDriver::drain(const std::function<void(const Block&, const float*)>& u
     shown_.set_block(copy.block, copy.pixels);
     upload(copy.block, copy.pixels.rgb.data());
     ++status_.blocks_done;
-    for (uint32_t n : copy.pixels.samples) status_.samples += n;
+    for (size_t i = 0; i < copy.pixels.samples.size(); ++i) {
+      status_.samples += copy.pixels.samples[i];
+      if (copy.pixels.samples[i] < 2) continue;
+      ++status_.estimated_pixels;
+      status_.variance_sum += copy.pixels.variance[i];
+    }
   }
   status_.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -22,9 +23,17 @@ struct FrameStatus {
   uint32_t blocks_done = 0, block_count = 0;
   uint64_t samples = 0;  // camera samples in the blocks received so far
   double seconds = 0.0;  // since the frame began, or until it completed
+  // Over the received pixels that have an estimate (two samples or more):
+  // their count and the sum of their estimated variances of the mean.
+  uint64_t estimated_pixels = 0;
+  double variance_sum = 0.0;
 
   float progress() const { return block_count ? float(blocks_done) / float(block_count) : 0.0f; }
   double samples_per_second() const { return seconds > 0 ? double(samples) / seconds : 0.0; }
+  // The estimated RMSE of the blocks so far (core/frame/error_estimate.h); NaN before any.
+  double estimated_rmse() const {
+    return estimated_pixels ? std::sqrt(variance_sum / double(estimated_pixels)) : std::nan("");
+  }
 };
 
 class FrameDriver {

@@ -4,6 +4,7 @@
 #include <imgui_stdlib.h>
 
 #include <cfloat>
+#include <cmath>
 #include <cstdio>
 #include <iterator>
 
@@ -100,6 +101,12 @@ void render_section(DisplaySettings& s) {
   ImGui::EndDisabled();
   ImGui::InputDouble("time limit (s)", &p.time_limit, 1.0, 10.0, "%.1f");
   tip("Seconds per frame the clients may spend; 0 = no limit.");
+  ImGui::BeginDisabled(p.pilot == PilotMethod::kOff);
+  ImGui::InputDouble("target error", &p.target_error, 0.001, 0.01, "%.4f");
+  tip("The estimated RMSE (linear radiance) a frame stops at; 0 = none. Each pixel stops\n"
+      "once its estimated error meets its share of it, in place of the method's own test,\n"
+      "at most samples / pixel; with a time limit, whichever comes first.");
+  ImGui::EndDisabled();
   uint32_t block[2] = {p.block_width, p.block_height};
   if (ImGui::InputScalarN("block W H", ImGuiDataType_U32, block, 2)) {
     p.block_width = block[0];
@@ -297,6 +304,14 @@ void frame_status(const PanelModel& m) {
   ImGui::Text("frame time %.2f s, %.3g samples/s", f.seconds, f.samples_per_second());
   tip("Since the frame began (or until it completed); camera samples per second over all\n"
       "clients.");
+  if (const double rmse = f.estimated_rmse(); std::isfinite(rmse)) {
+    ImGui::Text("estimated RMSE %.3g", rmse);
+  } else {
+    ImGui::TextUnformatted("estimated RMSE: none yet (pixels of one sample)");
+  }
+  tip("The error the received blocks are expected to have against the converged image:\n"
+      "the root of the mean, over pixels, of each pixel's estimated variance of its mean\n"
+      "(summed over R, G, B; linear radiance). The EXR's 'variance' channel holds it per pixel.");
   ImGui::Text("UI frame %.1f ms (longest while rendering %.1f ms)", m.timing.last_ms(),
               m.timing.max_ms());
   tip("Time the UI thread is busy per frame. Networking runs on its own thread.");

@@ -48,6 +48,7 @@ RenderParams preview_params(const RenderParams& user) {
   preview.depth = std::min(user.depth, 2u);
   preview.bounces = std::min(user.bounces, 2u);
   preview.time_limit = 0.0;
+  preview.target_error = 0.0;
   preview.pilot = PilotMethod::kOff;  // one sample leaves nothing to adapt
   return preview;
 }
@@ -57,7 +58,8 @@ bool same_settings(const RenderParams& a, const RenderParams& b) {
          a.block_height == b.block_height && a.algorithm == b.algorithm && a.depth == b.depth &&
          a.spp == b.spp && a.bounces == b.bounces && a.roulette == b.roulette &&
          a.pilot == b.pilot && a.confidence == b.confidence && a.time_limit == b.time_limit &&
-         a.seed == b.seed && (a.pilot == PilotMethod::kOff || a.stop_range == b.stop_range);
+         a.target_error == b.target_error && a.seed == b.seed &&
+         (a.pilot == PilotMethod::kOff || a.stop_range == b.stop_range);
 }
 
 void clamp_settings(DisplaySettings& s) {
@@ -69,6 +71,7 @@ void clamp_settings(DisplaySettings& s) {
   p.block_height = std::clamp(p.block_height, 1u, std::max(1u, p.height));
   p.confidence = std::clamp(p.confidence, 0.5, 0.999999);
   p.time_limit = std::clamp(p.time_limit, 0.0, 86400.0);
+  p.target_error = std::clamp(p.target_error, 0.0, 1e6);
   p.range = std::clamp(p.range, 1e-6f, 1e6f);
   p.stop_range = std::clamp(p.stop_range, 1e-6f, 1e6f);
   s.speed = std::clamp(s.speed, 0.01f, 100.0f);
@@ -103,6 +106,8 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     p.confidence = parse<double>(name, value);
   } else if (name == "time_limit") {
     p.time_limit = parse<double>(name, value);
+  } else if (name == "target_error") {
+    p.target_error = parse<double>(name, value);
   } else if (name == "seed") {
     p.seed = parse<uint64_t>(name, value);
   } else if (name == "block") {
@@ -123,7 +128,7 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     throw InputError(
         "'" + std::string(name) +
         "' is not a setting (algorithm, depth, spp, bounces, roulette, pilot, ci, time_limit, "
-        "seed, "
+        "target_error, seed, "
         "block, range, stop_range, zoom, preview, speed)");
   }
   clamp_settings(s);

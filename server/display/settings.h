@@ -34,9 +34,8 @@ void clamp_settings(DisplaySettings& settings);
 
 // `set NAME VALUE` of a GUI script. Names: algorithm (rt|pt), depth, spp,
 // bounces, roulette (throughput|thesis), pilot (off|snr|contrast|halfbuffer|interval),
-// ci, time_limit, seed, block (WxH), range, stop_range, zoom (fit|1), preview (on|off),
-// speed. Throws
-// InputError("NAME: problem") for an unknown name or a bad value.
+// ci, time_limit, target_error, seed, block (WxH), range, stop_range, zoom (fit|1), preview
+// (on|off), speed. Throws InputError("NAME: problem") for an unknown name or a bad value.
 void apply_setting(DisplaySettings& settings, std::string_view name, std::string_view value);
 
 }  // namespace dtracer

@@ -755,7 +755,8 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   if (receipt == Receipt::kRepeat) return;  // another client's copy came first
   send_all(sends);
   const Block block = frame->schedule.grid().block(result.block);
-  frame->image.set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples)});
+  frame->image.set_block(block, BlockRadiance{std::move(result.rgb), std::move(result.samples),
+                                              std::move(result.variance)});
   Peer& peer = peers_.at(connection.id());
   ++peer.blocks;
   peer.last_block = Clock::now();

@@ -6,11 +6,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -65,6 +68,24 @@ TEST(Cli, HeadlessWithLocalClientsWritesEveryFormat) {
   fs::remove_all(dir);
 }
 
+// The frame's log line reports the estimated RMSE, and the EXR holds each
+// pixel's estimated variance of the mean beside its count.
+TEST(Cli, TheLogReportsTheEstimateAndTheExrHoldsTheVariance) {
+  const fs::path dir = temp_dir();
+  const Outcome r = run(kWhitted + " 32 24 --algorithm pt --spp 8 --psm off --headless "
+                                   "--local-clients 1 -o " + (dir / "a.exr").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const FrameImage exr = read_linear_image(dir / "a.exr");
+  EXPECT_EQ(exr.samples()[0], 8u);
+  const auto positive = std::count_if(exr.variance().begin(), exr.variance().end(),
+                                      [](float v) { return v > 0.0f; });
+  EXPECT_GT(positive, 0);
+  std::ostringstream expected;
+  expected << "estimated RMSE " << std::setprecision(4) << exr.estimated_rmse() << ",";
+  EXPECT_NE(r.output.find(expected.str()), std::string::npos) << expected.str() << "\n" << r.output;
+  fs::remove_all(dir);
+}
+
 TEST(Cli, FlagFormsEqualThePositionalForms) {
   const fs::path dir = temp_dir();
   const Outcome a = run(kWhitted + " 40 30 --headless --local-clients 1 -o " + (dir / "a.exr").string());
@@ -95,6 +116,10 @@ TEST(Cli, ErrorsNameTheProblemAndExitNonZero) {
       {kWhitted + " --stop-range -512 --headless -o x.png", "--stop-range"},
       {kWhitted + " --stop-range nan --headless -o x.png", "--stop-range"},
       {kWhitted + " --range inf --headless -o x.png", "--range"},
+      {kWhitted + " --target-error -0.1 --headless -o x.png", "--target-error"},
+      {kWhitted + " --target-error nan --headless -o x.png", "--target-error"},
+      {kWhitted + " --psm off --target-error 0.01 --headless -o x.png",
+       "--target-error: needs an adaptive --psm"},
   };
   for (const Case& c : cases) {
     const Outcome r = run(c.arguments);

@@ -159,7 +159,9 @@ TEST(GuiSettings, ApplySettingParsesAndChecks) {
   apply_setting(s, "block", "16x8");
   apply_setting(s, "range", "2.5");
   apply_setting(s, "zoom", "1");
+  apply_setting(s, "target_error", "0.01");
   EXPECT_EQ(s.render.algorithm, Algorithm::kPathTracing);
+  EXPECT_EQ(s.render.target_error, 0.01);
   EXPECT_EQ(s.render.spp, 16u);
   EXPECT_EQ(s.render.block_width, 16u);
   EXPECT_EQ(s.render.block_height, 8u);
@@ -168,6 +170,9 @@ TEST(GuiSettings, ApplySettingParsesAndChecks) {
   EXPECT_THROW(apply_setting(s, "colour", "1"), InputError);
   EXPECT_THROW(apply_setting(s, "spp", "many"), InputError);
   EXPECT_THROW(apply_setting(s, "algorithm", "raster"), InputError);
+  EXPECT_THROW(apply_setting(s, "target_error", "small"), InputError);
+  apply_setting(s, "target_error", "-1");  // held to the range RENDER accepts
+  EXPECT_EQ(s.render.target_error, 0.0);
 }
 
 TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {

@@ -16,6 +16,8 @@
 
 #include <cerrno>
 #include <chrono>
+#include <functional>
+#include <limits>
 #include <optional>
 #include <pcg_random.hpp>
 #include <sstream>
@@ -533,6 +535,85 @@ TEST(ProtocolAbuseChurn, SilentAndNonReadingPeersDoNotBlockOthers) {
     deaf.close();
   }
   EXPECT_EQ(good->join(), 0) << good->log();
+}
+
+// ---- A BLOCK of a frame the peer was given, with a bad variance ----
+
+// A peer that takes its blocks and answers the first with `bad` (made from a
+// well-formed BLOCK of that block): refused with 502 and the reason, logged,
+// and the frame completes with a good client.
+void run_bad_block(const std::function<void(protocol::BlockResult&, Message&)>& bad,
+                   const std::string& reason) {
+  std::ostringstream log;
+  std::string peer_name;
+  std::optional<GoodClient> good;
+  {
+    ServerOptions options;
+    options.init = tiny_frame();
+    RenderServer server(tiny_scene(), options, log);
+    RawPeer peer(server.port());
+    peer_name = peer.name();
+    ASSERT_TRUE(peer.handshake());
+    ASSERT_TRUE(server.wait_for_ready_clients(1, kReadyTimeout));
+    const uint32_t id = server.begin_frame(tiny_frame());
+    const std::optional<Message> render = peer.read();
+    ASSERT_TRUE(render && render->code == Code::kRender);
+    const std::optional<Message> assign = peer.read();
+    ASSERT_TRUE(assign && assign->code == Code::kAssign);
+    const BlockGrid grid = block_grid(tiny_frame());
+    const uint32_t block = protocol::parse_assign(*assign, grid).blocks.front();
+    const uint32_t pixels = grid.block(block).pixel_count();
+    protocol::BlockResult result{id, block, std::vector<float>(3 * pixels, 0.5f),
+                                 std::vector<uint32_t>(pixels, 4),
+                                 std::vector<float>(pixels, 0.01f)};
+    Message m = protocol::make_block(result);
+    bad(result, m);
+    peer.send(m);
+    const std::optional<Message> error = peer.read_error();
+    ASSERT_TRUE(error.has_value());
+    EXPECT_EQ(error->code, Code::kBadPayload);
+    EXPECT_NE(std::string(protocol::free_text(*error)).find(reason), std::string::npos)
+        << protocol::free_text(*error);
+    EXPECT_TRUE(peer.closed_by_server());
+    good.emplace(server.port(), options.token);
+    ASSERT_TRUE(server.wait_frame(id, kReadyTimeout).has_value()) << "the frame did not complete";
+  }
+  EXPECT_EQ(good->join(), 0) << good->log();
+  EXPECT_TRUE(log_names(log.str(), peer_name, reason)) << log.str();
+}
+
+TEST(ProtocolAbuseVariance, NotANumber) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) {
+        r.variance[1] = std::numeric_limits<float>::quiet_NaN();
+        m = protocol::make_block(r);
+      },
+      "variance nan of pixel 1 is not finite and >= 0");
+}
+
+TEST(ProtocolAbuseVariance, Negative) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) {
+        r.variance[3] = -1e-3f;
+        m = protocol::make_block(r);
+      },
+      "variance -0.001 of pixel 3 is not finite and >= 0");
+}
+
+TEST(ProtocolAbuseVariance, OfASingleSample) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) {
+        r.samples[2] = 1;
+        m = protocol::make_block(r);
+      },
+      "variance 0.01 of pixel 2 from 1 sample(s): an estimate needs two");
+}
+
+// A client of before the variance: radiance and counts only.
+TEST(ProtocolAbuseVariance, Missing) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) { m.payload.resize(16 * r.samples.size()); },
+      "(20 bytes per pixel)");
 }
 
 // ---- Server bugs these cases exposed, fixed: the cases stay ----

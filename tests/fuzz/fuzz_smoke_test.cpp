@@ -287,9 +287,9 @@ TEST(FuzzFindings, RenderRefusesCamerasWhoseRaysAreNaN) {
   const char* const kLines[] = {
       // target x 1.8e19: the minimized fuzzer input
       "300 RENDER 0 5 2 2 2 0 3 1 18446744073095516155 5 0 0 0 1 4 pt 5 6 5 off .9 0 1 1024 2 "
-      "thesis\n",
+      "thesis 0\n",
       // up (1e-30, 0, 0)
-      "300 RENDER 0 8 8 4 4 0 -3 3 0 0 0 1e-30 0 0 45 rt 5 1 5 off 0.9999 0 1 1024 0 thesis\n",
+      "300 RENDER 0 8 8 4 4 0 -3 3 0 0 0 1e-30 0 0 45 rt 5 1 5 off 0.9999 0 1 1024 0 thesis 0\n",
   };
   for (const char* line : kLines) {
     protocol::MessageParser parser;
@@ -354,7 +354,7 @@ TEST(FuzzFindings, RenderRefusesCameraPositionsEmbreeCannotTrace) {
   protocol::MessageParser parser;
   parser.feed(
       "300 RENDER 0 5 2 2 2 9.223372e+18 -3 1 0.5 0.5 0 0 0 1 40 pt 5 16 5 off 0.9999 0 1 1024 42 "
-      "throughput\n");
+      "throughput 0\n");
   EXPECT_THROW(protocol::parse_render(*parser.next()), protocol::ProtocolError);
 }
 

@@ -281,11 +281,17 @@ void check_render_job(const protocol::RenderJob& job) {
 void check_block(const Message& m, const protocol::BlockResult& r, const BlockGrid& grid) {
   expect(r.block < grid.block_count(), "block-range", "block index out of range");
   const uint64_t pixels = grid.block(r.block).pixel_count();
-  expect(r.rgb.size() == 3 * pixels && r.samples.size() == pixels, "block-size",
-         "block sizes differ from the grid's block");
+  expect(r.rgb.size() == 3 * pixels && r.samples.size() == pixels && r.variance.size() == pixels,
+         "block-size", "block sizes differ from the grid's block");
   expect(
       std::all_of(r.rgb.begin(), r.rgb.end(), [](float v) { return std::isfinite(v) && v >= 0; }),
       "block-radiance", "radiance not finite and >= 0 accepted");
+  for (size_t i = 0; i < r.variance.size(); ++i) {
+    expect(std::isfinite(r.variance[i]) && r.variance[i] >= 0 &&
+               (r.variance[i] == 0 || r.samples[i] >= 2),
+           "block-variance",
+           "a variance not finite and >= 0, or one of under two samples, accepted");
+  }
   expect(protocol::make_block(r).payload == m.payload, "block-round-trip",
          "make_block(parse_block(m)) payload differs");
 }
@@ -912,8 +918,9 @@ std::string session_stream(const Scene& scene, Algorithm algorithm) {
   session.push_back(protocol::make_cancel({0, {share.back()}}));
   for (uint32_t b : share) {
     const uint32_t pixels = grid.block(b).pixel_count();
-    session.push_back(protocol::make_block(
-        {0, b, std::vector<float>(3 * pixels, 0.5f), std::vector<uint32_t>(pixels, 16)}));
+    session.push_back(protocol::make_block({0, b, std::vector<float>(3 * pixels, 0.5f),
+                                            std::vector<uint32_t>(pixels, 16),
+                                            std::vector<float>(pixels, 0.01f)}));
   }
   session.push_back(protocol::make_done(0));
   session.push_back(protocol::make_quit("bye"));

@@ -51,7 +51,8 @@ inline FrameImage render_shares(ClientSession& session, const RenderParams& p,
   std::vector<double> metrics(grid.block_count(), 0.0);
   FrameSink sink;
   sink.block = [&](protocol::BlockResult r) {
-    image.set_block(grid.block(r.block), BlockRadiance{std::move(r.rgb), std::move(r.samples)});
+    image.set_block(grid.block(r.block),
+                    BlockRadiance{std::move(r.rgb), std::move(r.samples), std::move(r.variance)});
   };
   sink.pilot = [&](const protocol::PilotResult& pilot) { metrics[pilot.block] = pilot.metric; };
   std::vector<FrameRun> runs;

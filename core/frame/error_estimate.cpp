@@ -1,0 +1,85 @@
+#include "core/frame/error_estimate.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+
+namespace dtracer {
+
+namespace {
+
+double squared_length(const glm::dvec3& v) {
+  return v.x * v.x + v.y * v.y + v.z * v.z;
+}
+
+// The last two doublings' moves of a pixel's running mean: d0 from M(P/2) to
+// M(P), d1 from M(P/4) to M(P/2), P = 2^floor(log2 n) >= 4.
+struct Moves {
+  double d0 = 0.0, d1 = 0.0;
+  double power = 0.0;  // P
+};
+
+Moves doubling_moves(const PixelMoments& p) {
+  const double power = std::bit_floor(p.count);
+  const glm::dvec3 quarter = p.at_power[0] / (power / 4);
+  const glm::dvec3 half = p.at_power[1] / (power / 2);
+  const glm::dvec3 whole = p.at_power[2] / power;
+  return {squared_length(half - whole), squared_length(quarter - half), power};
+}
+
+constexpr double kLeastRatio = 2.0;  // independent samples: MSE ~ 1/n
+constexpr double kMostRatio = 8.0;   // MSE ~ n^-3
+
+}  // namespace
+
+double independent_variance_of_mean(const PixelMoments& p) {
+  if (p.count < 2) return 0.0;
+  const double n = p.count;
+  const double spread = p.sum_sq - squared_length(p.sum) / n;
+  return std::max(0.0, spread / (n - 1.0) / n);
+}
+
+std::vector<float> variance_of_means(std::span<const PixelMoments> pixels) {
+  double sum_d0 = 0.0, sum_d1 = 0.0;
+  for (const PixelMoments& p : pixels) {
+    if (p.count < 4) continue;
+    const Moves m = doubling_moves(p);
+    sum_d0 += m.d0;
+    sum_d1 += m.d1;
+  }
+  const double ratio =
+      sum_d0 > 0.0 ? std::clamp(sum_d1 / sum_d0, kLeastRatio, kMostRatio) : kLeastRatio;
+  const double rate = std::log2(ratio);  // MSE ~ n^-rate
+  // The block's doubling estimate against its independent-samples one.
+  double doubling = 0.0, independent = 0.0;
+  bool any_doubled = false;
+  for (const PixelMoments& p : pixels) {
+    if (p.count < 4) continue;
+    any_doubled = true;
+    const Moves m = doubling_moves(p);
+    // MSE(P) = d0 / (ratio - 1), carried along the power law to the n >= P taken.
+    doubling += m.d0 / (ratio - 1.0) * std::pow(m.power / p.count, rate);
+    independent += independent_variance_of_mean(p);
+  }
+  // Without pixels of four samples (or noise at all), sigma^2 / n as it is.
+  const double scale = any_doubled && independent > 0.0 ? doubling / independent : 1.0;
+  std::vector<float> out;
+  out.reserve(pixels.size());
+  for (const PixelMoments& p : pixels)
+    out.push_back(static_cast<float>(scale * independent_variance_of_mean(p)));
+  return out;
+}
+
+double estimated_rmse(std::span<const float> variance, std::span<const uint32_t> samples) {
+  double sum = 0.0;
+  size_t counted = 0;
+  for (size_t i = 0; i < variance.size() && i < samples.size(); ++i) {
+    if (samples[i] < 2) continue;
+    sum += variance[i];
+    ++counted;
+  }
+  return counted > 0 ? std::sqrt(sum / double(counted)) : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace dtracer

@@ -1,0 +1,111 @@
+#include "core/frame/error_estimate.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace dtracer {
+namespace {
+
+PixelMoments moments_of(const std::vector<glm::vec3>& samples) {
+  PixelMoments p;
+  for (const glm::vec3& s : samples) p.add(s);
+  return p;
+}
+
+TEST(ErrorEstimate, IndependentVarianceOfTheMeanByHand) {
+  // Red 1 and 3: sample variance 2, over n = 2 -> 1; green 0 and 2 adds 2 / 2.
+  const PixelMoments p = moments_of({{1, 0, 0}, {3, 2, 0}});
+  EXPECT_DOUBLE_EQ(independent_variance_of_mean(p), 1.0 + 1.0);
+  EXPECT_DOUBLE_EQ(independent_variance_of_mean(moments_of({{4, 4, 4}})), 0.0);
+  EXPECT_DOUBLE_EQ(independent_variance_of_mean(PixelMoments{}), 0.0);
+}
+
+TEST(ErrorEstimate, PowersOfTwoKeepTheLastThreeSums) {
+  const PixelMoments p = moments_of({{1, 0, 0}, {3, 0, 0}, {2, 0, 0}, {4, 0, 0}, {5, 0, 0}});
+  EXPECT_EQ(p.count, 5u);
+  EXPECT_DOUBLE_EQ(p.at_power[0].x, 1.0);   // at 1
+  EXPECT_DOUBLE_EQ(p.at_power[1].x, 4.0);   // at 2
+  EXPECT_DOUBLE_EQ(p.at_power[2].x, 10.0);  // at 4
+  EXPECT_DOUBLE_EQ(p.sum.x, 15.0);
+}
+
+// Samples 1, 3, 2, 4 (red): the running mean is 1 at one sample, 2 at two,
+// 2.5 at four. d1 = (2 - 1)^2 = 1, d0 = (2.5 - 2)^2 = 0.25: ratio 4 (MSE ~
+// n^-2), so MSE(4) = d0 / (4 - 1) = 1/12. The constant pixel beside it adds
+// nothing and gets 0; independent samples would have said 5/12 for the first.
+TEST(ErrorEstimate, DoublingEstimateByHand) {
+  const std::vector<PixelMoments> block = {
+      moments_of({{1, 0, 0}, {3, 0, 0}, {2, 0, 0}, {4, 0, 0}}),
+      moments_of({{5, 5, 5}, {5, 5, 5}, {5, 5, 5}, {5, 5, 5}})};
+  EXPECT_NEAR(independent_variance_of_mean(block[0]), 5.0 / 12.0, 1e-12);
+  const std::vector<float> v = variance_of_means(block);
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_NEAR(v[0], 1.0 / 12.0, 1e-7);
+  EXPECT_EQ(v[1], 0.0f);
+}
+
+// Six samples: P = 4 as above, carried along the power law to n = 6:
+// MSE(6) = 1/12 * (4/6)^2.
+TEST(ErrorEstimate, CountsPastAPowerOfTwoFollowThePowerLaw) {
+  const std::vector<PixelMoments> block = {
+      moments_of({{1, 0, 0}, {3, 0, 0}, {2, 0, 0}, {4, 0, 0}, {2.5f, 0, 0}, {2.5f, 0, 0}})};
+  EXPECT_NEAR(variance_of_means(block)[0], 1.0 / 12.0 * (4.0 / 6.0) * (4.0 / 6.0), 1e-7);
+}
+
+// A ratio below 2 is noise (scrambled nets converge no slower than
+// independent samples) and is held at 2; above 8 it is held at 8.
+TEST(ErrorEstimate, TheRatioIsHeldBetweenTwoAndEight) {
+  // Running means 1, 2, 2 + 1 = 3 (samples 1, 3, 3, 5): d1 = 1 = d0, ratio 1 -> 2.
+  std::vector<PixelMoments> block = {moments_of({{1, 0, 0}, {3, 0, 0}, {3, 0, 0}, {5, 0, 0}})};
+  EXPECT_NEAR(variance_of_means(block)[0], 1.0 / (2.0 - 1.0), 1e-6);
+  // Means 1, 3, 3.1: d1 = 4, d0 = 0.01, ratio 400 -> 8.
+  block = {moments_of({{1, 0, 0}, {5, 0, 0}, {3.2f, 0, 0}, {3.2f, 0, 0}})};
+  EXPECT_NEAR(variance_of_means(block)[0], 0.01 / (8.0 - 1.0), 1e-7);
+}
+
+TEST(ErrorEstimate, PixelsUnderTwoSamplesHaveNoEstimate) {
+  const std::vector<PixelMoments> block = {moments_of({{1, 2, 3}}),
+                                           moments_of({{1, 0, 0}, {3, 0, 0}})};
+  const std::vector<float> v = variance_of_means(block);
+  EXPECT_EQ(v[0], 0.0f);
+  EXPECT_FLOAT_EQ(v[1], 1.0f);  // no pixel of four samples: sigma^2 / n as it is
+  const std::vector<uint32_t> counts = {1, 2};
+  EXPECT_DOUBLE_EQ(estimated_rmse(v, counts), 1.0);  // the one-sample pixel is left out
+  const std::vector<uint32_t> ones = {1, 1};
+  EXPECT_TRUE(std::isnan(estimated_rmse(v, ones)));
+}
+
+// Independent draws (no strata): the doublings must find MSE ~ 1/n and the
+// frame's estimate must match both sigma^2 / n and the measured error of the
+// means. Exponential radiance, a long tail like a path tracer's.
+TEST(ErrorEstimate, MatchesTheMeasuredErrorOfIndependentSamples) {
+  std::mt19937_64 rng(7);
+  std::exponential_distribution<float> radiance(2.0f);  // mean 0.5, variance 0.25
+  for (uint32_t n : {16u, 64u, 100u}) {
+    std::vector<float> variance;
+    std::vector<uint32_t> counts;
+    double measured = 0.0;
+    const uint32_t pixels = 8192, block = 1024;
+    for (uint32_t b = 0; b < pixels / block; ++b) {
+      std::vector<PixelMoments> moments(block);
+      for (PixelMoments& p : moments) {
+        for (uint32_t s = 0; s < n; ++s) p.add({radiance(rng), radiance(rng), radiance(rng)});
+        const glm::dvec3 error = p.sum / double(n) - glm::dvec3(0.5);
+        measured += error.x * error.x + error.y * error.y + error.z * error.z;
+      }
+      const std::vector<float> v = variance_of_means(moments);
+      variance.insert(variance.end(), v.begin(), v.end());
+      counts.insert(counts.end(), block, n);
+    }
+    const double estimate = estimated_rmse(variance, counts);
+    const double truth = std::sqrt(3 * 0.25 / n);
+    EXPECT_NEAR(estimate / truth, 1.0, 0.08) << n << " samples";
+    EXPECT_NEAR(estimate / std::sqrt(measured / pixels), 1.0, 0.08) << n << " samples";
+  }
+}
+
+}  // namespace
+}  // namespace dtracer
