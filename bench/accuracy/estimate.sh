@@ -37,7 +37,9 @@ print("| scene | sampling | spp (max) | target | mean spp | estimated RMSE | tru
 print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
 for scene in scenes:
     with open(os.path.join(out, scene, "accuracy_estimate.csv")) as f:
-        for r in csv.DictReader(f):
+        rows = sorted(csv.DictReader(f), key=lambda r: (r["mode"] != "fixed", r["mode"],
+                      float(r["target_error"]) > 0, -float(r["target_error"]), int(r["spp"])))
+        for r in rows:
             target = r["target_error"] if float(r["target_error"]) > 0 else "—"
             print(f"| {scene} | {r['mode']} | {r['spp']} | {target} | {float(r['avg_spp']):.1f} | "
                   f"{float(r['estimated_rmse']):.5f} | {float(r['rmse']):.5f} | "

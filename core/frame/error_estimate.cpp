@@ -50,7 +50,6 @@ std::vector<float> variance_of_means(std::span<const PixelMoments> pixels) {
   }
   const double ratio =
       sum_d0 > 0.0 ? std::clamp(sum_d1 / sum_d0, kLeastRatio, kMostRatio) : kLeastRatio;
-  const double rate = std::log2(ratio);  // MSE ~ n^-rate
   // The block's doubling estimate against its independent-samples one.
   double doubling = 0.0, independent = 0.0;
   bool any_doubled = false;
@@ -58,8 +57,9 @@ std::vector<float> variance_of_means(std::span<const PixelMoments> pixels) {
     if (p.count < 4) continue;
     any_doubled = true;
     const Moves m = doubling_moves(p);
-    // MSE(P) = d0 / (ratio - 1), carried along the power law to the n >= P taken.
-    doubling += m.d0 / (ratio - 1.0) * std::pow(m.power / p.count, rate);
+    // MSE(P) = d0 / (ratio - 1), carried to the n >= P taken as independent
+    // samples would fall: samples past a whole net stratify only in part.
+    doubling += m.d0 / (ratio - 1.0) * (m.power / p.count);
     independent += independent_variance_of_mean(p);
   }
   // Without pixels of four samples (or noise at all), sigma^2 / n as it is.

@@ -13,9 +13,12 @@
 //   E|M(P/2) - M(P)|^2 = MSE(P/2) - MSE(P)
 // exactly, and if the error falls as a power law, MSE(P) = d0 / (rho - 1)
 // with rho = d1 / d0 the ratio of the previous doubling's move (M(P/4) to
-// M(P/2)) to the last. rho is pooled over the block (one pixel's moves are
-// single draws) and held to 2..8 (the rate of independent samples, 1/n, to
-// n^-3): below 2 it is noise, since scrambled nets never converge slower.
+// M(P/2)) to the last; from P to n it falls as P / n, as independent samples
+// would (the samples past a whole net stratify only in part: the cautious
+// choice, for adaptive counts that are not powers of two). rho is pooled
+// over the block (one pixel's moves are single draws) and held to 2..8 (the
+// rate of independent samples, 1/n, to n^-3): below 2 it is noise, since
+// scrambled nets never converge slower.
 // One pixel's move is a noisy single draw, its sample variance is not, so
 // each pixel reports its sigma^2 / n scaled by the block's ratio of the two
 // sums: the block's total is the doubling estimate, spread over its pixels as

@@ -47,12 +47,12 @@ TEST(ErrorEstimate, DoublingEstimateByHand) {
   EXPECT_EQ(v[1], 0.0f);
 }
 
-// Six samples: P = 4 as above, carried along the power law to n = 6:
-// MSE(6) = 1/12 * (4/6)^2.
-TEST(ErrorEstimate, CountsPastAPowerOfTwoFollowThePowerLaw) {
+// Six samples: P = 4 as above, carried to n = 6 as independent samples fall:
+// MSE(6) = 1/12 * 4/6.
+TEST(ErrorEstimate, CountsPastAPowerOfTwoFallAsIndependentSamples) {
   const std::vector<PixelMoments> block = {
       moments_of({{1, 0, 0}, {3, 0, 0}, {2, 0, 0}, {4, 0, 0}, {2.5f, 0, 0}, {2.5f, 0, 0}})};
-  EXPECT_NEAR(variance_of_means(block)[0], 1.0 / 12.0 * (4.0 / 6.0) * (4.0 / 6.0), 1e-7);
+  EXPECT_NEAR(variance_of_means(block)[0], 1.0 / 12.0 * (4.0 / 6.0), 1e-7);
 }
 
 // A ratio below 2 is noise (scrambled nets converge no slower than
