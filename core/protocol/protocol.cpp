@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <stdexcept>
@@ -527,6 +528,51 @@ void PayloadWriter::f32(float v) {
   u32(std::bit_cast<uint32_t>(v));
 }
 
+namespace {
+
+// The wire is little-endian: on a little-endian host an array's bytes are
+// the wire's bytes.
+constexpr bool kWireOrder = std::endian::native == std::endian::little;
+
+template <typename Word>
+void append_words(std::string& bytes, std::span<const Word> values) {
+  static_assert(sizeof(Word) == 4);
+  const size_t at = bytes.size();
+  bytes.resize(at + 4 * values.size());
+  if constexpr (kWireOrder) {
+    if (!values.empty()) std::memcpy(bytes.data() + at, values.data(), 4 * values.size());
+  } else {
+    for (size_t i = 0; i < values.size(); ++i) {
+      const uint32_t v = std::bit_cast<uint32_t>(values[i]);
+      for (int b = 0; b < 4; ++b) bytes[at + 4 * i + b] = static_cast<char>((v >> (8 * b)) & 0xff);
+    }
+  }
+}
+
+template <typename Word>
+void copy_words(std::string_view bytes, size_t at, std::span<Word> out) {
+  if constexpr (kWireOrder) {
+    if (!out.empty()) std::memcpy(out.data(), bytes.data() + at, 4 * out.size());
+  } else {
+    for (size_t i = 0; i < out.size(); ++i) {
+      uint32_t v = 0;
+      for (int b = 0; b < 4; ++b)
+        v |= uint32_t{static_cast<uint8_t>(bytes[at + 4 * i + b])} << (8 * b);
+      out[i] = std::bit_cast<Word>(v);
+    }
+  }
+}
+
+}  // namespace
+
+void PayloadWriter::u32s(std::span<const uint32_t> values) {
+  append_words(bytes_, values);
+}
+
+void PayloadWriter::f32s(std::span<const float> values) {
+  append_words(bytes_, values);
+}
+
 void PayloadReader::need(size_t n) const {
   if (remaining() < n) bad_payload(std::string(what_) + ": payload ends in the middle of a record");
 }
@@ -545,6 +591,18 @@ uint32_t PayloadReader::u32() {
 
 float PayloadReader::f32() {
   return std::bit_cast<float>(u32());
+}
+
+void PayloadReader::u32s(std::span<uint32_t> out) {
+  need(4 * out.size());
+  copy_words(bytes_, pos_, out);
+  pos_ += 4 * out.size();
+}
+
+void PayloadReader::f32s(std::span<float> out) {
+  need(4 * out.size());
+  copy_words(bytes_, pos_, out);
+  pos_ += 4 * out.size();
 }
 
 // ---- Typed messages ----
@@ -672,9 +730,9 @@ Message make_block(const BlockResult& result) {
     throw std::invalid_argument(
         "protocol: BLOCK: rgb must hold 3 floats and variance 1 per sample count");
   PayloadWriter writer(4 * (result.rgb.size() + result.samples.size() + result.variance.size()));
-  for (float v : result.rgb) writer.f32(v);
-  for (uint32_t n : result.samples) writer.u32(n);
-  for (float v : result.variance) writer.f32(v);
+  writer.f32s(result.rgb);
+  writer.u32s(result.samples);
+  writer.f32s(result.variance);
   return Message{
       Code::kBlock, {std::to_string(result.frame), std::to_string(result.block)}, writer.take()};
 }
@@ -708,18 +766,19 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
                 std::to_string(block.height) + " block (20 bytes per pixel)");
   PayloadReader reader(m.payload, what);
   result.rgb.resize(3 * pixels);
+  reader.f32s(result.rgb);
   for (size_t i = 0; i < result.rgb.size(); ++i) {
-    const float v = reader.f32();
+    const float v = result.rgb[i];
     if (!(std::isfinite(v) && v >= 0))
       bad_payload(what + ": radiance " + float_text(v) + " of pixel " + std::to_string(i / 3) +
                   " channel " + std::to_string(i % 3) + " is not finite and >= 0");
-    result.rgb[i] = v;
   }
   result.samples.resize(pixels);
-  for (uint32_t& n : result.samples) n = reader.u32();
+  reader.u32s(result.samples);
   result.variance.resize(pixels);
+  reader.f32s(result.variance);
   for (size_t i = 0; i < pixels; ++i) {
-    const float v = reader.f32();
+    const float v = result.variance[i];
     if (!(std::isfinite(v) && v >= 0))
       bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
                   " is not finite and >= 0");
@@ -727,7 +786,6 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
       bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
                   " from " + std::to_string(result.samples[i]) +
                   " sample(s): an estimate needs two (send 0)");
-    result.variance[i] = v;
   }
   return result;
 }
@@ -752,7 +810,7 @@ PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {
 
 Message make_minima(const Minima& minima) {
   PayloadWriter writer(4 * minima.per_block.size());
-  for (uint32_t n : minima.per_block) writer.u32(n);
+  writer.u32s(minima.per_block);
   return Message{Code::kMinima, {std::to_string(minima.frame)}, writer.take()};
 }
 
@@ -786,7 +844,7 @@ namespace {
 
 Message make_block_list(Code code, const BlockList& list) {
   PayloadWriter writer(4 * list.blocks.size());
-  for (uint32_t b : list.blocks) writer.u32(b);
+  writer.u32s(list.blocks);
   return Message{code, {std::to_string(list.frame)}, writer.take()};
 }
 

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <deque>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -166,6 +167,11 @@ class PayloadWriter {
   void u32(uint32_t v);
   void i32(int32_t v) { u32(static_cast<uint32_t>(v)); }
   void f32(float v);
+  // Whole arrays at once: a BLOCK's radiance is a quarter of a million
+  // words a frame at 640x480, which went byte by byte at 8 % of a client's
+  // time in the 1-spp animation.
+  void u32s(std::span<const uint32_t> values);
+  void f32s(std::span<const float> values);
   std::string take() { return std::move(bytes_); }
 
  private:
@@ -180,6 +186,9 @@ class PayloadReader {
   uint32_t u32();
   int32_t i32() { return static_cast<int32_t>(u32()); }
   float f32();
+  // Fills `out` from the next 4 * out.size() bytes.
+  void u32s(std::span<uint32_t> out);
+  void f32s(std::span<float> out);
   size_t remaining() const { return bytes_.size() - pos_; }
 
  private:

@@ -18,6 +18,44 @@ std::string bytes_of_floats(std::initializer_list<float> values) {
   return writer.take();
 }
 
+// Arrays go on the wire as their words one by one would: little-endian,
+// whatever the host, and they come back bit for bit (NaN payloads too).
+TEST(Payload, ArraysAreTheirWordsInWireOrder) {
+  const std::vector<float> floats = {1.0f, -0.0f, std::numeric_limits<float>::quiet_NaN(), 1e-45f};
+  const std::vector<uint32_t> words = {0x01020304u, 0u, 0xffffffffu};
+  PayloadWriter one_by_one, whole;
+  for (float v : floats) one_by_one.f32(v);
+  for (uint32_t v : words) one_by_one.u32(v);
+  whole.f32s(floats);
+  whole.u32s(words);
+  const std::string bytes = whole.take();
+  EXPECT_EQ(bytes, one_by_one.take());
+  EXPECT_EQ(bytes.substr(16, 4), std::string("\x04\x03\x02\x01", 4));
+
+  PayloadReader reader(bytes, "test");
+  std::vector<float> floats_back(floats.size());
+  std::vector<uint32_t> words_back(words.size());
+  reader.f32s(floats_back);
+  reader.u32s(words_back);
+  for (size_t i = 0; i < floats.size(); ++i)
+    EXPECT_EQ(std::bit_cast<uint32_t>(floats_back[i]), std::bit_cast<uint32_t>(floats[i]));
+  EXPECT_EQ(words_back, words);
+  EXPECT_EQ(reader.remaining(), 0u);
+}
+
+TEST(Payload, AnArrayPastTheEndIsRefused) {
+  const std::string bytes(7, '\0');
+  PayloadReader reader(bytes, "BLOCK 3");
+  std::vector<uint32_t> two(2);
+  try {
+    reader.u32s(two);
+    FAIL() << "read 8 bytes from 7";
+  } catch (const ProtocolError& e) {
+    EXPECT_NE(std::string(e.what()).find("BLOCK 3"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(reader.remaining(), 7u);
+}
+
 RenderJob sample_job() {
   RenderJob job;
   job.frame = 7;

@@ -1,14 +1,14 @@
 #include "core/protocol/scene_codec.h"
 
-#include "core/protocol/payload_packing.h"
-#include "core/scene/scene_validate.h"
-
 #include <array>
 #include <charconv>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+
+#include "core/protocol/payload_packing.h"
+#include "core/scene/scene_validate.h"
 
 namespace dtracer {
 namespace {
@@ -87,7 +87,7 @@ RawMessage encode_faces(const std::vector<glm::uvec3>& faces) {
 
 RawMessage encode_u32s(Code code, const std::vector<uint32_t>& values) {
   PayloadWriter writer(values.size() * 4);
-  for (uint32_t v : values) writer.u32(v);
+  writer.u32s(values);
   return payload_message(code, writer.take());
 }
 
@@ -150,7 +150,7 @@ RawMessage encode_texture(uint32_t index, const Texture& texture) {
     payload.assign(texture.srgb8.begin(), texture.srgb8.end());
   } else {
     PayloadWriter writer(texture.rgb.size() * 4);
-    for (float v : texture.rgb) writer.f32(v);
+    writer.f32s(texture.rgb);
     payload = writer.take();
   }
   return RawMessage{Code::kTexture,
