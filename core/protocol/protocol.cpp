@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <stdexcept>
@@ -64,10 +65,10 @@ constexpr std::array kSpecs = {
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
     Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 2, 2, "211 FACESMOOTH <packing> <raw> <LGT>"},
     Spec{Code::kScene, "SCENE", kS, kArgs, 1, 1, "212 SCENE <id>"},
-    Spec{Code::kRender, "RENDER", kS, kArgs, 26, 26,
+    Spec{Code::kRender, "RENDER", kS, kArgs, 27, 27,
          "300 RENDER <frame> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> <uy> <uz> "
          "<fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> <stop-range> "
-         "<seed> <roulette>"},
+         "<seed> <roulette> <target-error>"},
     Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
     Spec{Code::kAssign, "ASSIGN", kS, kPay, 1, 1, "302 ASSIGN <frame> <LGT>"},
     Spec{Code::kCancel, "CANCEL", kS, kPay, 1, 1, "303 CANCEL <frame> <LGT>"},
@@ -527,6 +528,51 @@ void PayloadWriter::f32(float v) {
   u32(std::bit_cast<uint32_t>(v));
 }
 
+namespace {
+
+// The wire is little-endian: on a little-endian host an array's bytes are
+// the wire's bytes.
+constexpr bool kWireOrder = std::endian::native == std::endian::little;
+
+template <typename Word>
+void append_words(std::string& bytes, std::span<const Word> values) {
+  static_assert(sizeof(Word) == 4);
+  const size_t at = bytes.size();
+  bytes.resize(at + 4 * values.size());
+  if constexpr (kWireOrder) {
+    if (!values.empty()) std::memcpy(bytes.data() + at, values.data(), 4 * values.size());
+  } else {
+    for (size_t i = 0; i < values.size(); ++i) {
+      const uint32_t v = std::bit_cast<uint32_t>(values[i]);
+      for (int b = 0; b < 4; ++b) bytes[at + 4 * i + b] = static_cast<char>((v >> (8 * b)) & 0xff);
+    }
+  }
+}
+
+template <typename Word>
+void copy_words(std::string_view bytes, size_t at, std::span<Word> out) {
+  if constexpr (kWireOrder) {
+    if (!out.empty()) std::memcpy(out.data(), bytes.data() + at, 4 * out.size());
+  } else {
+    for (size_t i = 0; i < out.size(); ++i) {
+      uint32_t v = 0;
+      for (int b = 0; b < 4; ++b)
+        v |= uint32_t{static_cast<uint8_t>(bytes[at + 4 * i + b])} << (8 * b);
+      out[i] = std::bit_cast<Word>(v);
+    }
+  }
+}
+
+}  // namespace
+
+void PayloadWriter::u32s(std::span<const uint32_t> values) {
+  append_words(bytes_, values);
+}
+
+void PayloadWriter::f32s(std::span<const float> values) {
+  append_words(bytes_, values);
+}
+
 void PayloadReader::need(size_t n) const {
   if (remaining() < n) bad_payload(std::string(what_) + ": payload ends in the middle of a record");
 }
@@ -545,6 +591,18 @@ uint32_t PayloadReader::u32() {
 
 float PayloadReader::f32() {
   return std::bit_cast<float>(u32());
+}
+
+void PayloadReader::u32s(std::span<uint32_t> out) {
+  need(4 * out.size());
+  copy_words(bytes_, pos_, out);
+  pos_ += 4 * out.size();
+}
+
+void PayloadReader::f32s(std::span<float> out) {
+  need(4 * out.size());
+  copy_words(bytes_, pos_, out);
+  pos_ += 4 * out.size();
 }
 
 // ---- Typed messages ----
@@ -623,12 +681,13 @@ Message make_render(const RenderJob& job) {
   args.push_back(float_text(p.stop_range));
   args.push_back(std::to_string(p.seed));
   args.push_back(std::string(name_of<Roulette>(kRouletteNames, p.roulette)));
+  args.push_back(float_text(p.target_error));
   return Message{Code::kRender, std::move(args), {}};
 }
 
 RenderJob parse_render(const Message& m) {
   expect_code(m, Code::kRender);
-  check_args(m, 26);
+  check_args(m, 27);
   const std::vector<std::string>& a = m.args;
   RenderJob job;
   RenderParams& p = job.params;
@@ -659,16 +718,21 @@ RenderJob parse_render(const Message& m) {
   if (!(p.stop_range > 0)) bad_line("RENDER stop-range: " + a[23] + " is not positive");
   p.seed = parse_integer<uint64_t>(a[24], "RENDER seed", "an unsigned 64-bit integer");
   p.roulette = parse_roulette(a[25]);
+  p.target_error = parse_finite<double>(a[26], "RENDER target-error");
+  if (p.target_error < 0) bad_line("RENDER target-error: " + a[26] + " is negative");
   check_camera_rays(p);
   return job;
 }
 
 Message make_block(const BlockResult& result) {
-  if (result.rgb.size() != 3 * result.samples.size())
-    throw std::invalid_argument("protocol: BLOCK: rgb must hold 3 floats per sample count");
-  PayloadWriter writer(4 * (result.rgb.size() + result.samples.size()));
-  for (float v : result.rgb) writer.f32(v);
-  for (uint32_t n : result.samples) writer.u32(n);
+  if (result.rgb.size() != 3 * result.samples.size() ||
+      result.variance.size() != result.samples.size())
+    throw std::invalid_argument(
+        "protocol: BLOCK: rgb must hold 3 floats and variance 1 per sample count");
+  PayloadWriter writer(4 * (result.rgb.size() + result.samples.size() + result.variance.size()));
+  writer.f32s(result.rgb);
+  writer.u32s(result.samples);
+  writer.f32s(result.variance);
   return Message{
       Code::kBlock, {std::to_string(result.frame), std::to_string(result.block)}, writer.take()};
 }
@@ -696,21 +760,33 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   const Block block = grid.block(result.block);
   const std::string what = "BLOCK " + m.args[1];
   const uint64_t pixels = block.pixel_count();
-  if (m.payload.size() != 16 * pixels)
+  if (m.payload.size() != 20 * pixels)
     bad_payload(what + ": payload length " + std::to_string(m.payload.size()) + ", expected " +
-                std::to_string(16 * pixels) + " for a " + std::to_string(block.width) + "x" +
-                std::to_string(block.height) + " block (16 bytes per pixel)");
+                std::to_string(20 * pixels) + " for a " + std::to_string(block.width) + "x" +
+                std::to_string(block.height) + " block (20 bytes per pixel)");
   PayloadReader reader(m.payload, what);
   result.rgb.resize(3 * pixels);
+  reader.f32s(result.rgb);
   for (size_t i = 0; i < result.rgb.size(); ++i) {
-    const float v = reader.f32();
+    const float v = result.rgb[i];
     if (!(std::isfinite(v) && v >= 0))
       bad_payload(what + ": radiance " + float_text(v) + " of pixel " + std::to_string(i / 3) +
                   " channel " + std::to_string(i % 3) + " is not finite and >= 0");
-    result.rgb[i] = v;
   }
   result.samples.resize(pixels);
-  for (uint32_t& n : result.samples) n = reader.u32();
+  reader.u32s(result.samples);
+  result.variance.resize(pixels);
+  reader.f32s(result.variance);
+  for (size_t i = 0; i < pixels; ++i) {
+    const float v = result.variance[i];
+    if (!(std::isfinite(v) && v >= 0))
+      bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
+                  " is not finite and >= 0");
+    if (v > 0 && result.samples[i] < 2)
+      bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
+                  " from " + std::to_string(result.samples[i]) +
+                  " sample(s): an estimate needs two (send 0)");
+  }
   return result;
 }
 
@@ -734,7 +810,7 @@ PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {
 
 Message make_minima(const Minima& minima) {
   PayloadWriter writer(4 * minima.per_block.size());
-  for (uint32_t n : minima.per_block) writer.u32(n);
+  writer.u32s(minima.per_block);
   return Message{Code::kMinima, {std::to_string(minima.frame)}, writer.take()};
 }
 
@@ -768,7 +844,7 @@ namespace {
 
 Message make_block_list(Code code, const BlockList& list) {
   PayloadWriter writer(4 * list.blocks.size());
-  for (uint32_t b : list.blocks) writer.u32(b);
+  writer.u32s(list.blocks);
   return Message{code, {std::to_string(list.frame)}, writer.take()};
 }
 
