@@ -4,7 +4,7 @@
 # util: errors, the sRGB curve, atomic file writes, TCP keepalive, SHA-256, the Asio include.
 dtracer_layer(util util/atomic_file.cpp util/keepalive.cpp util/sha256.cpp)
 target_link_libraries(dtracer_util PUBLIC OpenSSL::Crypto)
-dtracer_add_tests(util/keepalive_test.cpp util/sha256_test.cpp)
+dtracer_add_tests(util/keepalive_test.cpp util/sha256_test.cpp util/srgb_test.cpp)
 
 # scene: the flat arrays the thesis ships, cameras and camera paths, validation.
 dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)
@@ -14,12 +14,14 @@ dtracer_add_tests(scene/camera_path_test.cpp)
 # sampling: per-(seed, pixel, sample) numbers, warps with their pdfs, discrete CDFs.
 dtracer_layer(sampling sampling/pixel_sampler.cpp sampling/warps.cpp sampling/discrete_cdf.cpp)
 target_link_libraries(dtracer_sampling PUBLIC glm::glm)
+target_compile_options(dtracer_sampling PRIVATE ${DTRACER_KERNEL_OPTIONS})
 dtracer_add_tests(sampling/pixel_sampler_test.cpp sampling/rng_test.cpp sampling/warps_test.cpp)
 
-# frame: what one frame is: its parameters, its block grid, block pixels, the assembled image.
-dtracer_layer(frame frame/frame_image.cpp)
+# frame: what one frame is: its parameters, its block grid, block pixels, the assembled image,
+# the error estimate.
+dtracer_layer(frame frame/frame_image.cpp frame/error_estimate.cpp)
 target_link_libraries(dtracer_frame PUBLIC dtracer::scene)
-dtracer_add_tests(frame/block_grid_test.cpp)
+dtracer_add_tests(frame/block_grid_test.cpp frame/error_estimate_test.cpp)
 
 # adaptive: the thesis's pilot metrics and minima, the Student-t and half-buffer stops.
 dtracer_layer(adaptive adaptive/adaptive.cpp)
@@ -36,12 +38,14 @@ dtracer_add_tests(protocol/protocol_test.cpp protocol/payload_packing_test.cpp
 # render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
 # tracing) and the adaptive block renderer.
 dtracer_layer(render render/trace_scene.cpp render/phong.cpp render/area_lights.cpp render/light_selection.cpp
-              render/texture.cpp render/whitted.cpp render/path_tracer.cpp render/render.cpp
-              render/adaptive_render.cpp)
+              render/surface.cpp render/texture.cpp render/whitted.cpp render/path_tracer.cpp render/render.cpp
+              render/adaptive_render.cpp render/camera_packets.cpp)
 target_link_libraries(dtracer_render PUBLIC dtracer::sampling dtracer::frame dtracer::adaptive
                                             embree)
+target_compile_options(dtracer_render PRIVATE ${DTRACER_KERNEL_OPTIONS})
 dtracer_add_tests(render/phong_test.cpp render/texture_test.cpp render/whitted_test.cpp
-                  render/path_tracer_test.cpp render/light_selection_test.cpp)
+                  render/path_tracer_test.cpp render/light_selection_test.cpp
+                  render/camera_packets_test.cpp)
 
 if(DTRACER_SERVER)
   # image: frames as EXR / PNG / BMP files through OpenImageIO.

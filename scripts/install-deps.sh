@@ -12,6 +12,7 @@ client=(
   build-essential cmake ninja-build pkg-config
   libembree-dev libboost-dev libboost-thread-dev libglm-dev libpcg-cpp-dev libcli11-dev
   libzstd-dev libssl-dev
+  libhwy-dev
 )
 server=(
   "${client[@]}"

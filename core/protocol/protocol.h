@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <deque>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -166,6 +167,11 @@ class PayloadWriter {
   void u32(uint32_t v);
   void i32(int32_t v) { u32(static_cast<uint32_t>(v)); }
   void f32(float v);
+  // Whole arrays at once: a BLOCK's radiance is a quarter of a million
+  // words a frame at 640x480, which went byte by byte at 8 % of a client's
+  // time in the 1-spp animation.
+  void u32s(std::span<const uint32_t> values);
+  void f32s(std::span<const float> values);
   std::string take() { return std::move(bytes_); }
 
  private:
@@ -180,6 +186,9 @@ class PayloadReader {
   uint32_t u32();
   int32_t i32() { return static_cast<int32_t>(u32()); }
   float f32();
+  // Fills `out` from the next 4 * out.size() bytes.
+  void u32s(std::span<uint32_t> out);
+  void f32s(std::span<float> out);
   size_t remaining() const { return bytes_.size() - pos_; }
 
  private:
@@ -249,17 +258,20 @@ BlockList parse_assign(const Message& m, const BlockGrid& grid);
 BlockList parse_cancel(const Message& m, const BlockGrid& grid);
 
 // One image block: `rgb` is w*h*3 linear radiance, `samples` w*h sample counts,
-// both row-major over the block's clipped size.
+// `variance` w*h estimated variances of the pixel means (summed over R, G, B;
+// core/frame/error_estimate.h), all row-major over the block's clipped size.
 struct BlockResult {
   uint32_t frame = 0;
   uint32_t block = 0;
   std::vector<float> rgb;
   std::vector<uint32_t> samples;
+  std::vector<float> variance;
   bool operator==(const BlockResult&) const = default;
 };
 Message make_block(const BlockResult& result);
-// Checks the block index against `grid`, the payload size against that block
-// and every radiance value finite and >= 0. Frame and ownership are the
+// Checks the block index against `grid`, the payload size against that block,
+// every radiance and variance value finite and >= 0, and the variance 0 where
+// a pixel has fewer than two samples. Frame and ownership are the
 // caller's to check (it knows the current frame and whom it gave the block).
 BlockResult parse_block(const Message& m, const BlockGrid& grid);
 

@@ -18,6 +18,44 @@ std::string bytes_of_floats(std::initializer_list<float> values) {
   return writer.take();
 }
 
+// Arrays go on the wire as their words one by one would: little-endian,
+// whatever the host, and they come back bit for bit (NaN payloads too).
+TEST(Payload, ArraysAreTheirWordsInWireOrder) {
+  const std::vector<float> floats = {1.0f, -0.0f, std::numeric_limits<float>::quiet_NaN(), 1e-45f};
+  const std::vector<uint32_t> words = {0x01020304u, 0u, 0xffffffffu};
+  PayloadWriter one_by_one, whole;
+  for (float v : floats) one_by_one.f32(v);
+  for (uint32_t v : words) one_by_one.u32(v);
+  whole.f32s(floats);
+  whole.u32s(words);
+  const std::string bytes = whole.take();
+  EXPECT_EQ(bytes, one_by_one.take());
+  EXPECT_EQ(bytes.substr(16, 4), std::string("\x04\x03\x02\x01", 4));
+
+  PayloadReader reader(bytes, "test");
+  std::vector<float> floats_back(floats.size());
+  std::vector<uint32_t> words_back(words.size());
+  reader.f32s(floats_back);
+  reader.u32s(words_back);
+  for (size_t i = 0; i < floats.size(); ++i)
+    EXPECT_EQ(std::bit_cast<uint32_t>(floats_back[i]), std::bit_cast<uint32_t>(floats[i]));
+  EXPECT_EQ(words_back, words);
+  EXPECT_EQ(reader.remaining(), 0u);
+}
+
+TEST(Payload, AnArrayPastTheEndIsRefused) {
+  const std::string bytes(7, '\0');
+  PayloadReader reader(bytes, "BLOCK 3");
+  std::vector<uint32_t> two(2);
+  try {
+    reader.u32s(two);
+    FAIL() << "read 8 bytes from 7";
+  } catch (const ProtocolError& e) {
+    EXPECT_NE(std::string(e.what()).find("BLOCK 3"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(reader.remaining(), 7u);
+}
+
 RenderJob sample_job() {
   RenderJob job;
   job.frame = 7;
@@ -35,6 +73,7 @@ RenderJob sample_job() {
   p.range = 0.7f;
   p.stop_range = 1000.0f / 3.0f;
   p.seed = 18446744073709551615ull;
+  p.target_error = 0.1 / 3.0;
   p.camera.position = {0.1f, -0.0f, 1e-45f};         // decimal-unfriendly, negative zero, denormal
   p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
   p.camera.up = {0.0f, 0.0f, 1.0f};
@@ -48,6 +87,7 @@ BlockResult sample_block() {
   block.block = 1;
   block.rgb = {0.5f, 1.0f, 2.0f, 0.0f, 1e-3f, 1e6f};  // a 1x2 block
   block.samples = {16, 17};
+  block.variance = {0.25f, 1e-7f};
   return block;
 }
 
@@ -177,9 +217,10 @@ TEST(ProtocolFormat, RenderLineUsesShortestFloats) {
   job.params.range = 1.0f;
   job.params.stop_range = 1024.0f;
   job.params.seed = 42;
+  job.params.target_error = 0.0;
   EXPECT_EQ(format(make_render(job)),
             "300 RENDER 7 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42 "
-            "throughput\n");
+            "throughput 0\n");
 }
 
 TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
@@ -190,7 +231,8 @@ TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
   EXPECT_THROW(format(Message{Code::kError, {"line\nbreak"}, {}}), std::invalid_argument);
   EXPECT_THROW(format(Message{static_cast<Code>(999), {}, {}}), std::invalid_argument);
   EXPECT_THROW(make_error(Code::kOk, "x"), std::invalid_argument);
-  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f}, {1}}), std::invalid_argument);
+  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f}, {1}, {0.0f}}), std::invalid_argument);
+  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f, 1.0f, 1.0f}, {1}, {}}), std::invalid_argument);
 }
 
 TEST(ProtocolRoundTrip, EveryMessageTypeParsesBackEqual) {
@@ -505,6 +547,9 @@ TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(24, "18446744073709551616", Code::kBadLine, "RENDER seed");
   expect_render_error(25, "always", Code::kBadLine,
                       "RENDER roulette: \"always\" is not a roulette (throughput or thesis)");
+  expect_render_error(26, "-0.01", Code::kBadLine, "RENDER target-error: -0.01 is negative");
+  expect_render_error(26, "nan", Code::kBadLine,
+                      "RENDER target-error: \"nan\" is not a finite number");
 }
 
 TEST(ProtocolRoundTrip, EveryRoulette) {
@@ -617,9 +662,13 @@ TEST(ProtocolErrors, BadBlocks) {
   m.args[1] = "2";
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadLine,
                         "block-index: 2 is not below the block count 2");
-  m.args[1] = "0";  // the 2x2 block wants 64 bytes, this carries 32
+  m.args[1] = "0";  // the 2x2 block wants 80 bytes, this carries 40
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
-                        "payload length 32, expected 64 for a 2x2");
+                        "payload length 40, expected 80 for a 2x2");
+  m = make_block(sample_block());
+  m.payload.resize(32);  // a version 2 client's BLOCK: no variance
+  expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
+                        "payload length 32, expected 40 for a 1x2 block (20 bytes per pixel)");
   BlockResult bad = sample_block();
   bad.rgb[4] = std::numeric_limits<float>::quiet_NaN();
   expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
@@ -632,6 +681,24 @@ TEST(ProtocolErrors, BadBlocks) {
   bad.rgb[2] = std::numeric_limits<float>::infinity();
   expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
                         "not finite");
+  bad = sample_block();
+  bad.variance[1] = std::numeric_limits<float>::quiet_NaN();
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "BLOCK 1: variance nan of pixel 1 is not finite and >= 0");
+  bad = sample_block();
+  bad.variance[0] = -0.5f;
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance -0.5 of pixel 0 is not finite and >= 0");
+  bad = sample_block();
+  bad.variance[0] = std::numeric_limits<float>::infinity();
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance inf of pixel 0");
+  bad = sample_block();
+  bad.samples[1] = 1;  // one sample has no spread to estimate from
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance 1e-07 of pixel 1 from 1 sample(s): an estimate needs two");
+  bad.variance[1] = 0.0f;
+  EXPECT_EQ(parse_block(make_block(bad), grid), bad);
 }
 
 TEST(ProtocolErrors, SceneIds) {
