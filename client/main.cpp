@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   dtracer::ClientOptions options;
   CLI::App app{
       "dtracer compute client: connects to a dtracer_server, receives the scene and renders "
-      "the image blocks of its rank until the server says QUIT.\n"
+      "the image blocks the server assigns it until the server says QUIT.\n"
       "Usage: dtracer_client HOST PORT [--token T] [--retry] [--keepalive S] "
       "[--read-timeout S] [--scene-cache DIR] [--scene-cache-size MB]\n"
       "Scenes are named by content (SHA-256): the last one stays in memory across "

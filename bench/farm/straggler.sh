@@ -1,44 +1,74 @@
 #!/usr/bin/env bash
-# What one client on a slow link costs a frame: a default (adaptive) frame
-# rendered by 3 clients on unlimited links, then by the same 3 plus a fourth
-# whose link tc tbf caps at 1 Mbit/s, on the LAN of network namespaces of
-# bench/farm/lan.sh (the one tests/lan/ builds).
-# The frame time is the server's own ("frame 0 ... in X s"): shipping the
-# scene is not in it (the server waits until every client holds the scene).
+# What one client behind a slow link costs a frame (issue #16: at most 20 %).
+# K fast clients render a frame alone, then the same K plus one more whose
+# link tc tbf caps at RATE in both directions, on the LAN of network
+# namespaces of bench/farm/lan.sh (the one tests/lan/ builds: the server in
+# a namespace of its own, each client node in its own, one veth link each).
+# The two farms take turns, so that a change in the machine's load hits
+# both. The frame time is the server's own line "frame 0 (1/1) in T s": from
+# the frame's start, once all --clients hold the scene, to its last block;
+# shipping the scene is not in it.
 #
-#   bench/farm/straggler.sh [RUNS]       # root, iproute2; build/dtracer_{server,client}
-#   FRAME="--algorithm pt --spp 64" RATE=2mbit bench/farm/straggler.sh 5
+#   sudo bench/farm/straggler.sh [--build DIR] [--fast K] [--rate RATE] [--runs N] \
+#        [--scene scenes/NAME/NAME] [--size WxH] [-- server options...]
+#   sudo bench/farm/straggler.sh --runs 9 -- --algorithm pt --spp 16 --psm off
 #
-# Prints each run's frame time, the median of each set-up and their ratio.
+# Defaults: build/, K = the machine's cores, 1mbit, 5 runs, cornell at
+# 640x480, the server's default frame. Prints the set-up, then a Markdown
+# table: per farm the median and every run, and the median's slowdown.
+# Needs root (ip netns, tc) and sch_tbf; removes what it made on exit.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-runs=${1:-3}
-rate=${RATE:-1mbit}
-read -r -a frame <<<"${FRAME:---size 640x480}"
-scene=(scenes/whitted/whitted.3ds scenes/whitted/whitted.cfg)
-server_exe=$PWD/build/dtracer_server
-client_exe=$PWD/build/dtracer_client
-for exe in "$server_exe" "$client_exe"; do
-  [ -x "$exe" ] || { echo "straggler.sh: no $exe (scripts/build.sh first)" >&2; exit 1; }
+
+build=build
+fast=$(nproc)
+rate=1mbit
+runs=5
+scene=scenes/cornell/cornell
+size=640x480
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --build) build="$2"; shift 2 ;;
+    --fast) fast="$2"; shift 2 ;;
+    --rate) rate="$2"; shift 2 ;;
+    --runs) runs="$2"; shift 2 ;;
+    --scene) scene="$2"; shift 2 ;;
+    --size) size="$2"; shift 2 ;;
+    --) shift; break ;;
+    *) echo "straggler.sh: unknown argument $1 (see the header for usage)" >&2; exit 2 ;;
+  esac
 done
-[ "$(id -u)" -eq 0 ] || { echo "straggler.sh: network namespaces need root" >&2; exit 1; }
+server_options=("$@")
+server_exe=$(realpath "$build/dtracer_server")
+client_exe=$(realpath "$build/dtracer_client")
+for exe in "$server_exe" "$client_exe"; do
+  [[ -x "$exe" ]] || { echo "straggler.sh: no $exe (build it, or pass --build DIR)" >&2; exit 2; }
+done
+[[ $EUID -eq 0 ]] || { echo "straggler.sh: network namespaces need root" >&2; exit 2; }
 
 . bench/farm/lan.sh
 work=$(mktemp -d)
 trap 'lan_down; rm -rf "$work"' EXIT
-lan_up 4
-lan_cap 3 "$rate"  # the straggler
+lan_up $((fast + 1))
+lan_cap "$fast" "$rate"  # the straggler is the last node
 
-# One frame with clients on nodes 0..K-1; prints the server's frame seconds.
+# One frame with the fast clients and, if $1 is 1, the straggler; prints its seconds.
 frame_seconds() {
-  local clients=$1 log=$work/server.log
-  ip netns exec "$LAN-s" "$server_exe" "${scene[@]}" "${frame[@]}" --headless \
-    --listen 0.0.0.0 --port 7000 --clients "$clients" -o "$work/frame.exr" >"$log" 2>&1 &
-  local server=$!
-  local pids=()
+  local slow=$1 log=$work/server.log
+  local clients=$((fast + slow))
+  : >"$log"  # before the server starts: the last run's "listening on" is gone
+  ip netns exec "$LAN-s" "$server_exe" "$scene.3ds" "$scene.cfg" --size "$size" --headless \
+    --listen 0.0.0.0 --port 7000 --clients "$clients" -o "$work/frame$slow.exr" \
+    "${server_options[@]}" >"$log" 2>&1 &
+  local server=$! pids=() n
+  # Clients connect once it listens (the scene loads first): no --retry, so
+  # none waits on for a server that is gone.
+  until grep -q "listening on" "$log"; do
+    kill -0 "$server" 2>/dev/null || { echo "straggler.sh: the server failed:" >&2; cat "$log" >&2; exit 1; }
+    sleep 0.05
+  done
   for ((n = 0; n < clients; n++)); do
-    ip netns exec "$LAN-n$n" "$client_exe" --retry "$(lan_server "$n")" 7000 \
-      >"$work/client$n.log" 2>&1 &
+    ip netns exec "$LAN-n$n" "$client_exe" "$(lan_server "$n")" 7000 >"$work/client$n.log" 2>&1 &
     pids+=($!)
   done
   if ! wait "$server"; then
@@ -46,20 +76,37 @@ frame_seconds() {
     cat "$log" >&2
     exit 1
   fi
-  wait "${pids[@]}"
+  # A straggler still sending blocks that backups made moot reads QUIT only
+  # once its link has carried them; the frame is over, so it is not waited for.
+  sleep 1
+  kill "${pids[@]}" 2>/dev/null || true
+  wait "${pids[@]}" 2>/dev/null || true
   sed -n 's/.*frame 0 (1\/1) in \([0-9.e+-]*\) s.*/\1/p' "$log"
 }
 
-median() { sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
+median() { printf '%s\n' "$@" | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
 
-echo "frame: whitted ${frame[*]}; straggler link: $rate; $runs run(s) each"
-echo "CPU: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores"
+echo "frame: $scene $size ${server_options[*]}; $fast fast client(s), the straggler on $rate; $runs run(s) each"
+echo "CPU: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; load average at the start: $(cut -d' ' -f1-3 /proc/loadavg)"
+# The EXRs differ in their DateTime; oiiotool compares the pixels.
+same_image() {
+  command -v oiiotool >/dev/null || { identical="not compared (no oiiotool)"; return; }
+  oiiotool --fail 0 --warn 0 --diff "$work/frame0.exr" "$work/frame1.exr" >/dev/null || identical=no
+}
 alone=() with=()
+identical=yes
 for ((r = 0; r < runs; r++)); do
-  alone+=("$(frame_seconds 3)")
-  with+=("$(frame_seconds 4)")
-  echo "run $((r + 1)): 3 fast clients ${alone[-1]} s; 3 fast + 1 on $rate ${with[-1]} s"
+  alone+=("$(frame_seconds 0)")
+  with+=("$(frame_seconds 1)")
+  [[ -n ${alone[-1]} && -n ${with[-1]} ]] || exit 1  # frame_seconds said why
+  same_image
 done
-a=$(printf '%s\n' "${alone[@]}" | median)
-w=$(printf '%s\n' "${with[@]}" | median)
-echo "median: 3 fast clients $a s; with the straggler $w s; slowdown $(awk -v a="$a" -v w="$w" 'BEGIN {printf "%.2f", w / a}')x"
+a=$(median "${alone[@]}")
+w=$(median "${with[@]}")
+echo "the two farms' images identical in every run: $identical"
+echo
+echo "| farm | median frame (s) | runs (s) |"
+echo "| --- | ---: | --- |"
+printf '| %s | %.3f | %s|\n' "$fast fast" "$a" "$(printf '%.3f ' "${alone[@]}")"
+printf '| %s | %.3f | %s|\n' "$fast fast + 1 on $rate" "$w" "$(printf '%.3f ' "${with[@]}")"
+awk -v a="$a" -v w="$w" 'BEGIN {printf "\nslowdown of the median: %+.0f %%\n", (w / a - 1) * 100}'

@@ -2,9 +2,10 @@
 // measures every block's render cost on one single-threaded client, then
 // simulates the farm for N = 1..64 clients under three assignments and
 // prints the balance mean / max of the per-client cost (1 = perfect):
-//   mod     block b to client b mod N (the thesis, what dtracer does)
+//   mod     block b to client b mod N (the thesis; the farm's time-limited frames)
 //   strips  contiguous runs of blocks, one per client
-//   dynamic a work queue: each block to the client that is free first
+//   dynamic a work queue: each block to the client that is free first (the
+//           farm's frames without a time limit)
 #include <algorithm>
 #include <chrono>
 #include <iostream>
@@ -70,7 +71,7 @@ int run(int argc, char** argv) {
   const TraceScene trace(device, scene);
   const BlockGrid grid = block_grid(p);
   // Each block timed on its own: the cost the balance schemes share out, not
-  // a client's frame (that is client/session's loop over a rank's blocks).
+  // a client's frame (that is client/session's loop over its assigned blocks).
   std::vector<double> cost;
   for (uint32_t b = 0; b < grid.block_count(); ++b) {
     const auto start = std::chrono::steady_clock::now();

@@ -67,7 +67,7 @@ double cpu_seconds() {
 
 // Renders every `stride`-th block; returns CPU seconds and fills `stats`. The
 // kernel alone on a sample of blocks, not a client's frame, so not the
-// client session's loop over a rank's blocks (client/session).
+// client session's loop over the blocks it was assigned (client/session).
 double render_blocks(LoadedScene& s, const RenderParams& p, uint32_t stride, TraceStats& stats) {
   const BlockGrid grid = block_grid(p);
   const double start = cpu_seconds();
