@@ -271,8 +271,8 @@ struct BlockResult {
 Message make_block(const BlockResult& result);
 // Checks the block index against `grid`, the payload size against that block,
 // every radiance and variance value finite and >= 0, and the variance 0 where
-// a pixel has fewer than two samples. Frame and ownership are the
-// caller's to check (it knows the current frame and whom it gave the block).
+// a pixel has fewer than two samples. Frame and ownership are the caller's to
+// check (it knows the current frame and whom it gave the block).
 BlockResult parse_block(const Message& m, const BlockGrid& grid);
 
 // 402 PILOT: a block's pilot metric (adaptive methods snr and contrast).
