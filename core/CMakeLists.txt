@@ -23,10 +23,11 @@ dtracer_layer(frame frame/frame_image.cpp frame/error_estimate.cpp)
 target_link_libraries(dtracer_frame PUBLIC dtracer::scene)
 dtracer_add_tests(frame/block_grid_test.cpp frame/error_estimate_test.cpp)
 
-# adaptive: the thesis's pilot metrics and minima, the Student-t and half-buffer stops.
-dtracer_layer(adaptive adaptive/adaptive.cpp)
+# adaptive: the thesis's pilot metrics and minima, the Student-t and half-buffer stops, the
+# time-limited allocation.
+dtracer_layer(adaptive adaptive/adaptive.cpp adaptive/allocation.cpp)
 target_link_libraries(dtracer_adaptive PUBLIC dtracer::frame Boost::headers)
-dtracer_add_tests(adaptive/adaptive_test.cpp)
+dtracer_add_tests(adaptive/adaptive_test.cpp adaptive/allocation_test.cpp)
 
 # protocol: the sans-IO line/payload codec, typed messages, payload packing
 # (zstd), scene <-> messages.

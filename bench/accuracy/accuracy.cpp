@@ -34,6 +34,10 @@
 //               time if it missed by more than 5 %), the two timed --repeat times in
 //               alternation, with its error maps: equal-time RMSE, 99.9th
 //               percentile and max of the per-pixel error.
+//   time-limit  frames of each --methods (and fixed sampling) cut at each of
+//               --time-limits seconds, against fixed sampling run to its end at the
+//               same CPU time on the fixed study's curve (accuracy_time_limit.csv;
+//               not in the default).
 //   estimate    the frames' own error estimate against the measured RMSE, for
 //               fixed --fixed-spp, each --methods x --max-spp and interval runs
 //               to each --target-error (not in the default; accuracy_estimate.csv).
@@ -145,10 +149,14 @@ Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
   std::vector<uint64_t> checks(threads, 0);
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
+  FrameHooks hooks;  // a time limit counts from here, as a client's from its RENDER
+  hooks.seconds_left = [&start, limit = p.time_limit] {
+    return limit - std::chrono::duration<double>(Clock::now() - start).count();
+  };
   std::vector<FrameRun> runs;  // made here: start() notes the frame in the session
   runs.reserve(threads);
   for (uint32_t rank = 0; rank < threads; ++rank) {
-    runs.push_back(s.session->start({0, p}, sink));
+    runs.push_back(s.session->start({0, p}, sink, hooks));
     runs.back().assign(grid.interleaved_share(threads, rank));
   }
   std::vector<std::thread> pool;
@@ -459,6 +467,7 @@ struct Options {
   std::vector<float> stop_ranges{RenderParams{}.stop_range};
   std::vector<uint32_t> equal_time_spp;  // default: the largest --max-spp
   std::vector<double> target_errors;     // estimate study: interval runs to these targets
+  std::vector<double> time_limits{1.0, 3.0, 10.0};  // time-limit study: seconds per frame
   bool plot = true;
   std::string python = "python3";
   fs::path plot_script = fs::path(DTRACER_SOURCE_DIR) / "bench" / "accuracy" / "plot_accuracy.py";
@@ -1072,6 +1081,65 @@ void study_estimate(const Options& o, const Loaded& s, const Reference& ref) {
   }
 }
 
+// Time-limited frames (--time-limit T for each of --time-limits) of each
+// --methods at the largest --max-spp, and fixed sampling cut by the same
+// clock (--psm off --time-limit T), against fixed sampling run to its end at
+// the same time: the fixed study's curve in DIR, interpolated log-log at the
+// time-limited frame's CPU time (and, beside it, its wall time).
+void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
+  const std::vector<FixedPoint> curve = fixed_curve(o);
+  if (curve.size() < 2) {
+    std::cerr << "time-limit: needs the fixed study in " << o.out.string() << "\n";
+    return;
+  }
+  const auto at_cpu = column_pairs(curve, &FixedPoint::cpu, &FixedPoint::rmse);
+  const auto at_wall = column_pairs(curve, &FixedPoint::wall, &FixedPoint::rmse);
+  CsvTable table(o.out / "accuracy_time_limit.csv",
+                 {"scene", "threads", "time_limit", "mode", "max_spp", "wall_s", "cpu_s", "avg_spp",
+                  "min_spp", "max_spp_taken", "rmse", "estimated_rmse", "fixed_rmse_at_cpu",
+                  "ratio_at_cpu", "fixed_rmse_at_wall", "ratio_at_wall"},
+                 {"scene", "threads", "time_limit", "mode", "max_spp"});
+  const uint32_t max_spp = *std::max_element(o.max_spp.begin(), o.max_spp.end());
+  std::vector<std::string> modes = o.methods;
+  modes.push_back("off");  // fixed sampling cut by the clock
+  for (double limit : o.time_limits) {
+    for (const std::string& mode : modes) {
+      RenderParams p = base_params(o, s.scene());
+      p.spp = max_spp;
+      p.pilot = *pilot_method_from_name(mode);
+      p.time_limit = limit;
+      const Frame f = render_frame(s, p, o.threads);
+      const ErrorStats e = error_against(f.image, ref);
+      const auto [least, most] =
+          std::minmax_element(f.image.samples().begin(), f.image.samples().end());
+      const double avg_spp = double(f.samples) / double(f.image.samples().size());
+      const double fixed_cpu = interpolate_loglog(at_cpu, f.cpu);
+      const double fixed_wall = interpolate_loglog(at_wall, f.wall);
+      std::cerr << "time limit " << num(limit, 3) << " s, " << mode << ": " << num(f.wall, 4)
+                << " s wall, " << num(f.cpu, 4) << " s CPU, avg " << num(avg_spp, 4) << " spp ("
+                << *least << ".." << *most << "), RMSE " << num(e.rmse, 5)
+                << ", fixed at equal CPU " << num(fixed_cpu, 5) << " (ratio "
+                << num(e.rmse / fixed_cpu, 3) << ")\n";
+      table.put({{"scene", o.name},
+                 {"threads", std::to_string(o.threads)},
+                 {"time_limit", num(limit)},
+                 {"mode", mode},
+                 {"max_spp", std::to_string(max_spp)},
+                 {"wall_s", num(f.wall)},
+                 {"cpu_s", num(f.cpu)},
+                 {"avg_spp", num(avg_spp)},
+                 {"min_spp", std::to_string(*least)},
+                 {"max_spp_taken", std::to_string(*most)},
+                 {"rmse", num(e.rmse)},
+                 {"estimated_rmse", num(f.image.estimated_rmse())},
+                 {"fixed_rmse_at_cpu", num(fixed_cpu)},
+                 {"ratio_at_cpu", num(e.rmse / fixed_cpu)},
+                 {"fixed_rmse_at_wall", num(fixed_wall)},
+                 {"ratio_at_wall", num(e.rmse / fixed_wall)}});
+    }
+  }
+}
+
 void study_stop_cost(const Options& o) {
   std::ofstream out(o.out / "accuracy_stop_cost.csv");
   out << "n,student_t_quantile_us,confidence_interval_converged_us,half_buffer_converged_us\n";
@@ -1121,6 +1189,7 @@ int run(const Options& o) {
   std::vector<AdaptiveRun> runs;
   if (has_study(o, "adaptive") || has_study(o, "equal-time")) study_adaptive(o, s, ref, runs);
   if (has_study(o, "equal-time")) study_equal_time(o, s, ref, runs);
+  if (has_study(o, "time-limit")) study_time_limit(o, s, ref);
   write_time_table(o);
 
   if (o.plot) {
@@ -1163,8 +1232,8 @@ int main(int argc, char** argv) {
       "Usage: dtracer_accuracy SCENE.3ds [CONFIG] (--reference REF.exr | --reference-spp N) "
       "--out DIR [options]"};
   std::vector<std::string> positionals;
-  std::string size, block = "32x32", reference, studies, fixed_spp, methods, max_spp, ci, stop_ranges,
-                                     equal_spp, target_errors;
+  std::string size, block = "32x32", reference, studies, fixed_spp, methods, max_spp, ci,
+                    stop_ranges, equal_spp, target_errors, time_limits;
   app.add_option("words", positionals, "SCENE.3ds [CONFIG]")->required()->expected(1, 2);
   app.add_option("--reference", reference, "reference image (EXR, linear radiance)");
   app.add_option("--reference-spp", o.reference_spp,
@@ -1188,7 +1257,7 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out, "output directory (CSV, maps, cached reference)")->required();
   app.add_option("--name", o.name, "scene name in the CSV (default: the scene file's stem)");
   app.add_option("--study", studies,
-                 "fixed,adaptive,equal-time,estimate,stop-cost,tables (default "
+                 "fixed,adaptive,equal-time,estimate,time-limit,stop-cost,tables (default "
                  "fixed,adaptive,equal-time; tables only rewrites accuracy_time.csv and plots)");
   app.add_option("--fixed-spp", fixed_spp, "spp of the fixed study (default 1,2,4,...,256)");
   app.add_option("--methods", methods,
@@ -1203,6 +1272,8 @@ int main(int argc, char** argv) {
   app.add_option("--target-error", target_errors,
                  "estimate study: also interval runs at the largest --max-spp stopping at each "
                  "of these RMSE targets (comma-separated)");
+  app.add_option("--time-limits", time_limits,
+                 "time-limit study: seconds per frame (comma-separated; default 1,3,10)");
   app.add_flag("!--no-plot", o.plot, "do not run the plot script");
   app.add_option("--python", o.python, "python interpreter for the plot script");
   app.add_option("--plot-script", o.plot_script, "path of plot_accuracy.py");
@@ -1229,7 +1300,7 @@ int main(int argc, char** argv) {
     if (!studies.empty()) o.studies = parse_list<std::string>(studies);
     for (const std::string& s : o.studies) {
       if (s != "fixed" && s != "adaptive" && s != "equal-time" && s != "stop-cost" &&
-          s != "tables" && s != "estimate")
+          s != "tables" && s != "estimate" && s != "time-limit")
         throw CLI::ValidationError("--study", "unknown study '" + s + "'");
     }
     if (!fixed_spp.empty()) o.fixed_spp = parse_list<uint32_t>(fixed_spp);
@@ -1254,6 +1325,11 @@ int main(int argc, char** argv) {
     for (double t : o.target_errors) {
       if (!(t > 0.0 && std::isfinite(t)))
         throw CLI::ValidationError("--target-error", "targets are finite and positive");
+    }
+    if (!time_limits.empty()) o.time_limits = parse_list<double>(time_limits);
+    for (double t : o.time_limits) {
+      if (!(t > 0.0 && std::isfinite(t)))
+        throw CLI::ValidationError("--time-limits", "limits are finite and positive");
     }
     for (uint32_t v : o.fixed_spp)
       if (v == 0) throw CLI::ValidationError("--fixed-spp", "spp are positive");

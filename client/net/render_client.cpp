@@ -263,7 +263,9 @@ class SocketClient {
       check_stop();
       keep_alive(frame);
     };
-    hooks.out_of_time = [this] { return Clock::now() >= deadline_; };
+    hooks.seconds_left = [this] {
+      return std::chrono::duration<double>(deadline_ - Clock::now()).count();
+    };
     run_.reset();  // a newer frame: the camera moved on
     run_.emplace(session_.start(job, std::move(sink), std::move(hooks)));
   }

@@ -90,7 +90,18 @@ bool FrameRun::packet_check() {
 }
 
 bool FrameRun::out_of_time() {
-  return job_.params.time_limit > 0.0 && hooks_.out_of_time && hooks_.out_of_time();
+  return job_.params.time_limit > 0.0 && hooks_.seconds_left && hooks_.seconds_left() <= 0.0;
+}
+
+// The rays the time left allows at the rate since RENDER (waits for blocks
+// or minima included, so it errs short); 0 while nothing is traced.
+double FrameRun::rays_left() {
+  if (job_.params.time_limit <= 0.0 || !hooks_.seconds_left) return 0.0;
+  const double left = hooks_.seconds_left();
+  const double elapsed = job_.params.time_limit - left;
+  const TraceStats& traced = stats();
+  const double rays = double(traced.rays + traced.shadow_rays);
+  return left > 0.0 && elapsed > 0.0 ? rays / elapsed * left : 0.0;
 }
 
 void FrameRun::send_block(uint32_t block, BlockRadiance pixels) {
@@ -130,7 +141,7 @@ FrameRun::Status FrameRun::step() {
   // needs them) the unconverged pixels.
   fresh_ = false;
   const AdaptiveRenderer::RoundResult round =
-      renderer_->run_round([this] { return packet_check(); });
+      renderer_->run_round([this] { return packet_check(); }, rays_left());
   if (needs_block_minima(job_.params.pilot) && sink_.pilot) {
     for (const auto& [b, metric] : round.piloted) sink_.pilot({job_.frame, b, metric});
   }

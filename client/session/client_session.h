@@ -45,9 +45,10 @@ FrameSink message_sink(std::function<void(const protocol::Message&)> send);
 struct FrameHooks {
   // Called between packets (a heartbeat: the caller decides whether to send ALIVE).
   std::function<void()> between_packets;
-  // True once the job's time limit, counted from its RENDER, has passed. Asked
-  // between packets, and only when the job has a time limit.
-  std::function<bool()> out_of_time;
+  // The seconds left of the job's time limit, counted from its RENDER (0 or
+  // less once it has passed). Asked between packets and rounds, and only when
+  // the job has a time limit.
+  std::function<double()> seconds_left;
 };
 
 class FrameRun {
@@ -100,6 +101,7 @@ class FrameRun {
   bool in_rounds() const { return renderer_.has_value(); }
   bool packet_check();
   bool out_of_time();
+  double rays_left();
   void send_block(uint32_t block, BlockRadiance pixels);
   void release(uint32_t block);
 

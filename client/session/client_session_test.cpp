@@ -338,7 +338,7 @@ TEST_F(ClientSessionTest, ATimeLimitStillSendsEveryBlockHeld) {
     Recorded r;
     int asked = 0;
     FrameHooks hooks;
-    hooks.out_of_time = [&] { return ++asked > 40; };
+    hooks.seconds_left = [&] { return ++asked > 40 ? 0.0 : 1.0; };
     FrameRun run = run_for(session, p, {1, 3, 5}, r.sink(), hooks, 2);
     FrameRun::Status status;
     while ((status = run.step()) == FrameRun::Status::kWorking) {
@@ -375,7 +375,7 @@ TEST_F(ClientSessionTest, BlocksTakenAfterTheLimitGetOneSamplePerPixel) {
     uint32_t packets = 0;
     FrameHooks hooks;
     hooks.between_packets = [&] { ++packets; };
-    hooks.out_of_time = [] { return true; };
+    hooks.seconds_left = [] { return 0.0; };
     FrameRun run = run_for(session, p, {0, 4}, r.sink(), hooks);
     EXPECT_EQ(run.step(), FrameRun::Status::kWorking) << "the first round";
     EXPECT_EQ(run.step(), FrameRun::Status::kIdle) << "then everything goes";
@@ -395,7 +395,7 @@ TEST_F(ClientSessionTest, WithoutATimeLimitTheClockIsNotAsked) {
   p.pilot = PilotMethod::kInterval;
   Recorded r;
   FrameHooks hooks;
-  hooks.out_of_time = [] { return true; };
+  hooks.seconds_left = [] { return 0.0; };
   FrameRun run = run_for(session, p, {0, 1, 2, 3, 4, 5}, r.sink(), hooks, 0);
   run.run_to_end();
   ASSERT_EQ(r.blocks.size(), 6u);

@@ -456,6 +456,59 @@ TEST(AdaptiveRenderer, ThePilotTakesOneRoundUnlessTimeIsLimited) {
   }
 }
 
+// Under a time limit, once every block has its pilot, a round given the rays
+// its time allows spends about half of them (at most what was traced so
+// far), across all blocks, on the pixels whose samples vary: a pixel that
+// sees only the black sky, with only sky around it, takes nothing more.
+TEST(AdaptiveRenderer, AnAllocatedRoundSpendsItsRaysWhereTheSamplesVary) {
+  Fixture f(PilotMethod::kInterval);
+  f.params.time_limit = 3600.0;
+  f.params.spp = 4096;  // nothing stops: only the allocation decides
+  const BlockGrid grid = block_grid(f.params);
+  AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
+  for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b);
+  while (!renderer.all_piloted()) renderer.run_round();
+  std::vector<BlockRadiance> before;
+  for (uint32_t b = 0; b < grid.block_count(); ++b) before.push_back(renderer.result(b));
+  const auto traced = [&] { return double(renderer.stats().rays + renderer.stats().shadow_rays); };
+  const double pilot_rays = traced();
+  const double rays_left = 1.2 * pilot_rays;  // the round may spend 0.6 of the pilot's rays
+  renderer.run_round({}, rays_left);
+  EXPECT_NEAR(traced() - pilot_rays, 0.5 * rays_left, 0.15 * rays_left);
+  uint32_t sky = 0, sky_sampled = 0;
+  double deviation_sum[2] = {0.0, 0.0};  // of lit pixels not sampled, sampled
+  uint32_t lit[2] = {0, 0};
+  for (uint32_t b = 0; b < grid.block_count(); ++b) {
+    const Block block = grid.block(b);
+    const BlockRadiance after = renderer.result(b);
+    const auto dark = [&](int x, int y) {
+      if (x < 0 || y < 0 || x >= int(block.width) || y >= int(block.height)) return true;
+      const size_t i = size_t(y) * block.width + x;
+      return before[b].rgb[3 * i] == 0.0f && before[b].rgb[3 * i + 1] == 0.0f &&
+             before[b].rgb[3 * i + 2] == 0.0f;
+    };
+    for (uint32_t i = 0; i < block.pixel_count(); ++i) {
+      const int x = int(i % block.width), y = int(i / block.width);
+      bool sky_around = true;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) sky_around = sky_around && dark(x + dx, y + dy);
+      const bool sampled = after.samples[i] > before[b].samples[i];
+      if (sky_around) {
+        ++sky, sky_sampled += sampled;
+      } else if (!dark(x, y)) {
+        ++lit[sampled];
+        deviation_sum[sampled] += std::sqrt(before[b].variance[i] * before[b].samples[i]);
+      }
+    }
+  }
+  ASSERT_GT(sky, 0u) << "the view has sky";
+  EXPECT_EQ(sky_sampled, 0u);
+  // Not every lit pixel is below its share yet; those that are vary more.
+  ASSERT_GT(lit[0], 0u);
+  ASSERT_GT(lit[1], 0u);
+  EXPECT_GT(deviation_sum[1] / lit[1], 1.5 * deviation_sum[0] / lit[0]);
+}
+
 // With spp <= 4 the pilot takes every sample: the frame renders as fixed.
 TEST(Adaptive, NothingAdaptsWhereThePilotTakesEverySample) {
   RenderParams p;

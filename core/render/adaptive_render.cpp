@@ -1,8 +1,27 @@
 #include "core/render/adaptive_render.h"
 
 #include <algorithm>
+#include <cmath>
+
+#include "core/adaptive/allocation.h"
 
 namespace dtracer {
+
+namespace {
+
+// Under a time limit a method that sets no block minima pilots only for the
+// allocation's first statistics: four samples, so that a short frame spends
+// most of its time where its pixels need it (the pilot of 16 at max 256 or
+// more was a one-client cornell frame's first 1.6 s). A pixel still stops on
+// its interval only from stop_minimum on.
+uint32_t renderer_pilot(const RenderParams& params) {
+  const uint32_t pilot = pilot_samples(params.spp);
+  const bool allocates = params.time_limit > 0.0 && params.pilot != PilotMethod::kOff &&
+                         !needs_block_minima(params.pilot);
+  return allocates ? std::min(pilot, 4u) : pilot;
+}
+
+}  // namespace
 
 AdaptiveRenderer::AdaptiveRenderer(const Scene& scene, const TraceScene& trace,
                                    const RenderParams& params)
@@ -10,18 +29,21 @@ AdaptiveRenderer::AdaptiveRenderer(const Scene& scene, const TraceScene& trace,
       trace_(trace),
       params_(params),
       grid_(params.width, params.height, params.block_width, params.block_height),
-      pilot_(pilot_samples(params.spp)) {}
+      pilot_(renderer_pilot(params)) {}
 
 void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>& work,
                               const OutOfTime& out_of_time) {
   state.judged = false;
+  const uint64_t rays_before = stats_.rays + stats_.shadow_rays;
   render_samples(
       scene_, trace_, state.block, params_, work, stats_,
       [&](uint32_t pixel, uint32_t sample, const glm::vec3& radiance) {
         state.pixels[pixel].add(radiance, params_.stop_range, sample);
         state.moments[pixel].add(radiance);
+        ++state.samples;
       },
       out_of_time);
+  state.rays += stats_.rays + stats_.shadow_rays - rays_before;
 }
 
 void AdaptiveRenderer::add_block(uint32_t block_index) {
@@ -90,8 +112,13 @@ bool AdaptiveRenderer::can_go_on(const BlockState& state) const {
   return !state.complete && (state.pilot_taken < pilot_ || has_minima());
 }
 
-AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_of_time) {
+AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_of_time,
+                                                          double rays_left) {
   RoundResult result;
+  if (params_.time_limit > 0.0 && rays_left > 0.0 && can_allocate()) {
+    allocated_round(rays_left, out_of_time, result);
+    return result;
+  }
   for (uint32_t index : order_) {
     BlockState& state = blocks_.at(index);
     if (!can_go_on(state)) continue;
@@ -134,9 +161,73 @@ void AdaptiveRenderer::round(uint32_t index, BlockState& state, const OutOfTime&
     }
     sample(state, work, out_of_time);
   }
+  finish_round(index, state, result);
+}
+
+void AdaptiveRenderer::finish_round(uint32_t index, BlockState& state, RoundResult& result) {
   if (update_convergence(state, index)) {
     state.complete = true;
     result.completed.push_back(index);
+  }
+}
+
+// Every block is past its pilot, with its minimum known: the pixels' own
+// statistics can say where samples pay. Not for --psm off, which asks for
+// the same samples everywhere.
+bool AdaptiveRenderer::can_allocate() const {
+  if (params_.pilot == PilotMethod::kOff || !has_minima()) return false;
+  for (const auto& [index, state] : blocks_) {
+    if (state.pilot_taken < pilot_) return false;
+  }
+  return true;
+}
+
+// The open pixels of every block share the round's rays (allocate_samples).
+// A pixel's deviation is the larger, per channel, of its own sample variance
+// and its neighbourhood's (its own from a few samples may be 0 by chance);
+// its cost is its block's rays per sample so far. A round spends half the
+// rays left, so rounds shrink towards the limit and the one it cuts is
+// short, and at most as many as were traced so far, so that no round
+// commits the frame on statistics much younger than itself; but at least two
+// samples per open pixel, so that judging stays a small part of a round.
+void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of_time,
+                                       RoundResult& result) {
+  std::vector<AllocationPixel> pixels;
+  double cost_sum = 0.0;
+  for (uint32_t index : order_) {
+    BlockState& state = blocks_.at(index);
+    if (state.complete) continue;
+    if (!state.judged && update_convergence(state, index)) {
+      state.complete = true;
+      result.completed.push_back(index);
+      continue;
+    }
+    const double cost = state.samples > 0 ? double(state.rays) / double(state.samples) : 1.0;
+    const BlockPixels block{state.pixels, state.block.width};
+    for (const OpenPixel& open : state.open) {
+      const PixelEstimate& p = state.pixels[open.pixel];
+      const glm::dvec3 v = glm::max(sample_variance(p), neighbourhood_variance(block, open.pixel));
+      pixels.push_back({std::sqrt(v.x + v.y + v.z), std::max(cost, 1.0), p.count, params_.spp});
+      cost_sum += pixels.back().cost;
+    }
+  }
+  if (pixels.empty()) return;
+  const double traced = double(stats_.rays + stats_.shadow_rays);
+  const double round_rays = std::max(std::min(0.5 * rays_left, traced), 2.0 * cost_sum);
+  const std::vector<uint32_t> next = allocate_samples(pixels, round_rays);
+  size_t k = 0;
+  for (uint32_t index : order_) {
+    BlockState& state = blocks_.at(index);
+    if (state.complete) continue;
+    std::vector<PixelSamples> work;
+    for (OpenPixel& open : state.open) {
+      open.next = next[k++];
+      if (open.next > 0) work.push_back({open.pixel, state.pixels[open.pixel].count, open.next});
+    }
+    if (work.empty()) continue;
+    most_rounds_ = std::max(most_rounds_, ++state.rounds);
+    sample(state, work, out_of_time);
+    finish_round(index, state, result);
   }
 }
 

@@ -8,7 +8,11 @@
 // after another and the ones not yet begun can still go to another client;
 // a block's pilot is then a single round. Either way each pixel's samples and
 // stopping decision depend on that pixel's block alone, never on which other
-// blocks the renderer holds.
+// blocks the renderer holds. Under a time limit, once every block is past its
+// pilot and the caller says how many rays its time still allows, a round's
+// rays are shared out over all the blocks' open pixels by allocate_samples
+// (core/adaptive/allocation.h): the time left goes to the frame's worst
+// pixels, wherever they are.
 #pragma once
 
 #include <functional>
@@ -46,7 +50,9 @@ class AdaptiveRenderer {
   // One round (of every block under a time limit, else of the first one that
   // can go on): a pilot sample for every pixel of blocks still in their pilot;
   // once the minima are known, next_samples more for every unconverged pixel.
-  RoundResult run_round(const OutOfTime& out_of_time = {});
+  // Under a time limit `rays_left`, the rays the time left allows at the rate
+  // so far (0: not known yet), sizes an allocated round instead.
+  RoundResult run_round(const OutOfTime& out_of_time = {}, double rays_left = 0.0);
   bool finished() const;
   std::vector<uint32_t> unfinished_blocks() const;
   BlockRadiance result(uint32_t block_index) const;
@@ -71,6 +77,7 @@ class AdaptiveRenderer {
     std::vector<OpenPixel> open;        // in pixel index order
     uint32_t pilot_taken = 0;           // pilot samples every pixel has
     uint32_t rounds = 0;
+    uint64_t rays = 0, samples = 0;  // traced for the block so far: its cost per sample
     bool complete = false;
     bool judged = false;  // `open` reflects every pixel's current samples
   };
@@ -82,6 +89,9 @@ class AdaptiveRenderer {
   bool update_convergence(BlockState& state, uint32_t block_index);
   bool can_go_on(const BlockState& state) const;
   void round(uint32_t index, BlockState& state, const OutOfTime& out_of_time, RoundResult& result);
+  bool can_allocate() const;
+  void allocated_round(double rays_left, const OutOfTime& out_of_time, RoundResult& result);
+  void finish_round(uint32_t index, BlockState& state, RoundResult& result);
 
   const Scene& scene_;
   const TraceScene& trace_;

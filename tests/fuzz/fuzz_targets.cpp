@@ -552,7 +552,7 @@ class SessionModel {
     });
     FrameHooks hooks;
     hooks.between_packets = [this] { ++packets_; };
-    hooks.out_of_time = [this] { return packets_ > kFuzzPacketsBeforeTimeout; };
+    hooks.seconds_left = [this] { return packets_ > kFuzzPacketsBeforeTimeout ? 0.0 : 1.0; };
     run_.emplace(session_->start(job, sink, hooks));
   }
 
