@@ -364,6 +364,51 @@ TEST_F(ClientSessionTest, ATimeLimitStillSendsEveryBlockHeld) {
   }
 }
 
+// --time-limit and --target-error together: the frame stops at whichever
+// comes first. A loose target ends it while the clock has time left (the
+// rounds are allocated: the clock is asked); a target out of reach ends it
+// when the clock runs out, every block sent, short of the maximum.
+TEST_F(ClientSessionTest, ATimeLimitAndATargetErrorStopAtWhicheverComesFirst) {
+  const BlockGrid grid = block_grid(tiny_params());
+  const std::vector<uint32_t> all = grid.interleaved_share(1, 0);
+  for (const double target : {0.05, 1e-9}) {
+    RenderParams p = tiny_params(4096);
+    p.pilot = PilotMethod::kInterval;
+    p.time_limit = 60.0;
+    p.target_error = target;
+    Recorded r;
+    int asked = 0;
+    FrameHooks hooks;
+    const bool reachable = target > 1e-3;
+    // Reachable: the clock says 30 s are left, forever. Out of reach: it
+    // runs out after 300 questions.
+    hooks.seconds_left = [&] { return ++asked <= 300 || reachable ? 30.0 : 0.0; };
+    FrameRun run = run_for(session, p, all, r.sink(), hooks);
+    run.run_to_end();
+    ASSERT_EQ(r.blocks.size(), all.size()) << "target " << target;
+    EXPECT_GT(asked, 0) << "the clock was asked";
+    uint64_t samples = 0, pixels = 0;
+    for (const auto& [b, result] : r.blocks) {
+      for (uint32_t n : result.samples) samples += n, ++pixels;
+    }
+    EXPECT_LT(samples, pixels * p.spp / 8) << "target " << target;
+    std::vector<float> variance;
+    std::vector<uint32_t> counts;
+    for (uint32_t b : all) {
+      const protocol::BlockResult& result = r.blocks.at(b);
+      variance.insert(variance.end(), result.variance.begin(), result.variance.end());
+      counts.insert(counts.end(), result.samples.begin(), result.samples.end());
+    }
+    const double estimate = estimated_rmse(variance, counts);
+    if (reachable) {
+      EXPECT_LE(estimate, target) << "the target ended it";
+    } else {
+      EXPECT_GT(asked, 300) << "the clock ended it";
+      EXPECT_GT(estimate, 1e3 * target);
+    }
+  }
+}
+
 // Blocks handed over after the limit (a lost client's) still get their
 // first round: one sample per pixel, honestly counted, and no more.
 TEST_F(ClientSessionTest, BlocksTakenAfterTheLimitGetOneSamplePerPixel) {

@@ -182,14 +182,34 @@ bool AdaptiveRenderer::can_allocate() const {
   return true;
 }
 
-// The open pixels of every block share the round's rays (allocate_samples).
-// A pixel's deviation is the larger, per channel, of its own sample variance
-// and its neighbourhood's (its own from a few samples may be 0 by chance);
-// its cost is its block's rays per sample so far. A round spends half the
-// rays left, so rounds shrink towards the limit and the one it cuts is
-// short, and at most as many as were traced so far, so that no round
-// commits the frame on statistics much younger than itself; but at least two
-// samples per open pixel, so that judging stays a small part of a round.
+// The pixels of a block that share an allocated round: those below the
+// maximum, those that met their stop too, since the interval and half-buffer
+// stops judge in 8-bit levels and the frame's error is linear: a pixel past
+// its stop may still be where a sample cuts that error most. The block still
+// completes (and goes) once every pixel of it has stopped, and the frame
+// ends at the limit or once every block has. A target error is itself a
+// share of the linear error: only the pixels that have not met it share.
+std::vector<uint32_t> AdaptiveRenderer::sharing_pixels(const BlockState& state) const {
+  std::vector<uint32_t> out;
+  if (params_.target_error > 0.0) {
+    for (const OpenPixel& open : state.open) out.push_back(open.pixel);
+    return out;
+  }
+  for (uint32_t i = 0; i < state.pixels.size(); ++i) {
+    if (state.pixels[i].count < params_.spp) out.push_back(i);
+  }
+  return out;
+}
+
+// The pixels of every block not yet complete share the round's rays
+// (allocate_samples; see sharing_pixels). A pixel's deviation is the larger,
+// per channel, of its own sample variance and its neighbourhood's (its own
+// from a few samples may be 0 by chance); its cost is its block's rays per
+// sample so far. A round spends half the rays left, so rounds shrink towards
+// the limit and the one it cuts is short, and at most as many as were traced
+// so far, so that no round commits the frame on statistics much younger than
+// itself; but at least two samples per pixel sharing, so that judging stays a
+// small part of a round.
 void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of_time,
                                        RoundResult& result) {
   std::vector<AllocationPixel> pixels;
@@ -204,25 +224,38 @@ void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of
     }
     const double cost = state.samples > 0 ? double(state.rays) / double(state.samples) : 1.0;
     const BlockPixels block{state.pixels, state.block.width};
-    for (const OpenPixel& open : state.open) {
-      const PixelEstimate& p = state.pixels[open.pixel];
-      const glm::dvec3 v = glm::max(sample_variance(p), neighbourhood_variance(block, open.pixel));
+    for (uint32_t i : sharing_pixels(state)) {
+      const PixelEstimate& p = state.pixels[i];
+      const glm::dvec3 v = glm::max(sample_variance(p), neighbourhood_variance(block, i));
       pixels.push_back({std::sqrt(v.x + v.y + v.z), std::max(cost, 1.0), p.count, params_.spp});
       cost_sum += pixels.back().cost;
     }
   }
   if (pixels.empty()) return;
+  // A pixel whose samples agree so far still takes a sixteenth of the mean
+  // pixel's rate: it reaches its minimum and stops (else a frame that could
+  // converge would wait for its clock), and a light path it has not met yet
+  // can still be found. Where nothing varies at all, every pixel is alike.
+  double mean_deviation = 0.0;
+  for (const AllocationPixel& p : pixels) mean_deviation += p.deviation;
+  mean_deviation /= double(pixels.size());
+  for (AllocationPixel& p : pixels)
+    p.deviation = mean_deviation > 0.0 ? std::max(p.deviation, mean_deviation / 16.0) : 1.0;
   const double traced = double(stats_.rays + stats_.shadow_rays);
   const double round_rays = std::max(std::min(0.5 * rays_left, traced), 2.0 * cost_sum);
-  const std::vector<uint32_t> next = allocate_samples(pixels, round_rays);
+  std::vector<uint32_t> next = allocate_samples(pixels, round_rays);
+  // Every round takes samples, so every frame ends (rounding could leave a
+  // round of tiny shares empty).
+  if (std::all_of(next.begin(), next.end(), [](uint32_t n) { return n == 0; }))
+    std::fill(next.begin(), next.end(), 1u);
   size_t k = 0;
   for (uint32_t index : order_) {
     BlockState& state = blocks_.at(index);
     if (state.complete) continue;
     std::vector<PixelSamples> work;
-    for (OpenPixel& open : state.open) {
-      open.next = next[k++];
-      if (open.next > 0) work.push_back({open.pixel, state.pixels[open.pixel].count, open.next});
+    for (uint32_t i : sharing_pixels(state)) {
+      if (const uint32_t more = next[k++]; more > 0)
+        work.push_back({i, state.pixels[i].count, more});
     }
     if (work.empty()) continue;
     most_rounds_ = std::max(most_rounds_, ++state.rounds);

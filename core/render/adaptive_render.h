@@ -1,18 +1,16 @@
 // A client's blocks of an adaptive or time-limited frame, sampled in rounds.
-// Under a time limit a round goes over every unconverged pixel of every
-// block, so when time runs out no block is starved; the pilot itself goes one
-// sample per pixel per round across all blocks, for the same reason, and a
-// block's first round is taken whole however late it comes, so that every
-// pixel has a sample. Without a time limit a round works on one block, the
-// first taken on that can go on, so that blocks are finished (and sent) one
-// after another and the ones not yet begun can still go to another client;
-// a block's pilot is then a single round. Either way each pixel's samples and
-// stopping decision depend on that pixel's block alone, never on which other
-// blocks the renderer holds. Under a time limit, once every block is past its
-// pilot and the caller says how many rays its time still allows, a round's
-// rays are shared out over all the blocks' open pixels by allocate_samples
-// (core/adaptive/allocation.h): the time left goes to the frame's worst
-// pixels, wherever they are.
+// Without a time limit a round works on one block, the first taken on that
+// can go on, so that blocks are finished (and sent) one after another and
+// the ones not yet begun can still go to another client; a block's pilot is
+// a single round, and each pixel's samples and stopping decision depend on
+// that pixel's block alone, never on which other blocks the renderer holds.
+// Under a time limit every round goes over every block, so that when time
+// runs out none is starved: the pilot one sample per pixel per round (a
+// block's first round taken whole however late it comes, so that every pixel
+// has a sample); then, once the caller says how many rays its time still
+// allows, each round's rays are shared out over all the blocks' pixels
+// by allocate_samples (core/adaptive/allocation.h), so that the time left
+// goes to the frame's worst pixels, wherever they are.
 #pragma once
 
 #include <functional>
@@ -90,6 +88,7 @@ class AdaptiveRenderer {
   bool can_go_on(const BlockState& state) const;
   void round(uint32_t index, BlockState& state, const OutOfTime& out_of_time, RoundResult& result);
   bool can_allocate() const;
+  std::vector<uint32_t> sharing_pixels(const BlockState& state) const;
   void allocated_round(double rays_left, const OutOfTime& out_of_time, RoundResult& result);
   void finish_round(uint32_t index, BlockState& state, RoundResult& result);
 
