@@ -1115,6 +1115,8 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
       const double avg_spp = double(f.samples) / double(f.image.samples().size());
       const double fixed_cpu = interpolate_loglog(at_cpu, f.cpu);
       const double fixed_wall = interpolate_loglog(at_wall, f.wall);
+      save_maps(o, "time-limit-" + mode + "-" + num(limit, 3) + "s-t" + std::to_string(o.threads),
+                f, e);
       std::cerr << "time limit " << num(limit, 3) << " s, " << mode << ": " << num(f.wall, 4)
                 << " s wall, " << num(f.cpu, 4) << " s CPU, avg " << num(avg_spp, 4) << " spp ("
                 << *least << ".." << *most << "), RMSE " << num(e.rmse, 5)
