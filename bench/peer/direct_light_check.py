@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Direct lighting (B = 1) of the Cornell box against its closed form, for both renderers.
 
-    python3 bench/peer/direct_light_check.py [--spp 512] [--out /tmp/direct-check] [--build build]
+    python3 bench/peer/direct_light_check.py [--spp 512] [--out out/direct-check] [--build build]
 
 On a wall point that sees the whole light (walls above the blocks' tops: every segment
 to the light stays above z = 330), the B = 1 radiance is exact by Lambert's polygon
@@ -21,7 +21,7 @@ import sys
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
+ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 import mitsuba_peer  # noqa: E402
 import peer_compare as pc  # noqa: E402
@@ -54,9 +54,10 @@ def lambert(tris, P, N):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--spp", type=int, default=512)
-    ap.add_argument("--out", default="/tmp/direct-check")
+    ap.add_argument("--out", default=os.path.join(ROOT, "out", "direct-check"))
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     args = ap.parse_args()
+    args.out = os.path.abspath(args.out)
     dr, mi, error = mitsuba_peer.import_mitsuba("llvm_ad_rgb")
     if mi is None:
         print(f"direct_light_check: skipped: Mitsuba 3 cannot be imported: {error}")
@@ -67,11 +68,13 @@ def main():
                     "scenes/cornell/cornell.cfg", exp, "320", "240"], cwd=ROOT, check=True,
                    capture_output=True)
     pc.BOUNCES = 1
+    cornell = pc.scene_table(".")["cornell"]
     dpath, mpath = os.path.join(args.out, "dtracer-B1.exr"), os.path.join(args.out, "mitsuba-B1.exr")
     if not os.path.exists(dpath):
-        pc.dtracer(args.build, "cornell", dpath, args.spp, 7, clients=1)
+        pc.dtracer(args.build, cornell, args.out, dpath, args.spp, 7, clients=1)
     if not os.path.exists(mpath):
-        pc.mitsuba(exp, mpath, min(256, args.spp), 7000, passes=max(1, args.spp // 256), threads=1)
+        pc.mitsuba(exp, mpath, min(256, args.spp), 7000, "independent", passes=max(1, args.spp // 256),
+                   threads=1)
     dt = pc.read_rgb(mi, dpath).reshape(-1, 3)
     mt = pc.read_rgb(mi, mpath).reshape(-1, 3)
 

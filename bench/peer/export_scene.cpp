@@ -1,11 +1,23 @@
-// dtracer_export SCENE.3ds CONFIG OUT_DIR [W H]: writes the scene exactly as
-// dtracer loaded it, for a peer renderer (bench/peer/mitsuba_peer.py) to see the
-// identical triangles: one binary PLY per (material, emitter) group and a
-// scene.json with the camera, materials, lights and emitted radiance.
+// dtracer_export SCENE.3ds [CONFIG] OUT_DIR [W H]: writes the scene exactly as
+// dtracer's client receives it, for a peer renderer (bench/peer/mitsuba_peer.py)
+// to render the identical scene:
+// - one binary PLY per group of faces that one peer shape can carry: same
+//   material, same emitter, same shading (flat or smooth) and whether the
+//   faces look up the material's texture. Vertices are per corner (3 per
+//   face), so a smooth face's PLY carries dtracer's vertex normals at its
+//   corners (nx ny nz) and a textured face's its UVs (u v), as stored;
+// - each texture's texels as dtracer's client holds them: linear RGB float32,
+//   little-endian, row-major from the image's top row (textureK.f32);
+// - scene.json: camera, materials, point lights, meshes, textures, and the
+//   texture lookup dtracer uses (core/render/texture.h).
+// A face dtracer shades flat although it is in a smoothing group (all its
+// corner normals are zero) is exported flat. What the export cannot state
+// exactly is refused with an error naming the feature.
+#include <cmath>
 #include <fstream>
-#include <sstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 
 #include "core/loader/scene_loader.h"
 #include "core/render/area_lights.h"
@@ -13,24 +25,74 @@
 namespace dtracer {
 namespace {
 
-void write_ply(const std::filesystem::path& path, const Scene& scene,
+// What one exported shape shares. Emitters reflect nothing: they are flat and
+// untextured whatever their material says.
+struct GroupKey {
+  uint32_t material = 0;
+  int64_t light = -1;  // area light index, -1 for a surface that does not emit
+  bool smooth = false;
+  bool textured = false;
+  auto operator<=>(const GroupKey&) const = default;
+};
+
+// Mirrors make_surface_hit (core/render/surface.h): a smooth face falls back
+// to its geometric normal where the interpolated normal has no length, which
+// is everywhere on the face when all three corner normals are zero. The peer
+// normalises vertex normals when it loads them, so they must be unit already
+// (finalize_scene has refused non-finite ones).
+bool shaded_smooth(const Scene& scene, uint32_t f) {
+  if (scene.face_smooth.empty() || scene.face_smooth[f] == 0) return false;
+  int zero = 0;
+  for (int k = 0; k < 3; ++k) {
+    const glm::vec3& n = scene.vertex_normals[scene.faces[f][k]];
+    zero += n == glm::vec3(0.0f);
+    if (n != glm::vec3(0.0f) && std::fabs(glm::length(n) - 1.0f) > 1e-5f)
+      throw std::runtime_error(
+          "face " + std::to_string(f) + ": smooth shading with a vertex normal of length " +
+          std::to_string(glm::length(n)) + " is not exported (the peer normalises vertex normals)");
+  }
+  if (zero == 3) return false;
+  if (zero > 0)
+    throw std::runtime_error("face " + std::to_string(f) +
+                             ": smooth shading with a zero vertex normal at one corner is not "
+                             "exported (the peer cannot normalise it)");
+  return true;
+}
+
+void write_ply(const std::filesystem::path& path, const Scene& scene, const GroupKey& key,
                const std::vector<uint32_t>& faces) {
   std::ofstream out(path, std::ios::binary);
   out << "ply\nformat binary_little_endian 1.0\nelement vertex " << faces.size() * 3
-      << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << faces.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\n";
+  if (key.smooth) out << "property float nx\nproperty float ny\nproperty float nz\n";
+  if (key.textured) out << "property float u\nproperty float v\n";
+  out << "element face " << faces.size()
       << "\nproperty list uchar int vertex_indices\nend_header\n";
+  auto put = [&out](const auto& value) {
+    out.write(reinterpret_cast<const char*>(&value), sizeof value);
+  };
   for (uint32_t f : faces) {
     for (int k = 0; k < 3; ++k) {
-      const glm::vec3& v = scene.vertices[scene.faces[f][k]];
-      out.write(reinterpret_cast<const char*>(&v), sizeof v);
+      const uint32_t v = scene.faces[f][k];
+      put(scene.vertices[v]);
+      if (key.smooth) put(scene.vertex_normals[v]);
+      if (key.textured) put(scene.texcoords[v]);
     }
   }
   for (uint32_t i = 0; i < faces.size(); ++i) {
-    const uint8_t three = 3;
-    const int32_t index[3] = {int32_t(3 * i), int32_t(3 * i + 1), int32_t(3 * i + 2)};
-    out.write(reinterpret_cast<const char*>(&three), 1);
-    out.write(reinterpret_cast<const char*>(index), sizeof index);
+    put(uint8_t{3});
+    put(int32_t(3 * i));
+    put(int32_t(3 * i + 1));
+    put(int32_t(3 * i + 2));
   }
+  if (!out) throw std::runtime_error(path.string() + ": cannot write");
+}
+
+void write_texels(const std::filesystem::path& path, const Texture& texture) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(texture.rgb.data()),
+            static_cast<std::streamsize>(texture.rgb.size() * sizeof(float)));
+  if (!out) throw std::runtime_error(path.string() + ": cannot write");
 }
 
 std::string vec(const glm::vec3& v) {
@@ -40,21 +102,53 @@ std::string vec(const glm::vec3& v) {
   return s.str();
 }
 
+// JSON string literal: names come from 3DS files and may hold anything.
+std::string quoted(const std::string& text) {
+  std::ostringstream s;
+  s << '"';
+  for (unsigned char c : text) {
+    if (c == '"' || c == '\\') {
+      s << '\\' << c;
+    } else if (c < 0x20 || c >= 0x7f) {
+      s << "\\u00"
+        << "0123456789abcdef"[c >> 4] << "0123456789abcdef"[c & 15];
+    } else {
+      s << c;
+    }
+  }
+  s << '"';
+  return s.str();
+}
+
 int run(int argc, char** argv) {
-  if (argc != 4 && argc != 6) {
-    std::cerr << "usage: dtracer_export SCENE.3ds CONFIG OUT_DIR [W H]\n";
+  // SCENE [CONFIG] OUT [W H]: with a config 3 or 5 words, without 2 or 4.
+  const int words = argc - 1;
+  if (words < 2 || words > 5) {
+    std::cerr << "usage: dtracer_export SCENE.3ds [CONFIG] OUT_DIR [W H]\n";
     return 2;
   }
-  const std::filesystem::path config = argv[2], out_dir = argv[3];
-  const uint32_t width = argc == 6 ? std::stoul(argv[4]) : 320;
-  const uint32_t height = argc == 6 ? std::stoul(argv[5]) : 240;
+  const bool has_config = words % 2 == 1;
+  const std::filesystem::path model = argv[1];
+  const std::filesystem::path config = has_config ? argv[2] : "";
+  const std::filesystem::path out_dir = argv[has_config ? 3 : 2];
+  const bool has_size = words >= 4;
+  const uint32_t width = has_size ? std::stoul(argv[argc - 2]) : 320;
+  const uint32_t height = has_size ? std::stoul(argv[argc - 1]) : 240;
   LoadReport report;
-  const Scene scene = load_scene(argv[1], &config, report);
+  const Scene scene = load_scene(model, has_config ? &config : nullptr, report);
+  for (const std::string& warning : report.warnings) std::cerr << "warning: " << warning << "\n";
   const AreaLights lights(scene);
   std::filesystem::create_directories(out_dir);
-  std::map<std::pair<uint32_t, bool>, std::vector<uint32_t>> groups;
+  std::map<GroupKey, std::vector<uint32_t>> groups;
   for (uint32_t f = 0; f < scene.faces.size(); ++f) {
-    groups[{scene.face_materials[f], lights.emits(f)}].push_back(f);
+    GroupKey key{scene.face_materials[f]};
+    if (lights.emits(f)) {
+      key.light = lights.light_of(f);
+    } else {
+      key.smooth = shaded_smooth(scene, f);
+      key.textured = scene.materials[key.material].texture >= 0;
+    }
+    groups[key].push_back(f);
   }
   const CameraView camera = initial_camera(scene, width, height);
   std::ofstream json(out_dir / "scene.json");
@@ -65,12 +159,26 @@ int run(int argc, char** argv) {
        << "},\n  \"materials\": [";
   for (size_t i = 0; i < scene.materials.size(); ++i) {
     const Material& m = scene.materials[i];
-    json << (i ? ",\n    " : "\n    ") << "{\"name\": \"" << m.name << "\", \"kd\": "
-         << vec(m.diffuse) << ", \"ks\": " << vec(m.specular) << ", \"exponent\": " << m.exponent
-         << ", \"reflection\": " << m.reflection << ", \"refraction\": " << m.refraction
-         << ", \"ior\": " << m.ior << "}";
+    json << (i ? ",\n    " : "\n    ") << "{\"name\": " << quoted(m.name)
+         << ", \"kd\": " << vec(m.diffuse) << ", \"ks\": " << vec(m.specular)
+         << ", \"exponent\": " << m.exponent << ", \"reflection\": " << m.reflection
+         << ", \"refraction\": " << m.refraction << ", \"ior\": " << m.ior
+         << ", \"texture\": " << m.texture << "}";
   }
-  json << "],\n  \"point_lights\": [";
+  json << "],\n  \"textures\": [";
+  for (size_t i = 0; i < scene.textures.size(); ++i) {
+    const Texture& t = scene.textures[i];
+    const std::string file = "texture" + std::to_string(i) + ".f32";
+    write_texels(out_dir / file, t);
+    json << (i ? ",\n    " : "\n    ") << "{\"file\": \"" << file
+         << "\", \"source\": " << quoted(t.file) << ", \"width\": " << t.width
+         << ", \"height\": " << t.height << "}";
+  }
+  // The lookup of core/render/texture.cpp: kd x texel, bilinear between texel
+  // centres at half-integers, repeating, v = 0 at the bottom row, no mipmaps.
+  json << "],\n  \"texture_lookup\": {\"filter\": \"bilinear\", \"wrap\": \"repeat\", "
+          "\"rows\": \"top first, v = 0 at the bottom row\", \"texels\": \"linear rgb float32\"},";
+  json << "\n  \"point_lights\": [";
   for (size_t i = 0; i < scene.lights.size(); ++i) {
     json << (i ? ", " : "") << "{\"position\": " << vec(scene.lights[i].position)
          << ", \"intensity\": " << vec(scene.lights[i].intensity) << "}";
@@ -79,14 +187,18 @@ int run(int argc, char** argv) {
   int index = 0;
   for (const auto& [key, faces] : groups) {
     const std::string file = "mesh" + std::to_string(index) + ".ply";
-    write_ply(out_dir / file, scene, faces);
+    write_ply(out_dir / file, scene, key, faces);
     json << (index++ ? ",\n    " : "\n    ") << "{\"file\": \"" << file
-         << "\", \"material\": " << key.first << ", \"faces\": " << faces.size();
-    if (key.second) json << ", \"radiance\": " << vec(lights.emitted(faces.front()));
+         << "\", \"material\": " << key.material << ", \"faces\": " << faces.size()
+         << ", \"smooth\": " << (key.smooth ? "true" : "false")
+         << ", \"textured\": " << (key.textured ? "true" : "false");
+    if (key.light >= 0) json << ", \"radiance\": " << vec(lights.emitted(faces.front()));
     json << "}";
   }
   json << "]\n}\n";
-  std::cout << "wrote " << index << " meshes and scene.json to " << out_dir << "\n";
+  if (!json) throw std::runtime_error((out_dir / "scene.json").string() + ": cannot write");
+  std::cout << "wrote " << index << " meshes, " << scene.textures.size()
+            << " textures and scene.json to " << out_dir.string() << "\n";
   return 0;
 }
 

@@ -13,7 +13,7 @@ dr.set_thread_count(1)
 mp.define_phong(dr, mi)
 N = 1 << 20
 for n in (10, 100, 1000):
-    b = mi.load_dict({"type": "dtphong", "kd_r": .2, "kd_g": .2, "kd_b": .2, "ks_r": .7, "ks_g": .7, "ks_b": .7, "exponent": float(n)})
+    b = mi.load_dict({"type": "dtphong", "kd": {"type": "rgb", "value": [.2, .2, .2]}, "ks_r": .7, "ks_g": .7, "ks_b": .7, "exponent": float(n)})
     for theta in (0.0, 0.6, 1.3):
         for side in (1, -1):
             si = dr.zeros(mi.SurfaceInteraction3f, N)
