@@ -17,7 +17,8 @@ efficiency scene.
      own per-pixel variance is |A-B|^2/4, estimated without bias): dtracer with
      --local-clients 2, Mitsuba with 2 threads and its independent sampler (256-spp
      passes: unbiased, and its pixels are independent, as the check's errors assume).
-     Untimed; reused from OUT while they hold at least the spp asked for.
+     Untimed; reused from OUT while they hold at least the spp asked for, dtracer's
+     only while core/ and client/ are the git trees they were rendered from.
   3. Timed runs, one process after the other, never concurrently: dtracer with one local
      client (the frame time it prints; CPU = user + sys of server and client); Mitsuba
      with one thread, once per sampler (independent, multijitter, ldsampler), timing
@@ -182,15 +183,32 @@ def export(build, scene, out):
     return exp
 
 
+def kernel_source():
+    """What dtracer's images depend on: the git trees of core/ and client/ at HEAD, or
+    "modified" when the work tree changes them (then dtracer's references are always
+    rendered again), or "unknown" outside git."""
+    try:
+        run = lambda *a: subprocess.run(["git", "-C", ROOT, *a], capture_output=True, text=True, check=True)
+        trees = run("rev-parse", "HEAD:core", "HEAD:client").stdout.split()
+        dirty = subprocess.run(["git", "-C", ROOT, "diff", "--quiet", "HEAD", "--", "core", "client"]).returncode
+        return "modified" if dirty else "+".join(t[:12] for t in trees)
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def reference(build, scene, out, exp, who, half, min_half, force):
     """Reference halves a and b: reused if OUT holds them with at least min_half spp
-    each, else rendered with `half` spp each."""
+    each (and, for dtracer's, rendered from the same kernel source), else rendered with
+    `half` spp each."""
     paths = {}
+    source = kernel_source()
     for h, seed, mi_seed in (("a", 100001, 10**6), ("b", 100002, 2 * 10**6)):
         path = os.path.join(out, f"{scene.name}-{who}-ref-{h}.exr")
         meta_path = path + ".json"
         meta = json.load(open(meta_path)) if os.path.exists(meta_path) and os.path.exists(path) else None
-        stale = meta is not None and who == "mi" and meta["run"].get("integrator") != "dtpath"
+        stale = meta is not None and (
+            (who == "mi" and meta["run"].get("integrator") != "dtpath") or
+            (who == "dt" and (source == "modified" or meta.get("kernel_source") != source)))
         if force or meta is None or stale or meta["spp"] < min_half:
             if who == "dt":
                 log(f"  dtracer reference {h}: {half} spp, 2 local clients")
@@ -207,7 +225,7 @@ def reference(build, scene, out, exp, who, half, min_half, force):
                 res = mitsuba(exp, path, pass_spp, mi_seed, "independent", passes=passes, threads=2,
                               integrator="dtpath")
                 res["spp_total"] = passes * pass_spp
-            meta = {"spp": res.get("spp_total", half), "run": res}
+            meta = {"spp": res.get("spp_total", half), "run": res, "kernel_source": source}
             json.dump(meta, open(meta_path, "w"), indent=1)
         paths[h] = path
     return paths
@@ -654,8 +672,9 @@ def print_tables(results):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true",
-                    help="one timed run per configuration, references of a quarter of the spp (when "
-                         "none are in OUT yet); for a rerun after a kernel change")
+                    help="one timed run per configuration; references that must be rendered (none in "
+                         "OUT, or dtracer's from another kernel) get a quarter of the spp: the rerun "
+                         "after a kernel change")
     ap.add_argument("--scenes", nargs="*", default=EFFICIENCY_SCENES, help="efficiency scenes")
     ap.add_argument("--check-scenes", nargs="*", default=CHECK_SCENES,
                     help="scenes of the conventions check only (the efficiency scenes are checked too)")
