@@ -1,10 +1,9 @@
 #include "server/app/server_cli.h"
 
+#include <CLI/CLI.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
-
-#include <CLI/CLI.hpp>
 
 namespace dtracer {
 namespace {
@@ -36,22 +35,23 @@ void interpret_positionals(const std::vector<std::string>& words, ServerCommand&
   if (i + 2 == words.size()) {
     uint32_t w = 0, h = 0;
     if (!parse_uint(words[i], w) || !parse_uint(words[i + 1], h) || w == 0 || h == 0) {
-      throw CLI::ValidationError("W H", "'" + words[i] + " " + words[i + 1] +
-                                            "' are not two positive whole numbers");
+      throw CLI::ValidationError(
+          "W H", "'" + words[i] + " " + words[i + 1] + "' are not two positive whole numbers");
     }
     command.params.width = w;
     command.params.height = h;
     i += 2;
   }
   if (i != words.size()) {
-    throw CLI::ValidationError("arguments", "unexpected '" + words[i] +
-                                                "' (usage: [PORT] SCENE.3ds [CONFIG] [W H])");
+    throw CLI::ValidationError(
+        "arguments", "unexpected '" + words[i] + "' (usage: [PORT] SCENE.3ds [CONFIG] [W H])");
   }
 }
 
-std::vector<std::string> pilot_method_names() {
+template <typename Enum>
+std::vector<std::string> names_of(NameTable<Enum> table) {
   std::vector<std::string> names;
-  for (const auto& [name, method] : kPilotMethodNames) names.emplace_back(name);
+  for (const auto& [name, value] : table) names.emplace_back(name);
   return names;
 }
 
@@ -74,7 +74,6 @@ ServerOptions server_options(const ServerCommand& command, const CameraView& cam
   options.token = command.token;
   options.client_timeout = command.client_timeout;
   options.keepalive = command.keepalive;
-  options.dynamic_blocks = command.dynamic_blocks;
   options.max_failures = command.max_failures;
   options.init = command.params;
   options.init.camera = camera;
@@ -93,6 +92,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   std::vector<std::string> positionals;
   app.add_option("words", positionals, "[PORT] SCENE.3ds [CONFIG] [W H]")->required();
   std::string size, block = "32x32", algorithm = "rt", psm = "interval";
+  std::string roulette{name_of<Roulette>(kRouletteNames, p.roulette)};
   uint32_t port = 0;
   app.add_option("--size", size, "render size WxH (the flag form of W H; default 640x480)");
   app.add_option("--port", port, "TCP port to listen on (default: PORT, else an ephemeral one)")
@@ -113,6 +113,11 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)");
   app.add_option("--spp", p.spp, "samples per pixel (default 1)")->check(CLI::Range(1u, 1u << 20));
   app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
+  app.add_option("--roulette", roulette,
+                 "how a path ends: throughput (default: it carries the albedo, and after a few "
+                 "events it survives with its throughput), thesis (absorption is an event at "
+                 "every hit, the thesis' estimator)")
+      ->check(CLI::IsMember(names_of<Roulette>(kRouletteNames)));
   app.add_option("--range", p.range,
                  "display range of the window and PNG/BMP files: shown value is clamp(L/range)")
       ->check(kFinitePositive);
@@ -123,7 +128,7 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
                  "stop), snr or contrast (the same with the thesis' per-block minima), "
                  "halfbuffer (Cycles' noise threshold), off (exactly --spp per pixel); --spp is "
                  "the maximum when adaptive")
-      ->check(CLI::IsMember(pilot_method_names()));
+      ->check(CLI::IsMember(names_of<PilotMethod>(kPilotMethodNames)));
   app.add_option("--ci", p.confidence, "confidence level of the adaptive stop (default 0.9999)")
       ->check(CLI::Range(0.5, 0.999999));
   app.add_option("--stop-range", p.stop_range,
@@ -140,12 +145,6 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("-o,--output", command.outputs,
                  "output image(s): .exr (linear), .png, .bmp; %04d in the name numbers the "
                  "frames of a sequence");
-  std::string balance = "mod";
-  app.add_option("--balance", balance,
-                 "block assignment: mod (block b to client b mod N, the thesis) or dynamic (a "
-                 "work queue: each client takes the next block as it finishes one; with --psm off "
-                 "and no time limit only, else mod)")
-      ->check(CLI::IsMember({"mod", "dynamic"}));
   app.add_option("--max-failures", command.max_failures,
                  "refuse an address after N protocol failures from it (default 0: never)");
   app.add_option("--client-timeout", command.client_timeout,
@@ -192,10 +191,10 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     }
     p.algorithm = algorithm == "pt" ? Algorithm::kPathTracing : Algorithm::kRayTracing;
     p.pilot = *pilot_method_from_name(psm);
+    p.roulette = *value_named<Roulette>(kRouletteNames, roulette);
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
     }
-    command.dynamic_blocks = balance == "dynamic";
     command.mode = mode == "animation"  ? ServerCommand::Mode::kAnimation
                    : mode == "realtime" ? ServerCommand::Mode::kRealtime
                                         : ServerCommand::Mode::kFrames;
