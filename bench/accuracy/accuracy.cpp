@@ -581,9 +581,12 @@ std::string run_id(const std::string& method, uint32_t spp, double ci, float sto
   return s.str();
 }
 
+// The frame itself (linear EXR) beside its maps: bench/peer/peer_compare.py measures
+// it against another renderer's reference.
 void save_maps(const Options& o, const std::string& id, const Frame& f, const ErrorStats& e) {
   const fs::path dir = o.out / "maps";
   fs::create_directories(dir);
+  write_image(dir / (id + ".exr"), f.image, 1.0f);
   write_npy(dir / (id + "-spp.npy"), as_float(f.image.samples()), o.width, o.height);
   write_npy(dir / (id + "-err.npy"), e.per_pixel, o.width, o.height);
 }

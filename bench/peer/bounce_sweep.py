@@ -9,8 +9,7 @@ of spp/2 each, then the Mitsuba/dtracer mean ratio per region with a 1-sigma err
 regions of bench/peer/peer_compare.py). --scene takes peer_compare's scene names (cornell,
 sponza, sponza-untextured, koupelna, ...). Mitsuba's sampler and integrator are options:
 at B = 1 `--integrator path` against `dtpath` on sponza shows what the ray offsets alone
-change, and `--sampler ldsampler` at B >= 2 shows that sampler's bias. Exits 0 with a
-message when Mitsuba cannot be imported.
+change. Exits 0 with a message when Mitsuba cannot be imported.
 """
 import argparse
 import os

@@ -2,8 +2,10 @@
 """Renders a dtracer_export directory with Mitsuba 3 (the independent peer).
 
     python3 bench/peer/mitsuba_peer.py EXPORT_DIR OUT.exr --spp 64 --bounces 5 [--seed S]
-                                  [--sampler independent|multijitter|ldsampler]
+                                  [--sampler independent|stratified|multijitter|orthogonal|ldsampler]
                                   [--passes K] [--threads 1] [--variant llvm_ad_rgb]
+    python3 bench/peer/mitsuba_peer.py EXPORT_DIR OUT_DIR --time ldsampler:64 orthogonal:49 ...
+                                  --seeds 1 2 3 [--threads 1]     # timed renders (time_samplers)
 
 EXPORT_DIR is what `build/dtracer_export SCENE.3ds [CONFIG] EXPORT_DIR W H` wrote: one PLY
 per group of faces (material, emitter, flat or smooth, textured or not) with per-corner
@@ -30,9 +32,12 @@ client holds. The mapping follows SCENE-CONVENTIONS.md:
 What the bridge cannot reproduce it refuses (exit status 3, a message naming the
 feature): it never renders a different scene without a word.
 
-Prints one JSON line: render time (the render call only, forced with dr.eval),
-JIT time (trace + codegen + LLVM backend from Dr.Jit's kernel history), and the
-first pass's wall time. It exits 0 with a message when Mitsuba cannot be imported.
+Prints one JSON line: each pass's render time (the render call only, forced with
+dr.eval), wall and CPU. With --time it renders every SAMPLER:SPP for every seed from
+one loaded scene, single-threaded by default, and prints one JSON line per render (its
+CPU and wall time, the JIT time from Dr.Jit's kernel history, the image as .npy); the
+first render of each configuration compiles its kernels and is marked "first". It
+exits 0 with a message when Mitsuba cannot be imported.
 """
 import argparse
 import glob
@@ -66,7 +71,24 @@ def import_mitsuba(variant):
     return dr, mi, None
 
 
-SAMPLERS = ("independent", "multijitter", "ldsampler")
+SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
+
+
+def is_prime(n):
+    return n >= 2 and all(n % d for d in range(2, int(n ** 0.5) + 1))
+
+
+def sampler_spp(sampler, spp):
+    """The sample count `sampler` takes that is nearest to spp, or None when it takes
+    none near enough: orthogonal takes squares of primes only (64 -> 49, 256 -> 289),
+    ldsampler powers of 4 only (it rounds up: 4^k or nothing)."""
+    if sampler == "orthogonal":
+        roots = [p for p in range(2, 2 * int(spp ** 0.5) + 3) if is_prime(p)]
+        return min((p * p for p in roots), key=lambda n: (abs(n - spp), n))
+    if sampler == "ldsampler":
+        k = round(np.log(spp) / np.log(4))
+        return spp if 4 ** k == spp else None
+    return spp
 
 # dtracer's texture lookup (core/render/texture.cpp), as dtracer_export states it:
 # the bridge knows how to reproduce this one and refuses any other.
@@ -424,22 +446,77 @@ def jit_seconds(dr, history):
     return total / 1000.0  # ms -> s
 
 
+def render_once(dr, mi, scene, sensor, spp, seed):
+    """One render call, forced and finished: (image, wall s, CPU s of the process, JIT s,
+    kernel execution s). With one thread the CPU time is the main thread's."""
+    dr.kernel_history()  # clear
+    t, c = time.perf_counter(), time.process_time()
+    img = mi.render(scene, sensor=sensor, spp=spp, seed=seed)
+    dr.eval(img)
+    dr.sync_thread()
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    hist = dr.kernel_history()
+    return (np.array(img, dtype=np.float32), wall, cpu, jit_seconds(dr, hist),
+            sum(k.get("execution_time", 0.0) for k in hist) / 1000.0)
+
+
+def sensor_with(mi, desc_scene, sampler, spp, seed):
+    """The scene's sensor with another sampler (the geometry is loaded once)."""
+    sensor = dict(desc_scene["sensor"])
+    sensor["sampler"] = {"type": sampler, "sample_count": int(spp), "seed": int(seed)}
+    return mi.load_dict(sensor)
+
+
+def time_samplers(dr, mi, args):
+    """--time: every SAMPLER:SPP of args.time for every seed, from one loaded scene. The
+    first render of a configuration compiles its kernels (Dr.Jit's JIT); its image
+    counts, its time does not ("first": true). The other seeds run in rounds over the
+    configurations, so that a change of the machine's load hits them alike. Images go
+    to OUTPUT/SAMPLER-SPP-SEED.npy; one JSON line per render."""
+    configs = []
+    for item in args.time:
+        sampler, _, spp = item.partition(":")
+        if sampler not in SAMPLERS or not spp.isdigit():
+            raise SystemExit(f"mitsuba_peer: --time {item}: SAMPLER:SPP, SAMPLER one of {', '.join(SAMPLERS)}")
+        configs.append((sampler, int(spp)))
+    d = scene_dict(mi, args.export_dir, configs[0][1], args.bounces, 0, configs[0][0], args.integrator)
+    scene = mi.load_dict(d)
+    os.makedirs(args.output, exist_ok=True)
+    sensors = {}
+    for sampler, spp in configs:
+        sensors[sampler, spp] = sensor_with(mi, d, sampler, spp, 0)
+        used = sensors[sampler, spp].sampler().sample_count()
+        if used != spp:
+            raise Unsupported(f"the {sampler} sampler takes {used} spp, not {spp}")
+    order = [(c, args.seeds[0], True) for c in configs]
+    order += [(c, seed, False) for seed in args.seeds[1:] for c in configs]
+    for (sampler, spp), seed, first in order:
+        img, wall, cpu, jit, execs = render_once(dr, mi, scene, sensors[sampler, spp], spp, seed)
+        path = os.path.join(args.output, f"{sampler}-{spp}-{seed}.npy")
+        np.save(path, img)
+        print(json.dumps({"sampler": sampler, "spp": spp, "seed": seed, "first": first, "wall_s": wall,
+                          "cpu_s": cpu, "jit_s": jit, "kernel_exec_s": execs, "image": path,
+                          "load": os.getloadavg()[0]}), flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("export_dir")
-    ap.add_argument("output", help=".exr (linear RGB) or .npy")
+    ap.add_argument("output", help=".exr (linear RGB) or .npy; with --time a directory")
     ap.add_argument("--spp", type=int, default=64, help="samples per pixel per pass")
     ap.add_argument("--passes", type=int, default=1, help="independent passes averaged (seeds S, S+1, ...)")
     ap.add_argument("--bounces", type=int, default=5)
     ap.add_argument("--integrator", default="path", choices=("path", "dtpath"),
                     help="Mitsuba's path tracer, or the same with dtracer's ray offsets (define_dtpath)")
     ap.add_argument("--sampler", default="independent", choices=SAMPLERS,
-                    help="Mitsuba's sampler; refused if it would round --spp (ldsampler: 4^k)")
+                    help="Mitsuba's sampler; refused if it would round --spp (ldsampler: 4^k, "
+                         "orthogonal: p^2, p prime)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--time", nargs="+", metavar="SAMPLER:SPP",
+                    help="timed renders of these configurations for every --seeds (time_samplers)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2], help="with --time")
     ap.add_argument("--threads", type=int, default=1, help="Dr.Jit threads (1: no worker threads)")
     ap.add_argument("--variant", default="llvm_ad_rgb")
-    ap.add_argument("--warmup", action="store_true",
-                    help="render one pass first (JIT compile) and time only the passes after it")
     args = ap.parse_args()
 
     dr, mi, error = import_mitsuba(args.variant)
@@ -449,53 +526,28 @@ def main():
     dr.set_thread_count(args.threads)
     mi.set_log_level(mi.LogLevel.Warn)
     define_phong(dr, mi)
-
-    t0 = time.perf_counter()
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
     try:
+        if args.time:
+            time_samplers(dr, mi, args)
+            return 0
+        t0 = time.perf_counter()
         scene = mi.load_dict(scene_dict(mi, args.export_dir, args.spp, args.bounces, args.seed,
                                         args.sampler, args.integrator))
+        load_s = time.perf_counter() - t0
+        used = scene.sensors()[0].sampler().sample_count()
+        if used != args.spp:
+            raise Unsupported(f"the {args.sampler} sampler takes {used} spp, not {args.spp}")
     except Unsupported as why:
         print(f"mitsuba_peer: refused: {why}; Mitsuba would render a different scene", file=sys.stderr)
         return 3
-    load_s = time.perf_counter() - t0
-    used = scene.sensors()[0].sampler().sample_count()
-    if used != args.spp:
-        print(f"mitsuba_peer: refused: the {args.sampler} sampler takes {used} spp, not {args.spp}",
-              file=sys.stderr)
-        return 3
-
-    dr.set_flag(dr.JitFlag.KernelHistory, True)
-    warmup = None
-    if args.warmup:
-        dr.kernel_history()  # clear
-        t = time.perf_counter()
-        img = mi.render(scene, spp=args.spp, seed=args.seed + 1_000_003)
-        dr.eval(img)
-        dr.sync_thread()
-        wall_s = time.perf_counter() - t
-        hist = dr.kernel_history()
-        warmup = {"wall_s": wall_s, "jit_s": jit_seconds(dr, hist),
-                  "kernel_exec_s": sum(k.get("execution_time", 0.0) for k in hist) / 1000.0,
-                  "cache_hits": sum(int(k.get("cache_hit", 0)) for k in hist
-                                    if k["type"] == dr.KernelType.JIT)}
     acc = None
-    wall = []
-    cpu = []
-    jit = []
-    execs = []
+    wall, cpu = [], []
     for p in range(args.passes):
-        dr.kernel_history()  # clear
-        t, c = time.perf_counter(), time.process_time()
-        img = mi.render(scene, spp=args.spp, seed=args.seed + p)
-        dr.eval(img)
-        dr.sync_thread()
-        wall.append(time.perf_counter() - t)
-        cpu.append(time.process_time() - c)  # all threads of the process: ~wall when single-threaded
-        hist = dr.kernel_history()
-        jit.append(jit_seconds(dr, hist))
-        execs.append(sum(k.get("execution_time", 0.0) for k in hist) / 1000.0)
-        a = np.array(img, dtype=np.float64)
-        acc = a if acc is None else acc + a
+        img, w, c, _, _ = render_once(dr, mi, scene, scene.sensors()[0], args.spp, args.seed + p)
+        wall.append(w)
+        cpu.append(c)
+        acc = img.astype(np.float64) if acc is None else acc + img
     acc /= args.passes
     if args.output.endswith(".npy"):
         np.save(args.output, acc.astype(np.float32))
@@ -505,9 +557,9 @@ def main():
         mi.Bitmap(acc.astype(np.float32), mi.Bitmap.PixelFormat.RGB).write(args.output)
         dr.set_thread_count(args.threads)
     print(json.dumps({"renderer": "mitsuba", "version": mi.__version__, "drjit": dr.__version__,
-                      "variant": args.variant, "integrator": args.integrator, "sampler": args.sampler, "threads": dr.thread_count(), "spp": args.spp,
-                      "passes": args.passes, "load_s": load_s, "warmup": warmup,
-                      "render_wall_s": wall, "render_cpu_s": cpu, "jit_s": jit, "kernel_exec_s": execs,
+                      "variant": args.variant, "integrator": args.integrator, "sampler": args.sampler,
+                      "threads": dr.thread_count(), "spp": args.spp, "passes": args.passes,
+                      "load_s": load_s, "render_wall_s": wall, "render_cpu_s": cpu,
                       "output": args.output}))
     return 0
 

@@ -1,42 +1,41 @@
 #!/usr/bin/env python3
-"""dtracer against Mitsuba 3: Monte Carlo efficiency, and the conventions check.
+"""dtracer against Mitsuba 3 at its best sampler: error per CPU second, in one run.
 
-    python3 bench/peer/peer_compare.py            # everything (docs/mitsuba-comparison.md)
-    python3 bench/peer/peer_compare.py --quick    # one timed run per configuration
-    python3 bench/peer/peer_compare.py --table    # the tables of OUT/results.json again
+    python3 bench/peer/peer_compare.py                # the whole comparison (docs/mitsuba-comparison.md)
+    python3 bench/peer/peer_compare.py --scenes glossy --spp 64 --runs 2   # a part of it
+    python3 bench/peer/peer_compare.py --table        # the tables of OUT/results.json again
 
-Scenes at 320x240, B = 5. Efficiency: cornell, cornell-mirror, furnace, glossy and
-sponza (textured), at 64 and 256 spp. Conventions check: sponza and koupelna, textured
-and untextured (the model loaded from a directory without its maps), and every
-efficiency scene.
+Scenes at 320x240, B = 5 (Mitsuba max_depth 6). For each scene:
 
   1. build/dtracer_export writes the scene as dtracer's client holds it (triangles,
      corner normals, UVs, decoded texels); bench/peer/mitsuba_peer.py renders that
      export, and refuses what it could not reproduce.
-  2. References, each two independent halves A and B (ref = (A+B)/2; the reference's
-     own per-pixel variance is |A-B|^2/4, estimated without bias): dtracer with
-     --local-clients 2, Mitsuba with 2 threads and its independent sampler (256-spp
-     passes: unbiased, and its pixels are independent, as the check's errors assume).
-     Untimed; reused from OUT while they hold at least the spp asked for, dtracer's
-     only while core/ and client/ are the git trees they were rendered from.
-  3. Timed runs, one process after the other, never concurrently: dtracer with one local
-     client (the frame time it prints; CPU = user + sys of server and client); Mitsuba
-     with one thread, once per sampler (independent, multijitter, ldsampler), timing
-     the render call after a warm-up render that pays the JIT compile (Dr.Jit's kernel
-     cache emptied per process by a fresh HOME). Each run records the load average
-     before it and the CPU the rest of the machine used while it ran (/proc/stat).
-  4. MSE (eq. 6.1 squared: mean over pixels of |dRGB|^2, linear radiance) against the
-     dtracer reference minus that reference's own variance; the mean over the runs
-     (seeds 1..R). Mitsuba's best sampler: the lower MSE of multijitter and ldsampler in
-     this run. Efficiency = 1 / (MSE x time), by wall time and by CPU time.
-  5. Conventions check, Mitsuba reference against dtracer reference, per region (material
-     group x flat/smooth x textured, walls and boxes also by face orientation; pixels
-     whose centre ray and 4 neighbours hit the same region), z = difference of the means
-     over its standard error from the halves. Pass: the whole image's mean within
-     --mean-tolerance, no region beyond 4 sigma, and no more regions beyond 2 sigma than
-     noise gives 1 time in 100 (binomial, p = 0.05 per region).
-Writes OUT/results.json and figures (tonemapped clamp(L/range) sRGB) into --images.
-Exits 0 with a message when Mitsuba cannot be imported.
+  2. References (untimed, cached in OUT/refs, --force-refs renders them again): two
+     independent halves A and B per renderer (ref = (A+B)/2, its own per-pixel variance
+     |A-B|^2/4): dtracer with --local-clients 2, Mitsuba with 2 threads, its independent
+     sampler and the `path` integrator that is timed.
+  3. Conventions check, Mitsuba's reference against dtracer's, per region (material group
+     x flat/smooth x textured, walls and boxes also by face orientation; pixels whose
+     centre ray and 4 neighbours hit the same region): z = difference of the means over
+     its standard error from the halves. Pass: the whole image's mean luminance within
+     --mean-tolerance, no region beyond 4 sigma in any channel, no more regions beyond 2
+     sigma than noise gives 1 time in 100 (binomial, p = 0.05), and on a textured scene
+     Mitsuba's kd x texel equal to dtracer's lookup. A scene that fails is not timed.
+  4. Timed renders, one process at a time, each single-threaded, at every --spp with
+     seeds 1..R (--runs; R = 3 at 64 spp, 2 at 256): dtracer as one client renders
+     (build/dtracer_accuracy --threads 1, its render CPU seconds); Mitsuba (variant llvm_ad_rgb, one thread) with each of its
+     samplers, all from one loaded scene: ldsampler, multijitter, stratified, orthogonal
+     (at the nearest square of a prime: 49 for 64, 289 for 256) and, at the lowest spp,
+     independent. A configuration's first render compiles Dr.Jit's kernels: its image
+     counts, its time does not. The renderers alternate by seed, so that the machine's
+     load drifts over both.
+  5. MSE (eq. 6.1 squared: mean over pixels of |dRGB|^2, linear radiance) against
+     dtracer's reference, minus that reference's own variance, mean over the seeds. Time:
+     the least CPU seconds of the timed renders (their spread is reported).
+     Efficiency = 1 / (MSE x CPU s). Mitsuba's best sampler: the highest efficiency.
+Writes OUT/results.json and figures (tonemapped clamp(L/range) sRGB) into --images; the
+Markdown tables go to stdout. Exits 0 with a message when Mitsuba cannot be imported,
+1 when a conventions check fails.
 """
 import argparse
 import json
@@ -60,12 +59,13 @@ import mitsuba_peer  # noqa: E402
 
 SIZE = (320, 240)
 BOUNCES = 5
-EFFICIENCY_SCENES = ["cornell", "cornell-mirror", "furnace", "glossy", "sponza"]
-CHECK_SCENES = ["sponza", "sponza-untextured", "koupelna", "koupelna-untextured"]
+SCENES = ["cornell", "cornell-mirror", "furnace", "glossy", "sponza"]
 SPPS = [64, 256]
-STRATIFIED = ["multijitter", "ldsampler"]
-REF_SPP = {"cornell": 8192, "glossy": 16384, "*": 4096}
+RUNS = {64: 3, 256: 2}  # seeds per renderer and sampler at each spp (default for others: 2)
+SAMPLERS = ["ldsampler", "multijitter", "stratified", "orthogonal"]  # Mitsuba's stratifying samplers
+REF_SPP = 4096  # per renderer and scene, in two halves
 REF_PASS_SPP = 256  # Mitsuba renders references in passes of at most this many spp
+VARIANT = "llvm_ad_rgb"
 RANGE = {}  # tonemap range per scene for the figures; default: 99.5th percentile of dtracer's ref
 
 
@@ -79,6 +79,11 @@ class Scene:
     model: str            # relative to the repository root, or absolute
     config: str = None    # relative to the repository root, or None
     textured: bool = True  # False: loaded from a directory that holds the model only
+    # Mitsuba's integrator for the reference: `path`, as timed, or `dtpath` (the same with
+    # dtracer's ray offsets, mitsuba_peer.define_dtpath) where Mitsuba's own offsets move
+    # the image (the real models' sun shadows and smooth terminators). Such a scene is
+    # checked, not timed: the timed `path` would converge to another image.
+    integrator: str = "path"
 
 
 def scene_table(shared):
@@ -89,7 +94,8 @@ def scene_table(shared):
                               "docs/examples/koupelna-inside.cfg")
     for base in ("sponza", "koupelna"):
         s = table[base]
-        table[f"{base}-untextured"] = Scene(f"{base}-untextured", s.model, s.config, textured=False)
+        s.integrator = "dtpath"
+        table[f"{base}-untextured"] = Scene(f"{base}-untextured", s.model, s.config, False, "dtpath")
     return table
 
 
@@ -153,20 +159,20 @@ def dtracer(build, scene, out_dir, out, spp, seed, clients=1):
             "cpu_s": cpu, "others_cpu_s": others, "load_before": load}
 
 
-def mitsuba(export_dir, out, spp, seed, sampler, passes=1, threads=1, warmup=False, integrator="path"):
+def mitsuba(export_dir, out, spp, seed, sampler, passes=1, threads=1, integrator="path"):
+    """One Mitsuba image of `passes` x spp samples (references, bounce_sweep)."""
     cmd = [sys.executable, os.path.join(HERE, "mitsuba_peer.py"), export_dir, out, "--spp", str(spp),
            "--passes", str(passes), "--bounces", str(BOUNCES), "--seed", str(seed), "--sampler", sampler,
-           "--integrator", integrator, "--threads", str(threads)] + (["--warmup"] if warmup else [])
-    home = tempfile.mkdtemp(prefix="drjit-home-")  # empty Dr.Jit kernel cache (~/.drjit)
+           "--integrator", integrator, "--threads", str(threads), "--variant", VARIANT]
+    home = tempfile.mkdtemp(prefix="drjit-home-")  # Dr.Jit's kernel cache (~/.drjit) stays out of HOME
     try:
         p, wall, cpu, others, load = timed(cmd, env=dict(os.environ, HOME=home))
     finally:
         shutil.rmtree(home, ignore_errors=True)
-    res = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
+    res = json.loads([line for line in p.stdout.splitlines() if line.startswith("{")][-1])
     res["output"] = rel(res["output"])
     res.update({"cmd": " ".join(rel(c) for c in cmd[1:]), "process_cpu_s": cpu, "load_before": load,
-                # the machine's other CPU use over the whole process, scaled to the render call
-                "others_cpu_s": others * res["render_wall_s"][0] / wall if warmup else others})
+                "others_cpu_s": others})
     return res
 
 
@@ -184,50 +190,44 @@ def export(build, scene, out):
 
 
 def kernel_source():
-    """What dtracer's images depend on: the git trees of core/ and client/ at HEAD, or
-    "modified" when the work tree changes them (then dtracer's references are always
-    rendered again), or "unknown" outside git."""
+    """What dtracer's images depend on: the git trees of core/ and client/ at HEAD, with
+    "+modified" when the work tree changes them, or "unknown" outside git."""
     try:
         run = lambda *a: subprocess.run(["git", "-C", ROOT, *a], capture_output=True, text=True, check=True)
-        trees = run("rev-parse", "HEAD:core", "HEAD:client").stdout.split()
+        trees = "+".join(t[:12] for t in run("rev-parse", "HEAD:core", "HEAD:client").stdout.split())
         dirty = subprocess.run(["git", "-C", ROOT, "diff", "--quiet", "HEAD", "--", "core", "client"]).returncode
-        return "modified" if dirty else "+".join(t[:12] for t in trees)
+        return trees + ("+modified" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
 
-def reference(build, scene, out, exp, who, half, min_half, force):
-    """Reference halves a and b: reused if OUT holds them with at least min_half spp
-    each (and, for dtracer's, rendered from the same kernel source), else rendered with
-    `half` spp each."""
-    paths = {}
-    source = kernel_source()
+def reference(build, scene, refs, exp, who, spp, force):
+    """The reference halves a and b of spp / 2 samples each: reused from `refs` when they
+    are there with that many, else rendered. Any unbiased estimator converges to the same
+    image, so a dtracer reference from an earlier kernel stays valid as long as the
+    conventions check passes against Mitsuba's; its kernel source is recorded."""
+    paths, half = {}, spp // 2
     for h, seed, mi_seed in (("a", 100001, 10**6), ("b", 100002, 2 * 10**6)):
-        path = os.path.join(out, f"{scene.name}-{who}-ref-{h}.exr")
+        path = os.path.join(refs, f"{scene.name}-{who}-ref-{h}.exr")
         meta_path = path + ".json"
         meta = json.load(open(meta_path)) if os.path.exists(meta_path) and os.path.exists(path) else None
-        stale = meta is not None and (
-            (who == "mi" and meta["run"].get("integrator") != "dtpath") or
-            (who == "dt" and (source == "modified" or meta.get("kernel_source") != source)))
-        if force or meta is None or stale or meta["spp"] < min_half:
+        stale = meta is not None and (meta["spp"] != half or
+                                      (who == "mi" and meta["run"].get("integrator") != scene.integrator))
+        if force or meta is None or stale:
             if who == "dt":
                 log(f"  dtracer reference {h}: {half} spp, 2 local clients")
-                res = dtracer(build, scene, out, path, half, seed, clients=2)
+                res = dtracer(build, scene, refs, path, half, seed, clients=2)
             else:
-                # Mitsuba's path tracer with dtracer's ray offsets (dtpath: Mitsuba's own
-                # offsets move sponza's shadow edges), and the independent sampler: its
-                # pixels are independent, as the check's standard errors assume, and it
-                # is unbiased (ldsampler is not, see docs/mitsuba-comparison.md). Passes
-                # use seeds mi_seed + 0, 1, ...: the halves never share one.
+                # The independent sampler: its pixels are independent, as the check's
+                # standard errors assume. Passes use seeds mi_seed + 0, 1, ...: the
+                # halves never share one.
                 pass_spp = min(REF_PASS_SPP, half)
-                passes = -(-half // pass_spp)
-                log(f"  Mitsuba reference {h}: {passes * pass_spp} spp, 2 threads, dtpath, independent")
-                res = mitsuba(exp, path, pass_spp, mi_seed, "independent", passes=passes, threads=2,
-                              integrator="dtpath")
-                res["spp_total"] = passes * pass_spp
-            meta = {"spp": res.get("spp_total", half), "run": res, "kernel_source": source}
+                log(f"  Mitsuba reference {h}: {half} spp, 2 threads, {scene.integrator}, independent")
+                res = mitsuba(exp, path, pass_spp, mi_seed, "independent", passes=half // pass_spp, threads=2,
+                              integrator=scene.integrator)
+            meta = {"spp": half, "run": res, "kernel_source": kernel_source()}
             json.dump(meta, open(meta_path, "w"), indent=1)
-        paths[h] = path
+        paths[h] = (path, meta)
     return paths
 
 
@@ -303,10 +303,18 @@ def regions(dr, mi, export_dir):
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
+# Region means of thousands of float32 samples agree to about 1e-6 of their value at best
+# (each renderer sums in float32): a directly seen emitter is otherwise free of noise,
+# and the two renderers' sums of the same L_e differ there by a few 1e-7. The error of a
+# region's mean is never taken below FLOAT_FLOOR of it.
+FLOAT_FLOOR = 1e-5
+
+
 def region_stats(d_a, d_b, m_a, m_b, labels, names, extra_masks, min_pixels=20):
     """Per region, for R, G, B and luminance: the means, their ratio Mitsuba/dtracer with
     a 1-sigma error, and z = (Mitsuba - dtracer) / sigma, from the halves' per-pixel
-    variances (|A-B|^2/4 per pixel: the halves are independent)."""
+    variances (|A-B|^2/4 per pixel: the halves are independent), each mean's error at
+    least FLOAT_FLOOR of it."""
     four = lambda x: np.concatenate([x, (x @ LUMINANCE)[..., None]], axis=-1)
     d_a, d_b, m_a, m_b = four(d_a), four(d_b), four(m_a), four(m_b)
     d, m = 0.5 * (d_a + d_b), 0.5 * (m_a + m_b)
@@ -318,8 +326,8 @@ def region_stats(d_a, d_b, m_a, m_b, labels, names, extra_masks, min_pixels=20):
         if npx < min_pixels:
             continue
         md, mm = d[mask].mean(0), m[mask].mean(0)
-        se_d = np.sqrt(var_d[mask].sum(0)) / npx
-        se_m = np.sqrt(var_m[mask].sum(0)) / npx
+        se_d = np.maximum(np.sqrt(var_d[mask].sum(0)) / npx, FLOAT_FLOOR * np.abs(md))
+        se_m = np.maximum(np.sqrt(var_m[mask].sum(0)) / npx, FLOAT_FLOOR * np.abs(mm))
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(md != 0, mm / md, np.where(mm == 0, 1.0, np.inf))
             se = np.nan_to_num(ratio * np.sqrt((se_d / md) ** 2 + (se_m / mm) ** 2))
@@ -458,80 +466,126 @@ def save_figure(scene, images_dir, d_ref, m_ref, d_img, m_img, spp, m_sampler, r
     return rel(path)
 
 
-# ---------------------------------------------------------------- the two parts
+# ---------------------------------------------------------------- timed renders
 
-def load_refs(mi, out, name):
-    d_a, d_b = (read_rgb(mi, os.path.join(out, f"{name}-dt-ref-{h}.exr")) for h in "ab")
-    m_a, m_b = (read_rgb(mi, os.path.join(out, f"{name}-mi-ref-{h}.exr")) for h in "ab")
-    return d_a, d_b, m_a, m_b
+def dtracer_timed(build, scene, out, ref_exr, spps, seed):
+    """dtracer as one client renders, single-threaded (dtracer_accuracy --threads 1,
+    fixed spp): per spp its render's CPU and wall seconds and its image."""
+    d = os.path.join(out, "timed", scene.name, f"dtracer-{seed}")
+    shutil.rmtree(d, ignore_errors=True)
+    cmd = [os.path.join(build, "dtracer_accuracy")] + scene_args(scene, out) + [
+        "--reference", ref_exr, "--size", f"{SIZE[0]}x{SIZE[1]}", "--bounces", str(BOUNCES),
+        "--threads", "1", "--study", "fixed", "--fixed-spp", ",".join(map(str, spps)), "--seed", str(seed),
+        "--name", scene.name, "--out", d, "--no-plot"]
+    _, wall, _, others, load = timed(cmd)
+    rows = {}
+    with open(os.path.join(d, "accuracy_fixed.csv")) as f:
+        header = f.readline().strip().split(",")
+        for line in f:
+            row = dict(zip(header, line.strip().split(",")))
+            rows[int(row["spp"])] = row
+    return {spp: {"seed": seed, "spp": spp, "cpu_s": float(rows[spp]["cpu_s"]),
+                  "wall_s": float(rows[spp]["wall_s"]), "first": False,
+                  "image": os.path.join(d, "maps", f"fixed-{spp}.exr"),
+                  "load": load, "others_cores": others / wall}
+            for spp in spps}
 
 
-def efficiency(args, mi, scene, exp, out):
-    """Timed runs at each spp; returns the per-spp summaries and the runs."""
-    d_a, d_b, m_a, m_b = load_refs(mi, out, scene.name)
-    d_ref, m_ref = 0.5 * (d_a + d_b), 0.5 * (m_a + m_b)
-    ref_var = float(np.mean(sq_err(d_a, d_b)) / 4)  # mean over pixels of Var(ref), |dRGB|^2
-    m_ref_var = float(np.mean(sq_err(m_a, m_b)) / 4)
-    samplers = ["independent"] + STRATIFIED
+def mitsuba_timed(exp, out, scene, configs, seeds):
+    """Mitsuba, one thread, every (sampler, spp) of configs for every seed from one loaded
+    scene (mitsuba_peer.py --time): one record per render."""
+    d = os.path.join(out, "timed", scene.name, "mitsuba")
+    cmd = [sys.executable, os.path.join(HERE, "mitsuba_peer.py"), exp, d, "--bounces", str(BOUNCES),
+           "--threads", "1", "--variant", VARIANT, "--time"] + [f"{s}:{n}" for s, n in configs] + [
+           "--seeds"] + [str(k) for k in seeds]
+    home = tempfile.mkdtemp(prefix="drjit-home-")  # an empty kernel cache: the first render compiles
+    try:
+        p, wall, _, others, _ = timed(cmd, env=dict(os.environ, HOME=home))
+    finally:
+        shutil.rmtree(home, ignore_errors=True)
+    recs = [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
+    for r in recs:
+        r["others_cores"] = others / wall  # over the whole process: load, compile, renders
+    return recs
+
+
+def read_image(mi, path):
+    return np.load(path).astype(np.float64)[..., :3] if path.endswith(".npy") else read_rgb(mi, path)
+
+
+def summarize(recs, d_ref, ref_var, m_ref, m_ref_var, mi):
+    """MSE (mean over the seeds, the reference's own variance taken out) and the least
+    CPU time of the timed renders, for one renderer or sampler at one spp."""
+    mses, mses_m = [], []
+    for r in recs:
+        img = read_image(mi, r["image"])
+        r["mse"] = float(np.mean(sq_err(img, d_ref))) - ref_var
+        r["mse_vs_mitsuba_ref"] = float(np.mean(sq_err(img, m_ref))) - m_ref_var
+        r["image"] = rel(r["image"])
+        mses.append(r["mse"])
+        mses_m.append(r["mse_vs_mitsuba_ref"])
+    cpu = [r["cpu_s"] for r in recs if not r["first"]]
+    wall = [r["wall_s"] for r in recs if not r["first"]]
+    mse = float(np.mean(mses))
+    return {"spp": recs[0]["spp"], "mse": mse, "mse_seeds": mses, "mse_vs_mitsuba_ref": float(np.mean(mses_m)),
+            "cpu_s": min(cpu), "cpu_runs": cpu, "cpu_spread": max(cpu) / min(cpu) - 1, "wall_runs": wall,
+            "efficiency": 1.0 / (mse * min(cpu)),
+            "others_cores": float(np.median([r["others_cores"] for r in recs])),
+            "load": [r["load"] for r in recs], "runs": recs}
+
+
+def efficiency(args, mi, scene, exp, out, refs):
+    """The timed renders of one scene at every spp; returns per spp the summaries of
+    dtracer and of each Mitsuba sampler, the best sampler and the ratios."""
+    d_ref, ref_var, m_ref, m_ref_var = refs
+    ref_exr = os.path.join(out, "timed", scene.name, "dtracer-reference.exr")
+    os.makedirs(os.path.dirname(ref_exr), exist_ok=True)
+    mi.Bitmap(d_ref.astype(np.float32), mi.Bitmap.PixelFormat.RGB).write(ref_exr)
+    shutil.rmtree(os.path.join(out, "timed", scene.name, "mitsuba"), ignore_errors=True)
+    low = min(args.spp)
+    configs = {spp: [(s, mitsuba_peer.sampler_spp(s, spp)) for s in SAMPLERS + ["independent"] * (spp == low)]
+               for spp in args.spp}
+    seeds = {spp: list(range(1, args.runs[spp] + 1)) for spp in args.spp}
+    # Alternate: dtracer seed 1, Mitsuba at the first spp, dtracer seed 2, ...
+    steps = [("dt", k) for k in range(1, max(args.runs.values()) + 1)]
+    mitsuba_steps = [("mi", spp) for spp in args.spp]
+    order = []
+    for i in range(max(len(steps), len(mitsuba_steps))):
+        order += steps[i:i + 1] + mitsuba_steps[i:i + 1]
+    recs = {}
+    for kind, what in order:
+        log(f"  timed: {'dtracer seed' if kind == 'dt' else 'Mitsuba, every sampler,'} {what}"
+            f"{'' if kind == 'dt' else ' spp'} (load {os.getloadavg()[0]:.1f})")
+        if kind == "dt":
+            spps = [spp for spp in args.spp if what in seeds[spp]]
+            for spp, r in dtracer_timed(args.build, scene, out, ref_exr, spps, what).items():
+                recs.setdefault((spp, "dtracer"), []).append(r)
+        else:
+            for r in mitsuba_timed(exp, out, scene, configs[what], seeds[what]):
+                recs.setdefault((what, r["sampler"]), []).append(r)
     result = {}
     for spp in args.spp:
-        runs = []
-        for k in range(args.runs):
-            seed = k + 1
-            run = {}
-            log(f"  {spp} spp, timed run {k + 1}/{args.runs} (load {os.getloadavg()[0]:.2f})")
-            path = os.path.join(out, f"{scene.name}-dt-{spp}-{seed}.exr")
-            run["dtracer"] = dtracer(args.build, scene, out, path, spp, seed, clients=1)
-            run["dtracer"]["image"] = path
-            for sampler in samplers:
-                path = os.path.join(out, f"{scene.name}-mi-{sampler}-{spp}-{seed}.exr")
-                run[sampler] = mitsuba(exp, path, spp, seed, sampler, passes=1, threads=1, warmup=True)
-                run[sampler]["image"] = path
-            for who, res in run.items():
-                img = read_rgb(mi, res["image"])
-                res["image"] = rel(res["image"])
-                res["mse"] = float(np.mean(sq_err(img, d_ref))) - ref_var
-                res["mse_vs_mitsuba_ref"] = float(np.mean(sq_err(img, m_ref))) - m_ref_var
-                res["time_s"] = res["frame_s"] if who == "dtracer" else res["render_wall_s"][0]
-                res["cpu_time_s"] = res["cpu_s"] if who == "dtracer" else res["render_cpu_s"][0]
-            log("    " + "; ".join(f"{who} {r['time_s']:.2f} s (others {r['others_cpu_s'] / r['time_s']:.2f} cores)"
-                                   f" MSE {r['mse']:.4g}" for who, r in run.items()))
-            runs.append(run)
-        summary = {}
-        for who in ["dtracer"] + samplers:
-            t = [r[who]["time_s"] for r in runs]
-            c = [r[who]["cpu_time_s"] for r in runs]
-            mse = float(np.mean([r[who]["mse"] for r in runs]))
-            summary[who] = {
-                "time_s": float(np.median(t)), "time_range": [min(t), max(t)], "cpu_s": float(np.median(c)),
-                "mse": mse, "mse_runs": [r[who]["mse"] for r in runs],
-                "mse_vs_mitsuba_ref": float(np.mean([r[who]["mse_vs_mitsuba_ref"] for r in runs])),
-                "efficiency": 1 / (mse * float(np.median(t))),
-                "efficiency_cpu": 1 / (mse * float(np.median(c))),
-                "others_cores": float(np.median([r[who]["others_cpu_s"] / r[who]["time_s"] for r in runs])),
-                "load_before": [r[who]["load_before"] for r in runs],
-            }
-            if who != "dtracer":
-                summary[who]["jit_s"] = float(np.median([r[who]["warmup"]["jit_s"] for r in runs]))
-        best = min(STRATIFIED, key=lambda s: summary[s]["mse"])
-        dt = summary["dtracer"]
-        for who in samplers:
-            s = summary[who]
-            s["mse_ratio"] = dt["mse"] / s["mse"]  # dtracer / this
-            s["efficiency_ratio"] = dt["efficiency"] / s["efficiency"]
-            s["efficiency_ratio_cpu"] = dt["efficiency_cpu"] / s["efficiency_cpu"]
-        result[str(spp)] = {"best_sampler": best, "summary": summary, "runs": runs,
-                            "ref_var": ref_var, "mitsuba_ref_var": m_ref_var}
-        b = summary[best]
-        log(f"  {scene.name} {spp} spp: dtracer {dt['time_s']:.2f} s MSE {dt['mse']:.4g} | Mitsuba {best} "
-            f"{b['time_s']:.2f} s MSE {b['mse']:.4g} | MSE ratio {b['mse_ratio']:.3f}, efficiency ratio "
-            f"{b['efficiency_ratio']:.3f} (CPU {b['efficiency_ratio_cpu']:.3f}); vs independent "
-            f"{summary['independent']['efficiency_ratio']:.3f}")
+        s = {who: summarize(recs[spp, who], d_ref, ref_var, m_ref, m_ref_var, mi)
+             for who in ["dtracer"] + [c[0] for c in configs[spp]]}
+        best = max((c[0] for c in configs[spp]), key=lambda w: s[w]["efficiency"])
+        dt = s["dtracer"]
+        for who in s:
+            s[who]["dtracer_ratio"] = dt["efficiency"] / s[who]["efficiency"]
+            s[who]["dtracer_mse_ratio"] = dt["mse"] / s[who]["mse"] if s[who]["spp"] == spp else None
+        result[str(spp)] = {"best_sampler": best, "summary": s, "ref_var": ref_var, "mitsuba_ref_var": m_ref_var}
+        b = s[best]
+        log(f"  {scene.name} {spp} spp: dtracer MSE {dt['mse']:.4g}, {dt['cpu_s']:.2f} CPU s | Mitsuba best "
+            f"{best} ({b['spp']} spp) MSE {b['mse']:.4g}, {b['cpu_s']:.2f} CPU s | efficiency dtracer / "
+            f"Mitsuba best {b['dtracer_ratio']:.3f}")
     return result
 
 
-def conventions(args, dr, mi, scene, exp, out, eff):
-    d_a, d_b, m_a, m_b = load_refs(mi, out, scene.name)
+# ---------------------------------------------------------------- conventions check
+
+def conventions(args, dr, mi, exp, halves):
+    """Mitsuba's reference against dtracer's, region by region; returns the check and
+    the regions (labels, names) for the error shares."""
+    d_a, d_b, m_a, m_b = halves
     d_ref, m_ref = 0.5 * (d_a + d_b), 0.5 * (m_a + m_b)
     labels, names = regions(dr, mi, exp)
     extra = []
@@ -560,38 +614,14 @@ def conventions(args, dr, mi, scene, exp, out, eff):
         # Bilinear weights in float32 at UVs up to a few tiles: differences of ~1e-5.
         verdict["checks"]["texture lookup matches dtracer's"] = max(lookup.values()) <= 1e-3
         verdict["pass"] = all(verdict["checks"].values())
-    ref_var = float(np.mean(sq_err(d_a, d_b)) / 4)
-    m_ref_var = float(np.mean(sq_err(m_a, m_b)) / 4)
     noise = sq_err(d_a, d_b) / 4 + sq_err(m_a, m_b) / 4
     diff2 = sq_err(m_ref, d_ref)
     c = {"verdict": verdict, "regions": stats, "texture_lookup_max_rel_diff": lookup,
-         "rms_diff": float(diff2.mean()) ** 0.5, "rms_expected_from_noise": (ref_var + m_ref_var) ** 0.5,
-         "ref_spp": {"dtracer": 2 * json.load(open(os.path.join(out, f"{scene.name}-dt-ref-a.exr.json")))["spp"],
-                     "mitsuba": 2 * json.load(open(os.path.join(out, f"{scene.name}-mi-ref-a.exr.json")))["spp"]},
+         "rms_diff": float(diff2.mean()) ** 0.5, "rms_expected_from_noise": float(noise.mean()) ** 0.5,
          "shading_sides": shading_disagreement(mi, exp)}
     for key, mask in (("edge_pixels", labels < 0), ("interior_pixels", labels >= 0)):
         c[key] = {"pixels": int(mask.sum()), "mean_sq_diff": float(diff2[mask].mean()),
                   "expected_from_noise": float(noise[mask].mean())}
-    # Where each renderer's error comes from at the lowest spp (share of the image MSE by
-    # region, raw squared error against the dtracer reference, mean over the runs).
-    img = {"dtracer": None, "mitsuba": None}
-    if eff:
-        spp = str(min(int(s) for s in eff))
-        e = eff[spp]
-        share = {}
-        for who, key in (("dtracer", "dtracer"), ("mitsuba", e["best_sampler"])):
-            err = np.mean([sq_err(read_rgb(mi, os.path.join(ROOT, r[key]["image"])), d_ref)
-                           for r in e["runs"]], axis=0)
-            for name, mask in [(names[i], labels == i) for i in range(len(names))] + [
-                    ("edges, misses", labels < 0)]:
-                share.setdefault(name, {})[who] = float(err[mask].sum() / err.size)
-            img[who] = read_rgb(mi, os.path.join(ROOT, e["runs"][0][key]["image"]))
-        c["mse_by_region"] = {"spp": int(spp), "mitsuba_sampler": e["best_sampler"], "share": share}
-    if args.images:
-        rng = RANGE.get(scene.name) or float(np.quantile(lum, 0.995)) or 1.0
-        c["figure"] = save_figure(scene.name, args.images, d_ref, m_ref, img["dtracer"], img["mitsuba"],
-                                  c.get("mse_by_region", {}).get("spp"),
-                                  c.get("mse_by_region", {}).get("mitsuba_sampler"), rng)
     log(f"  conventions: {'PASS' if verdict['pass'] else 'FAIL'}: whole-image mean "
         f"{100 * verdict['mean_rel_diff']:+.4f} % +- {100 * verdict['mean_rel_se']:.4f} % "
         f"(tolerance {100 * args.mean_tolerance:.2f} %), "
@@ -600,31 +630,83 @@ def conventions(args, dr, mi, scene, exp, out, eff):
     for r in stats:
         log(f"    {r['region']:<52} {r['pixels']:6d} px ratio {np.round(r['ratio'], 4)} z {np.round(r['z'], 2)}"
             f" z(lum) {r['luminance']['z']:+.2f}")
-    return c
+    return c, labels, names
+
+
+def error_shares(mi, eff, labels, names, d_ref):
+    """Where each renderer's MSE is, at the lowest spp: per region, its share of the whole
+    image's MSE (pixels' squared error against dtracer's reference summed over the region
+    over the image's pixel count, mean over the seeds; the reference's own variance is
+    left in). Also returns the seed-1 images for the figure."""
+    spp = str(min(int(s) for s in eff))
+    e = eff[spp]
+    share, first = {}, {}
+    for who in ("dtracer", e["best_sampler"]):
+        runs = e["summary"][who]["runs"]
+        imgs = [read_image(mi, os.path.join(ROOT, r["image"])) for r in runs]
+        err = np.mean([sq_err(img, d_ref) for img in imgs], axis=0)
+        for name, mask in [(names[i], labels == i) for i in range(len(names))] + [("edges, misses", labels < 0)]:
+            share.setdefault(name, {})[who] = float(err[mask].sum() / err.size)
+        first[who] = imgs[0]
+    return {"spp": int(spp), "mitsuba_sampler": e["best_sampler"], "share": share}, first
 
 
 # ---------------------------------------------------------------- tables
 
-def fmt_t(s):
-    return f"{s['time_s']:.2f} ({s['time_range'][0]:.2f}-{s['time_range'][1]:.2f})"
+def timing_noise(results):
+    """The spread of the repeated CPU times over every configuration: (median, largest,
+    the configuration with the largest), and the load averages seen."""
+    spreads, loads = [], []
+    for name, r in results["scenes"].items():
+        for spp, e in r.get("efficiency", {}).items():
+            for who, s in e["summary"].items():
+                if len(s["cpu_runs"]) > 1:
+                    spreads.append((s["cpu_spread"], f"{name} {spp} spp {who}"))
+                loads += s["load"]
+    if not spreads:
+        return None
+    spreads.sort()
+    return {"median": spreads[len(spreads) // 2][0], "max": spreads[-1][0], "max_at": spreads[-1][1],
+            "load_min": min(loads), "load_max": max(loads)}
+
+
+def spread(summary):
+    n = len(summary["cpu_runs"])
+    return f"+{100 * summary['cpu_spread']:.0f} % over {n}" if n > 1 else "one timed render"
 
 
 def print_tables(results):
-    print("| scene | spp | renderer, sampler | time s, median (range) | CPU s | other load, cores | MSE | "
-          "1/(MSE·time) | dtracer ÷ this: MSE | efficiency, wall | efficiency, CPU |")
-    print("| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print(f"CPU: {results['cpu']}; dtracer {results['dtracer']}; Mitsuba {results['mitsuba']} "
+          f"(drjit {results['drjit']}, {results['variant']}, one thread)\n")
+    print("| scene | spp | dtracer MSE | dtracer CPU s | Mitsuba's best sampler (its spp) | its MSE | its CPU s | "
+          "1/(MSE·CPU s), dtracer | 1/(MSE·CPU s), Mitsuba best | **dtracer ÷ Mitsuba best** |")
+    print("| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |")
     for name, r in results["scenes"].items():
         for spp, e in r.get("efficiency", {}).items():
             s, best = e["summary"], e["best_sampler"]
-            other = [x for x in STRATIFIED if x != best][0]
-            rows = [("dtracer (1 client, frame time)", s["dtracer"], False),
-                    (f"Mitsuba 3, `{best}` (best; `{other}` MSE {s[other]['mse']:.3e})", s[best], True),
-                    ("Mitsuba 3, `independent`", s["independent"], True)]
-            for label, x, ratio in rows:
-                ratios = (f"{x['mse_ratio']:.2f} | **{x['efficiency_ratio']:.2f}** | {x['efficiency_ratio_cpu']:.2f}"
-                          if ratio else " | | ")
-                print(f"| {name} | {spp} | {label} | {fmt_t(x)} | {x['cpu_s']:.2f} | {x['others_cores']:.2f} | "
-                      f"{x['mse']:.3e} | {x['efficiency']:.4g} | {ratios} |")
+            dt, b = s["dtracer"], s[best]
+            print(f"| {name} | {spp} | {dt['mse']:.3e} | {dt['cpu_s']:.2f} | `{best}` ({b['spp']}) | {b['mse']:.3e} | "
+                  f"{b['cpu_s']:.2f} | {dt['efficiency']:.4g} | {b['efficiency']:.4g} | **{b['dtracer_ratio']:.2f}** |")
+    print()
+    print("| scene | spp | renderer, sampler | its spp | MSE, mean of the seeds (range) | CPU s, least (spread) | "
+          "1/(MSE·CPU s) | dtracer ÷ this: efficiency | MSE, at the same spp |")
+    print("| --- | ---: | --- | ---: | --- | --- | ---: | ---: | ---: |")
+    for name, r in results["scenes"].items():
+        for spp, e in r.get("efficiency", {}).items():
+            s = e["summary"]
+            for who in sorted(s, key=lambda w: (w != "dtracer", -s[w]["efficiency"])):
+                x = s[who]
+                label = "dtracer" if who == "dtracer" else f"Mitsuba `{who}`" + (" (best)" if who == e["best_sampler"] else "")
+                ratio = "" if who == "dtracer" else f"{x['dtracer_ratio']:.2f}"
+                mse_ratio = "" if who == "dtracer" or x["dtracer_mse_ratio"] is None else f"{x['dtracer_mse_ratio']:.2f}"
+                print(f"| {name} | {spp} | {label} | {x['spp']} | {x['mse']:.3e} ({min(x['mse_seeds']):.3e}–"
+                      f"{max(x['mse_seeds']):.3e}) | {x['cpu_s']:.2f} ({spread(x)}) | "
+                      f"{x['efficiency']:.4g} | {ratio} | {mse_ratio} |")
+    noise = timing_noise(results)
+    if noise:
+        print(f"\nTimed renders: CPU seconds of the same configuration differed by {100 * noise['median']:.0f} % "
+              f"(median) and up to {100 * noise['max']:.0f} % ({noise['max_at']}) between seeds; load average "
+              f"{noise['load_min']:.1f}–{noise['load_max']:.1f} (2 cores).")
     print()
     print("| conventions check (B = 5) | reference spp, dtracer / Mitsuba | whole-image mean luminance, Mitsuba ÷ dtracer − 1 (± 1σ) | "
           "regions | luminance beyond 2σ (chance allows) | max \\|z\\|, any channel | smooth-face pixels shaded from opposite sides | verdict |")
@@ -633,8 +715,8 @@ def print_tables(results):
         c = r.get("convention")
         if not c:
             continue
-        v, sides = c["verdict"], c["shading_sides"]
-        print(f"| {name} | {c['ref_spp']['dtracer']} / {c['ref_spp']['mitsuba']} | {100 * v['mean_rel_diff']:+.4f} % "
+        v, sides, ref = c["verdict"], c["shading_sides"], r["reference"]
+        print(f"| {name} | {ref['dtracer_spp']} / {ref['mitsuba_spp']} | {100 * v['mean_rel_diff']:+.4f} % "
               f"(± {100 * v['mean_rel_se']:.4f} %) | {v['regions']} | "
               f"{v['beyond_2_sigma']} ({v['allowed_beyond_2_sigma']}) | {v['max_abs_z']:.2f} | "
               f"{sides['opposite_side_pixels']} of {sides['smooth_pixels']} | "
@@ -658,105 +740,23 @@ def print_tables(results):
             rat = ", ".join(f"{a:.4f} ± {b:.4f}" for a, b in zip(reg["ratio"], reg["ratio_se"]))
             print(f"| {reg['region']} | {reg['pixels']} | {', '.join(f'{x:.4g}' for x in reg['dtracer_mean'])} | "
                   f"{rat} | {', '.join(f'{z:+.2f}' for z in reg['z'])} | {reg['luminance']['z']:+.2f} |")
-        if "mse_by_region" in c:
-            m = c["mse_by_region"]
+        if "mse_by_region" in r:
+            m = r["mse_by_region"]
             print(f"\n| MSE share by region ({m['spp']} spp, vs dtracer reference) | dtracer | Mitsuba `{m['mitsuba_sampler']}` |")
             print("| --- | ---: | ---: |")
             for region, v in m["share"].items():
-                print(f"| {region} | {v['dtracer']:.3g} | {v['mitsuba']:.3g} |")
+                print(f"| {region} | {v['dtracer']:.3g} | {v[m['mitsuba_sampler']]:.3g} |")
         print()
 
 
 # ---------------------------------------------------------------- driver
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true",
-                    help="one timed run per configuration; references that must be rendered (none in "
-                         "OUT, or dtracer's from another kernel) get a quarter of the spp: the rerun "
-                         "after a kernel change")
-    ap.add_argument("--scenes", nargs="*", default=EFFICIENCY_SCENES, help="efficiency scenes")
-    ap.add_argument("--check-scenes", nargs="*", default=CHECK_SCENES,
-                    help="scenes of the conventions check only (the efficiency scenes are checked too)")
-    ap.add_argument("--spp", nargs="+", type=int, default=SPPS, help="timed spp (ldsampler: 4^k)")
-    ap.add_argument("--runs", type=int, default=2, help="timed runs (seeds 1..R) per renderer, sampler, spp")
-    ap.add_argument("--ref-spp", nargs="+", default=[],
-                    help="spp per reference (two halves of half each): N, or SCENE=N ...")
-    ap.add_argument("--mean-tolerance", type=float, default=1e-3,
-                    help="largest |Mitsuba / dtracer - 1| of a whole image's mean luminance that passes")
-    ap.add_argument("--out", default=os.path.join(ROOT, "out", "peer"))
-    ap.add_argument("--images", default=os.path.join(ROOT, "docs", "images"),
-                    help="where the figures go ('' for none)")
-    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
-    ap.add_argument("--shared", default=os.environ.get("SHARED", os.path.join(ROOT, "..", "shared")),
-                    help="the shared data (real3ds/ holds sponza and koupelna)")
-    ap.add_argument("--force-refs", action="store_true", help="re-render references that exist")
-    ap.add_argument("--table", action="store_true", help="print the Markdown tables of OUT/results.json and exit")
-    args = ap.parse_args()
-    args.out, args.build = os.path.abspath(args.out), os.path.abspath(args.build)
-    args.images = os.path.abspath(args.images) if args.images else ""
-    rpath = os.path.join(args.out, "results.json")
-    if args.table:
-        print_tables(json.load(open(rpath)))
-        return 0
-    if args.quick:
-        args.runs = 1
-    dr, mi, error = mitsuba_peer.import_mitsuba("llvm_ad_rgb")
-    if mi is None:
-        print(f"peer_compare: skipped: Mitsuba 3 cannot be imported: {error}")
-        return 0
-    for spp in args.spp:
-        if round(math.log(spp, 4)) != math.log(spp, 4):
-            ap.error(f"--spp {spp}: ldsampler takes 4^k spp only")
-    table = scene_table(args.shared)
-    unknown = [s for s in args.scenes + args.check_scenes if s not in table]
-    if unknown:
-        ap.error(f"unknown scene(s) {unknown}; known: {', '.join(table)}")
-    ref_spp = dict(REF_SPP)
-    for item in args.ref_spp:  # a bare N replaces every default, SCENE=N one scene's
-        name, _, n = item.rpartition("=")
-        if not name:
-            ref_spp = {"*": int(n)}
-    for item in args.ref_spp:
-        name, _, n = item.rpartition("=")
-        if name:
-            ref_spp[name] = int(n)
-    os.makedirs(args.out, exist_ok=True)
-    results = json.load(open(rpath)) if os.path.exists(rpath) else {}
-    results.update({"mitsuba": mi.__version__, "drjit": dr.__version__, "command": " ".join(sys.argv[1:]),
-                    "cpu": cpu_name(), "started": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())})
-    results.setdefault("scenes", {})
-    t_start = time.perf_counter()
-    names = [n for n in args.scenes + [s for s in args.check_scenes if s not in args.scenes]
-             if os.path.exists(model_path(table[n], args.out)) or log(f"== {n}: skipped, {table[n].model} is not there")]
-    # The efficiency scenes' references first (untimed, 2 threads each), so that their
-    # timed runs follow one another in one stretch; then the check-only scenes.
-    exports, failed = {}, []
-    for group in ([n for n in names if n in args.scenes], [n for n in names if n not in args.scenes]):
-        for name in group:
-            log(f"== {name}: export and references")
-            exports[name] = export(args.build, table[name], args.out)
-            # --quick: whatever references OUT holds, else a quarter of the spp.
-            half = ref_spp.get(name, ref_spp.get(name.replace("-untextured", ""), ref_spp["*"])) // 2
-            for who in ("dt", "mi"):
-                reference(args.build, table[name], args.out, exports[name], who,
-                          half // 4 if args.quick else half, 1 if args.quick else half, args.force_refs)
-        for name in group:
-            r = results["scenes"].setdefault(name, {})
-            if name in args.scenes:
-                log(f"== {name}: timed runs")
-                r["efficiency"] = efficiency(args, mi, table[name], exports[name], args.out)
-            log(f"== {name}: conventions check")
-            r["convention"] = conventions(args, dr, mi, table[name], exports[name], args.out, r.get("efficiency"))
-            if not r["convention"]["verdict"]["pass"]:
-                failed.append(name)
-            results["runtime_s"] = time.perf_counter() - t_start
-            json.dump(results, open(rpath, "w"), indent=1)
-    print_tables(results)
-    print(f"peer_compare: {len(names)} scenes in {(time.perf_counter() - t_start) / 60:.1f} min; "
-          f"wrote {rel(rpath)}; conventions check: "
-          f"{'FAIL on ' + ', '.join(failed) if failed else 'pass on every scene'}")
-    return 1 if failed else 0
+def git_head():
+    try:
+        return subprocess.run(["git", "-C", ROOT, "log", "-1", "--format=%h (%cs)"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def cpu_name():
@@ -765,6 +765,118 @@ def cpu_name():
         return re.search(r"Model name:\s*(.*)", out).group(1).strip()
     except Exception:
         return "unknown"
+
+
+def run_scene(args, dr, mi, scene):
+    """Export, references, conventions check and, if it passes, the timed renders."""
+    refs_dir = os.path.join(args.out, "refs")
+    os.makedirs(refs_dir, exist_ok=True)
+    log(f"== {scene.name}: export and references")
+    exp = export(args.build, scene, args.out)
+    got = {who: reference(args.build, scene, refs_dir, exp, who, args.ref_spp, args.force_refs)
+           for who in ("dt", "mi")}
+    d_a, d_b, m_a, m_b = (read_rgb(mi, got[who][h][0]) for who in ("dt", "mi") for h in "ab")
+    d_ref, m_ref = 0.5 * (d_a + d_b), 0.5 * (m_a + m_b)
+    ref_var = float(np.mean(sq_err(d_a, d_b)) / 4)  # mean over pixels of Var(ref), |dRGB|^2
+    m_ref_var = float(np.mean(sq_err(m_a, m_b)) / 4)
+    r = {"reference": {"dtracer_spp": 2 * got["dt"]["a"][1]["spp"], "mitsuba_spp": 2 * got["mi"]["a"][1]["spp"],
+                       "dtracer_kernel_source": got["dt"]["a"][1].get("kernel_source"),
+                       "rms_noise": ref_var ** 0.5, "mitsuba_rms_noise": m_ref_var ** 0.5}}
+    if r["reference"]["dtracer_kernel_source"] != kernel_source():
+        log(f"  note: dtracer's reference was rendered from kernel source "
+            f"{r['reference']['dtracer_kernel_source']}, HEAD is {kernel_source()} (--force-refs renders it again)")
+    log(f"== {scene.name}: conventions check")
+    r["convention"], labels, names = conventions(args, dr, mi, exp, (d_a, d_b, m_a, m_b))
+    rng = RANGE.get(scene.name) or float(np.quantile(d_ref @ LUMINANCE, 0.995)) or 1.0
+    timed_here = r["convention"]["verdict"]["pass"] and args.spp and scene.integrator == "path"
+    if scene.integrator != "path":
+        log(f"== {scene.name}: not timed (checked with Mitsuba's {scene.integrator}, timed would be path)")
+    if not timed_here:
+        if args.images and args.spp:  # a check-only run leaves the figures of a full one
+            r["figure"] = save_figure(scene.name, args.images, d_ref, m_ref, None, None, None, None, rng)
+        return r
+    log(f"== {scene.name}: timed renders")
+    r["efficiency"] = efficiency(args, mi, scene, exp, args.out, (d_ref, ref_var, m_ref, m_ref_var))
+    r["mse_by_region"], first = error_shares(mi, r["efficiency"], labels, names, d_ref)
+    if args.images:
+        m = r["mse_by_region"]
+        r["figure"] = save_figure(scene.name, args.images, d_ref, m_ref, first["dtracer"],
+                                  first[m["mitsuba_sampler"]], m["spp"], m["mitsuba_sampler"], rng)
+    return r
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenes", nargs="*", default=SCENES,
+                    help="scenes (also sponza-untextured, koupelna, koupelna-untextured)")
+    ap.add_argument("--spp", nargs="*", type=int, default=SPPS,
+                    help="timed spp, powers of 4 (ldsampler's); none: the conventions check only")
+    ap.add_argument("--runs", nargs="+", default=[],
+                    help="seeds per renderer and sampler, at least 2: N (every spp) or SPP=N ... "
+                         f"(default {' '.join(f'{k}={v}' for k, v in RUNS.items())}, 2 at any other spp)")
+    ap.add_argument("--ref-spp", type=int, default=REF_SPP, help="spp of each reference, in two halves")
+    ap.add_argument("--mean-tolerance", type=float, default=1e-3,
+                    help="largest |Mitsuba / dtracer - 1| of a whole image's mean luminance that passes")
+    ap.add_argument("--out", default=os.path.join(ROOT, "out", "peer"))
+    ap.add_argument("--images", default=os.path.join(ROOT, "docs", "images"),
+                    help="where the figures go ('' for none)")
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--shared", default=os.environ.get("SHARED", os.path.join(ROOT, "..", "shared")),
+                    help="the shared data (real3ds/ holds sponza and koupelna)")
+    ap.add_argument("--force-refs", action="store_true", help="render the references again")
+    ap.add_argument("--table", action="store_true", help="print the Markdown tables of OUT/results.json and exit")
+    args = ap.parse_args()
+    args.out, args.build = os.path.abspath(args.out), os.path.abspath(args.build)
+    args.images = os.path.abspath(args.images) if args.images else ""
+    rpath = os.path.join(args.out, "results.json")
+    if args.table:
+        print_tables(json.load(open(rpath)))
+        return 0
+    runs = {spp: RUNS.get(spp, 2) for spp in args.spp}
+    for item in args.runs:
+        spp, _, n = item.rpartition("=")
+        for k in ([int(spp)] if spp else args.spp):
+            if k not in runs:
+                ap.error(f"--runs {item}: {k} is not one of --spp")
+            runs[k] = int(n)
+    if any(n < 2 for n in runs.values()):
+        ap.error("--runs: at least 2 (a configuration's first Mitsuba render compiles; its time does not count)")
+    args.runs = runs
+    for spp in args.spp:
+        if mitsuba_peer.sampler_spp("ldsampler", spp) is None:
+            ap.error(f"--spp {spp}: ldsampler takes 4^k spp only")
+    if args.ref_spp % (2 * REF_PASS_SPP):
+        ap.error(f"--ref-spp: a multiple of {2 * REF_PASS_SPP}")
+    table = scene_table(args.shared)
+    unknown = [s for s in args.scenes if s not in table]
+    if unknown:
+        ap.error(f"unknown scene(s) {unknown}; known: {', '.join(table)}")
+    dr, mi, error = mitsuba_peer.import_mitsuba(VARIANT)
+    if mi is None:
+        print(f"peer_compare: skipped: Mitsuba 3 cannot be imported: {error}")
+        return 0
+    os.makedirs(args.out, exist_ok=True)
+    results = {"cpu": cpu_name(), "dtracer": git_head(), "kernel_source": kernel_source(),
+               "mitsuba": mi.__version__, "drjit": dr.__version__, "variant": VARIANT,
+               "command": " ".join(["python3", "bench/peer/peer_compare.py"] + sys.argv[1:]),
+               "started": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "scenes": {}}
+    t_start = time.perf_counter()
+    failed = []
+    for name in args.scenes:
+        scene = table[name]
+        if not os.path.exists(model_path(scene, args.out)):
+            log(f"== {name}: skipped, {scene.model} is not there")
+            continue
+        results["scenes"][name] = r = run_scene(args, dr, mi, scene)
+        if not r["convention"]["verdict"]["pass"]:
+            failed.append(name)
+        results["runtime_s"] = time.perf_counter() - t_start
+        json.dump(results, open(rpath, "w"), indent=1)
+    print_tables(results)
+    print(f"peer_compare: {len(results['scenes'])} scenes in {(time.perf_counter() - t_start) / 60:.1f} min; "
+          f"wrote {rel(rpath)}; conventions check: "
+          f"{'FAIL on ' + ', '.join(failed) + ' (not timed)' if failed else 'pass on every scene'}")
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
