@@ -6,12 +6,14 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <stdexcept>
 #include <system_error>
 
 #include "core/scene/scene.h"
+#include "core/util/sha256.h"
 
 namespace dtracer::protocol {
 namespace {
@@ -46,22 +48,27 @@ constexpr Shape kText = Shape::kText;
 constexpr std::array kSpecs = {
     Spec{Code::kOk, "OK", kE, kText, 0, 1, "OK [text]"},
     Spec{Code::kHello, "HELLO", kC, kArgs, 1, 2, "100 HELLO <version> [token]"},
-    Spec{Code::kVertices, "VERTICES", kS, kPay, 0, 0, "200 VERTICES <LGT>"},
-    Spec{Code::kVertexNormals, "VERTEXNORMALS", kS, kPay, 0, 0, "201 VERTEXNORMALS <LGT>"},
-    Spec{Code::kFaces, "FACES", kS, kPay, 0, 0, "202 FACES <LGT>"},
-    Spec{Code::kFaceNormals, "FACENORMALS", kS, kPay, 0, 0, "203 FACENORMALS <LGT>"},
-    Spec{Code::kFaceMaterials, "FACEMATERIALS", kS, kPay, 0, 0, "204 FACEMATERIALS <LGT>"},
-    Spec{Code::kMaterials, "MATERIALS", kS, kPay, 0, 0, "205 MATERIALS <LGT>"},
-    Spec{Code::kLights, "LIGHTS", kS, kPay, 0, 0, "206 LIGHTS <LGT>"},
-    Spec{Code::kAreaLights, "AREALIGHTS", kS, kPay, 0, 0, "207 AREALIGHTS <LGT>"},
-    Spec{Code::kTexCoords, "TEXCOORDS", kS, kPay, 0, 0, "208 TEXCOORDS <LGT>"},
-    Spec{Code::kTexture, "TEXTURE", kS, kPay, 3, 3, "209 TEXTURE <index> <W> <H> <LGT>"},
+    Spec{Code::kVertices, "VERTICES", kS, kPay, 2, 2, "200 VERTICES <packing> <raw> <LGT>"},
+    Spec{Code::kVertexNormals, "VERTEXNORMALS", kS, kPay, 2, 2,
+         "201 VERTEXNORMALS <packing> <raw> <LGT>"},
+    Spec{Code::kFaces, "FACES", kS, kPay, 2, 2, "202 FACES <packing> <raw> <LGT>"},
+    Spec{Code::kFaceNormals, "FACENORMALS", kS, kPay, 2, 2,
+         "203 FACENORMALS <packing> <raw> <LGT>"},
+    Spec{Code::kFaceMaterials, "FACEMATERIALS", kS, kPay, 2, 2,
+         "204 FACEMATERIALS <packing> <raw> <LGT>"},
+    Spec{Code::kMaterials, "MATERIALS", kS, kPay, 2, 2, "205 MATERIALS <packing> <raw> <LGT>"},
+    Spec{Code::kLights, "LIGHTS", kS, kPay, 2, 2, "206 LIGHTS <packing> <raw> <LGT>"},
+    Spec{Code::kAreaLights, "AREALIGHTS", kS, kPay, 2, 2, "207 AREALIGHTS <packing> <raw> <LGT>"},
+    Spec{Code::kTexCoords, "TEXCOORDS", kS, kPay, 2, 2, "208 TEXCOORDS <packing> <raw> <LGT>"},
+    Spec{Code::kTexture, "TEXTURE", kS, kPay, 6, 6,
+         "209 TEXTURE <index> <W> <H> <srgb8|f32> <packing> <raw> <LGT>"},
     Spec{Code::kInit, "INIT", kS, kArgs, 4, 4, "210 INIT <W> <H> <BW> <BH>"},
-    Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 0, 0, "211 FACESMOOTH <LGT>"},
-    Spec{Code::kRender, "RENDER", kS, kArgs, 26, 26,
+    Spec{Code::kFaceSmooth, "FACESMOOTH", kS, kPay, 2, 2, "211 FACESMOOTH <packing> <raw> <LGT>"},
+    Spec{Code::kScene, "SCENE", kS, kArgs, 1, 1, "212 SCENE <id>"},
+    Spec{Code::kRender, "RENDER", kS, kArgs, 27, 27,
          "300 RENDER <frame> <W> <H> <BW> <BH> <px> <py> <pz> <tx> <ty> <tz> <ux> <uy> <uz> "
          "<fov> <rt|pt> <depth> <spp> <bounces> <psm> <ci> <time-limit> <range> <stop-range> "
-         "<seed> <roulette>"},
+         "<seed> <roulette> <target-error>"},
     Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
     Spec{Code::kAssign, "ASSIGN", kS, kPay, 1, 1, "302 ASSIGN <frame> <LGT>"},
     Spec{Code::kCancel, "CANCEL", kS, kPay, 1, 1, "303 CANCEL <frame> <LGT>"},
@@ -69,6 +76,7 @@ constexpr std::array kSpecs = {
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
     Spec{Code::kPilot, "PILOT", kC, kArgs, 3, 3, "402 PILOT <frame> <block-index> <metric>"},
     Spec{Code::kAlive, "ALIVE", kC, kArgs, 1, 1, "403 ALIVE <frame>"},
+    Spec{Code::kHave, "HAVE", kC, kArgs, 1, 1, "404 HAVE <id>"},
     Spec{Code::kError, "ERROR", kE, kText, 0, 1, "500 ERROR <text>"},
     Spec{Code::kBadLine, "BADLINE", kE, kText, 0, 1, "501 BADLINE <text>"},
     Spec{Code::kBadPayload, "BADPAYLOAD", kE, kText, 0, 1, "502 BADPAYLOAD <text>"},
@@ -388,24 +396,27 @@ PeerError::PeerError(Code code, std::string what) : InputError(std::move(what)),
 
 // ---- Formatting ----
 
-std::string format_header(const Message& m) {
-  const Spec& spec = spec_or_throw(m.code);
+std::string format_header(Code code, const std::vector<std::string>& args, size_t payload_size) {
+  const Spec& spec = spec_or_throw(code);
   const std::string what = "protocol: " + std::string(spec.word) + ": ";
-  if (m.args.size() < spec.min_args || m.args.size() > spec.max_args)
+  if (args.size() < spec.min_args || args.size() > spec.max_args)
     throw std::invalid_argument(what + "wrong argument count, expected \"" +
                                 std::string(spec.usage) + "\"");
-  if (!spec.payload() && !m.payload.empty())
+  if (!spec.payload() && payload_size != 0)
     throw std::invalid_argument(what + "this message has no payload");
-  std::string line =
-      m.code == Code::kOk ? "OK" : number_text(m.code) + " " + std::string(spec.word);
-  for (const std::string& arg : m.args) {
+  std::string line = code == Code::kOk ? "OK" : number_text(code) + " " + std::string(spec.word);
+  for (const std::string& arg : args) {
     const bool valid =
         spec.free_text() ? std::all_of(arg.begin(), arg.end(), is_printable) : is_token(arg);
     if (!valid) throw std::invalid_argument(what + "bad argument " + quote(arg));
     if (!arg.empty()) line += " " + arg;
   }
-  if (spec.payload()) line += " " + std::to_string(m.payload.size());
+  if (spec.payload()) line += " " + std::to_string(payload_size);
   return line + "\n";
+}
+
+std::string format_header(const Message& m) {
+  return format_header(m.code, m.args, m.payload.size());
 }
 
 std::string format(const Message& m) {
@@ -517,6 +528,51 @@ void PayloadWriter::f32(float v) {
   u32(std::bit_cast<uint32_t>(v));
 }
 
+namespace {
+
+// The wire is little-endian: on a little-endian host an array's bytes are
+// the wire's bytes.
+constexpr bool kWireOrder = std::endian::native == std::endian::little;
+
+template <typename Word>
+void append_words(std::string& bytes, std::span<const Word> values) {
+  static_assert(sizeof(Word) == 4);
+  const size_t at = bytes.size();
+  bytes.resize(at + 4 * values.size());
+  if constexpr (kWireOrder) {
+    if (!values.empty()) std::memcpy(bytes.data() + at, values.data(), 4 * values.size());
+  } else {
+    for (size_t i = 0; i < values.size(); ++i) {
+      const uint32_t v = std::bit_cast<uint32_t>(values[i]);
+      for (int b = 0; b < 4; ++b) bytes[at + 4 * i + b] = static_cast<char>((v >> (8 * b)) & 0xff);
+    }
+  }
+}
+
+template <typename Word>
+void copy_words(std::string_view bytes, size_t at, std::span<Word> out) {
+  if constexpr (kWireOrder) {
+    if (!out.empty()) std::memcpy(out.data(), bytes.data() + at, 4 * out.size());
+  } else {
+    for (size_t i = 0; i < out.size(); ++i) {
+      uint32_t v = 0;
+      for (int b = 0; b < 4; ++b)
+        v |= uint32_t{static_cast<uint8_t>(bytes[at + 4 * i + b])} << (8 * b);
+      out[i] = std::bit_cast<Word>(v);
+    }
+  }
+}
+
+}  // namespace
+
+void PayloadWriter::u32s(std::span<const uint32_t> values) {
+  append_words(bytes_, values);
+}
+
+void PayloadWriter::f32s(std::span<const float> values) {
+  append_words(bytes_, values);
+}
+
 void PayloadReader::need(size_t n) const {
   if (remaining() < n) bad_payload(std::string(what_) + ": payload ends in the middle of a record");
 }
@@ -535,6 +591,18 @@ uint32_t PayloadReader::u32() {
 
 float PayloadReader::f32() {
   return std::bit_cast<float>(u32());
+}
+
+void PayloadReader::u32s(std::span<uint32_t> out) {
+  need(4 * out.size());
+  copy_words(bytes_, pos_, out);
+  pos_ += 4 * out.size();
+}
+
+void PayloadReader::f32s(std::span<float> out) {
+  need(4 * out.size());
+  copy_words(bytes_, pos_, out);
+  pos_ += 4 * out.size();
 }
 
 // ---- Typed messages ----
@@ -613,12 +681,13 @@ Message make_render(const RenderJob& job) {
   args.push_back(float_text(p.stop_range));
   args.push_back(std::to_string(p.seed));
   args.push_back(std::string(name_of<Roulette>(kRouletteNames, p.roulette)));
+  args.push_back(float_text(p.target_error));
   return Message{Code::kRender, std::move(args), {}};
 }
 
 RenderJob parse_render(const Message& m) {
   expect_code(m, Code::kRender);
-  check_args(m, 26);
+  check_args(m, 27);
   const std::vector<std::string>& a = m.args;
   RenderJob job;
   RenderParams& p = job.params;
@@ -649,16 +718,21 @@ RenderJob parse_render(const Message& m) {
   if (!(p.stop_range > 0)) bad_line("RENDER stop-range: " + a[23] + " is not positive");
   p.seed = parse_integer<uint64_t>(a[24], "RENDER seed", "an unsigned 64-bit integer");
   p.roulette = parse_roulette(a[25]);
+  p.target_error = parse_finite<double>(a[26], "RENDER target-error");
+  if (p.target_error < 0) bad_line("RENDER target-error: " + a[26] + " is negative");
   check_camera_rays(p);
   return job;
 }
 
 Message make_block(const BlockResult& result) {
-  if (result.rgb.size() != 3 * result.samples.size())
-    throw std::invalid_argument("protocol: BLOCK: rgb must hold 3 floats per sample count");
-  PayloadWriter writer(4 * (result.rgb.size() + result.samples.size()));
-  for (float v : result.rgb) writer.f32(v);
-  for (uint32_t n : result.samples) writer.u32(n);
+  if (result.rgb.size() != 3 * result.samples.size() ||
+      result.variance.size() != result.samples.size())
+    throw std::invalid_argument(
+        "protocol: BLOCK: rgb must hold 3 floats and variance 1 per sample count");
+  PayloadWriter writer(4 * (result.rgb.size() + result.samples.size() + result.variance.size()));
+  writer.f32s(result.rgb);
+  writer.u32s(result.samples);
+  writer.f32s(result.variance);
   return Message{
       Code::kBlock, {std::to_string(result.frame), std::to_string(result.block)}, writer.take()};
 }
@@ -686,21 +760,33 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   const Block block = grid.block(result.block);
   const std::string what = "BLOCK " + m.args[1];
   const uint64_t pixels = block.pixel_count();
-  if (m.payload.size() != 16 * pixels)
+  if (m.payload.size() != 20 * pixels)
     bad_payload(what + ": payload length " + std::to_string(m.payload.size()) + ", expected " +
-                std::to_string(16 * pixels) + " for a " + std::to_string(block.width) + "x" +
-                std::to_string(block.height) + " block (16 bytes per pixel)");
+                std::to_string(20 * pixels) + " for a " + std::to_string(block.width) + "x" +
+                std::to_string(block.height) + " block (20 bytes per pixel)");
   PayloadReader reader(m.payload, what);
   result.rgb.resize(3 * pixels);
+  reader.f32s(result.rgb);
   for (size_t i = 0; i < result.rgb.size(); ++i) {
-    const float v = reader.f32();
+    const float v = result.rgb[i];
     if (!(std::isfinite(v) && v >= 0))
       bad_payload(what + ": radiance " + float_text(v) + " of pixel " + std::to_string(i / 3) +
                   " channel " + std::to_string(i % 3) + " is not finite and >= 0");
-    result.rgb[i] = v;
   }
   result.samples.resize(pixels);
-  for (uint32_t& n : result.samples) n = reader.u32();
+  reader.u32s(result.samples);
+  result.variance.resize(pixels);
+  reader.f32s(result.variance);
+  for (size_t i = 0; i < pixels; ++i) {
+    const float v = result.variance[i];
+    if (!(std::isfinite(v) && v >= 0))
+      bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
+                  " is not finite and >= 0");
+    if (v > 0 && result.samples[i] < 2)
+      bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
+                  " from " + std::to_string(result.samples[i]) +
+                  " sample(s): an estimate needs two (send 0)");
+  }
   return result;
 }
 
@@ -724,7 +810,7 @@ PilotResult parse_pilot(const Message& m, const BlockGrid& grid) {
 
 Message make_minima(const Minima& minima) {
   PayloadWriter writer(4 * minima.per_block.size());
-  for (uint32_t n : minima.per_block) writer.u32(n);
+  writer.u32s(minima.per_block);
   return Message{Code::kMinima, {std::to_string(minima.frame)}, writer.take()};
 }
 
@@ -758,7 +844,7 @@ namespace {
 
 Message make_block_list(Code code, const BlockList& list) {
   PayloadWriter writer(4 * list.blocks.size());
-  for (uint32_t b : list.blocks) writer.u32(b);
+  writer.u32s(list.blocks);
   return Message{code, {std::to_string(list.frame)}, writer.take()};
 }
 
@@ -785,6 +871,15 @@ BlockList parse_block_list(const Message& m, Code code, const BlockGrid& grid) {
   return list;
 }
 
+std::string parse_scene_id(const Message& m, Code code) {
+  expect_code(m, code);
+  check_args(m, 1);
+  if (!is_sha256_hex(m.args[0]))
+    bad_line(std::string(word(code)) + " id: " + quote(m.args[0]) +
+             " is not 64 lowercase hex digits (a SHA-256)");
+  return m.args[0];
+}
+
 }  // namespace
 
 Message make_assign(const BlockList& list) {
@@ -798,6 +893,19 @@ BlockList parse_assign(const Message& m, const BlockGrid& grid) {
 }
 BlockList parse_cancel(const Message& m, const BlockGrid& grid) {
   return parse_block_list(m, Code::kCancel, grid);
+}
+
+Message make_scene(std::string_view id) {
+  return Message{Code::kScene, {std::string(id)}, {}};
+}
+std::string parse_scene(const Message& m) {
+  return parse_scene_id(m, Code::kScene);
+}
+Message make_have(std::string_view id) {
+  return Message{Code::kHave, {std::string(id)}, {}};
+}
+std::string parse_have(const Message& m) {
+  return parse_scene_id(m, Code::kHave);
 }
 
 Message make_alive(uint32_t frame) {

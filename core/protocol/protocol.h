@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <deque>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -40,6 +41,7 @@ enum class Code : uint16_t {
   kTexture = 209,
   kInit = 210,
   kFaceSmooth = 211,
+  kScene = 212,
   kRender = 300,
   kMinima = 301,
   kAssign = 302,
@@ -48,6 +50,7 @@ enum class Code : uint16_t {
   kDone = 401,
   kPilot = 402,
   kAlive = 403,
+  kHave = 404,
   kError = 500,
   kBadLine = 501,
   kBadPayload = 502,
@@ -112,6 +115,9 @@ std::string format(const Message& m);
 // Just the line, "\n" included: lets a writer send a large payload from the
 // Message itself (scatter/gather) instead of a copy. format = header + payload.
 std::string format_header(const Message& m);
+// The same line for a message with these args and a payload of `payload_size`
+// bytes that the caller holds elsewhere.
+std::string format_header(Code code, const std::vector<std::string>& args, size_t payload_size);
 
 // Incremental parser: feed() any split of the byte stream, then drain next().
 // It checks the code, the word, the arity and LGT (against Limits, before any
@@ -161,6 +167,11 @@ class PayloadWriter {
   void u32(uint32_t v);
   void i32(int32_t v) { u32(static_cast<uint32_t>(v)); }
   void f32(float v);
+  // Whole arrays at once: a BLOCK's radiance is a quarter of a million
+  // words a frame at 640x480, which went byte by byte at 8 % of a client's
+  // time in the 1-spp animation.
+  void u32s(std::span<const uint32_t> values);
+  void f32s(std::span<const float> values);
   std::string take() { return std::move(bytes_); }
 
  private:
@@ -175,6 +186,9 @@ class PayloadReader {
   uint32_t u32();
   int32_t i32() { return static_cast<int32_t>(u32()); }
   float f32();
+  // Fills `out` from the next 4 * out.size() bytes.
+  void u32s(std::span<uint32_t> out);
+  void f32s(std::span<float> out);
   size_t remaining() const { return bytes_.size() - pos_; }
 
  private:
@@ -244,18 +258,21 @@ BlockList parse_assign(const Message& m, const BlockGrid& grid);
 BlockList parse_cancel(const Message& m, const BlockGrid& grid);
 
 // One image block: `rgb` is w*h*3 linear radiance, `samples` w*h sample counts,
-// both row-major over the block's clipped size.
+// `variance` w*h estimated variances of the pixel means (summed over R, G, B;
+// core/frame/error_estimate.h), all row-major over the block's clipped size.
 struct BlockResult {
   uint32_t frame = 0;
   uint32_t block = 0;
   std::vector<float> rgb;
   std::vector<uint32_t> samples;
+  std::vector<float> variance;
   bool operator==(const BlockResult&) const = default;
 };
 Message make_block(const BlockResult& result);
-// Checks the block index against `grid`, the payload size against that block
-// and every radiance value finite and >= 0. Frame and ownership are the
-// caller's to check (it knows the current frame and the client's rank).
+// Checks the block index against `grid`, the payload size against that block,
+// every radiance and variance value finite and >= 0, and the variance 0 where
+// a pixel has fewer than two samples. Frame and ownership are the caller's to
+// check (it knows the current frame and whom it gave the block).
 BlockResult parse_block(const Message& m, const BlockGrid& grid);
 
 // 402 PILOT: a block's pilot metric (adaptive methods snr and contrast).
@@ -277,6 +294,15 @@ struct Minima {
 Message make_minima(const Minima& minima);
 // The count must equal the grid's blocks; each minimum within 1..spp.
 Minima parse_minima(const Message& m, const BlockGrid& grid, uint32_t spp);
+
+// 212 SCENE: the scene the server is about to send, named by its id
+// (scene_codec.h: SHA-256 of its messages unpacked). The client answers OK
+// (send it) or 404 HAVE with the same id (it holds that scene: the server
+// sends INIT next). An id is 64 lowercase hex digits, checked (501).
+Message make_scene(std::string_view id);
+std::string parse_scene(const Message& m);
+Message make_have(std::string_view id);
+std::string parse_have(const Message& m);
 
 // 403 ALIVE: a client still at work on `frame` (keeps the server's timeout
 // from taking it for dead during a long block).

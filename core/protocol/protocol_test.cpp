@@ -18,6 +18,44 @@ std::string bytes_of_floats(std::initializer_list<float> values) {
   return writer.take();
 }
 
+// Arrays go on the wire as their words one by one would: little-endian,
+// whatever the host, and they come back bit for bit (NaN payloads too).
+TEST(Payload, ArraysAreTheirWordsInWireOrder) {
+  const std::vector<float> floats = {1.0f, -0.0f, std::numeric_limits<float>::quiet_NaN(), 1e-45f};
+  const std::vector<uint32_t> words = {0x01020304u, 0u, 0xffffffffu};
+  PayloadWriter one_by_one, whole;
+  for (float v : floats) one_by_one.f32(v);
+  for (uint32_t v : words) one_by_one.u32(v);
+  whole.f32s(floats);
+  whole.u32s(words);
+  const std::string bytes = whole.take();
+  EXPECT_EQ(bytes, one_by_one.take());
+  EXPECT_EQ(bytes.substr(16, 4), std::string("\x04\x03\x02\x01", 4));
+
+  PayloadReader reader(bytes, "test");
+  std::vector<float> floats_back(floats.size());
+  std::vector<uint32_t> words_back(words.size());
+  reader.f32s(floats_back);
+  reader.u32s(words_back);
+  for (size_t i = 0; i < floats.size(); ++i)
+    EXPECT_EQ(std::bit_cast<uint32_t>(floats_back[i]), std::bit_cast<uint32_t>(floats[i]));
+  EXPECT_EQ(words_back, words);
+  EXPECT_EQ(reader.remaining(), 0u);
+}
+
+TEST(Payload, AnArrayPastTheEndIsRefused) {
+  const std::string bytes(7, '\0');
+  PayloadReader reader(bytes, "BLOCK 3");
+  std::vector<uint32_t> two(2);
+  try {
+    reader.u32s(two);
+    FAIL() << "read 8 bytes from 7";
+  } catch (const ProtocolError& e) {
+    EXPECT_NE(std::string(e.what()).find("BLOCK 3"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(reader.remaining(), 7u);
+}
+
 RenderJob sample_job() {
   RenderJob job;
   job.frame = 7;
@@ -35,6 +73,7 @@ RenderJob sample_job() {
   p.range = 0.7f;
   p.stop_range = 1000.0f / 3.0f;
   p.seed = 18446744073709551615ull;
+  p.target_error = 0.1 / 3.0;
   p.camera.position = {0.1f, -0.0f, 1e-45f};         // decimal-unfriendly, negative zero, denormal
   p.camera.target = {3.4e18f, -7.25f, 1.0f / 3.0f};  // far, but its rays stay finite in float
   p.camera.up = {0.0f, 0.0f, 1.0f};
@@ -48,6 +87,7 @@ BlockResult sample_block() {
   block.block = 1;
   block.rgb = {0.5f, 1.0f, 2.0f, 0.0f, 1e-3f, 1e6f};  // a 1x2 block
   block.samples = {16, 17};
+  block.variance = {0.25f, 1e-7f};
   return block;
 }
 
@@ -70,10 +110,14 @@ std::vector<Message> one_of_each() {
   for (Code code : {Code::kVertices, Code::kVertexNormals, Code::kFaces, Code::kFaceNormals,
                     Code::kFaceMaterials, Code::kMaterials, Code::kLights, Code::kAreaLights,
                     Code::kTexCoords, Code::kFaceSmooth})
-    messages.push_back(Message{code, {}, bytes_of_floats({1.0f, 2.0f, 3.0f})});
-  messages.push_back(Message{Code::kVertices, {}, {}});  // an empty payload
-  messages.push_back(
-      Message{Code::kTexture, {"0", "1", "1"}, bytes_of_floats({0.25f, 0.5f, 0.75f})});
+    messages.push_back(Message{code, {"raw", "12"}, bytes_of_floats({1.0f, 2.0f, 3.0f})});
+  messages.push_back(Message{Code::kVertices, {"raw", "0"}, {}});  // an empty payload
+  messages.push_back(Message{Code::kVertices, {"zstd", "480"}, "packed bytes"});
+  messages.push_back(Message{
+      Code::kTexture, {"0", "1", "1", "f32", "raw", "12"}, bytes_of_floats({0.25f, 0.5f, 0.75f})});
+  messages.push_back(Message{Code::kTexture, {"0", "1", "1", "srgb8", "raw", "3"}, "\x01\x80\xff"});
+  messages.push_back(make_scene(std::string(64, 'a')));
+  messages.push_back(make_have(std::string(64, 'f')));
   for (Code code : {Code::kError, Code::kBadLine, Code::kBadPayload, Code::kBadSequence,
                     Code::kBadVersion, Code::kBadAuth, Code::kLimit})
     messages.push_back(make_error(code, "what  went wrong: \"x\""));
@@ -81,7 +125,7 @@ std::vector<Message> one_of_each() {
   // A payload holding every byte value, '\n' and '\r' included.
   std::string all_bytes;
   for (int b = 0; b < 256; ++b) all_bytes += static_cast<char>(b);
-  messages.push_back(Message{Code::kFaceSmooth, {}, all_bytes});
+  messages.push_back(Message{Code::kFaceSmooth, {"raw", "256"}, all_bytes});
   return messages;
 }
 
@@ -142,14 +186,19 @@ TEST(ProtocolFormat, WritesTheExactWireBytes) {
   EXPECT_EQ(format(make_ok("fine")), "OK fine\n");
   EXPECT_EQ(format(make_hello("tok")), "100 HELLO 2 tok\n");
   EXPECT_EQ(format(make_hello()), "100 HELLO 2\n");
+  const std::string id = "b8ad047213b1882722055c2f7a7e98061bb9c61a19d80ef694af2c130495fd3f";
+  EXPECT_EQ(format(make_scene(id)), "212 SCENE " + id + "\n");
+  EXPECT_EQ(format(make_have(id)), "404 HAVE " + id + "\n");
   EXPECT_EQ(format(make_done(12)), "401 DONE 12\n");
   EXPECT_EQ(format(make_quit()), "600 QUIT\n");
   EXPECT_EQ(format(make_error(Code::kBadSequence, "no HELLO")), "503 BADSEQUENCE no HELLO\n");
   const std::string payload = bytes_of_floats({1.0f, 0.0f, -2.0f});
-  EXPECT_EQ(format(Message{Code::kVertices, {}, payload}), "200 VERTICES 12\n" + payload);
+  EXPECT_EQ(format(Message{Code::kVertices, {"raw", "12"}, payload}),
+            "200 VERTICES raw 12 12\n" + payload);
   EXPECT_EQ(payload.substr(0, 4), std::string("\x00\x00\x80\x3f", 4));  // 1.0f, little-endian
-  EXPECT_EQ(format_header(Message{Code::kTexture, {"2", "4", "1"}, std::string(48, 'x')}),
-            "209 TEXTURE 2 4 1 48\n");
+  EXPECT_EQ(format_header(Message{
+                Code::kTexture, {"2", "4", "1", "f32", "zstd", "48"}, std::string(20, 'x')}),
+            "209 TEXTURE 2 4 1 f32 zstd 48 20\n");
   RenderParams params;
   params.width = 100;
   params.height = 50;
@@ -168,10 +217,10 @@ TEST(ProtocolFormat, RenderLineUsesShortestFloats) {
   job.params.range = 1.0f;
   job.params.stop_range = 1024.0f;
   job.params.seed = 42;
-  EXPECT_EQ(
-      format(make_render(job)),
-      "300 RENDER 7 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42 "
-      "throughput\n");
+  job.params.target_error = 0.0;
+  EXPECT_EQ(format(make_render(job)),
+            "300 RENDER 7 640 480 32 16 0.1 2 -0 0 0 0 0 0 1 45 pt 4 64 6 off 0.9999 0 1 1024 42 "
+            "throughput 0\n");
 }
 
 TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
@@ -182,7 +231,8 @@ TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
   EXPECT_THROW(format(Message{Code::kError, {"line\nbreak"}, {}}), std::invalid_argument);
   EXPECT_THROW(format(Message{static_cast<Code>(999), {}, {}}), std::invalid_argument);
   EXPECT_THROW(make_error(Code::kOk, "x"), std::invalid_argument);
-  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f}, {1}}), std::invalid_argument);
+  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f}, {1}, {0.0f}}), std::invalid_argument);
+  EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f, 1.0f, 1.0f}, {1}, {}}), std::invalid_argument);
 }
 
 TEST(ProtocolRoundTrip, EveryMessageTypeParsesBackEqual) {
@@ -325,19 +375,20 @@ TEST(ProtocolParser, AcceptsCrLf) {
   const Message m = parse_one("401 DONE 3\r\n");
   EXPECT_EQ(m, make_done(3));
   const std::string payload = bytes_of_floats({1, 2, 3});
-  EXPECT_EQ(parse_one("200 VERTICES 12\r\n" + payload), (Message{Code::kVertices, {}, payload}));
+  EXPECT_EQ(parse_one("200 VERTICES raw 12 12\r\n" + payload),
+            (Message{Code::kVertices, {"raw", "12"}, payload}));
   EXPECT_EQ(parse_one("OK\r\n"), make_ok());
 }
 
 TEST(ProtocolParser, TruncatedPayloadWaitsForTheRest) {
   const std::string payload = bytes_of_floats({1, 2, 3});
-  const std::string bytes = "200 VERTICES 12\n" + payload;
+  const std::string bytes = "200 VERTICES raw 12 12\n" + payload;
   MessageParser parser;
-  parser.feed(bytes.substr(0, 16 + 5));
+  parser.feed(bytes.substr(0, 23 + 5));
   EXPECT_EQ(parser.next(), std::nullopt);
-  EXPECT_EQ(parser.buffered(), 21u);
-  parser.feed(bytes.substr(21));
-  EXPECT_EQ(parser.next(), (Message{Code::kVertices, {}, payload}));
+  EXPECT_EQ(parser.buffered(), 28u);
+  parser.feed(bytes.substr(28));
+  EXPECT_EQ(parser.next(), (Message{Code::kVertices, {"raw", "12"}, payload}));
   EXPECT_EQ(parser.buffered(), 0u);
 }
 
@@ -373,30 +424,31 @@ TEST(ProtocolErrors, OverlongLineInOneBigFeed) {
 }
 
 TEST(ProtocolErrors, BadPayloadLength) {
-  expect_line_error("200 VERTICES -12\n", Code::kBadLine, "negative payload length");
-  expect_line_error("200 VERTICES 99999999999999999999999999\n", Code::kLimit, "exceeds the limit");
-  expect_line_error("200 VERTICES 12abc\n", Code::kBadLine, "not a decimal number");
-  expect_line_error("200 VERTICES +12\n", Code::kBadLine, "not a decimal number");
-  expect_line_error("200 VERTICES\n", Code::kBadLine, "missing <LGT>");
-  expect_line_error("209 TEXTURE 0 1 1\n", Code::kBadLine, "missing <LGT>");
+  expect_line_error("200 VERTICES raw 12 -12\n", Code::kBadLine, "negative payload length");
+  expect_line_error("200 VERTICES raw 1 99999999999999999999999999\n", Code::kLimit,
+                    "exceeds the limit");
+  expect_line_error("200 VERTICES raw 12 12abc\n", Code::kBadLine, "not a decimal number");
+  expect_line_error("200 VERTICES raw 12 +12\n", Code::kBadLine, "not a decimal number");
+  expect_line_error("200 VERTICES raw 12\n", Code::kBadLine, "missing <LGT>");
+  expect_line_error("209 TEXTURE 0 1 1 f32 raw 12\n", Code::kBadLine, "missing <LGT>");
   expect_line_error("400 BLOCK 1 2 3 16\n", Code::kBadLine, "wrong argument count");
-  expect_line_error("200 VERTICES 101\n", Code::kLimit, "exceeds the limit of 100 bytes",
+  expect_line_error("200 VERTICES raw 101 101\n", Code::kLimit, "exceeds the limit of 100 bytes",
                     Limits{.max_payload = 100});
 }
 
 TEST(ProtocolParser, PayloadAtTheLimitIsAcceptedAndHeldAsItArrives) {
   MessageParser parser(Limits{.max_payload = 1000});
-  parser.feed("200 VERTICES 1000\n");
-  EXPECT_EQ(parser.buffered(), 18u);  // the line only
+  parser.feed("200 VERTICES raw 1000 1000\n");
+  EXPECT_EQ(parser.buffered(), 27u);  // the line only
   parser.feed("xyz");
-  EXPECT_EQ(parser.buffered(), 21u);
+  EXPECT_EQ(parser.buffered(), 30u);
 }
 
 TEST(ProtocolErrors, BadCodesAndWords) {
   expect_line_error("999 FOO\n", Code::kBadLine, "unknown code 999");
   expect_line_error("000 OK\n", Code::kBadLine, "unknown code 000");
-  expect_line_error("200 FACES 0\n", Code::kBadLine, "code 200 is VERTICES, not \"FACES\"");
-  expect_line_error("200 vertices 0\n", Code::kBadLine, "code 200 is VERTICES");
+  expect_line_error("200 FACES raw 0 0\n", Code::kBadLine, "code 200 is VERTICES, not \"FACES\"");
+  expect_line_error("200 vertices raw 0 0\n", Code::kBadLine, "code 200 is VERTICES");
   expect_line_error("401\n", Code::kBadLine, "code 401 is DONE");
   expect_line_error("GET / HTTP/1.1\r\n", Code::kBadLine, "expected a 3-digit code or OK");
   expect_line_error("OKAY\n", Code::kBadLine, "expected a 3-digit code or OK");
@@ -413,7 +465,7 @@ TEST(ProtocolErrors, BadTokens) {
   expect_line_error("401 DONE 1\r\r\n", Code::kBadLine, "0x0D");
   expect_line_error("401 DONE \xc3\xa9\n", Code::kBadLine, "0xC3");
   expect_line_error("100 HELLO\n", Code::kBadLine, "wrong argument count");
-  expect_line_error("100 HELLO 1 a b\n", Code::kBadLine, "wrong argument count");
+  expect_line_error("100 HELLO 2 a b\n", Code::kBadLine, "wrong argument count");
 }
 
 TEST(ProtocolErrors, ErrorNamesTheByteOffsetAndIsSticky) {
@@ -495,6 +547,9 @@ TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(24, "18446744073709551616", Code::kBadLine, "RENDER seed");
   expect_render_error(25, "always", Code::kBadLine,
                       "RENDER roulette: \"always\" is not a roulette (throughput or thesis)");
+  expect_render_error(26, "-0.01", Code::kBadLine, "RENDER target-error: -0.01 is negative");
+  expect_render_error(26, "nan", Code::kBadLine,
+                      "RENDER target-error: \"nan\" is not a finite number");
 }
 
 TEST(ProtocolRoundTrip, EveryRoulette) {
@@ -607,9 +662,13 @@ TEST(ProtocolErrors, BadBlocks) {
   m.args[1] = "2";
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadLine,
                         "block-index: 2 is not below the block count 2");
-  m.args[1] = "0";  // the 2x2 block wants 64 bytes, this carries 32
+  m.args[1] = "0";  // the 2x2 block wants 80 bytes, this carries 40
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
-                        "payload length 32, expected 64 for a 2x2");
+                        "payload length 40, expected 80 for a 2x2");
+  m = make_block(sample_block());
+  m.payload.resize(32);  // a version 2 client's BLOCK: no variance
+  expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
+                        "payload length 32, expected 40 for a 1x2 block (20 bytes per pixel)");
   BlockResult bad = sample_block();
   bad.rgb[4] = std::numeric_limits<float>::quiet_NaN();
   expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
@@ -622,6 +681,35 @@ TEST(ProtocolErrors, BadBlocks) {
   bad.rgb[2] = std::numeric_limits<float>::infinity();
   expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
                         "not finite");
+  bad = sample_block();
+  bad.variance[1] = std::numeric_limits<float>::quiet_NaN();
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "BLOCK 1: variance nan of pixel 1 is not finite and >= 0");
+  bad = sample_block();
+  bad.variance[0] = -0.5f;
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance -0.5 of pixel 0 is not finite and >= 0");
+  bad = sample_block();
+  bad.variance[0] = std::numeric_limits<float>::infinity();
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance inf of pixel 0");
+  bad = sample_block();
+  bad.samples[1] = 1;  // one sample has no spread to estimate from
+  expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,
+                        "variance 1e-07 of pixel 1 from 1 sample(s): an estimate needs two");
+  bad.variance[1] = 0.0f;
+  EXPECT_EQ(parse_block(make_block(bad), grid), bad);
+}
+
+TEST(ProtocolErrors, SceneIds) {
+  const std::string id(64, '0');
+  EXPECT_EQ(parse_scene(make_scene(id)), id);
+  EXPECT_EQ(parse_have(make_have(id)), id);
+  expect_protocol_error([] { parse_scene(make_scene("abc")); }, Code::kBadLine,
+                        "SCENE id: \"abc\" is not 64 lowercase hex digits");
+  expect_protocol_error([] { parse_have(make_have(std::string(64, 'A'))); }, Code::kBadLine,
+                        "HAVE id");
+  expect_protocol_error([&] { parse_have(make_scene(id)); }, Code::kBadSequence, "expected HAVE");
 }
 
 TEST(ProtocolErrors, UnexpectedMessages) {
@@ -654,7 +742,11 @@ TEST(ProtocolCodes, TableIsConsistent) {
   EXPECT_EQ(word(static_cast<Code>(299)), "");
   EXPECT_EQ(code_from_number(211), Code::kFaceSmooth);
   EXPECT_EQ(code_from_number(0), std::nullopt);
-  EXPECT_EQ(code_from_number(212), std::nullopt);
+  EXPECT_EQ(code_from_number(212), Code::kScene);
+  EXPECT_EQ(code_from_number(213), std::nullopt);
+  EXPECT_EQ(code_from_number(404), Code::kHave);
+  EXPECT_EQ(sender(Code::kScene), Sender::kServer);
+  EXPECT_EQ(sender(Code::kHave), Sender::kClient);
   EXPECT_EQ(sender(Code::kHello), Sender::kClient);
   EXPECT_EQ(sender(Code::kRender), Sender::kServer);
   EXPECT_EQ(sender(Code::kBadLine), Sender::kEither);

@@ -16,6 +16,8 @@
 
 #include <cerrno>
 #include <chrono>
+#include <functional>
+#include <limits>
 #include <optional>
 #include <pcg_random.hpp>
 #include <sstream>
@@ -268,20 +270,23 @@ const std::string kNotCode = "expected a 3-digit code";
 const std::string kUnprintable = "is not printable ASCII";
 
 const std::vector<Abuse> kLengths = {
-    {"Negative", Before::kNothing, "200 VERTICES -1\n", Code::kBadLine, "negative payload length"},
-    {"TwoToThe63", Before::kNothing, "200 VERTICES 9223372036854775808\n", Code::kLimit,
+    {"Negative", Before::kNothing, "200 VERTICES raw 1 -1\n", Code::kBadLine,
+     "negative payload length"},
+    {"TwoToThe63", Before::kNothing, "200 VERTICES raw 1 9223372036854775808\n", Code::kLimit,
      kOverLimit},
-    {"TwoToThe64", Before::kNothing, "200 VERTICES 18446744073709551616\n", Code::kLimit,
+    {"TwoToThe64", Before::kNothing, "200 VERTICES raw 1 18446744073709551616\n", Code::kLimit,
      kOverLimit},
     {"ThirtyDigits", Before::kHandshake, "400 BLOCK 1 0 999999999999999999999999999999\n",
      Code::kLimit, kOverLimit},
     {"JustOverTheLimit", Before::kHandshake, "400 BLOCK 1 0 1073741825\n", Code::kLimit,
      kOverLimit},
-    {"NonNumeric", Before::kNothing, "200 VERTICES abc\n", Code::kBadLine, "not a decimal number"},
-    {"Hex", Before::kNothing, "200 VERTICES 0x10\n", Code::kBadLine, "not a decimal number"},
+    {"NonNumeric", Before::kNothing, "200 VERTICES raw 1 abc\n", Code::kBadLine,
+     "not a decimal number"},
+    {"Hex", Before::kNothing, "200 VERTICES raw 1 0x10\n", Code::kBadLine, "not a decimal number"},
     {"Exponent", Before::kHandshake, "400 BLOCK 1 0 1e3\n", Code::kBadLine, "not a decimal number"},
-    {"PlusSign", Before::kNothing, "200 VERTICES +5\n", Code::kBadLine, "not a decimal number"},
-    {"Missing", Before::kNothing, "200 VERTICES\n", Code::kBadLine, "missing <LGT>"},
+    {"PlusSign", Before::kNothing, "200 VERTICES raw 1 +5\n", Code::kBadLine,
+     "not a decimal number"},
+    {"Missing", Before::kNothing, "200 VERTICES raw 12\n", Code::kBadLine, "missing <LGT>"},
     {"MissingAfterArguments", Before::kHandshake, "400 BLOCK 1 0\n", Code::kBadLine,
      "missing <LGT>"},
     {"Empty", Before::kHandshake, "400 BLOCK 1 0 \n", Code::kBadLine, "empty token"},
@@ -324,8 +329,8 @@ const std::vector<Abuse> kOutOfOrder = {
     {"InitFromClient", Before::kNothing, "210 INIT 8 8 4 4\n", Code::kBadSequence,
      "expected HELLO, got 210 INIT"},
     // Before HELLO no payload is allowed at all (nothing is buffered for it).
-    {"SceneFromClient", Before::kNothing, "200 VERTICES 12\n" + std::string(12, '\0'), Code::kLimit,
-     "exceeds the limit of 0 bytes"},
+    {"SceneFromClient", Before::kNothing, "200 VERTICES raw 12 12\n" + std::string(12, '\0'),
+     Code::kLimit, "exceeds the limit of 0 bytes"},
     {"DoneBeforeHello", Before::kNothing, "401 DONE 0\n", Code::kBadSequence,
      "expected HELLO, got 401 DONE"},
     {"BlockBeforeInit", Before::kHello, "400 BLOCK 1 0 0\n", Code::kBadSequence,
@@ -345,7 +350,7 @@ const std::vector<Abuse> kOutOfOrder = {
 };
 
 const std::vector<Abuse> kTruncated = {
-    {"PayloadBeforeHello", Before::kNothing, "200 VERTICES 1000\n" + std::string(10, '\0'),
+    {"PayloadBeforeHello", Before::kNothing, "200 VERTICES raw 1000 1000\n" + std::string(10, '\0'),
      Code::kLimit, "exceeds the limit of 0 bytes", true},
     {"BlockPayload", Before::kHandshake, "400 BLOCK 1 0 4096\n" + std::string(100, '\0'),
      std::nullopt, "disconnected", true},
@@ -382,6 +387,7 @@ const std::vector<Abuse> kHttp = {
 const std::vector<Abuse> kVersions = {
     {"One", Before::kNothing, "100 HELLO 1\n", Code::kBadVersion,
      "protocol version 1 not supported (this server speaks 2)"},
+    {"Three", Before::kNothing, "100 HELLO 3\n", Code::kBadVersion, "protocol version 3"},
     {"Zero", Before::kNothing, "100 HELLO 0\n", Code::kBadVersion, "protocol version 0"},
     {"Negative", Before::kNothing, "100 HELLO -1\n", Code::kBadVersion, "protocol version -1"},
     {"TwoToThe63", Before::kNothing, "100 HELLO 9223372036854775808\n", Code::kBadLine,
@@ -535,6 +541,85 @@ TEST(ProtocolAbuseChurn, SilentAndNonReadingPeersDoNotBlockOthers) {
   EXPECT_EQ(good->join(), 0) << good->log();
 }
 
+// ---- A BLOCK of a frame the peer was given, with a bad variance ----
+
+// A peer that takes its blocks and answers the first with `bad` (made from a
+// well-formed BLOCK of that block): refused with 502 and the reason, logged,
+// and the frame completes with a good client.
+void run_bad_block(const std::function<void(protocol::BlockResult&, Message&)>& bad,
+                   const std::string& reason) {
+  std::ostringstream log;
+  std::string peer_name;
+  std::optional<GoodClient> good;
+  {
+    ServerOptions options;
+    options.init = tiny_frame();
+    RenderServer server(tiny_scene(), options, log);
+    RawPeer peer(server.port());
+    peer_name = peer.name();
+    ASSERT_TRUE(peer.handshake());
+    ASSERT_TRUE(server.wait_for_ready_clients(1, kReadyTimeout));
+    const uint32_t id = server.begin_frame(tiny_frame());
+    const std::optional<Message> render = peer.read();
+    ASSERT_TRUE(render && render->code == Code::kRender);
+    const std::optional<Message> assign = peer.read();
+    ASSERT_TRUE(assign && assign->code == Code::kAssign);
+    const BlockGrid grid = block_grid(tiny_frame());
+    const uint32_t block = protocol::parse_assign(*assign, grid).blocks.front();
+    const uint32_t pixels = grid.block(block).pixel_count();
+    protocol::BlockResult result{id, block, std::vector<float>(3 * pixels, 0.5f),
+                                 std::vector<uint32_t>(pixels, 4),
+                                 std::vector<float>(pixels, 0.01f)};
+    Message m = protocol::make_block(result);
+    bad(result, m);
+    peer.send(m);
+    const std::optional<Message> error = peer.read_error();
+    ASSERT_TRUE(error.has_value());
+    EXPECT_EQ(error->code, Code::kBadPayload);
+    EXPECT_NE(std::string(protocol::free_text(*error)).find(reason), std::string::npos)
+        << protocol::free_text(*error);
+    EXPECT_TRUE(peer.closed_by_server());
+    good.emplace(server.port(), options.token);
+    ASSERT_TRUE(server.wait_frame(id, kReadyTimeout).has_value()) << "the frame did not complete";
+  }
+  EXPECT_EQ(good->join(), 0) << good->log();
+  EXPECT_TRUE(log_names(log.str(), peer_name, reason)) << log.str();
+}
+
+TEST(ProtocolAbuseVariance, NotANumber) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) {
+        r.variance[1] = std::numeric_limits<float>::quiet_NaN();
+        m = protocol::make_block(r);
+      },
+      "variance nan of pixel 1 is not finite and >= 0");
+}
+
+TEST(ProtocolAbuseVariance, Negative) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) {
+        r.variance[3] = -1e-3f;
+        m = protocol::make_block(r);
+      },
+      "variance -0.001 of pixel 3 is not finite and >= 0");
+}
+
+TEST(ProtocolAbuseVariance, OfASingleSample) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) {
+        r.samples[2] = 1;
+        m = protocol::make_block(r);
+      },
+      "variance 0.01 of pixel 2 from 1 sample(s): an estimate needs two");
+}
+
+// A client of before the variance: radiance and counts only.
+TEST(ProtocolAbuseVariance, Missing) {
+  run_bad_block(
+      [](protocol::BlockResult& r, Message& m) { m.payload.resize(16 * r.samples.size()); },
+      "(20 bytes per pixel)");
+}
+
 // ---- Server bugs these cases exposed, fixed: the cases stay ----
 
 // Frame ids start at 1, yet RenderServer::Impl::on_block drops a BLOCK for
@@ -553,7 +638,7 @@ TEST(ProtocolAbuseBugs, BlockForFrameZeroBeforeAnyFrameIsRefused) {
 // connections or idle time. Here 64 KiB of an announced 1 GiB get no reply.
 TEST(ProtocolAbuseBugs, PayloadBeforeHelloIsRefusedBeforeItIsBuffered) {
   run_abuse({"HugePayloadBeforeHello", Before::kNothing,
-             "200 VERTICES 1073741824\n" + std::string(65536, '\0'), Code::kLimit,
+             "200 VERTICES raw 1073741824 1073741824\n" + std::string(65536, '\0'), Code::kLimit,
              "exceeds the limit of 0 bytes"});
 }
 

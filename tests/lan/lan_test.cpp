@@ -38,9 +38,12 @@ constexpr auto kBound = 90s;  // hang guard for any one process
 
 // A frame as the server's command line words (besides scene, I/O and farm).
 using FrameWords = std::vector<std::string>;
-// Long enough (seconds on two cores) for a link to go down while it renders.
-const FrameWords kLongFrame = {"--size", "96x64", "--block", "16x16", "--algorithm",
-                               "pt",     "--psm", "off",     "--spp", "384"};
+// Long enough for a link to go down while it renders and for the server to
+// notice (--client-timeout 2 s): 384 spp took 1.1 s with three clients on
+// the CI host, and backups let the others finish before any drop. Blocks are
+// small so that a healthy client answers well within the timeout under load.
+const FrameWords kLongFrame = {"--size", "96x64", "--block", "8x8",   "--algorithm",
+                               "pt",     "--psm", "off",     "--spp", "3072"};
 // The default sampling (adaptive), path traced.
 const FrameWords kAdaptiveFrame = {"--size",      "96x64", "--block", "16x16",
                                    "--algorithm", "pt",    "--spp",   "16"};
@@ -179,11 +182,12 @@ TEST_F(LanTest, LinkDownMidFrameTheOthersFinishIt) {
     EXPECT_EQ(describe(clients[node]->wait(kBound)), "exit 0");
 }
 
-// The scene crosses a 2 Mbit/s link in several times --client-timeout: the
-// node is kept while it takes the bytes, joins and renders the frame alone.
+// The scene (167 KB packed) crosses a 512 kbit/s link in several times
+// --client-timeout: the node is kept while it takes the bytes, joins and
+// renders the frame alone.
 TEST_F(LanTest, SlowLinkNodeJoinsAndRenders) {
   Lan lan(1);
-  lan.cap(0, "2mbit");
+  lan.cap(0, "512kbit");
   const FrameWords frame = {"--size", "96x64", "--block", "16x16"};  // Whitted, adaptive
   auto server = start_server(lan, frame, 1, "0.5");
   auto client = start_client(lan, 0);
