@@ -18,9 +18,11 @@
 #include <iostream>
 #include <map>
 #include <sstream>
+#include <vector>
 
 #include "core/loader/scene_loader.h"
 #include "core/render/area_lights.h"
+#include "core/util/srgb.h"
 
 namespace dtracer {
 namespace {
@@ -88,10 +90,18 @@ void write_ply(const std::filesystem::path& path, const Scene& scene, const Grou
   if (!out) throw std::runtime_error(path.string() + ": cannot write");
 }
 
+// An 8-bit map is held as its sRGB bytes and decoded per lookup (core/render/texture.cpp):
+// its texels are written decoded, with the same table, so both kinds export alike.
 void write_texels(const std::filesystem::path& path, const Texture& texture) {
+  std::vector<float> decoded;
+  if (texture.is_8bit()) {
+    decoded.reserve(texture.srgb8.size());
+    for (uint8_t byte : texture.srgb8) decoded.push_back(kSrgb8ToLinear[byte]);
+  }
+  const std::vector<float>& rgb = texture.is_8bit() ? decoded : texture.rgb;
   std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(texture.rgb.data()),
-            static_cast<std::streamsize>(texture.rgb.size() * sizeof(float)));
+  out.write(reinterpret_cast<const char*>(rgb.data()),
+            static_cast<std::streamsize>(rgb.size() * sizeof(float)));
   if (!out) throw std::runtime_error(path.string() + ": cannot write");
 }
 
