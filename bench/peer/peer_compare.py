@@ -678,15 +678,22 @@ def spread(summary):
 def print_tables(results):
     print(f"CPU: {results['cpu']}; dtracer {results['dtracer']}; Mitsuba {results['mitsuba']} "
           f"(drjit {results['drjit']}, {results['variant']}, one thread)\n")
-    print("| scene | spp | dtracer MSE | dtracer CPU s | Mitsuba's best sampler (its spp) | its MSE | its CPU s | "
-          "1/(MSE·CPU s), dtracer | 1/(MSE·CPU s), Mitsuba best | **dtracer ÷ Mitsuba best** |")
-    print("| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |")
+    # The headline: dtracer beside Mitsuba's best sampler and its default (independent).
+    print("| scene | spp | renderer, sampler: its spp | CPU s | MSE | RMSE | 1/(MSE·CPU s) | "
+          "**dtracer ÷ this**, efficiency | dtracer ÷ this, MSE (same spp) |")
+    print("| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for name, r in results["scenes"].items():
         for spp, e in r.get("efficiency", {}).items():
             s, best = e["summary"], e["best_sampler"]
-            dt, b = s["dtracer"], s[best]
-            print(f"| {name} | {spp} | {dt['mse']:.3e} | {dt['cpu_s']:.2f} | `{best}` ({b['spp']}) | {b['mse']:.3e} | "
-                  f"{b['cpu_s']:.2f} | {dt['efficiency']:.4g} | {b['efficiency']:.4g} | **{b['dtracer_ratio']:.2f}** |")
+            shown = [("dtracer", "dtracer"), (best, f"Mitsuba `{best}` (best)")]
+            if "independent" in s and best != "independent":
+                shown.append(("independent", "Mitsuba `independent` (default)"))
+            for who, label in shown:
+                x = s[who]
+                ratio = "" if who == "dtracer" else f"**{x['dtracer_ratio']:.2f}**"
+                mse_ratio = "" if who == "dtracer" or x["dtracer_mse_ratio"] is None else f"{x['dtracer_mse_ratio']:.2f}"
+                print(f"| {name} | {spp} | {label}: {x['spp']} | {x['cpu_s']:.2f} | {x['mse']:.3e} | "
+                      f"{max(x['mse'], 0.0) ** 0.5:.4f} | {x['efficiency']:.4g} | {ratio} | {mse_ratio} |")
     print()
     print("| scene | spp | renderer, sampler | its spp | MSE, mean of the seeds (range) | CPU s, least (spread) | "
           "1/(MSE·CPU s) | dtracer ÷ this: efficiency | MSE, at the same spp |")
