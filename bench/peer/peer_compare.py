@@ -372,18 +372,23 @@ def convention_verdict(stats, whole, tolerance):
             "mean_z": whole["luminance"]["z"], "mean_tolerance": tolerance}
 
 
+def pixel_centre_hits(mi, export_dir, desc):
+    """The exported scene in Mitsuba, and the first hits of rays through the pixel centres."""
+    scene = mi.load_dict(mitsuba_peer.scene_dict(mi, export_dir, 1, BOUNCES))
+    W, H = desc["width"], desc["height"]
+    x, y = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
+    pos = mi.Point2f(mi.Float((x / W).ravel()), mi.Float((y / H).ravel()))
+    ray, _ = scene.sensors()[0].sample_ray(0.0, 0.5, pos, mi.Point2f(0.5))
+    return scene, ray, scene.ray_intersect(ray)
+
+
 def shading_disagreement(mi, export_dir):
     """Share of pixel-centre hits on smooth faces where the view ray lies between the
     geometric and the shading tangent plane: there dtracer (normal flipped to the
     geometric side of the ray) and Mitsuba's two-sided BSDFs (to the shading side) shade
     opposite hemispheres. Tells how much of a smooth region that difference could touch."""
     desc = mitsuba_peer.read_export(export_dir)
-    scene = mi.load_dict(mitsuba_peer.scene_dict(mi, export_dir, 1, BOUNCES))
-    W, H = desc["width"], desc["height"]
-    x, y = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
-    pos = mi.Point2f(mi.Float((x / W).ravel()), mi.Float((y / H).ravel()))
-    ray, _ = scene.sensors()[0].sample_ray(0.0, 0.5, pos, mi.Point2f(0.5))
-    si = scene.ray_intersect(ray)
+    scene, ray, si = pixel_centre_hits(mi, export_dir, desc)
     d = np.array(ray.d)
     ng, ns = np.array(si.n), np.array(si.sh_frame.n)
     valid = np.array(si.is_valid())
@@ -399,12 +404,7 @@ def texture_lookup(mi, export_dir):
     desc = mitsuba_peer.read_export(export_dir)
     if not any(m["textured"] for m in desc["meshes"]):
         return None
-    scene = mi.load_dict(mitsuba_peer.scene_dict(mi, export_dir, 1, BOUNCES))
-    W, H = desc["width"], desc["height"]
-    x, y = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
-    pos = mi.Point2f(mi.Float((x / W).ravel()), mi.Float((y / H).ravel()))
-    ray, _ = scene.sensors()[0].sample_ray(0.0, 0.5, pos, mi.Point2f(0.5))
-    si = scene.ray_intersect(ray)
+    scene, ray, si = pixel_centre_hits(mi, export_dir, desc)
     uv, valid = np.array(si.uv, dtype=np.float64).T, np.array(si.is_valid())
     worst = {}
     for shape in scene.shapes():
