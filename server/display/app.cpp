@@ -240,11 +240,14 @@ void DisplayApp::schedule_frame(double now) {
     }
     return;
   }
-  if (f.preview && now - last_move_ > kSettleSeconds) begin_frame(false);
+  if (f.preview && now - last_move_ > kSettleSeconds) return begin_frame(false);
+  if (const std::optional<uint32_t> pass = refinement()) begin_frame(false, *pass);
 }
 
-void DisplayApp::begin_frame(bool preview) {
+void DisplayApp::begin_frame(bool preview, uint32_t pass_spp) {
   RenderParams params = preview ? preview_params(settings_.render) : settings_.render;
+  if (pass_spp > 0) params.spp = pass_spp;
+  if (!preview) shown_spp_ = params.spp;
   params.camera = camera_.camera();
   frames_.begin(params, preview);
   requested_camera_ = params.camera;
@@ -312,11 +315,23 @@ void DisplayApp::check_exit() {
   quit_ = true;
 }
 
-bool DisplayApp::settled() const {
+bool DisplayApp::frame_settled() const {
   const FrameStatus& f = frames_.status();
   return f.generation != 0 && f.complete && !f.preview &&
          same_camera(camera_.camera(), requested_camera_) &&
          same_settings(settings_.render, requested_settings_) && !animation_.playing();
+}
+
+// Passes refine a still camera's frame; an animation's frames are its own.
+std::optional<uint32_t> DisplayApp::refinement() const {
+  if (!frame_settled() || animation_.rendering()) return std::nullopt;
+  return next_refinement(settings_.render, shown_spp_, settings_.refine_spp,
+                         frames_.status().estimated_rmse());
+}
+
+// Settled: the frame asked for is complete and no pass is to follow it.
+bool DisplayApp::settled() const {
+  return frame_settled() && !refinement();
 }
 
 void DisplayApp::run(const ScriptCommand& c) {

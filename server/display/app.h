@@ -53,7 +53,10 @@ class DisplayApp : public ScriptHost {
   void apply(const UiActions& actions, double now);
   void update_animation(double now, bool user_moved);
   void schedule_frame(double now);
-  void begin_frame(bool preview);
+  // `pass_spp`: a refinement pass of the user's settings at that many spp.
+  void begin_frame(bool preview, uint32_t pass_spp = 0);
+  bool frame_settled() const;  // the frame asked for is complete, nothing changed since
+  std::optional<uint32_t> refinement() const;  // the next pass's spp, if one is due
   bool screenshot_due() const;
   bool needs_redraw(double now, uint64_t ui_hash, bool screenshot) const;
   PixelRect image_clip() const;  // framebuffer pixels the image may use
@@ -95,6 +98,7 @@ class DisplayApp : public ScriptHost {
   double clients_polled_ = -1.0;
   CameraView requested_camera_;     // the camera of the last begun frame
   RenderParams requested_settings_;  // the user's settings when it began
+  uint32_t shown_spp_ = 0;           // spp of the last refined frame or pass begun
   CameraView previous_camera_;      // at the previous UI frame: did it just move?
   double last_move_ = -1.0;
   double last_ui_frame_ = 0.0;

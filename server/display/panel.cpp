@@ -119,6 +119,10 @@ void render_section(DisplaySettings& s) {
   ImGui::Checkbox("preview while moving", &s.preview_while_moving);
   tip("While the camera moves, render 1 sample per pixel with depth and bounces capped\n"
       "at 2, and refine with the settings above once it stops.");
+  input_u32("refine to spp", &s.refine_spp,
+            "While the camera is still, render the frame again at 2, 4, 8, ... times\n"
+            "'samples / pixel', up to this many (0: no passes). A pass of N is the headless\n"
+            "render of N. None under a time limit, and none once the target error is met.");
 }
 
 void display_section(DisplaySettings& s) {
@@ -301,6 +305,10 @@ void frame_status(const PanelModel& m) {
   ImGui::Text("%s frame, %s", f.preview ? "preview" : "refined",
               f.complete ? "complete" : "rendering");
   tip("Preview frames (while moving) are cheap; refined frames use the Render settings.");
+  const RenderParams& p = m.settings.render;
+  ImGui::Text("%.1f samples / pixel so far", double(f.samples) / (double(p.width) * p.height));
+  tip("Camera samples received so far over the frame's pixels (a refinement pass counts\n"
+      "from its first sample: it renders the frame again).");
   ImGui::Text("frame time %.2f s, %.3g samples/s", f.seconds, f.samples_per_second());
   tip("Since the frame began (or until it completed); camera samples per second over all\n"
       "clients.");

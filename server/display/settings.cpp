@@ -53,6 +53,13 @@ RenderParams preview_params(const RenderParams& user) {
   return preview;
 }
 
+std::optional<uint32_t> next_refinement(const RenderParams& user, uint32_t shown,
+                                        uint32_t refine_spp, double estimated_rmse) {
+  if (shown >= refine_spp || user.time_limit > 0.0) return std::nullopt;
+  if (user.target_error > 0.0 && estimated_rmse <= user.target_error) return std::nullopt;
+  return std::min(2 * shown, refine_spp);
+}
+
 bool same_settings(const RenderParams& a, const RenderParams& b) {
   return a.width == b.width && a.height == b.height && a.block_width == b.block_width &&
          a.block_height == b.block_height && a.algorithm == b.algorithm && a.depth == b.depth &&
@@ -75,6 +82,7 @@ void clamp_settings(DisplaySettings& s) {
   p.range = std::clamp(p.range, 1e-6f, 1e6f);
   p.stop_range = std::clamp(p.stop_range, 1e-6f, 1e6f);
   s.speed = std::clamp(s.speed, 0.01f, 100.0f);
+  s.refine_spp = std::min(s.refine_spp, 1u << 20);
 }
 
 void apply_setting(DisplaySettings& s, std::string_view name, std::string_view value) {
@@ -124,12 +132,14 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     s.preview_while_moving = parse_switch(name, value);
   } else if (name == "speed") {
     s.speed = parse<float>(name, value);
+  } else if (name == "refine") {
+    s.refine_spp = parse<uint32_t>(name, value);
   } else {
     throw InputError(
         "'" + std::string(name) +
         "' is not a setting (algorithm, depth, spp, bounces, roulette, pilot, ci, time_limit, "
         "target_error, seed, "
-        "block, range, stop_range, zoom, preview, speed)");
+        "block, range, stop_range, zoom, preview, speed, refine)");
   }
   clamp_settings(s);
 }

@@ -2,6 +2,7 @@
 // settings used while the camera moves.
 #pragma once
 
+#include <optional>
 #include <string_view>
 
 #include "core/frame/render_params.h"
@@ -16,12 +17,24 @@ struct DisplaySettings {
   Zoom zoom = Zoom::kFit;
   bool preview_while_moving = true;
   float speed = 1.0f;  // camera speed multiplier
+  // While the camera is still, passes of 2, 4, 8, ... times the samples per
+  // pixel follow the frame up to this many (0: none).
+  uint32_t refine_spp = 0;
 };
 
 // While the camera moves: 1 sample per pixel (no pilot method), Whitted depth
 // and path bounces capped at 2, no time limit. Same algorithm, so the preview looks like the
 // refined frame, only noisier or with fewer reflections.
 RenderParams preview_params(const RenderParams& user);
+
+// The samples per pixel of the refinement pass after one of `shown` spp, or
+// none: none past `refine_spp`, none under a time limit (a frame already
+// spends its time) and none once the frame's estimated RMSE meets the target
+// error. A pass renders the frame again from its first sample, so a pass of
+// N spp is the headless render of N, pixel for pixel; doubling keeps the
+// passes before the last under half the work.
+std::optional<uint32_t> next_refinement(const RenderParams& user, uint32_t shown,
+                                        uint32_t refine_spp, double estimated_rmse);
 
 // The render settings of two frames agree (the camera aside). The display
 // range is the shader's alone and never needs a new frame; the stop range
@@ -35,7 +48,8 @@ void clamp_settings(DisplaySettings& settings);
 // `set NAME VALUE` of a GUI script. Names: algorithm (rt|pt), depth, spp,
 // bounces, roulette (throughput|thesis), pilot (off|snr|contrast|halfbuffer|interval),
 // ci, time_limit, target_error, seed, block (WxH), range, stop_range, zoom (fit|1), preview
-// (on|off), speed. Throws InputError("NAME: problem") for an unknown name or a bad value.
+// (on|off), speed, refine (spp). Throws InputError("NAME: problem") for an unknown name or a bad
+// value.
 void apply_setting(DisplaySettings& settings, std::string_view name, std::string_view value);
 
 }  // namespace dtracer

@@ -194,6 +194,24 @@ TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {
   EXPECT_TRUE(same_settings(moved, user));  // the camera is not a setting
 }
 
+TEST(GuiSettings, RefinementDoublesUpToItsTargetAndNotPast) {
+  RenderParams user;
+  user.spp = 3;
+  const double nan = std::nan("");
+  EXPECT_EQ(next_refinement(user, 3, 0, nan), std::nullopt) << "off";
+  EXPECT_EQ(next_refinement(user, 3, 20, nan), 6u);
+  EXPECT_EQ(next_refinement(user, 12, 20, nan), 20u) << "the last pass is the target";
+  EXPECT_EQ(next_refinement(user, 20, 20, nan), std::nullopt);
+  EXPECT_EQ(next_refinement(user, 3, 2, nan), std::nullopt) << "already past it";
+  user.target_error = 0.01;
+  EXPECT_EQ(next_refinement(user, 3, 20, 0.02), 6u);
+  EXPECT_EQ(next_refinement(user, 3, 20, nan), 6u) << "no estimate yet";
+  EXPECT_EQ(next_refinement(user, 3, 20, 0.01), std::nullopt) << "the target is met";
+  user.target_error = 0.0;
+  user.time_limit = 2.0;
+  EXPECT_EQ(next_refinement(user, 3, 20, nan), std::nullopt) << "a time limit spends its time";
+}
+
 TEST(GuiSettings, OnlyTheStopRangeOfAnAdaptiveFrameNeedsANewFrame) {
   RenderParams a, b;
   b.range = 4.0f;
@@ -592,6 +610,51 @@ TEST(GuiWindow, ShowsTheHeadlessRenderOfTheScriptedCamera) {
   if (std::regex_search(text, timing, std::regex("longest UI frame while rendering [^\n]*"))) {
     std::cout << "[ info ] " << timing.str() << "\n";
   }
+}
+
+// Refinement: with the camera still, passes of 2, 4, 8 spp follow the 2-spp
+// frame, and the last is the headless render of 8 spp, pixel for pixel.
+TEST(GuiWindow, ARefinementPassIsTheHeadlessRenderOfItsSamples) {
+  if (!std::getenv("DISPLAY") && !on_path("xvfb-run")) GTEST_SKIP() << "no DISPLAY, no xvfb-run";
+  const fs::path dir = temp_dir("refine");
+  const fs::path exported = dir / "export.png", log = dir / "log.txt";
+  const fs::path script = write_file(dir / "script.txt",
+                                     "orbit 25 -8\n"
+                                     "dolly 0.85\n"
+                                     "set depth 3\n"
+                                     "set range 1.5\n"
+                                     "set refine 8\n"
+                                     "wait 60\n"
+                                     "export " +
+                                         exported.string() + "\nquit\n");
+  const std::vector<std::string> scene_args = {"scenes/whitted/whitted.3ds",
+                                               "scenes/whitted/whitted.cfg",
+                                               "320",
+                                               "240",
+                                               "--local-clients",
+                                               "2"};
+  std::vector<std::string> args = scene_args;
+  args.insert(args.end(), {"--spp", "2", "--gui-script", script.string(), "--window", "800x600"});
+  const int status = run_display_server(args, log);
+  const std::string text = read_text(log);
+  if (status == 3) GTEST_SKIP() << "no OpenGL 3.3 display:\n" << text;
+  ASSERT_EQ(status, 0) << text;
+  ASSERT_TRUE(fs::exists(exported)) << text;
+  for (const char* pass : {"depth 3, 2 spp)", "depth 3, 4 spp)", "depth 3, 8 spp)"}) {
+    EXPECT_NE(text.find(pass), std::string::npos) << "no refined frame of " << pass << ":\n"
+                                                  << text;
+  }
+  EXPECT_EQ(text.find(" 16 spp)"), std::string::npos) << text;
+
+  std::vector<std::string> headless_args = scene_args;
+  headless_args.insert(headless_args.end(), {"--spp", "8"});
+  const fs::path reference = dir / "headless.png";
+  ASSERT_EQ(render_headless(headless_args, scripted_camera(320, 240), dir, reference), 0)
+      << read_text(dir / "headless.txt");
+  int width = 0, height = 0;
+  const std::vector<uint8_t> expected = read_rgb8(reference, width, height);
+  ASSERT_EQ(expected.size(), size_t{320} * 240 * 3);
+  EXPECT_EQ(read_rgb8(exported, width, height), expected) << "the last pass is the 8-spp frame";
 }
 
 }  // namespace
