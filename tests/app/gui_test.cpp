@@ -494,6 +494,20 @@ std::vector<uint8_t> read_rgb8(const fs::path& path, int& width, int& height) {
   return pixels;
 }
 
+// The scene of the window tests, and the script's moves and settings that
+// scripted_camera and render_headless repeat.
+const std::vector<std::string> kWindowScene = {"scenes/whitted/whitted.3ds",
+                                               "scenes/whitted/whitted.cfg",
+                                               "320",
+                                               "240",
+                                               "--local-clients",
+                                               "2"};
+constexpr const char* kScriptedMoves =
+    "orbit 25 -8\n"
+    "dolly 0.85\n"
+    "set depth 3\n"
+    "set range 1.5\n";
+
 // The camera after the script's moves, by the same controller code from the
 // same start: bit for bit the window's.
 CameraView scripted_camera(uint32_t width, uint32_t height) {
@@ -530,26 +544,27 @@ std::string read_text(const fs::path& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+// The headless render of the scripted camera with `server_args`, as 8-bit
+// RGB (with a failure, and of the wrong size, if it did not render).
+std::vector<uint8_t> headless_rgb8(const std::vector<std::string>& server_args,
+                                   const fs::path& dir) {
+  const fs::path reference = dir / "headless.png";
+  EXPECT_EQ(render_headless(server_args, scripted_camera(320, 240), dir, reference), 0)
+      << read_text(dir / "headless.txt");
+  int width = 0, height = 0;
+  return read_rgb8(reference, width, height);
+}
+
 TEST(GuiWindow, ShowsTheHeadlessRenderOfTheScriptedCamera) {
   if (!std::getenv("DISPLAY") && !on_path("xvfb-run")) GTEST_SKIP() << "no DISPLAY, no xvfb-run";
   const fs::path dir = temp_dir("window");
   const fs::path window = dir / "window.png", exported = dir / "export.png", log = dir / "log.txt";
-  const fs::path script = write_file(dir / "script.txt",
-                                     "wait 60\n"
-                                     "orbit 25 -8\n"
-                                     "dolly 0.85\n"
-                                     "set depth 3\n"
-                                     "set range 1.5\n"
-                                     "set zoom 1\n"
-                                     "wait 60\n"
-                                     "export " +
-                                         exported.string() + "\n");
-  const std::vector<std::string> server_args = {"scenes/whitted/whitted.3ds",
-                                                "scenes/whitted/whitted.cfg",
-                                                "320",
-                                                "240",
-                                                "--local-clients",
-                                                "2"};
+  const fs::path script = write_file(dir / "script.txt", "wait 60\n" + std::string(kScriptedMoves) +
+                                                             "set zoom 1\n"
+                                                             "wait 60\n"
+                                                             "export " +
+                                                             exported.string() + "\n");
+  const std::vector<std::string> server_args = kWindowScene;
   std::vector<std::string> args = server_args;
   args.insert(args.end(), {"--gui-script", script.string(), "--screenshot", window.string(),
                            "--exit-after-frames", "2", "--window", "1280x800"});
@@ -560,12 +575,9 @@ TEST(GuiWindow, ShowsTheHeadlessRenderOfTheScriptedCamera) {
   ASSERT_TRUE(fs::exists(exported)) << text;
   ASSERT_TRUE(fs::exists(window)) << text;
 
-  const fs::path reference = dir / "headless.png";
-  ASSERT_EQ(render_headless(server_args, scripted_camera(320, 240), dir, reference), 0)
-      << read_text(dir / "headless.txt");
-  int width = 0, height = 0;
-  const std::vector<uint8_t> expected = read_rgb8(reference, width, height);
+  const std::vector<uint8_t> expected = headless_rgb8(server_args, dir);
   ASSERT_EQ(expected.size(), size_t{320} * 240 * 3);
+  int width = 0, height = 0;
 
   EXPECT_EQ(read_rgb8(exported, width, height), expected) << "the export is the frame, exactly";
 
@@ -618,21 +630,12 @@ TEST(GuiWindow, ARefinementPassIsTheHeadlessRenderOfItsSamples) {
   if (!std::getenv("DISPLAY") && !on_path("xvfb-run")) GTEST_SKIP() << "no DISPLAY, no xvfb-run";
   const fs::path dir = temp_dir("refine");
   const fs::path exported = dir / "export.png", log = dir / "log.txt";
-  const fs::path script = write_file(dir / "script.txt",
-                                     "orbit 25 -8\n"
-                                     "dolly 0.85\n"
-                                     "set depth 3\n"
-                                     "set range 1.5\n"
-                                     "set refine 8\n"
-                                     "wait 60\n"
-                                     "export " +
-                                         exported.string() + "\nquit\n");
-  const std::vector<std::string> scene_args = {"scenes/whitted/whitted.3ds",
-                                               "scenes/whitted/whitted.cfg",
-                                               "320",
-                                               "240",
-                                               "--local-clients",
-                                               "2"};
+  const fs::path script = write_file(dir / "script.txt", std::string(kScriptedMoves) +
+                                                             "set refine 8\n"
+                                                             "wait 60\n"
+                                                             "export " +
+                                                             exported.string() + "\nquit\n");
+  const std::vector<std::string> scene_args = kWindowScene;
   std::vector<std::string> args = scene_args;
   args.insert(args.end(), {"--spp", "2", "--gui-script", script.string(), "--window", "800x600"});
   const int status = run_display_server(args, log);
@@ -648,12 +651,9 @@ TEST(GuiWindow, ARefinementPassIsTheHeadlessRenderOfItsSamples) {
 
   std::vector<std::string> headless_args = scene_args;
   headless_args.insert(headless_args.end(), {"--spp", "8"});
-  const fs::path reference = dir / "headless.png";
-  ASSERT_EQ(render_headless(headless_args, scripted_camera(320, 240), dir, reference), 0)
-      << read_text(dir / "headless.txt");
-  int width = 0, height = 0;
-  const std::vector<uint8_t> expected = read_rgb8(reference, width, height);
+  const std::vector<uint8_t> expected = headless_rgb8(headless_args, dir);
   ASSERT_EQ(expected.size(), size_t{320} * 240 * 3);
+  int width = 0, height = 0;
   EXPECT_EQ(read_rgb8(exported, width, height), expected) << "the last pass is the 8-spp frame";
 }
 
