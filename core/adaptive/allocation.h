@@ -7,8 +7,8 @@
 // cost sum_i c_i n_i that error is least at n_i = lambda * s_i / sqrt(c_i)
 // (Lagrange). A round cannot take samples back, so it fills up towards that
 // allocation: the pixels furthest below it first, until the round's rays are
-// spent ("water filling"). Pixels with no deviation get nothing, so a black
-// background stops at its pilot while the penumbrae take the time.
+// spent ("water filling"). Pixels with no deviation get nothing (the caller
+// decides how small a deviation it lets a pixel have).
 #pragma once
 
 #include <cstdint>

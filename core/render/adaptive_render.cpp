@@ -213,18 +213,16 @@ std::vector<uint32_t> AdaptiveRenderer::sharing_pixels(const BlockState& state) 
 void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of_time,
                                        RoundResult& result) {
   std::vector<AllocationPixel> pixels;
+  std::vector<std::pair<uint32_t, std::vector<uint32_t>>> sharing;  // block, its pixels sharing
   double cost_sum = 0.0;
   for (uint32_t index : order_) {
     BlockState& state = blocks_.at(index);
+    if (!state.complete && !state.judged) finish_round(index, state, result);
     if (state.complete) continue;
-    if (!state.judged && update_convergence(state, index)) {
-      state.complete = true;
-      result.completed.push_back(index);
-      continue;
-    }
     const double cost = state.samples > 0 ? double(state.rays) / double(state.samples) : 1.0;
     const BlockPixels block{state.pixels, state.block.width};
-    for (uint32_t i : sharing_pixels(state)) {
+    sharing.emplace_back(index, sharing_pixels(state));
+    for (uint32_t i : sharing.back().second) {
       const PixelEstimate& p = state.pixels[i];
       const glm::dvec3 v = glm::max(sample_variance(p), neighbourhood_variance(block, i));
       pixels.push_back({std::sqrt(v.x + v.y + v.z), std::max(cost, 1.0), p.count, params_.spp});
@@ -249,11 +247,10 @@ void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of
   if (std::all_of(next.begin(), next.end(), [](uint32_t n) { return n == 0; }))
     std::fill(next.begin(), next.end(), 1u);
   size_t k = 0;
-  for (uint32_t index : order_) {
+  for (const auto& [index, shares] : sharing) {
     BlockState& state = blocks_.at(index);
-    if (state.complete) continue;
     std::vector<PixelSamples> work;
-    for (uint32_t i : sharing_pixels(state)) {
+    for (uint32_t i : shares) {
       if (const uint32_t more = next[k++]; more > 0)
         work.push_back({i, state.pixels[i].count, more});
     }
