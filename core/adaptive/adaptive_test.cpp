@@ -509,6 +509,36 @@ TEST(AdaptiveRenderer, AnAllocatedRoundSpendsItsRaysWhereTheSamplesVary) {
   EXPECT_GT(deviation_sum[1] / lit[1], 1.5 * deviation_sum[0] / lit[0]);
 }
 
+// Under a time limit a block whose every pixel has stopped keeps its share of
+// the rounds: had it gone, its error would stay as it was while the rest of
+// the time went to the blocks still open (large budgets stalled so). So the
+// blocks go together, in the round that settles the last of them. With a
+// target error a block goes once it meets its share of E.
+TEST(AdaptiveRenderer, UnderATimeLimitSettledBlocksShareUntilTheLastSettles) {
+  for (const double target_error : {0.0, 0.02}) {
+    Fixture f(PilotMethod::kInterval);
+    f.params.time_limit = 3600.0;
+    f.params.target_error = target_error;
+    const BlockGrid grid = block_grid(f.params);
+    AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
+    for (uint32_t b = 0; b < grid.block_count(); ++b) renderer.add_block(b);
+    while (!renderer.all_piloted()) renderer.run_round();
+    std::vector<size_t> completed_per_round;
+    for (int round = 0; round < 100 && !renderer.finished(); ++round) {
+      const TraceStats& traced = renderer.stats();
+      const double rays_left = 4.0 * double(traced.rays + traced.shadow_rays);
+      const size_t completed = renderer.run_round({}, rays_left).completed.size();
+      if (completed > 0) completed_per_round.push_back(completed);
+    }
+    ASSERT_TRUE(renderer.finished()) << "target " << target_error;
+    if (target_error == 0.0) {
+      EXPECT_EQ(completed_per_round, std::vector<size_t>{grid.block_count()});
+    } else {
+      EXPECT_GT(completed_per_round.size(), 1u) << "blocks go as they meet their share";
+    }
+  }
+}
+
 // With spp <= 4 the pilot takes every sample: the frame renders as fixed.
 TEST(Adaptive, NothingAdaptsWhereThePilotTakesEverySample) {
   RenderParams p;

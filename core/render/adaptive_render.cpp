@@ -107,9 +107,9 @@ bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_inde
   return state.open.empty();
 }
 
-// Complete blocks are done; a block past its pilot waits for the minima.
+// Complete and settled blocks are done; a block past its pilot waits for the minima.
 bool AdaptiveRenderer::can_go_on(const BlockState& state) const {
-  return !state.complete && (state.pilot_taken < pilot_ || has_minima());
+  return !state.complete && !state.settled && (state.pilot_taken < pilot_ || has_minima());
 }
 
 AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_of_time,
@@ -117,14 +117,15 @@ AdaptiveRenderer::RoundResult AdaptiveRenderer::run_round(const OutOfTime& out_o
   RoundResult result;
   if (params_.time_limit > 0.0 && rays_left > 0.0 && can_allocate()) {
     allocated_round(rays_left, out_of_time, result);
-    return result;
+  } else {
+    for (uint32_t index : order_) {
+      BlockState& state = blocks_.at(index);
+      if (!can_go_on(state)) continue;
+      round(index, state, out_of_time, result);
+      if (params_.time_limit <= 0.0) break;  // one block at a time
+    }
   }
-  for (uint32_t index : order_) {
-    BlockState& state = blocks_.at(index);
-    if (!can_go_on(state)) continue;
-    round(index, state, out_of_time, result);
-    if (params_.time_limit <= 0.0) break;  // one block at a time
-  }
+  release_if_all_settled(result);
   return result;
 }
 
@@ -165,7 +166,33 @@ void AdaptiveRenderer::round(uint32_t index, BlockState& state, const OutOfTime&
 }
 
 void AdaptiveRenderer::finish_round(uint32_t index, BlockState& state, RoundResult& result) {
-  if (update_convergence(state, index)) {
+  state.settled = update_convergence(state, index);
+  if (state.settled && !holds_settled_blocks()) {
+    state.complete = true;
+    result.completed.push_back(index);
+  }
+}
+
+// Allocated rounds without a target error hold a settled block: its pixels
+// still share (see sharing_pixels), since a block that went as soon as its
+// pixels met their 8-bit stop would keep that error to the end while the
+// rest of the time went to the few blocks still open. That was a plateau:
+// glossy's 10-s and 43-s frames had the same RMSE. With a target error a
+// block goes once it meets its share of E, which is the frame's error.
+bool AdaptiveRenderer::holds_settled_blocks() const {
+  return params_.time_limit > 0.0 && params_.target_error <= 0.0 &&
+         params_.pilot != PilotMethod::kOff;
+}
+
+// The frame ends by itself once every block held has settled: they go
+// together (a no-op where blocks go as they settle).
+void AdaptiveRenderer::release_if_all_settled(RoundResult& result) {
+  for (const auto& [index, state] : blocks_) {
+    if (!state.complete && !state.settled) return;
+  }
+  for (uint32_t index : order_) {
+    BlockState& state = blocks_.at(index);
+    if (state.complete) continue;
     state.complete = true;
     result.completed.push_back(index);
   }
@@ -185,10 +212,11 @@ bool AdaptiveRenderer::can_allocate() const {
 // The pixels of a block that share an allocated round: those below the
 // maximum, those that met their stop too, since the interval and half-buffer
 // stops judge in 8-bit levels and the frame's error is linear: a pixel past
-// its stop may still be where a sample cuts that error most. The block still
-// completes (and goes) once every pixel of it has stopped, and the frame
-// ends at the limit or once every block has. A target error is itself a
-// share of the linear error: only the pixels that have not met it share.
+// its stop may still be where a sample cuts that error most. So does a
+// block whose every pixel has stopped (holds_settled_blocks), and the frame
+// ends at the limit or once every block has settled. A target error is
+// itself a share of the linear error: only the pixels that have not met it
+// share, and a block goes once none is left.
 std::vector<uint32_t> AdaptiveRenderer::sharing_pixels(const BlockState& state) const {
   std::vector<uint32_t> out;
   if (params_.target_error > 0.0) {

@@ -10,7 +10,9 @@
 // has a sample); then, once the caller says how many rays its time still
 // allows, each round's rays are shared out over all the blocks' pixels
 // by allocate_samples (core/adaptive/allocation.h), so that the time left
-// goes to the frame's worst pixels, wherever they are.
+// goes to the frame's worst pixels, wherever they are; a block whose pixels
+// have all stopped keeps its share until every block has stopped (or the
+// time is up), then they all go.
 #pragma once
 
 #include <functional>
@@ -76,8 +78,9 @@ class AdaptiveRenderer {
     uint32_t pilot_taken = 0;           // pilot samples every pixel has
     uint32_t rounds = 0;
     uint64_t rays = 0, samples = 0;  // traced for the block so far: its cost per sample
-    bool complete = false;
-    bool judged = false;  // `open` reflects every pixel's current samples
+    bool complete = false;  // gone, or about to: its last round is over
+    bool settled = false;   // every pixel has stopped (or is at the maximum)
+    bool judged = false;    // `open` reflects every pixel's current samples
   };
   uint32_t minimum(uint32_t block_index) const;
   uint32_t pilot_round_end(uint32_t pilot_taken) const;
@@ -91,6 +94,8 @@ class AdaptiveRenderer {
   std::vector<uint32_t> sharing_pixels(const BlockState& state) const;
   void allocated_round(double rays_left, const OutOfTime& out_of_time, RoundResult& result);
   void finish_round(uint32_t index, BlockState& state, RoundResult& result);
+  bool holds_settled_blocks() const;
+  void release_if_all_settled(RoundResult& result);
 
   const Scene& scene_;
   const TraceScene& trace_;
