@@ -40,7 +40,40 @@ double independent_variance_of_mean(const PixelMoments& p) {
   return std::max(0.0, spread / (n - 1.0) / n);
 }
 
-std::vector<float> variance_of_means(std::span<const PixelMoments> pixels) {
+namespace {
+
+// Each pixel's sample variance (sigma^2 of its samples, summed over the
+// channels), pooled as the mean over its 3x3 neighbourhood within a block of
+// `width` pixels a row (0: each pixel alone); pixels of under two samples
+// count for nothing.
+std::vector<double> pooled_sample_variance(std::span<const PixelMoments> pixels, uint32_t width) {
+  std::vector<double> own(pixels.size(), 0.0);
+  for (size_t i = 0; i < pixels.size(); ++i)
+    own[i] = independent_variance_of_mean(pixels[i]) * pixels[i].count;
+  if (width == 0) return own;
+  const int w = int(width), h = int(pixels.size() / width);
+  std::vector<double> pooled(pixels.size(), 0.0);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      double sum = 0.0;
+      int counted = 0;
+      for (int ny = std::max(0, y - 1); ny <= std::min(h - 1, y + 1); ++ny) {
+        for (int nx = std::max(0, x - 1); nx <= std::min(w - 1, x + 1); ++nx) {
+          const size_t j = size_t(ny) * w + nx;
+          if (pixels[j].count < 2) continue;
+          sum += own[j];
+          ++counted;
+        }
+      }
+      pooled[size_t(y) * w + x] = counted > 0 ? sum / counted : 0.0;
+    }
+  }
+  return pooled;
+}
+
+}  // namespace
+
+std::vector<float> variance_of_means(std::span<const PixelMoments> pixels, uint32_t width) {
   double sum_d0 = 0.0, sum_d1 = 0.0;
   for (const PixelMoments& p : pixels) {
     if (p.count < 4) continue;
@@ -64,10 +97,13 @@ std::vector<float> variance_of_means(std::span<const PixelMoments> pixels) {
   }
   // Without pixels of four samples (or noise at all), sigma^2 / n as it is.
   const double scale = any_doubled && independent > 0.0 ? doubling / independent : 1.0;
+  const std::vector<double> spread = pooled_sample_variance(pixels, width);
   std::vector<float> out;
   out.reserve(pixels.size());
-  for (const PixelMoments& p : pixels)
-    out.push_back(static_cast<float>(scale * independent_variance_of_mean(p)));
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    const uint32_t n = pixels[i].count;
+    out.push_back(n < 2 ? 0.0f : static_cast<float>(scale * spread[i] / n));
+  }
   return out;
 }
 

@@ -22,7 +22,12 @@
 // One pixel's move is a noisy single draw, its sample variance is not, so
 // each pixel reports its sigma^2 / n scaled by the block's ratio of the two
 // sums: the block's total is the doubling estimate, spread over its pixels as
-// their own noise says.
+// their noise says. That sigma^2 is the mean over the pixel's 3x3
+// neighbourhood in its block: an adaptive stop ends the pixels whose samples
+// look calm, so a stopped pixel's own sigma^2 is biased low (on
+// cornell-mirror its mirror paths had not found the light yet), while its
+// neighbours' are of the same surface. With equal counts the pooling keeps
+// the frame's total.
 #pragma once
 
 #include <array>
@@ -55,8 +60,9 @@ struct PixelMoments {
 double independent_variance_of_mean(const PixelMoments& p);
 
 // Each pixel's estimated variance of its mean, summed over R, G, B (see the
-// top of this file). A pixel of fewer than two samples has no estimate: 0.
-std::vector<float> variance_of_means(std::span<const PixelMoments> pixels);
+// top of this file), for a block of `width` pixels a row (0: each pixel
+// alone). A pixel of fewer than two samples has no estimate: 0.
+std::vector<float> variance_of_means(std::span<const PixelMoments> pixels, uint32_t width);
 
 // The frame's estimated RMSE: the root of the mean variance over the pixels
 // that have an estimate (at least two samples). NaN when none has.

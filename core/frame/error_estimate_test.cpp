@@ -41,7 +41,7 @@ TEST(ErrorEstimate, DoublingEstimateByHand) {
       moments_of({{1, 0, 0}, {3, 0, 0}, {2, 0, 0}, {4, 0, 0}}),
       moments_of({{5, 5, 5}, {5, 5, 5}, {5, 5, 5}, {5, 5, 5}})};
   EXPECT_NEAR(independent_variance_of_mean(block[0]), 5.0 / 12.0, 1e-12);
-  const std::vector<float> v = variance_of_means(block);
+  const std::vector<float> v = variance_of_means(block, 0);
   ASSERT_EQ(v.size(), 2u);
   EXPECT_NEAR(v[0], 1.0 / 12.0, 1e-7);
   EXPECT_EQ(v[1], 0.0f);
@@ -52,7 +52,7 @@ TEST(ErrorEstimate, DoublingEstimateByHand) {
 TEST(ErrorEstimate, CountsPastAPowerOfTwoFallAsIndependentSamples) {
   const std::vector<PixelMoments> block = {
       moments_of({{1, 0, 0}, {3, 0, 0}, {2, 0, 0}, {4, 0, 0}, {2.5f, 0, 0}, {2.5f, 0, 0}})};
-  EXPECT_NEAR(variance_of_means(block)[0], 1.0 / 12.0 * (4.0 / 6.0), 1e-7);
+  EXPECT_NEAR(variance_of_means(block, 0)[0], 1.0 / 12.0 * (4.0 / 6.0), 1e-7);
 }
 
 // A ratio below 2 is noise (scrambled nets converge no slower than
@@ -60,16 +60,36 @@ TEST(ErrorEstimate, CountsPastAPowerOfTwoFallAsIndependentSamples) {
 TEST(ErrorEstimate, TheRatioIsHeldBetweenTwoAndEight) {
   // Running means 1, 2, 2 + 1 = 3 (samples 1, 3, 3, 5): d1 = 1 = d0, ratio 1 -> 2.
   std::vector<PixelMoments> block = {moments_of({{1, 0, 0}, {3, 0, 0}, {3, 0, 0}, {5, 0, 0}})};
-  EXPECT_NEAR(variance_of_means(block)[0], 1.0 / (2.0 - 1.0), 1e-6);
+  EXPECT_NEAR(variance_of_means(block, 0)[0], 1.0 / (2.0 - 1.0), 1e-6);
   // Means 1, 3, 3.1: d1 = 4, d0 = 0.01, ratio 400 -> 8.
   block = {moments_of({{1, 0, 0}, {5, 0, 0}, {3.2f, 0, 0}, {3.2f, 0, 0}})};
-  EXPECT_NEAR(variance_of_means(block)[0], 0.01 / (8.0 - 1.0), 1e-7);
+  EXPECT_NEAR(variance_of_means(block, 0)[0], 0.01 / (8.0 - 1.0), 1e-7);
+}
+
+// Within a block a pixel's sample variance is the mean over its 3x3
+// neighbourhood: an adaptive stop picks the pixels whose samples happen to
+// look calm, so their own variance is biased low. A 2x2 block: every pixel's
+// neighbourhood is the block. Samples 0 and 2 have sigma^2 = 2, the constant
+// pixel 0, so each pixel pools (0 + 2 + 2 + 2) / 4 = 1.5 and its mean of two
+// samples has 0.75 (no pixel of four samples: no doubling scale). A pixel of
+// one sample has no variance to give.
+TEST(ErrorEstimate, ABlocksPixelsPoolTheirNeighbourhoodsVariance) {
+  const PixelMoments noisy = moments_of({{0, 0, 0}, {2, 0, 0}});
+  const std::vector<PixelMoments> block = {moments_of({{5, 5, 5}, {5, 5, 5}}), noisy, noisy, noisy};
+  const std::vector<float> alone = variance_of_means(block, 0);
+  EXPECT_EQ(alone[0], 0.0f);
+  EXPECT_FLOAT_EQ(alone[1], 1.0f);
+  for (float v : variance_of_means(block, 2)) EXPECT_FLOAT_EQ(v, 0.75f);
+  const std::vector<PixelMoments> with_single = {moments_of({{9, 9, 9}}), noisy, noisy, noisy};
+  const std::vector<float> pooled = variance_of_means(with_single, 2);
+  EXPECT_EQ(pooled[0], 0.0f);
+  EXPECT_FLOAT_EQ(pooled[1], 1.0f);  // (2 + 2 + 2) / 3 over two samples
 }
 
 TEST(ErrorEstimate, PixelsUnderTwoSamplesHaveNoEstimate) {
   const std::vector<PixelMoments> block = {moments_of({{1, 2, 3}}),
                                            moments_of({{1, 0, 0}, {3, 0, 0}})};
-  const std::vector<float> v = variance_of_means(block);
+  const std::vector<float> v = variance_of_means(block, 0);
   EXPECT_EQ(v[0], 0.0f);
   EXPECT_FLOAT_EQ(v[1], 1.0f);  // no pixel of four samples: sigma^2 / n as it is
   const std::vector<uint32_t> counts = {1, 2};
@@ -96,7 +116,7 @@ TEST(ErrorEstimate, MatchesTheMeasuredErrorOfIndependentSamples) {
         const glm::dvec3 error = p.sum / double(n) - glm::dvec3(0.5);
         measured += error.x * error.x + error.y * error.y + error.z * error.z;
       }
-      const std::vector<float> v = variance_of_means(moments);
+      const std::vector<float> v = variance_of_means(moments, 0);
       variance.insert(variance.end(), v.begin(), v.end());
       counts.insert(counts.end(), block, n);
     }

@@ -92,7 +92,7 @@ bool AdaptiveRenderer::update_convergence(BlockState& state, uint32_t block_inde
   BlockPixels block{state.pixels, state.block.width};
   std::vector<float> variance;  // the target's measure, once per round
   if (params_.target_error > 0.0) {
-    variance = variance_of_means(state.moments);
+    variance = variance_of_means(state.moments, state.block.width);
     block.variance = variance;
     block.deviation = error_deviation(variance, state.pixels);
   }
@@ -313,7 +313,7 @@ BlockRadiance AdaptiveRenderer::result(uint32_t block_index) const {
     out.rgb.insert(out.rgb.end(), {mean.x, mean.y, mean.z});
     out.samples.push_back(p.count);
   }
-  out.variance = variance_of_means(state.moments);
+  out.variance = variance_of_means(state.moments, state.block.width);
   return out;
 }
 

@@ -61,7 +61,7 @@ BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Bl
     out.rgb[3 * i + 1] = sum[i].y * inverse_spp;
     out.rgb[3 * i + 2] = sum[i].z * inverse_spp;
   }
-  out.variance = variance_of_means(moments);
+  out.variance = variance_of_means(moments, block.width);
   return out;
 }
 

@@ -57,7 +57,7 @@ Measured integrate(uint32_t n) {
         squared_error += e.x * e.x + e.y * e.y + e.z * e.z;
         independent += independent_variance_of_mean(block[i]);
       }
-      const std::vector<float> v = variance_of_means(block);
+      const std::vector<float> v = variance_of_means(block, block_side);
       for (uint32_t i = 0; i < v.size(); ++i)
         variance[(by + i / block_side) * side + bx + i % block_side] = v[i];
     }
