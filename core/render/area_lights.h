@@ -1,5 +1,8 @@
 // Area lights as the path tracer sees them: which faces emit what, and how
 // to pick a uniform point on a light (triangle by area, then uniform in it).
+// The path tracer picks eight points at once, each lane on its own light
+// (area_lights_simd.h, the one implementation: sample() here runs it on one
+// lane).
 #pragma once
 
 #include <algorithm>
@@ -53,7 +56,7 @@ class AreaLights {
   // u.x picks the triangle by area and, rescaled, places the point with u.y,
   // so a stratified u gives points stratified over the whole light.
   LightPoint sample(uint32_t light, glm::vec2 u) const;
-  float area(uint32_t light) const { return lights_[light].area; }
+  float area(uint32_t light) const { return area_[light]; }
   // Total emitted power per channel: P times the area-weighted colour of its faces.
   glm::vec3 flux(uint32_t light) const { return lights_[light].flux; }
   // The area-weighted centre of its faces.
@@ -61,19 +64,33 @@ class AreaLights {
   // That density as seen from a point at squared distance `distance2`, the
   // light's surface at `cos_light` to the line between: d^2 / (A cos).
   float solid_angle_pdf(uint32_t light, float distance2, float cos_light) const {
-    return distance2 / (lights_[light].area * cos_light);
+    return distance2 / (area_[light] * cos_light);
+  }
+
+  // What the eight-lane sampler reads. Every light's faces sit in one list
+  // of slots, light l's from first_slot[l] in the order of its CDF (the
+  // table's distribution l), each slot kSlotFloats floats: the triangle's
+  // corners a, b, c, its normal, its L_e and its rounding scale.
+  static constexpr int32_t kSlotFloats = 16;
+  struct Tables {
+    DiscreteCdf::Table by_area;
+    const int32_t* first_slot;
+    const float* area;
+    const float* slots;
+  };
+  Tables tables() const {
+    return {by_area_.table(), first_slot_.data(), area_.data(), slots_.data()};
   }
 
  private:
   struct Light {
-    std::vector<uint32_t> faces;
-    DiscreteCdf by_area;
-    float area;
     glm::vec3 flux;
     glm::vec3 centroid;
   };
-  const Scene& scene_;
   std::vector<Light> lights_;
+  DiscreteCdf by_area_;  // distribution l: light l's faces by area
+  std::vector<int32_t> first_slot_;
+  std::vector<float> area_, slots_;
   std::vector<int32_t> emitter_of_face_;  // light index per face, -1 none; empty: no area lights
   std::vector<glm::vec3> face_radiance_;
 };

@@ -3,7 +3,9 @@
 #include <cmath>
 #include <limits>
 
+#include "core/render/area_lights_simd.h"
 #include "core/render/phong_simd.h"
+#include "core/render/ray_packet_simd.h"
 #include "core/render/surface_simd.h"
 #include "core/render/texture.h"
 #include "core/sampling/simd.h"
@@ -47,7 +49,7 @@ struct PathTracer::Paths {
   V3 last_point, last_normal;
   V3 radiance;                        // the estimate so far
   uint32_t scatterings[kLanes] = {};  // events so far: the camera ray has had none
-  bool active[kLanes] = {};
+  M8 active;                          // the paths still going
   PixelSampler sampler[kLanes];
 };
 
@@ -65,9 +67,9 @@ struct PathTracer::Hits {
 // One light point per lane (an area light's sample or a point light), picked
 // with probability `selected`.
 struct PathTracer::LightSamples {
-  glm::vec3 point[kLanes], normal[kLanes], radiance[kLanes];  // radiance: a point's intensity
-  float offset[kLanes] = {}, area[kLanes] = {}, selected[kLanes] = {};
-  bool is_area[kLanes] = {}, taken[kLanes] = {};
+  V3 point, normal, radiance;  // radiance: a point light's intensity
+  F8 offset, area, selected;   // a point light has no offset and no area
+  M8 is_area, taken;
 };
 
 PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
@@ -86,8 +88,8 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
   for (int lane = 0; lane < camera.count; ++lane) {
     directions[lane] = camera.direction[lane];
     paths.sampler[lane] = camera.sampler[lane];
-    paths.active[lane] = true;
   }
+  paths.active = hn::FirstN(DF(), static_cast<size_t>(camera.count));
   paths.origin = splat(camera.origin);
   paths.direction = load3(directions);
   paths.throughput = splat(glm::vec3(1.0f));
@@ -110,27 +112,22 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
 // end it (lights reflect nothing); misses end it (black beyond). Returns
 // whether any path stands on a scattering surface.
 bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
-  glm::vec3 origin[kLanes], direction[kLanes];
-  store3(paths.origin, origin);
-  store3(paths.direction, direction);
+  if (!simd::any(paths.active)) return false;
   RayPacket8 packet;
-  for (int lane = 0; lane < kLanes; ++lane) {
-    if (paths.active[lane]) packet.set(lane, origin[lane], direction[lane]);
-  }
-  if (!packet.any()) return false;
+  RayPacket8Lanes::set(packet, paths.active, paths.origin, paths.direction, splat(kInfinity));
   packet.intersect(trace_.handle(), coherent, stats_);
+  paths.active = no_lanes();
+  const M8 on = RayPacket8Lanes::hit(packet);
+  if (!simd::any(on)) return false;
   alignas(32) uint32_t face[kLanes];
   alignas(32) float u[kLanes], v[kLanes];
   bool landed[kLanes];
-  for (int lane = 0; lane < kLanes; ++lane) {
-    landed[lane] = paths.active[lane] && packet.hit(lane);
-    paths.active[lane] = false;
-    face[lane] = landed[lane] ? packet.face(lane) : 0;
-    u[lane] = landed[lane] ? packet.u(lane) : 0.0f;
-    v[lane] = landed[lane] ? packet.v(lane) : 0.0f;
-  }
-  const M8 on = load_mask(landed);
-  if (!simd::any(on)) return false;
+  store_mask(on, landed);
+  hn::Store(
+      hn::IfThenElseZero(hn::RebindMask(DU(), on), hn::LoadU(DU(), RayPacket8Lanes::faces(packet))),
+      DU(), face);
+  hn::Store(select_zero(on, RayPacket8Lanes::u(packet)), DF(), u);
+  hn::Store(select_zero(on, RayPacket8Lanes::v(packet)), DF(), v);
   const SurfaceHits8 h =
       make_surface_hits(scene_, face, hn::Load(DF(), u), hn::Load(DF(), v), paths.direction, on);
   glm::vec3 kd[kLanes], ks[kLanes], emitted[kLanes] = {};
@@ -141,9 +138,11 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   bool hits_emitter = false;
   for (int lane = 0; lane < kLanes; ++lane)
     hits_emitter |= landed[lane] && lights_.emits(face[lane]);
-  glm::vec3 point[kLanes], geometric_normal[kLanes];
+  glm::vec3 origin[kLanes], direction[kLanes], point[kLanes], geometric_normal[kLanes];
   bool front[kLanes];
   if (hits_emitter) {
+    store3(paths.origin, origin);
+    store3(paths.direction, direction);
     store3(h.point, point);
     store3(h.geometric_normal, geometric_normal);
     store_mask(h.front_side, front);
@@ -189,7 +188,7 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
     reflection[lane] = m.reflection;
     refraction[lane] = m.refraction;
     ior[lane] = m.ior;
-    paths.active[lane] = hits.on[lane] = true;
+    hits.on[lane] = true;
     any = true;
   }
   const M8 lit = load_mask(emits);
@@ -204,7 +203,7 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   hits.offset = h.offset;
   hits.ior = hn::Load(DF(), ior);
   hits.front_side = h.front_side;
-  hits.on_surface = load_mask(hits.on);
+  hits.on_surface = paths.active = load_mask(hits.on);
   hits.weights =
       event_weights(load3(kd), load3(ks), hn::Load(DF(), reflection), hn::Load(DF(), refraction));
   hits.phong = {hits.weights.w[static_cast<size_t>(Event::kDiffuse)],
@@ -229,64 +228,69 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
 // ray that may find the same light.
 void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
   const M8 diffusely = hn::Not(hn::And(is_black(hits.weights.w[0]), is_black(hits.weights.w[1])));
+  const M8 taken =
+      hn::And(hn::And(hits.on_surface, diffusely), lanes_within(paths.scatterings, 1, bounces_));
   bool takes[kLanes];
-  store_mask(
-      hn::And(hn::And(hits.on_surface, diffusely), lanes_within(paths.scatterings, 1, bounces_)),
-      takes);
+  store_mask(taken, takes);
+  const AreaLights::Tables tables = lights_.tables();
   const uint32_t area_count = selection_.area_light_count();
-  glm::vec3 point[kLanes], normal[kLanes];
   if (!selection_.samples_every_light()) {
+    glm::vec3 point[kLanes], normal[kLanes], position[kLanes] = {}, intensity[kLanes] = {};
     store3(hits.point, point);
     store3(hits.normal, normal);
-  }
-  const auto sample_area = [&](LightSamples& s, int lane, uint32_t light, glm::vec2 u,
-                               float selected) {
-    const LightPoint p = lights_.sample(light, u);
-    s.point[lane] = p.point;
-    s.normal[lane] = p.normal;
-    s.radiance[lane] = p.radiance;
-    s.offset[lane] = p.offset;
-    s.area[lane] = lights_.area(light);
-    s.selected[lane] = selected;
-    s.is_area[lane] = s.taken[lane] = true;
-  };
-  const auto sample_point = [&](LightSamples& s, int lane, const PointLight& light,
-                                float selected) {
-    s.point[lane] = light.position;
-    s.normal[lane] = glm::vec3(0.0f);
-    s.radiance[lane] = light.intensity;
-    s.selected[lane] = selected;
-    s.taken[lane] = true;
-  };
-  if (!selection_.samples_every_light()) {
-    LightSamples samples;
+    alignas(32) int32_t light[kLanes] = {};
+    alignas(32) float ux[kLanes] = {}, uy[kLanes] = {}, selected[kLanes] = {};
+    bool is_area[kLanes] = {};
     for (int lane = 0; lane < kLanes; ++lane) {
       if (!takes[lane]) continue;
-      glm::vec2 u = paths.sampler[lane].uniform2();
+      const glm::vec2 u = paths.sampler[lane].uniform2();
       const LightSelection::Pick pick = selection_.pick(point[lane], normal[lane], u.x);
-      u.x = pick.remapped_u;
+      ux[lane] = pick.remapped_u;
+      uy[lane] = u.y;
+      selected[lane] = pick.probability;
       if (pick.light < area_count) {
-        sample_area(samples, lane, pick.light, u, pick.probability);
+        light[lane] = static_cast<int32_t>(pick.light);
+        is_area[lane] = true;
       } else {
-        sample_point(samples, lane, scene_.lights[pick.light - area_count], pick.probability);
+        const PointLight& p = scene_.lights[pick.light - area_count];
+        position[lane] = p.position;
+        intensity[lane] = p.intensity;
       }
+    }
+    LightSamples samples{
+        load3(position),    zero3(), load3(intensity), zero(), zero(), hn::Load(DF(), selected),
+        load_mask(is_area), taken};
+    if (simd::any(samples.is_area)) {
+      const LightPoints8 p =
+          sample_area_lights(tables, hn::Load(DI(), light), hn::Load(DF(), ux), hn::Load(DF(), uy));
+      const M8 area = samples.is_area;
+      samples.point = select(area, p.point, samples.point);
+      samples.normal = select_zero(area, p.normal);
+      samples.radiance = select(area, p.radiance, samples.radiance);
+      samples.offset = select_zero(area, p.offset);
+      samples.area = select_zero(area, p.area);
     }
     add_light_samples(paths, hits, samples);
     return;
   }
   for (uint32_t light = 0; light < area_count; ++light) {
-    LightSamples samples;
+    alignas(32) float ux[kLanes] = {}, uy[kLanes] = {};
     for (int lane = 0; lane < kLanes; ++lane) {
-      if (takes[lane]) sample_area(samples, lane, light, paths.sampler[lane].uniform2(), 1.0f);
+      if (!takes[lane]) continue;
+      const glm::vec2 u = paths.sampler[lane].uniform2();
+      ux[lane] = u.x;
+      uy[lane] = u.y;
     }
-    add_light_samples(paths, hits, samples);
+    const LightPoints8 p = sample_area_lights(tables, hn::Set(DI(), static_cast<int32_t>(light)),
+                                              hn::Load(DF(), ux), hn::Load(DF(), uy));
+    add_light_samples(
+        paths, hits,
+        {p.point, p.normal, p.radiance, p.offset, p.area, splat(1.0f), all_lanes(), taken});
   }
   for (const PointLight& light : scene_.lights) {
-    LightSamples samples;
-    for (int lane = 0; lane < kLanes; ++lane) {
-      if (takes[lane]) sample_point(samples, lane, light, 1.0f);
-    }
-    add_light_samples(paths, hits, samples);
+    add_light_samples(paths, hits,
+                      {splat(light.position), zero3(), splat(light.intensity), zero(), zero(),
+                       splat(1.0f), no_lanes(), taken});
   }
 }
 
@@ -296,22 +300,22 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
 // (scatterings + 2 <= B); a point light has no area, so no path can hit it
 // and it stands alone.
 void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSamples& s) const {
-  const M8 taken = load_mask(s.taken);
+  const M8 taken = s.taken;
   if (!simd::any(taken)) return;
-  const M8 is_area = load_mask(s.is_area);
+  const M8 is_area = s.is_area;
   const V3 origin = hits.point + hits.side * hits.offset;
-  const V3 to_light = load3(s.point) - origin;
+  const V3 to_light = s.point - origin;
   const F8 distance2 = dot(to_light, to_light);
   const F8 distance = sqrt(distance2);
   const V3 wi = to_light / distance;
   const F8 cos_surface = dot(wi, hits.normal);
-  const F8 cos_light = -dot(wi, load3(s.normal));  // front side only
+  const F8 cos_light = -dot(wi, s.normal);  // front side only
   M8 valid =
       hn::And(taken, hn::And(hn::Gt(cos_surface, zero()), hn::Gt(dot(wi, hits.side), zero())));
   valid = hn::And(valid, hn::Or(hn::Not(is_area), hn::Gt(cos_light, zero())));
-  const F8 selected = hn::Load(DF(), s.selected);
+  const F8 selected = s.selected;
   // Area sampling: pdf = 1/A, in solid angle d^2 / (A cos').
-  const F8 light_pdf = selected * (distance2 / (hn::Load(DF(), s.area) * cos_light));
+  const F8 light_pdf = selected * (distance2 / (s.area * cos_light));
   const PhongLobes8 f = phong_lobes(hits.phong, hits.normal, wi, -paths.direction);
   const F8 diffuse_pdf = hits.probabilities.p[static_cast<size_t>(Event::kDiffuse)] * f.diffuse_pdf;
   const F8 glossy_pdf = hits.probabilities.p[static_cast<size_t>(Event::kGlossy)] * f.glossy_pdf;
@@ -321,32 +325,19 @@ void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSa
                              f.glossy * power_heuristic(light_pdf, glossy_pdf),
                          f.diffuse + f.glossy);
   const F8 scale = select(is_area, cos_surface / light_pdf, cos_surface / (distance2 * selected));
-  const V3 contribution = paths.throughput * brdf * load3(s.radiance) * scale;
+  const V3 contribution = paths.throughput * brdf * s.radiance * scale;
   valid = hn::AndNot(is_black(contribution), valid);
   if (!simd::any(valid)) return;
   // A shadow ray spans origin to light point (t = 1) and stops short of it:
   // of the light's own triangle by its rounding scale over the cosine there
   // (shadow_ray_end in area_lights.h), of a point light by kShadowRayEnd.
-  const F8 margin =
-      splat(4.0f) * hn::Load(DF(), s.offset) / (distance * max(cos_light, splat(1e-6f)));
+  const F8 margin = splat(4.0f) * s.offset / (distance * max(cos_light, splat(1e-6f)));
   const F8 area_end = max(zero(), min(splat(kShadowRayEnd), splat(1.0f) - margin));
-  alignas(32) float end[kLanes];
-  hn::Store(select(is_area, area_end, splat(kShadowRayEnd)), DF(), end);
-  glm::vec3 origins[kLanes], directions[kLanes];
-  store3(origin, origins);
-  store3(to_light, directions);
-  bool lanes[kLanes];
-  store_mask(valid, lanes);
   RayPacket8 shadow;
-  for (int lane = 0; lane < kLanes; ++lane) {
-    if (lanes[lane]) shadow.set(lane, origins[lane], directions[lane], end[lane]);
-  }
+  RayPacket8Lanes::set(shadow, valid, origin, to_light,
+                       select(is_area, area_end, splat(kShadowRayEnd)));
   shadow.occluded(trace_.handle(), false, stats_);
-  bool reached[kLanes];
-  for (int lane = 0; lane < kLanes; ++lane) {
-    reached[lane] = shadow.active(lane) && !shadow.blocked(lane);
-  }
-  paths.radiance = paths.radiance + select_zero(load_mask(reached), contribution);
+  paths.radiance = paths.radiance + select_zero(RayPacket8Lanes::unblocked(shadow), contribution);
 }
 
 // Picks the next event (Russian roulette: absorption ends the path) and
@@ -425,12 +416,10 @@ void PathTracer::scatter(Paths& paths, const Hits& hits) const {
   paths.last_normal = select(alive, hits.normal, paths.last_normal);
   paths.origin = select(alive, hits.point + leave_side * hits.offset, paths.origin);
   paths.direction = select(alive, wi, paths.direction);
+  paths.active = alive;
   bool goes_on[kLanes];
   store_mask(alive, goes_on);
-  for (int lane = 0; lane < kLanes; ++lane) {
-    paths.active[lane] = goes_on[lane];
-    paths.scatterings[lane] += goes_on[lane] ? 1u : 0u;
-  }
+  for (int lane = 0; lane < kLanes; ++lane) paths.scatterings[lane] += goes_on[lane] ? 1u : 0u;
 }
 
 }  // namespace dtracer

@@ -2,12 +2,12 @@
 // integrator traces in (closest hit) or tests for occlusion (shadow rays).
 #pragma once
 
+#include <embree3/rtcore.h>
+
 #include <algorithm>
+#include <glm/vec3.hpp>
 #include <limits>
 #include <vector>
-
-#include <embree3/rtcore.h>
-#include <glm/vec3.hpp>
 
 #include "core/render/camera_packets.h"
 
@@ -101,6 +101,8 @@ class RayPacket8 {
   bool blocked(int lane) const { return ray_hit_.ray.tfar[lane] < 0.0f; }
 
  private:
+  friend struct RayPacket8Lanes;  // fills and reads all eight lanes as vectors (ray_packet_simd.h)
+
   uint64_t active_count() const {
     uint64_t n = 0;
     for (int lane = 0; lane < kPacketWidth; ++lane) n += valid_[lane] != 0;

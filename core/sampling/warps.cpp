@@ -63,16 +63,7 @@ float phong_lobe_pdf(float cos_alpha, float n) {
 }
 
 glm::vec3 sample_uniform_triangle(glm::vec2 u) {
-  float b0, b1;
-  if (u.x < u.y) {
-    b0 = 0.5f * u.x;
-    b1 = u.y - b0;
-  } else {
-    b1 = 0.5f * u.y;
-    b0 = u.x - b1;
-  }
-  // b0 + b1 is u.y or u.x (< 1) up to rounding; clamp so b2 is never negative.
-  return {b0, b1, std::max(0.0f, 1.0f - b0 - b1)};
+  return simd::lane(sample_uniform_triangle(simd::splat(u.x), simd::splat(u.y)), 0);
 }
 
 float power_heuristic(float own, float other) {

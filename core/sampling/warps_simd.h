@@ -72,6 +72,17 @@ inline simd::F8 phong_lobe_pdf_1mcos(simd::F8 one_minus_cos_alpha, simd::F8 n) {
   return (n + splat(1.0f)) * splat(warp_constants::kInv2Pi) * cos_power(one_minus_cos_alpha, n);
 }
 
+// Heitz's uniform triangle map: barycentrics (b0, b1, b2), b2 clamped at 0
+// against the rounding of 1 - b0 - b1.
+inline simd::V3 sample_uniform_triangle(simd::F8 ux, simd::F8 uy) {
+  using namespace simd;
+  const M8 below = hn::Lt(ux, uy);
+  const F8 half_x = splat(0.5f) * ux, half_y = splat(0.5f) * uy;
+  const F8 b0 = select(below, half_x, ux - half_y);
+  const F8 b1 = select(below, uy - half_x, half_y);
+  return {b0, b1, max(zero(), splat(1.0f) - b0 - b1)};
+}
+
 // Veach's power heuristic: 1 for an infinite `own`, 0 for own <= 0 or NaN.
 inline simd::F8 power_heuristic(simd::F8 own, simd::F8 other) {
   using namespace simd;

@@ -9,6 +9,7 @@
 #include <initializer_list>
 #include <limits>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include "core/sampling/discrete_cdf.h"
@@ -290,6 +291,44 @@ TEST(DiscreteCdf, PicksTrianglesByArea) {
   }
   EXPECT_NEAR(pmf_sum, 1.0, 1e-6);
   EXPECT_EQ(cdf.pmf(17), 0.0f);
+}
+
+// Several distributions in one table (one per area light): each is picked
+// by its own weights, whatever its size and wherever it sits in the table
+// (the vector search gathers from each distribution's own begin).
+TEST(DiscreteCdf, EachDistributionOfATableFollowsItsOwnWeights) {
+  SampleRng rng(10, 0, 0, 0);
+  std::vector<std::vector<float>> distributions;
+  for (const size_t size : {3, 4, 17, 200, 6}) {
+    std::vector<float> weights;
+    for (size_t i = 0; i < size; ++i) weights.push_back(std::pow(10.0f, -2.0f * rng.uniform()));
+    weights[size / 2] = 0.0f;
+    distributions.push_back(weights);
+  }
+  const DiscreteCdf cdf(distributions);
+  SampleRng draws(11, 0, 0, 0);
+  for (uint32_t d = 0; d < distributions.size(); ++d) {
+    const std::vector<float>& weights = distributions[d];
+    ASSERT_EQ(cdf.size(d), weights.size());
+    double total = 0;
+    for (const float w : weights) total += w;
+    const int64_t count = 200'000;
+    std::vector<double> observed(weights.size(), 0), expected(weights.size(), 0);
+    for (int64_t k = 0; k < count; ++k) {
+      const DiscreteCdf::Sample s = cdf.sample(d, draws.uniform());
+      ASSERT_LT(s.index, weights.size());
+      ASSERT_EQ(s.pmf, cdf.pmf(d, s.index));
+      ASSERT_LT(s.remapped_u, 1.0f);
+      observed[s.index] += 1;
+    }
+    for (size_t i = 0; i < weights.size(); ++i) {
+      expected[i] = count * weights[i] / total;
+      EXPECT_NEAR(cdf.pmf(d, static_cast<uint32_t>(i)), weights[i] / total, 1e-6);
+    }
+    EXPECT_EQ(observed[weights.size() / 2], 0);
+    const std::string name = "distribution " + std::to_string(d) + " of a table";
+    chi2::expect_accepted(chi2::from_counts(observed, expected), name.c_str());
+  }
 }
 
 TEST(DiscreteCdf, RejectsBadWeights) {

@@ -1,0 +1,43 @@
+// AreaLights::sample for eight lanes at once, each lane on its own light:
+// the one implementation (AreaLights::sample runs it on one lane). Only for
+// translation units built for the kernel's target (core/render).
+#pragma once
+
+#include "core/render/area_lights.h"
+#include "core/sampling/discrete_cdf_simd.h"
+#include "core/sampling/simd.h"
+#include "core/sampling/warps_simd.h"
+
+namespace dtracer {
+
+// LightPoint for eight lanes, with the area of each lane's light.
+struct LightPoints8 {
+  simd::V3 point, normal, radiance;
+  simd::F8 offset, area;
+};
+
+// A uniform point on light[i] for each lane: ux picks the triangle by area
+// and, rescaled, places the point with uy. Every lane gets a point (a lane
+// that needs none can pass light 0).
+inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I8 light,
+                                       simd::F8 ux, simd::F8 uy) {
+  using namespace simd;
+  const DI di;
+  const CdfSample8 pick = sample_cdf(tables.by_area, light, ux);
+  const I8 slot = hn::GatherIndex(di, tables.first_slot, light) + pick.index;
+  const I8 at = slot * hn::Set(di, AreaLights::kSlotFloats);
+  const auto field = [&](int32_t k) {
+    return hn::GatherIndex(DF(), tables.slots, at + hn::Set(di, k));
+  };
+  const auto field3 = [&](int32_t k) { return V3{field(k), field(k + 1), field(k + 2)}; };
+  const V3 bary = sample_uniform_triangle(pick.remapped_u, uy);
+  LightPoints8 out;
+  out.point = field3(0) * bary.x + field3(3) * bary.y + field3(6) * bary.z;
+  out.normal = field3(9);
+  out.radiance = field3(12);
+  out.offset = field(15);
+  out.area = hn::GatherIndex(DF(), tables.area, light);
+  return out;
+}
+
+}  // namespace dtracer

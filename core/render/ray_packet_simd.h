@@ -1,0 +1,54 @@
+// RayPacket8 filled from and read into the kernel's vectors: Embree's
+// packet is structure of arrays like them, so each coordinate is one store
+// and each result one load, with no per-lane copies between. Only for
+// translation units built for the kernel's target (core/render).
+#pragma once
+
+#include "core/render/ray_packet.h"
+#include "core/sampling/simd.h"
+
+namespace dtracer {
+
+struct RayPacket8Lanes {
+  // The rays origin + t direction, t in [0, tfar), on the lanes of `lanes`;
+  // the other lanes are not traced.
+  static void set(RayPacket8& packet, simd::M8 lanes, const simd::V3& origin,
+                  const simd::V3& direction, simd::F8 tfar) {
+    using namespace simd;
+    RTCRay8& r = packet.ray_hit_.ray;
+    hn::Store(origin.x, DF(), r.org_x);
+    hn::Store(origin.y, DF(), r.org_y);
+    hn::Store(origin.z, DF(), r.org_z);
+    hn::Store(direction.x, DF(), r.dir_x);
+    hn::Store(direction.y, DF(), r.dir_y);
+    hn::Store(direction.z, DF(), r.dir_z);
+    hn::Store(tfar, DF(), r.tfar);
+    hn::Store(hn::VecFromMask(DI(), hn::RebindMask(DI(), lanes)), DI(), packet.valid_);
+  }
+  // After intersect: the lanes that were traced and hit something.
+  static simd::M8 hit(const RayPacket8& packet) {
+    using namespace simd;
+    const I8 geometry =
+        hn::Load(DI(), reinterpret_cast<const int32_t*>(packet.ray_hit_.hit.geomID));
+    const M8 traced = hn::RebindMask(DF(), hn::Ne(hn::Load(DI(), packet.valid_), hn::Zero(DI())));
+    const M8 hits = hn::RebindMask(
+        DF(), hn::Ne(geometry, hn::Set(DI(), static_cast<int32_t>(RTC_INVALID_GEOMETRY_ID))));
+    return hn::And(traced, hits);
+  }
+  // After occluded: the lanes that were traced and found nothing in the way
+  // (Embree sets an occluded ray's tfar to -inf).
+  static simd::M8 unblocked(const RayPacket8& packet) {
+    using namespace simd;
+    const M8 traced = hn::RebindMask(DF(), hn::Ne(hn::Load(DI(), packet.valid_), hn::Zero(DI())));
+    return hn::AndNot(hn::Lt(hn::Load(DF(), packet.ray_hit_.ray.tfar), zero()), traced);
+  }
+  static const uint32_t* faces(const RayPacket8& packet) { return packet.ray_hit_.hit.primID; }
+  static simd::F8 u(const RayPacket8& packet) {
+    return simd::hn::Load(simd::DF(), packet.ray_hit_.hit.u);
+  }
+  static simd::F8 v(const RayPacket8& packet) {
+    return simd::hn::Load(simd::DF(), packet.ray_hit_.hit.v);
+  }
+};
+
+}  // namespace dtracer

@@ -1,0 +1,42 @@
+// DiscreteCdf::sample for eight lanes at once, each lane from its own
+// distribution of the table: the one implementation (DiscreteCdf::sample
+// runs it on one lane). Only for translation units built for the kernel's
+// target (core/sampling, core/render).
+#pragma once
+
+#include "core/sampling/discrete_cdf.h"
+#include "core/sampling/simd.h"
+
+namespace dtracer {
+
+struct CdfSample8 {
+  simd::I8 index;  // within the lane's distribution
+  simd::F8 pmf, remapped_u;
+};
+
+// The interval of lane i's distribution that holds u[i], found by a
+// branchless binary search over the table (gathers): the last entry <= u
+// starts it, so an empty interval is never picked. Lanes whose
+// distributions have fewer entries finish early and keep their answer.
+inline CdfSample8 sample_cdf(const DiscreteCdf::Table& table, simd::I8 distribution, simd::F8 u) {
+  using namespace simd;
+  constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
+  const DI di;
+  u = min(max(u, zero()), splat(kOneMinusEpsilon));
+  const I8 begin = hn::GatherIndex(di, table.begin, distribution);
+  const I8 one = hn::Set(di, 1);
+  // The answer lies in [first, first + candidates) and cdf[first] <= u.
+  I8 first = begin;
+  I8 candidates = hn::GatherIndex(di, table.size, distribution);
+  while (!hn::AllFalse(di, hn::Gt(candidates, one))) {
+    const I8 half = hn::ShiftRight<1>(candidates);
+    const M8 above = hn::Le(hn::GatherIndex(DF(), table.cdf, first + half), u);
+    first = hn::IfThenElse(hn::RebindMask(di, above), first + half, first);
+    candidates = candidates - half;
+  }
+  const F8 low = hn::GatherIndex(DF(), table.cdf, first);
+  const F8 width = hn::GatherIndex(DF(), table.cdf, first + one) - low;
+  return {first - begin, width, min((u - low) / width, splat(kOneMinusEpsilon))};
+}
+
+}  // namespace dtracer
