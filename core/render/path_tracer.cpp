@@ -8,6 +8,7 @@
 #include "core/render/ray_packet_simd.h"
 #include "core/render/surface_simd.h"
 #include "core/render/texture.h"
+#include "core/sampling/pixel_sampler_simd.h"
 #include "core/sampling/simd.h"
 
 namespace dtracer {
@@ -50,7 +51,7 @@ struct PathTracer::Paths {
   V3 radiance;                        // the estimate so far
   uint32_t scatterings[kLanes] = {};  // events so far: the camera ray has had none
   M8 active;                          // the paths still going
-  PixelSampler sampler[kLanes];
+  PixelSamplerLanes::State sampler;
 };
 
 // Where the active paths landed on scattering surfaces (SurfaceHit, eight lanes).
@@ -85,10 +86,8 @@ PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bou
 void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) const {
   Paths paths;
   glm::vec3 directions[kLanes] = {};
-  for (int lane = 0; lane < camera.count; ++lane) {
-    directions[lane] = camera.direction[lane];
-    paths.sampler[lane] = camera.sampler[lane];
-  }
+  for (int lane = 0; lane < camera.count; ++lane) directions[lane] = camera.direction[lane];
+  paths.sampler = PixelSamplerLanes::load(camera.sampler);
   paths.active = hn::FirstN(DF(), static_cast<size_t>(camera.count));
   paths.origin = splat(camera.origin);
   paths.direction = load3(directions);
@@ -230,23 +229,24 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
   const M8 diffusely = hn::Not(hn::And(is_black(hits.weights.w[0]), is_black(hits.weights.w[1])));
   const M8 taken =
       hn::And(hn::And(hits.on_surface, diffusely), lanes_within(paths.scatterings, 1, bounces_));
-  bool takes[kLanes];
-  store_mask(taken, takes);
   const AreaLights::Tables tables = lights_.tables();
   const uint32_t area_count = selection_.area_light_count();
   if (!selection_.samples_every_light()) {
+    bool takes[kLanes];
+    store_mask(taken, takes);
     glm::vec3 point[kLanes], normal[kLanes], position[kLanes] = {}, intensity[kLanes] = {};
     store3(hits.point, point);
     store3(hits.normal, normal);
     alignas(32) int32_t light[kLanes] = {};
-    alignas(32) float ux[kLanes] = {}, uy[kLanes] = {}, selected[kLanes] = {};
+    F8 u, v;
+    PixelSamplerLanes::uniform2(paths.sampler, taken, u, v);
+    alignas(32) float ux[kLanes], selected[kLanes] = {};
+    hn::Store(u, DF(), ux);
     bool is_area[kLanes] = {};
     for (int lane = 0; lane < kLanes; ++lane) {
       if (!takes[lane]) continue;
-      const glm::vec2 u = paths.sampler[lane].uniform2();
-      const LightSelection::Pick pick = selection_.pick(point[lane], normal[lane], u.x);
+      const LightSelection::Pick pick = selection_.pick(point[lane], normal[lane], ux[lane]);
       ux[lane] = pick.remapped_u;
-      uy[lane] = u.y;
       selected[lane] = pick.probability;
       if (pick.light < area_count) {
         light[lane] = static_cast<int32_t>(pick.light);
@@ -262,7 +262,7 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
         load_mask(is_area), taken};
     if (simd::any(samples.is_area)) {
       const LightPoints8 p =
-          sample_area_lights(tables, hn::Load(DI(), light), hn::Load(DF(), ux), hn::Load(DF(), uy));
+          sample_area_lights(tables, hn::Load(DI(), light), hn::Load(DF(), ux), v);
       const M8 area = samples.is_area;
       samples.point = select(area, p.point, samples.point);
       samples.normal = select_zero(area, p.normal);
@@ -274,15 +274,10 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
     return;
   }
   for (uint32_t light = 0; light < area_count; ++light) {
-    alignas(32) float ux[kLanes] = {}, uy[kLanes] = {};
-    for (int lane = 0; lane < kLanes; ++lane) {
-      if (!takes[lane]) continue;
-      const glm::vec2 u = paths.sampler[lane].uniform2();
-      ux[lane] = u.x;
-      uy[lane] = u.y;
-    }
-    const LightPoints8 p = sample_area_lights(tables, hn::Set(DI(), static_cast<int32_t>(light)),
-                                              hn::Load(DF(), ux), hn::Load(DF(), uy));
+    F8 u, v;
+    PixelSamplerLanes::uniform2(paths.sampler, taken, u, v);
+    const LightPoints8 p =
+        sample_area_lights(tables, hn::Set(DI(), static_cast<int32_t>(light)), u, v);
     add_light_samples(
         paths, hits,
         {p.point, p.normal, p.radiance, p.offset, p.area, splat(1.0f), all_lanes(), taken});
@@ -348,15 +343,10 @@ void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSa
 void PathTracer::scatter(Paths& paths, const Hits& hits) const {
   // One pair picks the event and, rescaled, the direction: the directions of
   // each event stay stratified.
-  alignas(32) float ux[kLanes] = {}, uy[kLanes] = {};
-  for (int lane = 0; lane < kLanes; ++lane) {
-    if (!hits.on[lane]) continue;
-    const glm::vec2 u = paths.sampler[lane].uniform2();
-    ux[lane] = u.x;
-    uy[lane] = u.y;
-  }
-  const EventChoice8 choice = choose_event(hits.probabilities, hn::Load(DF(), ux));
-  const F8 u = choice.remapped_u, v = hn::Load(DF(), uy);
+  F8 event_u, v;
+  PixelSamplerLanes::uniform2(paths.sampler, hits.on_surface, event_u, v);
+  const EventChoice8 choice = choose_event(hits.probabilities, event_u);
+  const F8 u = choice.remapped_u;
   const V3 wo = -paths.direction;
   const M8 lobes_traced = lanes_within(paths.scatterings, 2, bounces_);
   const M8 specular_traced = lanes_within(paths.scatterings, 1, bounces_);  // + 1 <= B

@@ -2,6 +2,8 @@
 
 #include <array>
 
+#include "core/sampling/pixel_sampler_simd.h"
+
 namespace dtracer {
 namespace {
 
@@ -42,32 +44,146 @@ uint32_t reversed_sobol_dimension1(uint32_t index) {
          t[3][index >> 24];
 }
 
-// Each loop is one step of the constructor and uniform2() for all lanes, so
-// each vectorizes on its own (the 64-bit hashes too) and the lanes' numbers
-// are those of the scalar code: the same integer and float operations.
+namespace {
+
+using namespace simd;
+using DU64 = hn::FixedTag<uint64_t, 4>;
+using U64 = hn::Vec<DU64>;
+
+// The low 64 bits of a * b: lo*lo + (hi*lo + lo*hi) << 32.
+U64 multiply(U64 a, uint64_t b) {
+  const DU64 d;
+  const DU du;
+  const U64 vb = hn::Set(d, b);
+  const auto low_halves = [&](U64 x) { return hn::BitCast(du, x); };
+  const U64 cross = hn::MulEven(low_halves(hn::ShiftRight<32>(a)), low_halves(vb)) +
+                    hn::MulEven(low_halves(a), low_halves(hn::ShiftRight<32>(vb)));
+  return hn::MulEven(low_halves(a), low_halves(vb)) + hn::ShiftLeft<32>(cross);
+}
+
+// mix_bits (rng.h) on four lanes.
+U64 mix_bits(U64 v) {
+  v = hn::Xor(v, hn::ShiftRight<30>(v));
+  v = multiply(v, 0xbf58476d1ce4e5b9ull);
+  v = hn::Xor(v, hn::ShiftRight<27>(v));
+  v = multiply(v, 0x94d049bb133111ebull);
+  return hn::Xor(v, hn::ShiftRight<31>(v));
+}
+
+// Eight 64-bit hashes (lanes 0-3, 4-7) as their low and high 32-bit halves.
+U8 low_words(U64 lanes03, U64 lanes47) {
+  return hn::ConcatEven(DU(), hn::BitCast(DU(), lanes47), hn::BitCast(DU(), lanes03));
+}
+U8 high_words(U64 lanes03, U64 lanes47) {
+  return hn::ConcatOdd(DU(), hn::BitCast(DU(), lanes47), hn::BitCast(DU(), lanes03));
+}
+
+U8 reverse_bits(U8 v) {
+  const hn::FixedTag<uint8_t, 32> d8;
+  alignas(32) static constexpr uint8_t kByteSwap[32] = {3, 2,  1,  0,  7,  6, 5,  4,  11, 10, 9,
+                                                        8, 15, 14, 13, 12, 3, 2,  1,  0,  7,  6,
+                                                        5, 4,  11, 10, 9,  8, 15, 14, 13, 12};
+  v = hn::BitCast(DU(), hn::TableLookupBytes(hn::BitCast(d8, v), hn::Load(d8, kByteSwap)));
+  const auto swap = [](U8 x, int shift, uint32_t mask) {
+    const U8 m = hn::Set(DU(), mask);
+    return hn::Or(hn::And(hn::ShiftRightSame(x, shift), m),
+                  hn::ShiftLeftSame(hn::And(x, m), shift));
+  };
+  return swap(swap(swap(v, 1, 0x55555555u), 2, 0x33333333u), 4, 0x0f0f0f0fu);
+}
+
+// A random permutation of 32-bit words in which each bit depends only on
+// itself and the bits below it (Laine-Karras; the constants are Vegdahl's
+// 2021 improvement). On bit-reversed values that is Owen's nested uniform
+// scramble: a digit's flip depends on the digits before it.
+U8 laine_karras_permutation(U8 v, U8 seed) {
+  const DU du;
+  v = hn::Xor(v, v * hn::Set(du, 0x3d20adeau));
+  v = v + seed;
+  v = v * hn::Or(hn::ShiftRight<16>(seed), hn::Set(du, 1u));
+  v = hn::Xor(v, v * hn::Set(du, 0x05526c56u));
+  return hn::Xor(v, v * hn::Set(du, 0x53a22864u));
+}
+
+U8 reversed_sobol_dimension1(U8 index) {
+  const DI di;
+  const int32_t* table = reinterpret_cast<const int32_t*>(kReversedSobol1.data());
+  const auto entry = [&](int position) {
+    const U8 byte = hn::And(hn::ShiftRightSame(index, 8 * position), hn::Set(DU(), 0xffu));
+    const I8 at = hn::BitCast(di, byte) + hn::Set(di, 256 * position);
+    return hn::BitCast(DU(), hn::GatherIndex(di, table, at));
+  };
+  return hn::Xor(hn::Xor(entry(0), entry(1)), hn::Xor(entry(2), entry(3)));
+}
+
+// 24 bits as a [0, 1) float (exact: below 2^24, the int conversion rounds nothing).
+F8 to_unit(U8 v) {
+  return hn::ConvertTo(DF(), hn::BitCast(DI(), hn::ShiftRight<8>(v))) * splat(0x1p-24f);
+}
+
+// Owen's scramble of a Sobol value given bit-reversed.
+F8 owen_scrambled(U8 reversed_value, U8 seed) {
+  return to_unit(reverse_bits(laine_karras_permutation(reversed_value, seed)));
+}
+
+}  // namespace
+
+// Draw d (counted from 1) of a sample hashes (pixel key, d). Within the
+// stratified draws that hash seeds the sample's place in a shuffled order
+// (Owen scrambling of its index, Burley's shuffle, which maps each aligned
+// block of 2^k indices onto another, so the first 2^k samples are still a
+// net) and each axis's scramble; past them, a second hash with the sample
+// index gives the pair.
+void PixelSamplerLanes::uniform2(State& s, M8 draws, F8& u, F8& v) {
+  const DU du;
+  const DU64 d64;
+  const hn::FixedTag<uint32_t, 4> half;
+  const U8 dimension = hn::Load(du, s.dimension);
+  const U8 reversed_index = hn::Load(du, s.reversed_index);
+  const U8 next = dimension + hn::Set(du, 1u);
+  const auto widen_low = [&](U8 x) { return hn::PromoteTo(d64, hn::LowerHalf(half, x)); };
+  const auto widen_high = [&](U8 x) { return hn::PromoteTo(d64, hn::UpperHalf(half, x)); };
+  constexpr uint64_t kGolden = 0x9e3779b97f4a7c15ull;
+  const U64 hash03 = mix_bits(hn::Load(d64, s.key) + multiply(widen_low(next), kGolden));
+  const U64 hash47 = mix_bits(hn::Load(d64, s.key + 4) + multiply(widen_high(next), kGolden));
+  const U64 independent03 = mix_bits(hn::Xor(hash03, widen_low(reversed_index)));
+  const U64 independent47 = mix_bits(hn::Xor(hash47, widen_high(reversed_index)));
+  const U8 shuffle_seed = low_words(hash03, hash47);
+  const U8 x_seed = high_words(hash03, hash47);
+  const U8 y_seed = x_seed * hn::Set(du, 0x9e3779b9u) + hn::Set(du, 0x7f4a7c15u);
+  const U8 index = reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
+  const M8 stratified = hn::RebindMask(
+      DF(), hn::Lt(hn::BitCast(DI(), dimension),
+                   hn::Set(DI(), static_cast<int32_t>(PixelSampler::kStratifiedDraws))));
+  u = select_zero(draws, select(stratified, owen_scrambled(index, x_seed),
+                                to_unit(low_words(independent03, independent47))));
+  v = select_zero(draws,
+                  select(stratified, owen_scrambled(reversed_sobol_dimension1(index), y_seed),
+                         to_unit(high_words(independent03, independent47))));
+  hn::Store(hn::IfThenElse(hn::RebindMask(du, draws), next, dimension), du, s.dimension);
+}
+
+glm::vec2 PixelSampler::uniform2() {
+  PixelSamplerLanes::State s;
+  s.key[0] = pixel_key_;
+  s.reversed_index[0] = reversed_index_;
+  s.dimension[0] = dimension_;
+  F8 u, v;
+  PixelSamplerLanes::uniform2(s, hn::FirstN(DF(), 1), u, v);
+  dimension_ = s.dimension[0];
+  return {lane(u, 0), lane(v, 0)};
+}
+
 void PixelSampler::first_pairs(uint64_t frame_seed, const Batch<uint32_t>& x,
                                const Batch<uint32_t>& y, const Batch<uint32_t>& sample,
                                Batch<PixelSampler>& samplers, Batch<float>& u, Batch<float>& v) {
-  Batch<uint64_t> key;
-  Batch<uint32_t> reversed_index, index, shuffle_seed, x_seed, y_seed;
-  for (int i = 0; i < kBatch; ++i) key[i] = pixel_key(frame_seed, x[i], y[i]);
-  for (int i = 0; i < kBatch; ++i) reversed_index[i] = reverse_bits(sample[i]);
-  for (int i = 0; i < kBatch; ++i) {
-    const Seeds seeds = dimension_seeds(key[i], 1);
-    shuffle_seed[i] = seeds.shuffle;
-    x_seed[i] = seeds.x;
-    y_seed[i] = seeds.y;
-  }
-  for (int i = 0; i < kBatch; ++i) index[i] = shuffled_index(reversed_index[i], shuffle_seed[i]);
-  for (int i = 0; i < kBatch; ++i) u[i] = owen_scrambled(index[i], x_seed[i]);
-  for (int i = 0; i < kBatch; ++i) {
-    v[i] = owen_scrambled(reversed_sobol_dimension1(index[i]), y_seed[i]);
-  }
-  for (int i = 0; i < kBatch; ++i) {
-    samplers[i].pixel_key_ = key[i];
-    samplers[i].reversed_index_ = reversed_index[i];
-    samplers[i].dimension_ = 1;
-  }
+  for (int i = 0; i < kBatch; ++i) samplers[i] = PixelSampler(frame_seed, x[i], y[i], sample[i]);
+  PixelSamplerLanes::State s = PixelSamplerLanes::load(samplers);
+  F8 first_u, first_v;
+  PixelSamplerLanes::uniform2(s, all_lanes(), first_u, first_v);
+  hn::StoreU(first_u, DF(), u.data());
+  hn::StoreU(first_v, DF(), v.data());
+  for (int i = 0; i < kBatch; ++i) samplers[i].dimension_ = s.dimension[i];
 }
 
 }  // namespace dtracer

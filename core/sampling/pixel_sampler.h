@@ -27,19 +27,6 @@ inline uint32_t reverse_bits(uint32_t v) {
   return ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
 }
 
-// A random permutation of 32-bit words in which each bit depends only on
-// itself and the bits below it (Laine-Karras; the constants are Vegdahl's
-// 2021 improvement). On bit-reversed values that is Owen's nested uniform
-// scramble: a digit's flip depends on the digits before it.
-inline uint32_t laine_karras_permutation(uint32_t v, uint32_t seed) {
-  v ^= v * 0x3d20adeau;
-  v += seed;
-  v *= (seed >> 16) | 1u;
-  v ^= v * 0x05526c56u;
-  v ^= v * 0x53a22864u;
-  return v;
-}
-
 // Sobol's second dimension (direction numbers v_k = v_{k-1} ^ (v_{k-1} >> 1)),
 // bit-reversed: the form Owen scrambling takes. (The first dimension, van
 // der Corput, is reverse_bits(index), so its reversed form is the index.)
@@ -62,9 +49,9 @@ class PixelSampler {
 
   // Eight samples' camera pair at once: samplers[i] and (u[i], v[i]) are bit
   // for bit what PixelSampler(frame_seed, x[i], y[i], sample[i]) and its
-  // first uniform2() give. Written as loops over the eight lanes, which the
-  // compiler vectorizes: at 1 spp every pixel draws this, and one sample at
-  // a time it cost about a tenth of a Whitted frame (docs/performance.md).
+  // first uniform2() give, drawn in vectors (pixel_sampler_simd.h): at 1 spp
+  // every pixel draws this, and one sample at a time it cost about a tenth
+  // of a Whitted frame (docs/performance.md).
   static constexpr int kBatch = 8;
   template <class T>
   using Batch = std::array<T, kBatch>;
@@ -72,56 +59,18 @@ class PixelSampler {
                           const Batch<uint32_t>& sample, Batch<PixelSampler>& samplers,
                           Batch<float>& u, Batch<float>& v);
 
-  // Uniform in [0, 1), 24 bits: the next dimension.
-  float uniform() {
-    if (dimension_ >= kStratifiedDraws) return to_unit(static_cast<uint32_t>(independent()));
-    const Seeds seeds = next_dimension();
-    return owen_scrambled(shuffled_index(seeds), seeds.x);
-  }
-  // The next two dimensions, as one stratified pair.
-  glm::vec2 uniform2() {
-    if (dimension_ >= kStratifiedDraws) {
-      const uint64_t h = independent();
-      return {to_unit(static_cast<uint32_t>(h)), to_unit(static_cast<uint32_t>(h >> 32))};
-    }
-    const Seeds seeds = next_dimension();
-    const uint32_t index = shuffled_index(seeds);
-    return {owen_scrambled(index, seeds.x),
-            owen_scrambled(reversed_sobol_dimension1(index), seeds.y)};
-  }
+  // The next two dimensions, as one stratified pair: one lane of
+  // PixelSamplerLanes::uniform2, the kernel's draw.
+  glm::vec2 uniform2();
+  // Uniform in [0, 1), 24 bits: the next dimension (the first of its pair).
+  float uniform() { return uniform2().x; }
 
  private:
+  friend struct PixelSamplerLanes;  // the draws, eight lanes at once
+
   static uint64_t pixel_key(uint64_t frame_seed, uint32_t pixel_x, uint32_t pixel_y) {
     return mix_bits(frame_seed ^ mix_bits((uint64_t{pixel_y} << 32) | pixel_x));
   }
-  // Independent hashes for shuffling the sample order and scrambling each axis.
-  struct Seeds {
-    uint32_t shuffle, x, y;
-  };
-  static Seeds dimension_seeds(uint64_t pixel_key, uint32_t dimension) {
-    const uint64_t h = mix_bits(pixel_key + 0x9e3779b97f4a7c15ull * dimension);
-    const uint32_t x = static_cast<uint32_t>(h >> 32);
-    return {static_cast<uint32_t>(h), x, x * 0x9e3779b9u + 0x7f4a7c15u};
-  }
-  Seeds next_dimension() { return dimension_seeds(pixel_key_, ++dimension_); }
-  // Past the stratified draws: a counter-based hash of (pixel, sample, dimension).
-  uint64_t independent() {
-    return mix_bits(mix_bits(pixel_key_ + 0x9e3779b97f4a7c15ull * ++dimension_) ^ reversed_index_);
-  }
-  // The sample's place in this draw's shuffled order: Owen scrambling of the
-  // index (Burley's shuffle), which maps each aligned block of 2^k indices
-  // onto another, so the first 2^k samples are still a net.
-  uint32_t shuffled_index(const Seeds& seeds) const {
-    return shuffled_index(reversed_index_, seeds.shuffle);
-  }
-  static uint32_t shuffled_index(uint32_t reversed_index, uint32_t shuffle_seed) {
-    return reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
-  }
-  // Owen's scramble of a Sobol value given bit-reversed, as a [0, 1) float.
-  static float owen_scrambled(uint32_t reversed_value, uint32_t seed) {
-    return to_unit(reverse_bits(laine_karras_permutation(reversed_value, seed)));
-  }
-  static float to_unit(uint32_t v) { return static_cast<float>(v >> 8) * 0x1p-24f; }
 
   uint64_t pixel_key_ = 0;
   uint32_t reversed_index_ = 0;  // the sample index, bit-reversed once

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <vector>
 
 #include "tests/support/chi2.h"
@@ -108,6 +109,51 @@ TEST(PixelSampler, ReplaysTheSameSampleAndStaysInTheUnitInterval) {
   }
   EXPECT_NE(PixelSampler(9, 1, 2, 3).uniform(), PixelSampler(10, 1, 2, 3).uniform());
   EXPECT_NE(PixelSampler(9, 1, 2, 3).uniform(), PixelSampler(9, 2, 1, 3).uniform());
+}
+
+// The draws are the kernel's vectors (pixel_sampler_simd.h). They give the
+// numbers the scalar sampler gave before them, pinned here as a digest of
+// 1024 samples' first 15 draws (stratified and independent); a render's
+// bits depend on them.
+TEST(PixelSampler, DrawsThePinnedNumbers) {
+  uint64_t digest = 0;
+  for (uint32_t sample = 0; sample < 64; ++sample) {
+    for (uint32_t pixel = 0; pixel < 16; ++pixel) {
+      PixelSampler s(12345, pixel, 3 * pixel + 1, sample);
+      for (int d = 0; d < 14; ++d) {
+        const glm::vec2 u = s.uniform2();
+        uint32_t a, b;
+        std::memcpy(&a, &u.x, 4);
+        std::memcpy(&b, &u.y, 4);
+        digest = mix_bits(digest ^ ((uint64_t{a} << 32) | b));
+      }
+      const float w = s.uniform();
+      uint32_t c;
+      std::memcpy(&c, &w, 4);
+      digest = mix_bits(digest ^ c);
+    }
+  }
+  EXPECT_EQ(digest, 0x0929d72ad92d979cull);
+}
+
+// Eight lanes at once give each lane what its sampler gives alone.
+TEST(PixelSampler, FirstPairsOfEightLanesAreEachLanesOwn) {
+  PixelSampler::Batch<uint32_t> x, y, sample;
+  for (uint32_t lane = 0; lane < PixelSampler::kBatch; ++lane) {
+    x[lane] = 5 * lane;
+    y[lane] = 100 - lane;
+    sample[lane] = lane * lane;
+  }
+  PixelSampler::Batch<PixelSampler> samplers;
+  PixelSampler::Batch<float> u, v;
+  PixelSampler::first_pairs(3, x, y, sample, samplers, u, v);
+  for (uint32_t lane = 0; lane < PixelSampler::kBatch; ++lane) {
+    PixelSampler alone(3, x[lane], y[lane], sample[lane]);
+    const glm::vec2 first = alone.uniform2();
+    EXPECT_EQ(u[lane], first.x) << lane;
+    EXPECT_EQ(v[lane], first.y) << lane;
+    for (int d = 0; d < 10; ++d) ASSERT_EQ(samplers[lane].uniform2(), alone.uniform2()) << lane;
+  }
 }
 
 // The byte tables give the generator matrix's product bit for bit.
