@@ -78,9 +78,9 @@ class AdaptiveRenderer {
     uint32_t pilot_taken = 0;           // pilot samples every pixel has
     uint32_t rounds = 0;
     uint64_t rays = 0, samples = 0;  // traced for the block so far: its cost per sample
-    bool complete = false;  // gone, or about to: its last round is over
-    bool settled = false;   // every pixel has stopped (or is at the maximum)
-    bool judged = false;    // `open` reflects every pixel's current samples
+    bool complete = false;           // gone, or about to: its last round is over
+    bool settled = false;            // every pixel has stopped (or is at the maximum)
+    bool judged = false;             // `open` reflects every pixel's current samples
   };
   uint32_t minimum(uint32_t block_index) const;
   uint32_t pilot_round_end(uint32_t pilot_taken) const;
