@@ -70,16 +70,23 @@ class AreaLights {
   // What the eight-lane sampler reads. Every light's faces sit in one list
   // of slots, light l's from first_slot[l] in the order of its CDF (the
   // table's distribution l), each slot kSlotFloats floats: the triangle's
-  // corners a, b, c, its normal, its L_e and its rounding scale.
+  // corners a, b, c, its normal, its L_e and its rounding scale. A hit's
+  // emitter is gathered by face: its light (-1 none) and its L_e (three
+  // floats a face); both null without area lights.
   static constexpr int32_t kSlotFloats = 16;
   struct Tables {
     DiscreteCdf::Table by_area;
     const int32_t* first_slot;
     const float* area;
     const float* slots;
+    const int32_t* light_of_face;
+    const float* face_radiance;
   };
   Tables tables() const {
-    return {by_area_.table(), first_slot_.data(), area_.data(), slots_.data()};
+    if (emitter_of_face_.empty())
+      return {by_area_.table(), nullptr, nullptr, nullptr, nullptr, nullptr};
+    return {by_area_.table(), first_slot_.data(),      area_.data(),
+            slots_.data(),    emitter_of_face_.data(), &face_radiance_[0].x};
   }
 
  private:

@@ -62,7 +62,6 @@ struct PathTracer::Hits {
   PhongParams8 phong;  // kd and ks scaled by (1 - r - t), as in weights
   EventWeights8 weights;
   EventProbabilities8 probabilities;
-  bool on[kLanes] = {};
 };
 
 // One light point per lane (an area light's sample or a point light), picked
@@ -119,94 +118,116 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   const M8 on = RayPacket8Lanes::hit(packet);
   if (!simd::any(on)) return false;
   alignas(32) uint32_t face[kLanes];
-  alignas(32) float u[kLanes], v[kLanes];
-  bool landed[kLanes];
-  store_mask(on, landed);
   hn::Store(
       hn::IfThenElseZero(hn::RebindMask(DU(), on), hn::LoadU(DU(), RayPacket8Lanes::faces(packet))),
       DU(), face);
-  hn::Store(select_zero(on, RayPacket8Lanes::u(packet)), DF(), u);
-  hn::Store(select_zero(on, RayPacket8Lanes::v(packet)), DF(), v);
-  const SurfaceHits8 h =
-      make_surface_hits(scene_, face, hn::Load(DF(), u), hn::Load(DF(), v), paths.direction, on);
-  glm::vec3 kd[kLanes], ks[kLanes], emitted[kLanes] = {};
-  alignas(32) float exponent[kLanes], reflection[kLanes], refraction[kLanes], ior[kLanes],
-      emission_weight[kLanes] = {};
-  bool emits[kLanes] = {};
-  // An emitter's lane needs its hit as one vector (rare: those paths end).
-  bool hits_emitter = false;
-  for (int lane = 0; lane < kLanes; ++lane)
-    hits_emitter |= landed[lane] && lights_.emits(face[lane]);
-  glm::vec3 origin[kLanes], direction[kLanes], point[kLanes], geometric_normal[kLanes];
-  bool front[kLanes];
-  if (hits_emitter) {
-    store3(paths.origin, origin);
-    store3(paths.direction, direction);
-    store3(h.point, point);
-    store3(h.geometric_normal, geometric_normal);
-    store_mask(h.front_side, front);
-  }
-  bool any = false;
-  for (int lane = 0; lane < kLanes; ++lane) {
-    kd[lane] = ks[lane] = glm::vec3(0.0f);
-    exponent[lane] = reflection[lane] = refraction[lane] = 0.0f;
-    ior[lane] = 1.0f;
-    if (!landed[lane]) continue;
-    if (lights_.emits(face[lane])) {
-      if (!front[lane]) continue;
-      emits[lane] = true;
-      emitted[lane] = lights_.emitted(face[lane]);
-      // The MIS weight against the shadow ray the last hit sent to a point
-      // on the same light.
-      const float scatter_pdf = simd::lane(paths.scatter_pdf, lane);
-      if (std::isinf(scatter_pdf)) {
-        emission_weight[lane] = 1.0f;
-        continue;
+  const F8 u = select_zero(on, RayPacket8Lanes::u(packet));
+  const F8 v = select_zero(on, RayPacket8Lanes::v(packet));
+  const SurfaceHits8 h = make_surface_hits(scene_, face, u, v, paths.direction, on);
+  const I8 f = hn::Load(DI(), reinterpret_cast<const int32_t*>(face));
+  // Emitters end their paths (lights reflect nothing); a lane on one seen
+  // from the front adds its L_e.
+  M8 surface = on;
+  const AreaLights::Tables lights = lights_.tables();
+  if (lights.light_of_face != nullptr) {
+    const I8 light = hn::GatherIndex(DI(), lights.light_of_face, f);
+    const M8 emitter = hn::And(on, hn::RebindMask(DF(), hn::Gt(light, hn::Set(DI(), -1))));
+    surface = hn::AndNot(emitter, on);
+    const M8 lit = hn::And(emitter, h.front_side);
+    if (simd::any(lit)) {
+      // The MIS weight against the shadow ray the last hit sent to a point on
+      // the same light; full weight where no shadow ray competed.
+      const I8 index_of_light = hn::Max(light, hn::Zero(DI()));
+      const I8 f3 = hn::Mul(f, hn::Set(DI(), 3));
+      const V3 emitted = {
+          hn::GatherIndex(DF(), lights.face_radiance, f3),
+          hn::GatherIndex(DF(), lights.face_radiance, hn::Add(f3, hn::Set(DI(), 1))),
+          hn::GatherIndex(DF(), lights.face_radiance, hn::Add(f3, hn::Set(DI(), 2)))};
+      F8 weight = splat(1.0f);
+      const M8 weighed = hn::AndNot(hn::IsInf(paths.scatter_pdf), lit);
+      if (simd::any(weighed)) {
+        const V3 to_light = h.point - paths.origin;
+        const F8 cos_light = -dot(paths.direction, h.geometric_normal);
+        // The chance the last hit's light selection had of picking this light.
+        F8 selected = splat(1.0f);
+        if (!selection_.samples_every_light()) {
+          bool weighs[kLanes];
+          store_mask(weighed, weighs);
+          alignas(32) int32_t index[kLanes];
+          hn::Store(index_of_light, DI(), index);
+          glm::vec3 point[kLanes], normal[kLanes];
+          store3(paths.last_point, point);
+          store3(paths.last_normal, normal);
+          alignas(32) float probability[kLanes] = {};
+          for (int lane = 0; lane < kLanes; ++lane) {
+            if (!weighs[lane]) continue;
+            probability[lane] = selection_.probability(point[lane], normal[lane],
+                                                       static_cast<uint32_t>(index[lane]));
+          }
+          selected = hn::Load(DF(), probability);
+        }
+        // Area sampling's density in solid angle, d^2 / (A cos'), as solid_angle_pdf.
+        const F8 light_pdf =
+            selected * (dot(to_light, to_light) /
+                        (hn::GatherIndex(DF(), lights.area, index_of_light) * cos_light));
+        weight = select(weighed, power_heuristic(paths.scatter_pdf, light_pdf), weight);
       }
-      const glm::vec3 to_light = point[lane] - origin[lane];
-      const float cos_light = -glm::dot(direction[lane], geometric_normal[lane]);
-      const uint32_t light = lights_.light_of(face[lane]);
-      const float light_pdf =
-          selection_.probability(simd::lane(paths.last_point, lane),
-                                 simd::lane(paths.last_normal, lane), light) *
-          lights_.solid_angle_pdf(light, glm::dot(to_light, to_light), cos_light);
-      emission_weight[lane] = simd::lane(power_heuristic(splat(scatter_pdf), splat(light_pdf)), 0);
-      continue;
+      paths.radiance = paths.radiance + select_zero(lit, paths.throughput * emitted * weight);
     }
-    const Material& m = scene_.materials[scene_.face_materials[face[lane]]];
-    kd[lane] = m.diffuse;
-    if (m.texture >= 0) {
-      SurfaceHit at;
-      at.face = face[lane];
-      at.u = u[lane];
-      at.v = v[lane];
-      kd[lane] = diffuse_at(scene_, m, at);
+  }
+  if (!simd::any(surface)) return false;
+  // The surface lanes' materials, gathered by material index from one table
+  // (MaterialTable); the other lanes weigh nothing.
+  const MaterialTable& table = trace_.materials();
+  const float* rows = table.rows();
+  const I8 material = hn::IfThenElseZero(
+      hn::RebindMask(DI(), surface),
+      hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene_.face_materials.data()), f));
+  const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
+  const auto column = [&](int32_t offset) {
+    return select_zero(surface, hn::GatherIndex(DF(), rows, hn::Add(row, hn::Set(DI(), offset))));
+  };
+  V3 kd = {column(MaterialTable::kDiffuse), column(MaterialTable::kDiffuse + 1),
+           column(MaterialTable::kDiffuse + 2)};
+  const V3 ks = {column(MaterialTable::kSpecular), column(MaterialTable::kSpecular + 1),
+                 column(MaterialTable::kSpecular + 2)};
+  if (table.any_textured()) {
+    const M8 textured = hn::And(surface, hn::Ge(column(MaterialTable::kTexture), zero()));
+    if (simd::any(textured)) {
+      bool looks_up[kLanes];
+      store_mask(textured, looks_up);
+      alignas(32) int32_t materials[kLanes];
+      hn::Store(material, DI(), materials);
+      alignas(32) float ul[kLanes], vl[kLanes];
+      hn::Store(u, DF(), ul);
+      hn::Store(v, DF(), vl);
+      glm::vec3 diffuse[kLanes];
+      store3(kd, diffuse);
+      for (int lane = 0; lane < kLanes; ++lane) {
+        if (!looks_up[lane]) continue;
+        SurfaceHit at;
+        at.face = face[lane];
+        at.u = ul[lane];
+        at.v = vl[lane];
+        diffuse[lane] =
+            diffuse_at(scene_, scene_.materials[static_cast<size_t>(materials[lane])], at);
+      }
+      kd = load3(diffuse);
     }
-    ks[lane] = m.specular;
-    exponent[lane] = m.exponent;
-    reflection[lane] = m.reflection;
-    refraction[lane] = m.refraction;
-    ior[lane] = m.ior;
-    hits.on[lane] = true;
-    any = true;
   }
-  const M8 lit = load_mask(emits);
-  if (simd::any(lit)) {
-    paths.radiance = paths.radiance + select_zero(lit, paths.throughput * load3(emitted) *
-                                                           hn::Load(DF(), emission_weight));
-  }
-  if (!any) return false;
+  const F8 refraction = table.any_refractive() ? column(MaterialTable::kRefraction) : zero();
   hits.point = h.point;
   hits.side = h.side;
   hits.normal = h.normal;
   hits.offset = h.offset;
-  hits.ior = hn::Load(DF(), ior);
+  hits.ior = table.any_refractive() ? select(surface, column(MaterialTable::kIor), splat(1.0f))
+                                    : splat(1.0f);
   hits.front_side = h.front_side;
-  hits.on_surface = paths.active = load_mask(hits.on);
-  hits.weights =
-      event_weights(load3(kd), load3(ks), hn::Load(DF(), reflection), hn::Load(DF(), refraction));
+  hits.on_surface = paths.active = surface;
+  hits.weights = event_weights(kd, ks, column(MaterialTable::kReflection), refraction);
   hits.phong = {hits.weights.w[static_cast<size_t>(Event::kDiffuse)],
-                hits.weights.w[static_cast<size_t>(Event::kGlossy)], hn::Load(DF(), exponent)};
+                hits.weights.w[static_cast<size_t>(Event::kGlossy)],
+                column(MaterialTable::kExponent)};
   // The event probabilities, Russian roulette included: the chance that the
   // path ends here sits in the kAbsorbed slot.
   if (roulette_ == Roulette::kThesis) {

@@ -34,7 +34,7 @@ void EmbreeDevice::throw_if_failed(const char* what) const {
 }
 
 TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene)
-    : area_lights_(scene), light_selection_(scene, area_lights_) {
+    : area_lights_(scene), light_selection_(scene, area_lights_), materials_(scene) {
   scene_ = rtcNewScene(device.handle());
   // Robust traversal: rays through shared edges and vertices must not leak
   // (the extremes suite shoots rays exactly there).

@@ -9,6 +9,7 @@
 
 #include "core/render/area_lights.h"
 #include "core/render/light_selection.h"
+#include "core/render/material_table.h"
 #include "core/scene/scene.h"
 
 namespace dtracer {
@@ -33,7 +34,8 @@ class EmbreeDevice {
 };
 
 // Everything a client derives from a scene before rendering: the Embree BVH
-// of its triangles, the area lights' sampling tables and the light selection.
+// of its triangles, the area lights' sampling tables, the light selection and
+// the material table.
 class TraceScene {
  public:
   TraceScene(const EmbreeDevice& device, const Scene& scene);
@@ -44,11 +46,13 @@ class TraceScene {
   RTCScene handle() const { return scene_; }
   const AreaLights& area_lights() const { return area_lights_; }
   const LightSelection& light_selection() const { return light_selection_; }
+  const MaterialTable& materials() const { return materials_; }
 
  private:
   RTCScene scene_ = nullptr;
   AreaLights area_lights_;
   LightSelection light_selection_;
+  MaterialTable materials_;
 };
 
 // Flushes denormals to zero for the current thread while alive (Embree's
