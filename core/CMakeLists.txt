@@ -39,13 +39,13 @@ dtracer_add_tests(protocol/protocol_test.cpp protocol/payload_packing_test.cpp
 # render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
 # tracing) and the adaptive block renderer.
 dtracer_layer(render render/trace_scene.cpp render/phong.cpp render/area_lights.cpp render/light_selection.cpp
-              render/material_table.cpp render/surface.cpp render/texture.cpp render/whitted.cpp render/path_tracer.cpp render/render.cpp
-              render/adaptive_render.cpp render/camera_packets.cpp)
+              render/material_table.cpp render/surface.cpp render/texture.cpp render/whitted.cpp
+              render/path_tracer.cpp render/render.cpp render/adaptive_render.cpp render/camera_packets.cpp)
 target_link_libraries(dtracer_render PUBLIC dtracer::sampling dtracer::frame dtracer::adaptive
                                             embree)
 target_compile_options(dtracer_render PRIVATE ${DTRACER_KERNEL_OPTIONS})
-dtracer_add_tests(render/phong_test.cpp render/texture_test.cpp render/whitted_test.cpp
-                  render/path_tracer_test.cpp render/light_selection_test.cpp
+dtracer_add_tests(render/phong_test.cpp render/texture_test.cpp render/material_table_test.cpp
+                  render/whitted_test.cpp render/path_tracer_test.cpp render/light_selection_test.cpp
                   render/camera_packets_test.cpp)
 
 if(DTRACER_SERVER)
