@@ -6,6 +6,7 @@
 #include <glm/geometric.hpp>
 #include <limits>
 
+#include "core/frame/block_grid.h"
 #include "core/util/srgb.h"
 
 namespace dtracer {
@@ -131,19 +132,14 @@ glm::dvec3 sample_variance(const PixelEstimate& p) {
 }
 
 glm::dvec3 neighbourhood_variance(BlockPixels block, uint32_t pixel) {
-  const uint32_t width = block.width;
-  const uint32_t height = static_cast<uint32_t>(block.pixels.size()) / width;
-  const uint32_t x = pixel % width, y = pixel / width;
   glm::dvec3 sum(0.0);
   double count = 0.0;
-  for (uint32_t ny = y > 0 ? y - 1 : 0; ny <= std::min(y + 1, height - 1); ++ny) {
-    for (uint32_t nx = x > 0 ? x - 1 : 0; nx <= std::min(x + 1, width - 1); ++nx) {
-      const PixelEstimate& q = block.pixels[ny * width + nx];
-      if (q.count < 2) continue;
-      sum += sample_variance(q);
-      count += 1.0;
-    }
-  }
+  for_each_neighbour(block.width, block.pixels.size(), pixel, [&](uint32_t j) {
+    const PixelEstimate& q = block.pixels[j];
+    if (q.count < 2) return;
+    sum += sample_variance(q);
+    count += 1.0;
+  });
   return count > 0.0 ? sum / count : glm::dvec3(0.0);
 }
 
@@ -211,15 +207,11 @@ double half_buffer_error(const PixelEstimate& p) {
 
 bool half_buffer_converged(BlockPixels block, uint32_t pixel, uint32_t minimum) {
   if (block.pixels[pixel].count < std::max(minimum, 2u)) return false;
-  const uint32_t width = block.width;
-  const uint32_t height = static_cast<uint32_t>(block.pixels.size()) / width;
-  const uint32_t x = pixel % width, y = pixel / width;
-  for (uint32_t ny = y > 0 ? y - 1 : 0; ny <= std::min(y + 1, height - 1); ++ny) {
-    for (uint32_t nx = x > 0 ? x - 1 : 0; nx <= std::min(x + 1, width - 1); ++nx) {
-      if (!(half_buffer_error(block.pixels[ny * width + nx]) < kHalfBufferThreshold)) return false;
-    }
-  }
-  return true;
+  bool converged = true;
+  for_each_neighbour(block.width, block.pixels.size(), pixel, [&](uint32_t j) {
+    converged = converged && half_buffer_error(block.pixels[j]) < kHalfBufferThreshold;
+  });
+  return converged;
 }
 
 uint32_t next_samples(BlockPixels block, uint32_t pixel, const RenderParams& params,

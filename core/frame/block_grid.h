@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -54,5 +55,20 @@ class BlockGrid {
   uint32_t image_width_, image_height_, block_width_, block_height_;
   uint32_t columns_, rows_;
 };
+
+// Calls visit(j) for each pixel j of pixel `pixel`'s 3x3 neighbourhood, itself
+// included, row by row, within a block of `count` pixels `width` to a row
+// (row-major): the neighbourhood the adaptive stops and the error estimate
+// pool over, never past the block, so that a block's statistics are its own.
+template <class Visit>
+void for_each_neighbour(uint32_t width, size_t count, uint32_t pixel, Visit&& visit) {
+  const uint32_t height = static_cast<uint32_t>(count / width);
+  const uint32_t x = pixel % width, y = pixel / width;
+  for (uint32_t ny = y > 0 ? y - 1 : 0; ny <= std::min(y + 1, height - 1); ++ny) {
+    for (uint32_t nx = x > 0 ? x - 1 : 0; nx <= std::min(x + 1, width - 1); ++nx) {
+      visit(ny * width + nx);
+    }
+  }
+}
 
 }  // namespace dtracer

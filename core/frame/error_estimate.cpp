@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "core/frame/block_grid.h"
+
 namespace dtracer {
 
 namespace {
@@ -51,22 +53,16 @@ std::vector<double> pooled_sample_variance(std::span<const PixelMoments> pixels,
   for (size_t i = 0; i < pixels.size(); ++i)
     own[i] = independent_variance_of_mean(pixels[i]) * pixels[i].count;
   if (width == 0) return own;
-  const int w = int(width), h = int(pixels.size() / width);
   std::vector<double> pooled(pixels.size(), 0.0);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      double sum = 0.0;
-      int counted = 0;
-      for (int ny = std::max(0, y - 1); ny <= std::min(h - 1, y + 1); ++ny) {
-        for (int nx = std::max(0, x - 1); nx <= std::min(w - 1, x + 1); ++nx) {
-          const size_t j = size_t(ny) * w + nx;
-          if (pixels[j].count < 2) continue;
-          sum += own[j];
-          ++counted;
-        }
-      }
-      pooled[size_t(y) * w + x] = counted > 0 ? sum / counted : 0.0;
-    }
+  for (uint32_t i = 0; i < pixels.size(); ++i) {
+    double sum = 0.0;
+    int counted = 0;
+    for_each_neighbour(width, pixels.size(), i, [&](uint32_t j) {
+      if (pixels[j].count < 2) return;
+      sum += own[j];
+      ++counted;
+    });
+    pooled[i] = counted > 0 ? sum / counted : 0.0;
   }
   return pooled;
 }

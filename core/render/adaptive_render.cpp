@@ -173,12 +173,11 @@ void AdaptiveRenderer::finish_round(uint32_t index, BlockState& state, RoundResu
   }
 }
 
-// Allocated rounds without a target error hold a settled block: its pixels
-// still share (see sharing_pixels), since a block that went as soon as its
-// pixels met their 8-bit stop would keep that error to the end while the
-// rest of the time went to the few blocks still open. That was a plateau:
-// glossy's 10-s and 43-s frames had the same RMSE. With a target error a
-// block goes once it meets its share of E, which is the frame's error.
+// Under a time limit without a target error a settled block is held: its
+// pixels still share the allocated rounds (see sharing_pixels), since a block that went as soon as
+// its pixels met their 8-bit stop would keep that error to the end while the rest of the time went
+// to the few blocks still open. That was a plateau: glossy's 10-s and 43-s frames had the same
+// RMSE. With a target error a block goes once it meets its share of E, which is the frame's error.
 bool AdaptiveRenderer::holds_settled_blocks() const {
   return params_.time_limit > 0.0 && params_.target_error <= 0.0 &&
          params_.pilot != PilotMethod::kOff;
@@ -202,11 +201,7 @@ void AdaptiveRenderer::release_if_all_settled(RoundResult& result) {
 // statistics can say where samples pay. Not for --psm off, which asks for
 // the same samples everywhere.
 bool AdaptiveRenderer::can_allocate() const {
-  if (params_.pilot == PilotMethod::kOff || !has_minima()) return false;
-  for (const auto& [index, state] : blocks_) {
-    if (state.pilot_taken < pilot_) return false;
-  }
-  return true;
+  return params_.pilot != PilotMethod::kOff && has_minima() && all_piloted();
 }
 
 // The pixels of a block that share an allocated round: those below the

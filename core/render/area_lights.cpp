@@ -25,14 +25,15 @@ AreaLights::AreaLights(const Scene& scene) {
     const float scale = light.power / (std::numbers::pi_v<float> * area);
     glm::vec3 flux(0.0f), centroid(0.0f);
     first_slot_.push_back(static_cast<int32_t>(slots_.size() / kSlotFloats));
-    for (uint32_t face : light.faces) {
+    for (size_t k = 0; k < light.faces.size(); ++k) {
+      const uint32_t face = light.faces[k];
       const glm::uvec3 f = scene.faces[face];
       const glm::vec3 a = scene.vertices[f.x], b = scene.vertices[f.y], c = scene.vertices[f.z];
-      centroid += (a + b + c) * (triangle_area(scene, face) / (3.0f * area));
+      centroid += (a + b + c) * (areas[k] / (3.0f * area));
       emitter_of_face_[face] = static_cast<int32_t>(lights_.size());
       const glm::vec3& colour = scene.materials[scene.face_materials[face]].diffuse;
       face_radiance_[face] = colour * scale;
-      flux += colour * (light.power * triangle_area(scene, face) / area);
+      flux += colour * (light.power * areas[k] / area);
       const glm::vec3& normal = scene.face_normals[face];
       const float offset = kRelativeOffset * std::max({max_abs_component(a), max_abs_component(b),
                                                        max_abs_component(c)});

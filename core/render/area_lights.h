@@ -61,11 +61,6 @@ class AreaLights {
   glm::vec3 flux(uint32_t light) const { return lights_[light].flux; }
   // The area-weighted centre of its faces.
   glm::vec3 centroid(uint32_t light) const { return lights_[light].centroid; }
-  // That density as seen from a point at squared distance `distance2`, the
-  // light's surface at `cos_light` to the line between: d^2 / (A cos).
-  float solid_angle_pdf(uint32_t light, float distance2, float cos_light) const {
-    return distance2 / (area_[light] * cos_light);
-  }
 
   // What the eight-lane sampler reads. Every light's faces sit in one list
   // of slots, light l's from first_slot[l] in the order of its CDF (the

@@ -40,4 +40,11 @@ inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I
   return out;
 }
 
+// A light's area density 1 / area as seen from a point at squared distance
+// `distance2`, the light's surface at `cos_light` to the line between: the
+// density in solid angle, d^2 / (A cos).
+inline simd::F8 solid_angle_pdf(simd::F8 distance2, simd::F8 area, simd::F8 cos_light) {
+  return distance2 / (area * cos_light);
+}
+
 }  // namespace dtracer

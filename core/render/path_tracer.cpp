@@ -166,10 +166,10 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
           }
           selected = hn::Load(DF(), probability);
         }
-        // Area sampling's density in solid angle, d^2 / (A cos'), as solid_angle_pdf.
         const F8 light_pdf =
-            selected * (dot(to_light, to_light) /
-                        (hn::GatherIndex(DF(), lights.area, index_of_light) * cos_light));
+            selected * solid_angle_pdf(dot(to_light, to_light),
+                                       hn::GatherIndex(DF(), lights.area, index_of_light),
+                                       cos_light);
         weight = select(weighed, power_heuristic(paths.scatter_pdf, light_pdf), weight);
       }
       paths.radiance = paths.radiance + select_zero(lit, paths.throughput * emitted * weight);
@@ -330,8 +330,7 @@ void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSa
       hn::And(taken, hn::And(hn::Gt(cos_surface, zero()), hn::Gt(dot(wi, hits.side), zero())));
   valid = hn::And(valid, hn::Or(hn::Not(is_area), hn::Gt(cos_light, zero())));
   const F8 selected = s.selected;
-  // Area sampling: pdf = 1/A, in solid angle d^2 / (A cos').
-  const F8 light_pdf = selected * (distance2 / (s.area * cos_light));
+  const F8 light_pdf = selected * solid_angle_pdf(distance2, s.area, cos_light);
   const PhongLobes8 f = phong_lobes(hits.phong, hits.normal, wi, -paths.direction);
   const F8 diffuse_pdf = hits.probabilities.p[static_cast<size_t>(Event::kDiffuse)] * f.diffuse_pdf;
   const F8 glossy_pdf = hits.probabilities.p[static_cast<size_t>(Event::kGlossy)] * f.glossy_pdf;

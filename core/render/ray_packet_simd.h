@@ -25,22 +25,26 @@ struct RayPacket8Lanes {
     hn::Store(tfar, DF(), r.tfar);
     hn::Store(hn::VecFromMask(DI(), hn::RebindMask(DI(), lanes)), DI(), packet.valid_);
   }
+  // The lanes that were traced (set valid).
+  static simd::M8 traced(const RayPacket8& packet) {
+    using namespace simd;
+    return hn::RebindMask(DF(), hn::Ne(hn::Load(DI(), packet.valid_), hn::Zero(DI())));
+  }
   // After intersect: the lanes that were traced and hit something.
   static simd::M8 hit(const RayPacket8& packet) {
     using namespace simd;
     const I8 geometry =
         hn::Load(DI(), reinterpret_cast<const int32_t*>(packet.ray_hit_.hit.geomID));
-    const M8 traced = hn::RebindMask(DF(), hn::Ne(hn::Load(DI(), packet.valid_), hn::Zero(DI())));
     const M8 hits = hn::RebindMask(
         DF(), hn::Ne(geometry, hn::Set(DI(), static_cast<int32_t>(RTC_INVALID_GEOMETRY_ID))));
-    return hn::And(traced, hits);
+    return hn::And(traced(packet), hits);
   }
   // After occluded: the lanes that were traced and found nothing in the way
   // (Embree sets an occluded ray's tfar to -inf).
   static simd::M8 unblocked(const RayPacket8& packet) {
     using namespace simd;
-    const M8 traced = hn::RebindMask(DF(), hn::Ne(hn::Load(DI(), packet.valid_), hn::Zero(DI())));
-    return hn::AndNot(hn::Lt(hn::Load(DF(), packet.ray_hit_.ray.tfar), zero()), traced);
+    return hn::AndNot(hn::Lt(hn::Load(DF(), packet.ray_hit_.ray.tfar), simd::zero()),
+                      traced(packet));
   }
   static const uint32_t* faces(const RayPacket8& packet) { return packet.ray_hit_.hit.primID; }
   static simd::F8 u(const RayPacket8& packet) {

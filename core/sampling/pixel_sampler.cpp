@@ -36,16 +36,6 @@ constexpr ByteTables make_byte_tables() {
 
 constexpr ByteTables kReversedSobol1 = make_byte_tables();
 
-}  // namespace
-
-uint32_t reversed_sobol_dimension1(uint32_t index) {
-  const ByteTables& t = kReversedSobol1;
-  return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^ t[2][(index >> 16) & 0xffu] ^
-         t[3][index >> 24];
-}
-
-namespace {
-
 using namespace simd;
 using DU64 = hn::FixedTag<uint64_t, 4>;
 using U64 = hn::Vec<DU64>;
@@ -127,6 +117,11 @@ F8 owen_scrambled(U8 reversed_value, U8 seed) {
 }
 
 }  // namespace
+
+// One lane of the vector lookup the draws use.
+uint32_t reversed_sobol_dimension1(uint32_t index) {
+  return hn::GetLane(reversed_sobol_dimension1(hn::Set(DU(), index)));
+}
 
 // Draw d (counted from 1) of a sample hashes (pixel key, d). Within the
 // stratified draws that hash seeds the sample's place in a shuffled order
