@@ -4,10 +4,10 @@
 #include <limits>
 
 #include "core/render/area_lights_simd.h"
+#include "core/render/material_lanes.h"
 #include "core/render/phong_simd.h"
 #include "core/render/ray_packet_simd.h"
 #include "core/render/surface_simd.h"
-#include "core/render/texture.h"
 #include "core/sampling/pixel_sampler_simd.h"
 #include "core/sampling/simd.h"
 
@@ -178,56 +178,17 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   if (!simd::any(surface)) return false;
   // The surface lanes' materials, gathered by material index from one table
   // (MaterialTable); the other lanes weigh nothing.
-  const MaterialTable& table = trace_.materials();
-  const float* rows = table.rows();
-  const I8 material = hn::IfThenElseZero(
-      hn::RebindMask(DI(), surface),
-      hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene_.face_materials.data()), f));
-  const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
-  const auto column = [&](int32_t offset) {
-    return select_zero(surface, hn::GatherIndex(DF(), rows, hn::Add(row, hn::Set(DI(), offset))));
-  };
-  V3 kd = {column(MaterialTable::kDiffuse), column(MaterialTable::kDiffuse + 1),
-           column(MaterialTable::kDiffuse + 2)};
-  const V3 ks = {column(MaterialTable::kSpecular), column(MaterialTable::kSpecular + 1),
-                 column(MaterialTable::kSpecular + 2)};
-  if (table.any_textured()) {
-    const M8 textured = hn::And(surface, hn::Ge(column(MaterialTable::kTexture), zero()));
-    if (simd::any(textured)) {
-      bool looks_up[kLanes];
-      store_mask(textured, looks_up);
-      alignas(32) int32_t materials[kLanes];
-      hn::Store(material, DI(), materials);
-      alignas(32) float ul[kLanes], vl[kLanes];
-      hn::Store(u, DF(), ul);
-      hn::Store(v, DF(), vl);
-      glm::vec3 diffuse[kLanes];
-      store3(kd, diffuse);
-      for (int lane = 0; lane < kLanes; ++lane) {
-        if (!looks_up[lane]) continue;
-        SurfaceHit at;
-        at.face = face[lane];
-        at.u = ul[lane];
-        at.v = vl[lane];
-        diffuse[lane] =
-            diffuse_at(scene_, scene_.materials[static_cast<size_t>(materials[lane])], at);
-      }
-      kd = load3(diffuse);
-    }
-  }
-  const F8 refraction = table.any_refractive() ? column(MaterialTable::kRefraction) : zero();
+  const MaterialLanes m = gather_materials(scene_, trace_.materials(), face, u, v, surface);
   hits.point = h.point;
   hits.side = h.side;
   hits.normal = h.normal;
   hits.offset = h.offset;
-  hits.ior = table.any_refractive() ? select(surface, column(MaterialTable::kIor), splat(1.0f))
-                                    : splat(1.0f);
+  hits.ior = m.ior;
   hits.front_side = h.front_side;
   hits.on_surface = paths.active = surface;
-  hits.weights = event_weights(kd, ks, column(MaterialTable::kReflection), refraction);
+  hits.weights = event_weights(m.kd, m.ks, m.reflection, m.refraction);
   hits.phong = {hits.weights.w[static_cast<size_t>(Event::kDiffuse)],
-                hits.weights.w[static_cast<size_t>(Event::kGlossy)],
-                column(MaterialTable::kExponent)};
+                hits.weights.w[static_cast<size_t>(Event::kGlossy)], m.exponent};
   // The event probabilities, Russian roulette included: the chance that the
   // path ends here sits in the kAbsorbed slot.
   if (roulette_ == Roulette::kThesis) {
@@ -402,13 +363,10 @@ void PathTracer::scatter(Paths& paths, const Hits& hits) const {
     // Snell's law about the normal on the incoming side; total internal
     // reflection reflects.
     const F8 eta = select(hits.front_side, splat(1.0f) / hits.ior, hits.ior);
-    const F8 cos_i = -dot(paths.direction, hits.normal);
-    const F8 sin2_t = eta * eta * max(zero(), splat(1.0f) - cos_i * cos_i);
-    const M8 refracts = hn::And(transmission, hn::Lt(sin2_t, splat(1.0f)));
-    const V3 t =
-        normalize(eta * paths.direction + (eta * cos_i - sqrt(splat(1.0f) - sin2_t)) * hits.normal);
+    const Refraction8 t = refraction(paths.direction, hits.normal, eta);
+    const M8 refracts = hn::And(transmission, t.refracts);
     const V3 r = mirror_direction(hits.normal, wo);
-    wi = select(specular, select(refracts, t, r), wi);
+    wi = select(specular, select(refracts, t.direction, r), wi);
     weight = select(mirror, hits.weights.w[static_cast<size_t>(Event::kMirror)], weight);
     weight =
         select(transmission, hits.weights.w[static_cast<size_t>(Event::kTransmission)], weight);

@@ -42,11 +42,14 @@ BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Bl
   std::vector<PixelSamples> work(block.pixel_count());
   for (uint32_t i = 0; i < block.pixel_count(); ++i) work[i] = {i, 0, params.spp};
   std::vector<glm::vec3> sum(block.pixel_count(), glm::vec3(0.0f));
-  std::vector<PixelMoments> moments(block.pixel_count());  // for the error estimate alone
+  // For the error estimate alone, which one sample a pixel (the Whitted
+  // preview's frames) does not have.
+  const bool estimates = params.spp >= 2;
+  std::vector<PixelMoments> moments(estimates ? block.pixel_count() : 0);
   render_samples(scene, trace, block, params, work, stats != nullptr ? *stats : local_stats,
                  [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) {
                    sum[pixel] += radiance;
-                   moments[pixel].add(radiance);
+                   if (estimates) moments[pixel].add(radiance);
                  },
                  [&] {
                    if (between_packets) between_packets();
@@ -61,7 +64,8 @@ BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Bl
     out.rgb[3 * i + 1] = sum[i].y * inverse_spp;
     out.rgb[3 * i + 2] = sum[i].z * inverse_spp;
   }
-  out.variance = variance_of_means(moments, block.width);
+  out.variance = estimates ? variance_of_means(moments, block.width)
+                           : std::vector<float>(block.pixel_count(), 0.0f);
   return out;
 }
 

@@ -45,22 +45,6 @@ inline bool is_black(const glm::vec3& c) {
   return c.x <= 0.0f && c.y <= 0.0f && c.z <= 0.0f;
 }
 
-// Mirror direction of `direction` about `normal` (unit).
-inline glm::vec3 reflect(const glm::vec3& direction, const glm::vec3& normal) {
-  return glm::normalize(direction - 2.0f * glm::dot(direction, normal) * normal);
-}
-
-// Snell's law about `normal` (unit, on the incoming side) with eta = n_from /
-// n_to. Returns false under total internal reflection.
-inline bool refract(const glm::vec3& direction, const glm::vec3& normal, float eta,
-                    glm::vec3& out) {
-  const float cos_i = -glm::dot(direction, normal);
-  const float sin2_t = eta * eta * std::max(0.0f, 1.0f - cos_i * cos_i);
-  if (sin2_t >= 1.0f) return false;
-  out = glm::normalize(eta * direction + (eta * cos_i - std::sqrt(1.0f - sin2_t)) * normal);
-  return true;
-}
-
 // The hit of a ray travelling along `ray_direction` on `face` at barycentrics
 // (u, v): one lane of make_surface_hits (surface_simd.h), the kernel's.
 SurfaceHit make_surface_hit(const Scene& scene, uint32_t face, float u, float v,

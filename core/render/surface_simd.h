@@ -77,4 +77,19 @@ inline SurfaceHits8 make_surface_hits(const Scene& scene, const uint32_t* face, 
   return hit;
 }
 
+// Snell's law about `normal` (unit, on the incoming side) with eta = n_from /
+// n_to: the refracted direction, on the lanes that do not reflect totally.
+struct Refraction8 {
+  simd::V3 direction;
+  simd::M8 refracts;
+};
+
+inline Refraction8 refraction(const simd::V3& direction, const simd::V3& normal, simd::F8 eta) {
+  using namespace simd;
+  const F8 cos_i = -dot(direction, normal);
+  const F8 sin2_t = eta * eta * max(zero(), splat(1.0f) - cos_i * cos_i);
+  return {normalize(eta * direction + (eta * cos_i - sqrt(splat(1.0f) - sin2_t)) * normal),
+          hn::Lt(sin2_t, splat(1.0f))};
+}
+
 }  // namespace dtracer

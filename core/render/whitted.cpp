@@ -1,157 +1,140 @@
 #include "core/render/whitted.h"
 
-#include <cassert>
-#include <cmath>
 #include <limits>
 #include <stdexcept>
 
+#include "core/render/material_lanes.h"
 #include "core/render/phong_simd.h"
-#include "core/render/ray_packet.h"
+#include "core/render/ray_packet_simd.h"
 #include "core/render/surface_simd.h"
-#include "core/render/texture.h"
+#include "core/sampling/simd.h"
 
 namespace dtracer {
+
+using namespace simd;
+
+// A child ray keeps its parent's lane, so a lane's radiance is one sum over
+// its ray tree, in the tree's depth-first order.
+struct WhittedIntegrator::Rays {
+  V3 origin, direction;  // direction unit
+  V3 weight;             // the share of the camera sample's radiance this ray carries
+  M8 active;
+  uint32_t depth = 0;
+};
+
+namespace {
+
+// The direct term: one shadow packet per point light from the lanes
+// `shaded`, each adding its Phong-lit share `weight` where the light is in view.
+void add_point_lights(const Scene& scene, RTCScene handle, bool coherent, TraceStats& stats,
+                      const SurfaceHits8& h, const V3& wo, const PhongParams8& params,
+                      const V3& weight, M8 shaded, V3& radiance) {
+  const V3 n = h.normal;
+  const V3 origin = h.point + h.side * h.offset;
+  for (const PointLight& light : scene.lights) {
+    const V3 to_light = splat(light.position) - origin;
+    const M8 toward = hn::And(shaded, hn::Gt(dot(to_light, n), zero()));
+    if (!simd::any(toward)) continue;
+    RayPacket8 shadow;
+    RayPacket8Lanes::set(shadow, toward, origin, to_light, splat(kShadowRayEnd));
+    shadow.occluded(handle, coherent, stats);
+    const F8 distance2 = dot(to_light, to_light);
+    const V3 wi = to_light / sqrt(distance2);
+    const F8 cos_theta = dot(wi, n);
+    const PhongLobes8 f = phong_lobes(params, n, wi, wo);
+    const V3 add =
+        weight * (f.diffuse + f.glossy) * splat(light.intensity) * (cos_theta / distance2);
+    radiance = select(RayPacket8Lanes::unblocked(shadow), radiance + add, radiance);
+  }
+}
+
+}  // namespace
+
+struct WhittedIntegrator::Radiance {
+  V3 sum;
+};
 
 WhittedIntegrator::WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth,
                                      TraceStats& stats)
     : scene_(scene), trace_(trace), depth_limit_(depth), stats_(stats), stack_(size_t{depth} + 2) {}
 
-void WhittedIntegrator::push(const WhittedRayPacket& rays) {
+WhittedIntegrator::~WhittedIntegrator() = default;
+
+void WhittedIntegrator::push(const Rays& rays) {
   if (stack_size_ == stack_.size()) throw std::logic_error("Whitted ray stack overflow");
   stack_[stack_size_++] = rays;
 }
 
 void WhittedIntegrator::trace(const CameraPacket& camera, PacketRadiance& radiance) {
-  WhittedRayPacket primary;
-  for (int lane = 0; lane < camera.count; ++lane) {
-    primary.add(camera.origin, camera.direction[lane], glm::vec3(1.0f), lane);
-  }
+  glm::vec3 directions[kLanes] = {};
+  for (int lane = 0; lane < camera.count; ++lane) directions[lane] = camera.direction[lane];
+  Rays primary;
+  primary.origin = splat(camera.origin);
+  primary.direction = load3(directions);
+  primary.weight = splat(glm::vec3(1.0f));
+  primary.active = hn::FirstN(DF(), static_cast<size_t>(camera.count));
   push(primary);
+  Radiance sum{load3(radiance.data())};
   while (stack_size_ > 0) {
-    const WhittedRayPacket rays = stack_[--stack_size_];
-    trace_packet(rays, radiance);
+    trace_packet(stack_[--stack_size_], sum);
   }
+  store3(sum.sum, radiance.data());
 }
 
-void WhittedIntegrator::trace_packet(const WhittedRayPacket& rays, PacketRadiance& radiance) {
+void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
   RayPacket8 packet;
-  for (int lane = 0; lane < rays.count; ++lane) {
-    packet.set(lane, rays.origin[lane], rays.direction[lane]);
-  }
+  RayPacket8Lanes::set(packet, rays.active, rays.origin, rays.direction,
+                       splat(std::numeric_limits<float>::infinity()));
   packet.intersect(trace_.handle(), rays.depth == 0, stats_);
+  const M8 landed = RayPacket8Lanes::hit(packet);
+  if (!simd::any(landed)) return;
 
-  // The hits, reconstructed in eight lanes at once.
-  alignas(32) uint32_t face[kPacketWidth];
-  alignas(32) float u[kPacketWidth], v[kPacketWidth];
-  glm::vec3 directions[kPacketWidth];
-  bool landed[kPacketWidth];
-  for (int lane = 0; lane < kPacketWidth; ++lane) {
-    landed[lane] = lane < rays.count && packet.hit(lane);
-    face[lane] = landed[lane] ? packet.face(lane) : 0;
-    u[lane] = landed[lane] ? packet.u(lane) : 0.0f;
-    v[lane] = landed[lane] ? packet.v(lane) : 0.0f;
-    directions[lane] = landed[lane] ? rays.direction[lane] : glm::vec3(0.0f);
-  }
-  const simd::V3 ray_directions = simd::load3(directions);
-  const SurfaceHits8 h =
-      make_surface_hits(scene_, face, simd::hn::Load(simd::DF(), u), simd::hn::Load(simd::DF(), v),
-                        ray_directions, simd::load_mask(landed));
-  glm::vec3 points[kPacketWidth], sides[kPacketWidth], normals[kPacketWidth];
-  alignas(32) float offsets[kPacketWidth];
-  bool fronts[kPacketWidth];
-  simd::store3(h.point, points);
-  simd::store3(h.side, sides);
-  simd::store3(h.normal, normals);
-  simd::hn::Store(h.offset, simd::DF(), offsets);
-  simd::store_mask(h.front_side, fronts);
+  alignas(32) uint32_t face[kLanes];
+  hn::Store(hn::IfThenElseZero(hn::RebindMask(DU(), landed),
+                               hn::LoadU(DU(), RayPacket8Lanes::faces(packet))),
+            DU(), face);
+  const F8 u = select_zero(landed, RayPacket8Lanes::u(packet));
+  const F8 v = select_zero(landed, RayPacket8Lanes::v(packet));
+  const SurfaceHits8 h = make_surface_hits(scene_, face, u, v, rays.direction, landed);
+  const MaterialLanes m = gather_materials(scene_, trace_.materials(), face, u, v, landed);
 
-  SurfaceHit hits[kPacketWidth];
-  glm::vec3 phong_weight[kPacketWidth];
-  PhongParams phong[kPacketWidth];
-  bool lit[kPacketWidth] = {};
-  WhittedRayPacket mirror, refracted;
-  mirror.depth = refracted.depth = rays.depth + 1;
-  for (int lane = 0; lane < rays.count; ++lane) {
-    if (!landed[lane]) continue;
-    const glm::vec3& d = rays.direction[lane];
-    SurfaceHit& hit = hits[lane];
-    hit.point = points[lane];
-    hit.side = sides[lane];
-    hit.normal = normals[lane];
-    hit.offset = offsets[lane];
-    hit.front_side = fronts[lane];
-    hit.face = face[lane];
-    hit.u = u[lane];
-    hit.v = v[lane];
-    const Material& m = scene_.materials[scene_.face_materials[hit.face]];
-    phong_weight[lane] = rays.weight[lane] * (1.0f - m.reflection - m.refraction);
-    phong[lane] = {diffuse_at(scene_, m, hit), m.specular, m.exponent};
-    lit[lane] =
-        !is_black(phong_weight[lane]) && !(is_black(phong[lane].kd) && is_black(m.specular));
-    if (rays.depth >= depth_limit_) continue;
-
-    glm::vec3 mirror_weight = rays.weight[lane] * m.reflection;
-    if (m.refraction > 0.0f) {
-      const float eta = hit.front_side ? 1.0f / m.ior : m.ior;
-      glm::vec3 t;
-      if (refract(d, hit.normal, eta, t)) {
-        refracted.add(offset_origin(hit, -hit.side), t, rays.weight[lane] * m.refraction,
-                      rays.sample_lane[lane]);
-      } else {
-        mirror_weight += rays.weight[lane] * m.refraction;  // total internal reflection
+  // The mirror and refraction children: pushed last, so that `rays` (the
+  // stack's top entry) is read in place until then; either way they add
+  // their radiance after this packet's.
+  Rays refracted, mirror;
+  refracted.active = mirror.active = no_lanes();
+  refracted.depth = mirror.depth = rays.depth + 1;
+  if (rays.depth < depth_limit_) {
+    V3 mirror_weight = rays.weight * m.reflection;
+    if (trace_.materials().any_refractive()) {
+      const M8 refractive = hn::And(landed, hn::Gt(m.refraction, zero()));
+      if (simd::any(refractive)) {
+        const F8 eta = select(h.front_side, splat(1.0f) / m.ior, m.ior);
+        const Refraction8 t = refraction(rays.direction, h.normal, eta);
+        refracted.active = hn::And(refractive, t.refracts);
+        refracted.origin = h.point + (-h.side) * h.offset;
+        refracted.direction = t.direction;
+        refracted.weight = rays.weight * m.refraction;
+        // Total internal reflection: the refracted share is mirrored.
+        mirror_weight = select(hn::AndNot(t.refracts, refractive),
+                               mirror_weight + rays.weight * m.refraction, mirror_weight);
       }
     }
-    if (!is_black(mirror_weight)) {
-      mirror.add(offset_origin(hit, hit.side), reflect(d, hit.normal), mirror_weight,
-                 rays.sample_lane[lane]);
-    }
+    mirror.active = hn::AndNot(is_black(mirror_weight), landed);
+    mirror.origin = h.point + h.side * h.offset;
+    mirror.direction = mirror_direction(h.normal, -rays.direction);
+    mirror.weight = mirror_weight;
   }
 
-  if (refracted.count > 0) push(refracted);
-  if (mirror.count > 0) push(mirror);
-
-  // Direct term: one shadow packet per point light, shaded in eight lanes at
-  // once on the hits as reconstructed.
-  using namespace simd;
-  const M8 shaded = load_mask(lit);
-  if (scene_.lights.empty() || !simd::any(shaded)) return;
-  glm::vec3 kd[kPacketWidth], ks[kPacketWidth], weight[kPacketWidth];
-  alignas(32) float exponent[kPacketWidth];
-  for (int lane = 0; lane < kPacketWidth; ++lane) {
-    const bool on = lane < rays.count && lit[lane];
-    kd[lane] = on ? phong[lane].kd : glm::vec3(0.0f);
-    ks[lane] = on ? phong[lane].ks : glm::vec3(0.0f);
-    exponent[lane] = on ? phong[lane].exponent : 0.0f;
-    weight[lane] = on ? phong_weight[lane] : glm::vec3(0.0f);
+  const V3 weight = rays.weight * (splat(1.0f) - m.reflection - m.refraction);
+  const M8 shaded =
+      hn::AndNot(hn::Or(is_black(weight), hn::And(is_black(m.kd), is_black(m.ks))), landed);
+  if (!scene_.lights.empty() && simd::any(shaded)) {
+    add_point_lights(scene_, trace_.handle(), rays.depth == 0, stats_, h, -rays.direction,
+                     {m.kd, m.ks, m.exponent}, weight, shaded, radiance.sum);
   }
-  const V3 n = h.normal, wo = -ray_directions, w = load3(weight);
-  const V3 origin = h.point + h.side * h.offset;
-  const PhongParams8 params{load3(kd), load3(ks), hn::Load(DF(), exponent)};
-  glm::vec3 origins[kPacketWidth];
-  store3(origin, origins);
-  for (const PointLight& light : scene_.lights) {
-    const V3 to_light = splat(light.position) - origin;
-    bool toward[kPacketWidth];
-    store_mask(hn::And(shaded, hn::Gt(dot(to_light, n), zero())), toward);
-    glm::vec3 to_lights[kPacketWidth];
-    store3(to_light, to_lights);
-    RayPacket8 shadow;
-    for (int lane = 0; lane < rays.count; ++lane) {
-      if (toward[lane]) shadow.set(lane, origins[lane], to_lights[lane], kShadowRayEnd);
-    }
-    if (!shadow.any()) continue;
-    shadow.occluded(trace_.handle(), rays.depth == 0, stats_);
-    const F8 distance2 = dot(to_light, to_light);
-    const V3 wi = to_light / sqrt(distance2);
-    const F8 cos_theta = dot(wi, n);
-    const PhongLobes8 f = phong_lobes(params, n, wi, wo);
-    glm::vec3 add[kPacketWidth];
-    store3(w * (f.diffuse + f.glossy) * splat(light.intensity) * (cos_theta / distance2), add);
-    for (int lane = 0; lane < rays.count; ++lane) {
-      if (shadow.active(lane) && !shadow.blocked(lane))
-        radiance[rays.sample_lane[lane]] += add[lane];
-    }
-  }
+  if (simd::any(refracted.active)) push(refracted);
+  if (simd::any(mirror.active)) push(mirror);
 }
 
 }  // namespace dtracer

@@ -13,35 +13,24 @@
 
 namespace dtracer {
 
-// Up to eight rays of one depth, lanes [0, count).
-struct WhittedRayPacket {
-  glm::vec3 origin[kPacketWidth];
-  glm::vec3 direction[kPacketWidth];  // unit
-  glm::vec3 weight[kPacketWidth];
-  uint8_t sample_lane[kPacketWidth];  // the camera sample's lane each ray adds to
-  int count = 0;
-  uint32_t depth = 0;
-
-  void add(const glm::vec3& o, const glm::vec3& d, const glm::vec3& w, int lane) {
-    origin[count] = o;
-    direction[count] = d;
-    weight[count] = w;
-    sample_lane[count] = static_cast<uint8_t>(lane);
-    ++count;
-  }
-};
-
 class WhittedIntegrator {
  public:
   WhittedIntegrator(const Scene& scene, const TraceScene& trace, uint32_t depth,
                     TraceStats& stats);
+  ~WhittedIntegrator();
 
   // Adds each camera sample's radiance to radiance[lane].
   void trace(const CameraPacket& packet, PacketRadiance& radiance);
 
+  // Up to eight rays of one depth, each in the lane of the camera sample it
+  // adds to, in structure-of-arrays form (whitted.cpp): every step past the
+  // ray casts is done for all eight lanes at once in the kernel's vectors.
+  struct Rays;
+  struct Radiance;
+
  private:
-  void trace_packet(const WhittedRayPacket& rays, PacketRadiance& radiance);
-  void push(const WhittedRayPacket& rays);
+  void trace_packet(const Rays& rays, Radiance& radiance);
+  void push(const Rays& rays);
 
   const Scene& scene_;
   const TraceScene& trace_;
@@ -50,7 +39,7 @@ class WhittedIntegrator {
   // Depth-first stack of pending packets, sized before rendering: each traced
   // packet pushes at most two children (mirror, refraction) and is popped
   // first, so at most one sibling per depth waits: D + 2 entries suffice.
-  std::vector<WhittedRayPacket> stack_;
+  std::vector<Rays> stack_;
   size_t stack_size_ = 0;
 };
 

@@ -1,0 +1,74 @@
+// A hit's material for the eight lanes of a packet at once, gathered from the
+// MaterialTable by each face's material index: what both integrators shade
+// with. A feature no material of the scene has costs no gather (textures,
+// refraction). Only for translation units built for the kernel's target.
+#pragma once
+
+#include <cstdint>
+
+#include "core/render/material_table.h"
+#include "core/render/surface.h"
+#include "core/render/texture.h"
+#include "core/sampling/simd.h"
+#include "core/scene/scene.h"
+
+namespace dtracer {
+
+struct MaterialLanes {
+  simd::V3 kd, ks;  // kd with its texel where the material has a map
+  simd::F8 exponent, reflection, refraction;
+  simd::F8 ior;  // 1 where nothing refracts
+};
+
+// The materials of faces face[lane] hit at barycentrics (u, v), on `lanes`;
+// the other lanes get black, non-reflecting, non-refracting rows.
+inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& table,
+                                      const uint32_t* face, simd::F8 u, simd::F8 v,
+                                      simd::M8 lanes) {
+  using namespace simd;
+  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes),
+                                  hn::LoadU(DI(), reinterpret_cast<const int32_t*>(face)));
+  const I8 material = hn::IfThenElseZero(
+      hn::RebindMask(DI(), lanes),
+      hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene.face_materials.data()), f));
+  const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
+  const float* rows = table.rows();
+  const auto column = [&](int32_t offset) {
+    return select_zero(lanes, hn::GatherIndex(DF(), rows, hn::Add(row, hn::Set(DI(), offset))));
+  };
+  MaterialLanes m;
+  m.kd = {column(MaterialTable::kDiffuse), column(MaterialTable::kDiffuse + 1),
+          column(MaterialTable::kDiffuse + 2)};
+  m.ks = {column(MaterialTable::kSpecular), column(MaterialTable::kSpecular + 1),
+          column(MaterialTable::kSpecular + 2)};
+  m.exponent = column(MaterialTable::kExponent);
+  m.reflection = column(MaterialTable::kReflection);
+  m.refraction = table.any_refractive() ? column(MaterialTable::kRefraction) : zero();
+  m.ior = table.any_refractive() ? select(lanes, column(MaterialTable::kIor), splat(1.0f))
+                                 : splat(1.0f);
+  if (!table.any_textured()) return m;
+  const M8 textured = hn::And(lanes, hn::Ge(column(MaterialTable::kTexture), zero()));
+  if (!simd::any(textured)) return m;
+  // A texel is fetched lane by lane: bilinear from one of the scene's maps.
+  bool looks_up[kLanes];
+  store_mask(textured, looks_up);
+  alignas(32) int32_t materials[kLanes];
+  hn::Store(material, DI(), materials);
+  alignas(32) float ul[kLanes], vl[kLanes];
+  hn::Store(u, DF(), ul);
+  hn::Store(v, DF(), vl);
+  glm::vec3 diffuse[kLanes];
+  store3(m.kd, diffuse);
+  for (int lane = 0; lane < kLanes; ++lane) {
+    if (!looks_up[lane]) continue;
+    SurfaceHit at;
+    at.face = face[lane];
+    at.u = ul[lane];
+    at.v = vl[lane];
+    diffuse[lane] = diffuse_at(scene, scene.materials[static_cast<size_t>(materials[lane])], at);
+  }
+  m.kd = load3(diffuse);
+  return m;
+}
+
+}  // namespace dtracer
