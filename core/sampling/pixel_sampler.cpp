@@ -135,34 +135,50 @@ void PixelSamplerLanes::uniform2(State& s, M8 draws, F8& u, F8& v) {
   const hn::FixedTag<uint32_t, 4> half;
   const U8 dimension = hn::Load(du, s.dimension);
   const U8 reversed_index = hn::Load(du, s.reversed_index);
-  const U8 next = dimension + hn::Set(du, 1u);
   const auto widen_low = [&](U8 x) { return hn::PromoteTo(d64, hn::LowerHalf(half, x)); };
   const auto widen_high = [&](U8 x) { return hn::PromoteTo(d64, hn::UpperHalf(half, x)); };
-  constexpr uint64_t kGolden = 0x9e3779b97f4a7c15ull;
-  const U64 hash03 = mix_bits(hn::Load(d64, s.key) + multiply(widen_low(next), kGolden));
-  const U64 hash47 = mix_bits(hn::Load(d64, s.key + 4) + multiply(widen_high(next), kGolden));
-  const U64 independent03 = mix_bits(hn::Xor(hash03, widen_low(reversed_index)));
-  const U64 independent47 = mix_bits(hn::Xor(hash47, widen_high(reversed_index)));
-  const U8 shuffle_seed = low_words(hash03, hash47);
-  const U8 x_seed = high_words(hash03, hash47);
-  const U8 y_seed = x_seed * hn::Set(du, 0x9e3779b9u) + hn::Set(du, 0x7f4a7c15u);
-  const U8 index = reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
+  const U64 key03 = hn::Load(d64, s.draw_key);
+  const U64 key47 = hn::Load(d64, s.draw_key + 4);
+  const U64 hash03 = mix_bits(key03);
+  const U64 hash47 = mix_bits(key47);
   const M8 stratified = hn::RebindMask(
       DF(), hn::Lt(hn::BitCast(DI(), dimension),
                    hn::Set(DI(), static_cast<int32_t>(PixelSampler::kStratifiedDraws))));
-  u = select_zero(draws, select(stratified, owen_scrambled(index, x_seed),
-                                to_unit(low_words(independent03, independent47))));
-  v = select_zero(draws,
-                  select(stratified, owen_scrambled(reversed_sobol_dimension1(index), y_seed),
-                         to_unit(high_words(independent03, independent47))));
-  hn::Store(hn::IfThenElse(hn::RebindMask(du, draws), next, dimension), du, s.dimension);
+  u = v = zero();
+  if (simd::any(hn::And(draws, stratified))) {
+    const U8 shuffle_seed = low_words(hash03, hash47);
+    const U8 x_seed = high_words(hash03, hash47);
+    const U8 y_seed = x_seed * hn::Set(du, 0x9e3779b9u) + hn::Set(du, 0x7f4a7c15u);
+    const U8 index = reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
+    u = owen_scrambled(index, x_seed);
+    v = owen_scrambled(reversed_sobol_dimension1(index), y_seed);
+  }
+  if (simd::any(hn::AndNot(stratified, draws))) {
+    const U64 independent03 = mix_bits(hn::Xor(hash03, widen_low(reversed_index)));
+    const U64 independent47 = mix_bits(hn::Xor(hash47, widen_high(reversed_index)));
+    u = select(stratified, u, to_unit(low_words(independent03, independent47)));
+    v = select(stratified, v, to_unit(high_words(independent03, independent47)));
+  }
+  u = select_zero(draws, u);
+  v = select_zero(draws, v);
+  // The drawing lanes' keys move on by one golden step: the mask widened to
+  // 64 bits (sign extension) selects the step.
+  const hn::FixedTag<int64_t, 4> di64;
+  const hn::FixedTag<int32_t, 4> half_di;
+  const I8 drawing = hn::VecFromMask(DI(), hn::RebindMask(DI(), draws));
+  const U64 golden = hn::Set(d64, kGolden);
+  const auto step = [&](auto half_mask) {
+    return hn::And(hn::BitCast(d64, hn::PromoteTo(di64, half_mask)), golden);
+  };
+  hn::Store(key03 + step(hn::LowerHalf(half_di, drawing)), d64, s.draw_key);
+  hn::Store(key47 + step(hn::UpperHalf(half_di, drawing)), d64, s.draw_key + 4);
+  hn::Store(hn::IfThenElse(hn::RebindMask(du, draws), dimension + hn::Set(du, 1u), dimension), du,
+            s.dimension);
 }
 
 glm::vec2 PixelSampler::uniform2() {
   PixelSamplerLanes::State s;
-  s.key[0] = pixel_key_;
-  s.reversed_index[0] = reversed_index_;
-  s.dimension[0] = dimension_;
+  PixelSamplerLanes::set_lane(s, 0, *this);
   F8 u, v;
   PixelSamplerLanes::uniform2(s, hn::FirstN(DF(), 1), u, v);
   dimension_ = s.dimension[0];

@@ -1,8 +1,10 @@
 // PixelSampler's draws for eight samplers at once, in the kernel's vectors:
 // the one implementation (PixelSampler::uniform2 and first_pairs run it, on
 // one lane and on eight). The 64-bit hashes take three 32-bit multiplies
-// each (AVX2 has no 64-bit one). Only for translation units built for the
-// kernel's target (core/sampling, core/render).
+// each (AVX2 has no 64-bit one), so the per-draw key is kept as a running
+// sum and a pass computes only the kind of pair (stratified or independent)
+// some lane of it draws. Only for translation units built for the kernel's
+// target (core/sampling, core/render).
 #pragma once
 
 #include "core/sampling/pixel_sampler.h"
@@ -13,17 +15,21 @@ namespace dtracer {
 struct PixelSamplerLanes {
   // Eight samplers as structure of arrays.
   struct State {
-    alignas(32) uint64_t key[simd::kLanes];
+    // What the next draw d hashes: pixel key + d x golden ratio (mod 2^64),
+    // advanced by one addition per draw instead of a multiply.
+    alignas(32) uint64_t draw_key[simd::kLanes];
     alignas(32) uint32_t reversed_index[simd::kLanes];
     alignas(32) uint32_t dimension[simd::kLanes];
   };
+  static constexpr uint64_t kGolden = 0x9e3779b97f4a7c15ull;
+  static void set_lane(State& s, int lane, const PixelSampler& sampler) {
+    s.draw_key[lane] = sampler.pixel_key_ + (uint64_t{sampler.dimension_} + 1) * kGolden;
+    s.reversed_index[lane] = sampler.reversed_index_;
+    s.dimension[lane] = sampler.dimension_;
+  }
   static State load(const PixelSampler::Batch<PixelSampler>& samplers) {
     State s;
-    for (int i = 0; i < simd::kLanes; ++i) {
-      s.key[i] = samplers[i].pixel_key_;
-      s.reversed_index[i] = samplers[i].reversed_index_;
-      s.dimension[i] = samplers[i].dimension_;
-    }
+    for (int i = 0; i < simd::kLanes; ++i) set_lane(s, i, samplers[i]);
     return s;
   }
   // The next pair of each lane of `draws`, which then moves to its next
