@@ -25,17 +25,17 @@ inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I
   const DI di;
   const CdfSample8 pick = sample_cdf(tables.by_area, light, ux);
   const I8 slot = hn::GatherIndex(di, tables.first_slot, light) + pick.index;
-  const I8 at = slot * hn::Set(di, AreaLights::kSlotFloats);
-  const auto field = [&](int32_t k) {
-    return hn::GatherIndex(DF(), tables.slots, at + hn::Set(di, k));
-  };
-  const auto field3 = [&](int32_t k) { return V3{field(k), field(k + 1), field(k + 2)}; };
+  // Each lane's slot, its sixteen floats read as columns.
+  F8 field[AreaLights::kSlotFloats];
+  load_columns<AreaLights::kSlotFloats / 4>(tables.slots,
+                                            slot * hn::Set(di, AreaLights::kSlotFloats), 0, field);
+  const auto field3 = [&](int k) { return V3{field[k], field[k + 1], field[k + 2]}; };
   const V3 bary = sample_uniform_triangle(pick.remapped_u, uy);
   LightPoints8 out;
   out.point = field3(0) * bary.x + field3(3) * bary.y + field3(6) * bary.z;
   out.normal = field3(9);
   out.radiance = field3(12);
-  out.offset = field(15);
+  out.offset = field[15];
   out.area = hn::GatherIndex(DF(), tables.area, light);
   return out;
 }

@@ -1,6 +1,6 @@
-// A hit's material for the eight lanes of a packet at once, gathered from the
+// A hit's material for the eight lanes of a packet at once, read from the
 // MaterialTable by each face's material index: what both integrators shade
-// with. A feature no material of the scene has costs no gather (textures,
+// with. A feature no material of the scene has costs no load (textures,
 // refraction). Only for translation units built for the kernel's target.
 #pragma once
 
@@ -32,10 +32,14 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
       hn::RebindMask(DI(), lanes),
       hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene.face_materials.data()), f));
   const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
-  const float* rows = table.rows();
-  const auto column = [&](int32_t offset) {
-    return select_zero(lanes, hn::GatherIndex(DF(), rows, hn::Add(row, hn::Set(DI(), offset))));
-  };
+  // Each lane's row read as columns: the first eight floats always, the
+  // rest only where some material refracts or has a map.
+  F8 columns[MaterialTable::kRowFloats];
+  load_columns<2>(table.rows(), row, 0, columns);
+  if (table.any_refractive() || table.any_textured()) {
+    load_columns<1>(table.rows(), row, 8, columns + 8);
+  }
+  const auto column = [&](int32_t offset) { return select_zero(lanes, columns[offset]); };
   MaterialLanes m;
   m.kd = {column(MaterialTable::kDiffuse), column(MaterialTable::kDiffuse + 1),
           column(MaterialTable::kDiffuse + 2)};

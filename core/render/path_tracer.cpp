@@ -138,11 +138,7 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
       // The MIS weight against the shadow ray the last hit sent to a point on
       // the same light; full weight where no shadow ray competed.
       const I8 index_of_light = hn::Max(light, hn::Zero(DI()));
-      const I8 f3 = hn::Mul(f, hn::Set(DI(), 3));
-      const V3 emitted = {
-          hn::GatherIndex(DF(), lights.face_radiance, f3),
-          hn::GatherIndex(DF(), lights.face_radiance, hn::Add(f3, hn::Set(DI(), 1))),
-          hn::GatherIndex(DF(), lights.face_radiance, hn::Add(f3, hn::Set(DI(), 2)))};
+      const V3 emitted = load_rows3(lights.face_radiance, hn::Mul(f, hn::Set(DI(), 3)));
       F8 weight = splat(1.0f);
       const M8 weighed = hn::AndNot(hn::IsInf(paths.scatter_pdf), lit);
       if (simd::any(weighed)) {

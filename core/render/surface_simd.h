@@ -1,7 +1,7 @@
 // make_surface_hit (surface.h) for the eight lanes of a traced packet at once:
 // the one implementation (make_surface_hit runs it on one lane). The
-// triangles' indices, vertices and normals are gathered lane by lane from
-// the scene's flat arrays. Only for translation units built for the
+// triangles' indices, vertices and normals are read row by row from the
+// scene's flat arrays (load_rows3, simd.h). Only for translation units built for the
 // kernel's target.
 #pragma once
 
@@ -18,12 +18,11 @@ struct SurfaceHits8 {
 
 namespace surface_detail {
 
-inline simd::V3 gather3(const glm::vec3* base, simd::I8 index) {
+// Row `index` of a table of glm::vec3 (or glm::uvec3) for each lane.
+template <class Vec3>
+inline simd::V3 rows3(const Vec3* base, simd::I8 index) {
   using namespace simd;
-  const float* p = &base->x;
-  const I8 i = hn::Mul(index, hn::Set(DI(), 3));
-  return {hn::GatherIndex(DF(), p, i), hn::GatherIndex(DF(), p, hn::Add(i, hn::Set(DI(), 1))),
-          hn::GatherIndex(DF(), p, hn::Add(i, hn::Set(DI(), 2)))};
+  return load_rows3(reinterpret_cast<const float*>(base), hn::Mul(index, hn::Set(DI(), 3)));
 }
 
 inline simd::F8 max_abs_component(const simd::V3& v) {
@@ -38,24 +37,23 @@ inline simd::F8 max_abs_component(const simd::V3& v) {
 inline SurfaceHits8 make_surface_hits(const Scene& scene, const uint32_t* face, simd::F8 u,
                                       simd::F8 v, const simd::V3& ray_direction, simd::M8 lanes) {
   using namespace simd;
-  using surface_detail::gather3;
   using surface_detail::max_abs_component;
+  using surface_detail::rows3;
   const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes),
                                   hn::LoadU(DI(), reinterpret_cast<const int32_t*>(face)));
-  const int32_t* indices = reinterpret_cast<const int32_t*>(&scene.faces[0].x);
-  const I8 f3 = hn::Mul(f, hn::Set(DI(), 3));
-  const I8 ia = hn::GatherIndex(DI(), indices, f3);
-  const I8 ib = hn::GatherIndex(DI(), indices, hn::Add(f3, hn::Set(DI(), 1)));
-  const I8 ic = hn::GatherIndex(DI(), indices, hn::Add(f3, hn::Set(DI(), 2)));
-  const V3 a = gather3(scene.vertices.data(), ia);
-  const V3 b = gather3(scene.vertices.data(), ib);
-  const V3 c = gather3(scene.vertices.data(), ic);
+  const V3 corners = rows3(scene.faces.data(), f);
+  const I8 ia = hn::BitCast(DI(), corners.x);
+  const I8 ib = hn::BitCast(DI(), corners.y);
+  const I8 ic = hn::BitCast(DI(), corners.z);
+  const V3 a = rows3(scene.vertices.data(), ia);
+  const V3 b = rows3(scene.vertices.data(), ib);
+  const V3 c = rows3(scene.vertices.data(), ic);
   const F8 w = splat(1.0f) - u - v;
   SurfaceHits8 hit;
   hit.point = a * w + b * u + c * v;
   hit.offset = splat(kRelativeOffset) *
                max(max(max_abs_component(a), max_abs_component(b)), max_abs_component(c));
-  hit.geometric_normal = gather3(scene.face_normals.data(), f);
+  hit.geometric_normal = rows3(scene.face_normals.data(), f);
   hit.front_side = hn::Lt(dot(ray_direction, hit.geometric_normal), zero());
   const V3 facing = select(hit.front_side, hit.geometric_normal, -hit.geometric_normal);
   hit.side = facing;
@@ -67,9 +65,9 @@ inline SurfaceHits8 make_surface_hits(const Scene& scene, const uint32_t* face, 
   for (int i = 0; i < kLanes; ++i)
     any_smooth |= smooth[i] = smooth[i] && scene.face_smooth[face[i]] != 0;
   if (!any_smooth) return hit;
-  const V3 interpolated = gather3(scene.vertex_normals.data(), ia) * w +
-                          gather3(scene.vertex_normals.data(), ib) * u +
-                          gather3(scene.vertex_normals.data(), ic) * v;
+  const V3 interpolated = rows3(scene.vertex_normals.data(), ia) * w +
+                          rows3(scene.vertex_normals.data(), ib) * u +
+                          rows3(scene.vertex_normals.data(), ic) * v;
   const F8 length = sqrt(dot(interpolated, interpolated));
   const V3 shading = interpolated / length;
   const V3 turned = select(hn::Lt(dot(shading, facing), zero()), -shading, shading);

@@ -154,6 +154,60 @@ inline glm::vec3 lane(const V3& v, int i) {
   return {lane(v.x, i), lane(v.y, i), lane(v.z, i)};
 }
 
+// Rows of a table read as columns: lane i's row starts at base + offset[i]
+// (in floats) and column k of the result holds float k of each lane's row.
+// One load per row half and a transpose in registers cost a fraction of a
+// gather per column (Zen 3 and Haswell split a gather into a load per lane
+// plus its bookkeeping), and the values are the same bits.
+namespace rows_detail {
+
+// Four rows per 128-bit half (lanes 0-3 below, 4-7 above) into four columns.
+inline void transpose_halves(const __m256 (&r)[4], F8* columns, int count) {
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
+  const __m256 t1 = _mm256_unpackhi_ps(r[0], r[1]);  // r0[2] r1[2] r0[3] r1[3]
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]);
+  const __m256 t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  columns[0] = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
+  columns[1] = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
+  columns[2] = F8{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0))};
+  if (count > 3) columns[3] = F8{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2))};
+}
+
+}  // namespace rows_detail
+
+// Floats [first, first + 4 kHalves) of each lane's row into columns[0, 4
+// kHalves); each row needs them readable.
+template <int kHalves>
+inline void load_columns(const float* base, I8 offset, int32_t first, F8* columns) {
+  alignas(32) int32_t at[kLanes];
+  hn::Store(offset, DI(), at);
+  for (int h = 0; h < kHalves; ++h) {
+    __m256 r[4];
+    for (int k = 0; k < 4; ++k) {
+      const float* low = base + at[k] + first + 4 * h;
+      const float* high = base + at[k + 4] + first + 4 * h;
+      r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(low)), _mm_loadu_ps(high), 1);
+    }
+    rows_detail::transpose_halves(r, columns + 4 * h, 4);
+  }
+}
+
+// Three floats per row (a table of glm::vec3 or glm::uvec3, lane i's at
+// base + offset[i]): masked loads, which read nothing past the third float.
+inline V3 load_rows3(const float* base, I8 offset) {
+  alignas(32) int32_t at[kLanes];
+  hn::Store(offset, DI(), at);
+  const __m128i first3 = _mm_setr_epi32(-1, -1, -1, 0);
+  __m256 r[4];
+  for (int k = 0; k < 4; ++k) {
+    r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_maskload_ps(base + at[k], first3)),
+                                _mm_maskload_ps(base + at[k + 4], first3), 1);
+  }
+  F8 columns[3];
+  rows_detail::transpose_halves(r, columns, 3);
+  return {columns[0], columns[1], columns[2]};
+}
+
 // Eight glm::vec3 in and out of SoA form.
 inline V3 load3(const glm::vec3* v) {
   alignas(32) float x[kLanes], y[kLanes], z[kLanes];
