@@ -1,40 +1,9 @@
 #include "core/sampling/pixel_sampler.h"
 
-#include <array>
-
 #include "core/sampling/pixel_sampler_simd.h"
 
 namespace dtracer {
 namespace {
-
-// reversed_sobol_dimension1 one index byte at a time: entry [k][b] is the XOR of the
-// direction numbers of the bits set in byte b at byte position k.
-using ByteTables = std::array<std::array<uint32_t, 256>, 4>;
-
-constexpr uint32_t constexpr_reverse(uint32_t v) {
-  uint32_t r = 0;
-  for (int bit = 0; bit < 32; ++bit) r |= ((v >> bit) & 1u) << (31 - bit);
-  return r;
-}
-
-constexpr ByteTables make_byte_tables() {
-  std::array<uint32_t, 32> direction{};
-  direction[0] = 0x80000000u;
-  for (int k = 1; k < 32; ++k) direction[k] = direction[k - 1] ^ (direction[k - 1] >> 1);
-  ByteTables tables{};
-  for (int position = 0; position < 4; ++position) {
-    for (uint32_t byte = 0; byte < 256; ++byte) {
-      uint32_t v = 0;
-      for (int bit = 0; bit < 8; ++bit) {
-        if (byte & (1u << bit)) v ^= direction[position * 8 + bit];
-      }
-      tables[position][byte] = constexpr_reverse(v);
-    }
-  }
-  return tables;
-}
-
-constexpr ByteTables kReversedSobol1 = make_byte_tables();
 
 using namespace simd;
 using DU64 = hn::FixedTag<uint64_t, 4>;
@@ -95,15 +64,20 @@ U8 laine_karras_permutation(U8 v, U8 seed) {
   return hn::Xor(v, v * hn::Set(du, 0x53a22864u));
 }
 
+// Sobol's second dimension, bit-reversed, without tables: its direction
+// numbers are Pascal's triangle mod 2, so by Lucas' theorem bit j of the
+// reversed value is the XOR of the index bits k whose positions are
+// supersets of j's. That sum over supersets takes one shift, mask and XOR
+// per bit of the position (five).
 U8 reversed_sobol_dimension1(U8 index) {
-  const DI di;
-  const int32_t* table = reinterpret_cast<const int32_t*>(kReversedSobol1.data());
-  const auto entry = [&](int position) {
-    const U8 byte = hn::And(hn::ShiftRightSame(index, 8 * position), hn::Set(DU(), 0xffu));
-    const I8 at = hn::BitCast(di, byte) + hn::Set(di, 256 * position);
-    return hn::BitCast(DU(), hn::GatherIndex(di, table, at));
+  const auto fold = [](U8 y, int shift, uint32_t mask) {
+    return hn::Xor(y, hn::And(hn::ShiftRightSame(y, shift), hn::Set(DU(), mask)));
   };
-  return hn::Xor(hn::Xor(entry(0), entry(1)), hn::Xor(entry(2), entry(3)));
+  index = fold(index, 1, 0x55555555u);
+  index = fold(index, 2, 0x33333333u);
+  index = fold(index, 4, 0x0f0f0f0fu);
+  index = fold(index, 8, 0x00ff00ffu);
+  return fold(index, 16, 0x0000ffffu);
 }
 
 // 24 bits as a [0, 1) float (exact: below 2^24, the int conversion rounds nothing).

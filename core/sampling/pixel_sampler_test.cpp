@@ -156,15 +156,18 @@ TEST(PixelSampler, FirstPairsOfEightLanesAreEachLanesOwn) {
   }
 }
 
-// The byte tables give the generator matrix's product bit for bit.
+// The sum over supersets gives the generator matrix's product bit for bit.
 TEST(PixelSampler, SobolSecondDimensionMatchesItsDirectionNumbers) {
-  for (uint32_t index : {0u, 1u, 2u, 3u, 255u, 256u, 65535u, 0x12345678u, 0xffffffffu}) {
+  const auto check = [](uint32_t index) {
     uint32_t want = 0, direction = 0x80000000u;
     for (uint32_t i = index; i != 0; i >>= 1, direction ^= direction >> 1) {
       if (i & 1u) want ^= direction;
     }
     EXPECT_EQ(reversed_sobol_dimension1(index), reverse_bits(want)) << index;
-  }
+  };
+  for (uint32_t index : {0u, 1u, 2u, 3u, 255u, 256u, 65535u, 0x12345678u, 0xffffffffu})
+    check(index);
+  for (uint32_t k = 0; k < 4096; ++k) check(k * 0x9e3779b9u);  // spread over all 32 bits
   EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(1)), 0x80000000u);
   EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(2)), 0xc0000000u);  // 0.75
   EXPECT_EQ(reverse_bits(reversed_sobol_dimension1(3)), 0x40000000u);  // 0.25
