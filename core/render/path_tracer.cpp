@@ -20,10 +20,9 @@ namespace {
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
 
 // The lanes whose scatterings + `more` are at most `limit` (B).
-M8 lanes_within(const uint32_t* scatterings, uint32_t more, uint32_t limit) {
-  bool within[kLanes];
-  for (int i = 0; i < kLanes; ++i) within[i] = scatterings[i] + more <= limit;
-  return load_mask(within);
+M8 lanes_within(U8 scatterings, uint32_t more, uint32_t limit) {
+  const DU du;
+  return hn::RebindMask(DF(), hn::Not(hn::Gt(scatterings + hn::Set(du, more), hn::Set(du, limit))));
 }
 
 // The Phong part's share of each event's energy: (1-r-t) kd, (1-r-t) ks, r, t.
@@ -49,7 +48,7 @@ struct PathTracer::Paths {
   // light picked among many was picked: its probability enters the MIS weight.
   V3 last_point, last_normal;
   V3 radiance;                        // the estimate so far
-  uint32_t scatterings[kLanes] = {};  // events so far: the camera ray has had none
+  U8 scatterings = hn::Zero(DU());    // events so far: the camera ray has had none
   M8 active;                          // the paths still going
   PixelSamplerLanes::State sampler;
 };
@@ -381,9 +380,8 @@ void PathTracer::scatter(Paths& paths, const Hits& hits) const {
   paths.origin = select(alive, hits.point + leave_side * hits.offset, paths.origin);
   paths.direction = select(alive, wi, paths.direction);
   paths.active = alive;
-  bool goes_on[kLanes];
-  store_mask(alive, goes_on);
-  for (int lane = 0; lane < kLanes; ++lane) paths.scatterings[lane] += goes_on[lane] ? 1u : 0u;
+  paths.scatterings = hn::IfThenElse(hn::RebindMask(DU(), alive),
+                                     paths.scatterings + hn::Set(DU(), 1u), paths.scatterings);
 }
 
 }  // namespace dtracer
