@@ -63,6 +63,11 @@ struct PathTracer::Hits {
   EventProbabilities8 probabilities;
 };
 
+// The pair that picks each lane's next event and, rescaled, its direction.
+struct PathTracer::EventPair {
+  F8 u, v;
+};
+
 // One light point per lane (an area light's sample or a point light), picked
 // with probability `selected`.
 struct PathTracer::LightSamples {
@@ -96,9 +101,11 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
     Hits hits;
     if (!intersect(paths, coherent, hits)) break;
     // Random numbers are drawn per path in a fixed order: the light
-    // samples, then the event and its direction.
-    add_direct_light(paths, hits);
-    scatter(paths, hits);
+    // samples, then the event and its direction (drawn with the last light
+    // sample, in one pass).
+    EventPair event;
+    add_direct_light(paths, hits, event);
+    scatter(paths, hits, event);
   }
   glm::vec3 sums[kLanes];
   store3(paths.radiance, sums);
@@ -201,8 +208,9 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
 // and may still scatter (scatterings < B): a shadow ray to every light, or
 // to one picked per hit when there are many (LightSelection). A light point
 // is uniform on the light's area, MIS-weighted against the diffuse or glossy
-// ray that may find the same light.
-void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
+// ray that may find the same light. Draws the next event's pair too, in the
+// pass of the last light sample's (their hash chains overlap).
+void PathTracer::add_direct_light(Paths& paths, const Hits& hits, EventPair& event) const {
   const M8 diffusely = hn::Not(hn::And(is_black(hits.weights.w[0]), is_black(hits.weights.w[1])));
   const M8 taken =
       hn::And(hn::And(hits.on_surface, diffusely), lanes_within(paths.scatterings, 1, bounces_));
@@ -216,7 +224,7 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
     store3(hits.normal, normal);
     alignas(32) int32_t light[kLanes] = {};
     F8 u, v;
-    PixelSamplerLanes::uniform2(paths.sampler, taken, u, v);
+    PixelSamplerLanes::two_uniform2(paths.sampler, taken, hits.on_surface, u, v, event.u, event.v);
     alignas(32) float ux[kLanes], selected[kLanes] = {};
     hn::Store(u, DF(), ux);
     bool is_area[kLanes] = {};
@@ -250,9 +258,16 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits) const {
     add_light_samples(paths, hits, samples);
     return;
   }
+  if (area_count == 0)
+    PixelSamplerLanes::uniform2(paths.sampler, hits.on_surface, event.u, event.v);
   for (uint32_t light = 0; light < area_count; ++light) {
     F8 u, v;
-    PixelSamplerLanes::uniform2(paths.sampler, taken, u, v);
+    if (light + 1 < area_count) {
+      PixelSamplerLanes::uniform2(paths.sampler, taken, u, v);
+    } else {
+      PixelSamplerLanes::two_uniform2(paths.sampler, taken, hits.on_surface, u, v, event.u,
+                                      event.v);
+    }
     const LightPoints8 p =
         sample_area_lights(tables, hn::Set(DI(), static_cast<int32_t>(light)), u, v);
     add_light_samples(
@@ -316,12 +331,11 @@ void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSa
 // scatter towards a light (scatterings + 2 <= B): at the last event the
 // light samples stand alone (see add_light_samples). A specular ray is
 // traced if its hit can show an emitter (scatterings + 1 <= B).
-void PathTracer::scatter(Paths& paths, const Hits& hits) const {
+void PathTracer::scatter(Paths& paths, const Hits& hits, const EventPair& event) const {
   // One pair picks the event and, rescaled, the direction: the directions of
   // each event stay stratified.
-  F8 event_u, v;
-  PixelSamplerLanes::uniform2(paths.sampler, hits.on_surface, event_u, v);
-  const EventChoice8 choice = choose_event(hits.probabilities, event_u);
+  const F8 v = event.v;
+  const EventChoice8 choice = choose_event(hits.probabilities, event.u);
   const F8 u = choice.remapped_u;
   const V3 wo = -paths.direction;
   const M8 lobes_traced = lanes_within(paths.scatterings, 2, bounces_);

@@ -42,12 +42,13 @@ class PathTracer {
   struct Paths;
   struct Hits;
   struct LightSamples;
+  struct EventPair;
 
  private:
   bool intersect(Paths& paths, bool coherent, Hits& hits) const;
-  void add_direct_light(Paths& paths, const Hits& hits) const;
+  void add_direct_light(Paths& paths, const Hits& hits, EventPair& event) const;
   void add_light_samples(Paths& paths, const Hits& hits, const LightSamples& samples) const;
-  void scatter(Paths& paths, const Hits& hits) const;
+  void scatter(Paths& paths, const Hits& hits, const EventPair& event) const;
 
   const Scene& scene_;
   const TraceScene& trace_;

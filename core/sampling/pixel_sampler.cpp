@@ -97,28 +97,28 @@ uint32_t reversed_sobol_dimension1(uint32_t index) {
   return hn::GetLane(reversed_sobol_dimension1(hn::Set(DU(), index)));
 }
 
+namespace {
+
 // Draw d (counted from 1) of a sample hashes (pixel key, d). Within the
 // stratified draws that hash seeds the sample's place in a shuffled order
 // (Owen scrambling of its index, Burley's shuffle, which maps each aligned
 // block of 2^k indices onto another, so the first 2^k samples are still a
 // net) and each axis's scramble; past them, a second hash with the sample
 // index gives the pair.
-void PixelSamplerLanes::uniform2(State& s, M8 draws, F8& u, F8& v) {
+//
+// One pair of each lane of `draws`, whose draw hashes `key` (lanes 0-3,
+// 4-7) at `dimension`; the other lanes get (0, 0).
+void draw_pair(U64 key03, U64 key47, U8 dimension, U8 reversed_index, M8 draws, F8& u, F8& v) {
   const DU du;
   const DU64 d64;
   const hn::FixedTag<uint32_t, 4> half;
-  const U8 dimension = hn::Load(du, s.dimension);
-  const U8 reversed_index = hn::Load(du, s.reversed_index);
-  const auto widen_low = [&](U8 x) { return hn::PromoteTo(d64, hn::LowerHalf(half, x)); };
-  const auto widen_high = [&](U8 x) { return hn::PromoteTo(d64, hn::UpperHalf(half, x)); };
-  const U64 key03 = hn::Load(d64, s.draw_key);
-  const U64 key47 = hn::Load(d64, s.draw_key + 4);
+  u = v = zero();
+  if (!simd::any(draws)) return;
   const U64 hash03 = mix_bits(key03);
   const U64 hash47 = mix_bits(key47);
   const M8 stratified = hn::RebindMask(
       DF(), hn::Lt(hn::BitCast(DI(), dimension),
                    hn::Set(DI(), static_cast<int32_t>(PixelSampler::kStratifiedDraws))));
-  u = v = zero();
   if (simd::any(hn::And(draws, stratified))) {
     const U8 shuffle_seed = low_words(hash03, hash47);
     const U8 x_seed = high_words(hash03, hash47);
@@ -128,26 +128,57 @@ void PixelSamplerLanes::uniform2(State& s, M8 draws, F8& u, F8& v) {
     v = owen_scrambled(reversed_sobol_dimension1(index), y_seed);
   }
   if (simd::any(hn::AndNot(stratified, draws))) {
-    const U64 independent03 = mix_bits(hn::Xor(hash03, widen_low(reversed_index)));
-    const U64 independent47 = mix_bits(hn::Xor(hash47, widen_high(reversed_index)));
+    const U64 independent03 =
+        mix_bits(hn::Xor(hash03, hn::PromoteTo(d64, hn::LowerHalf(half, reversed_index))));
+    const U64 independent47 =
+        mix_bits(hn::Xor(hash47, hn::PromoteTo(d64, hn::UpperHalf(half, reversed_index))));
     u = select(stratified, u, to_unit(low_words(independent03, independent47)));
     v = select(stratified, v, to_unit(high_words(independent03, independent47)));
   }
   u = select_zero(draws, u);
   v = select_zero(draws, v);
-  // The drawing lanes' keys move on by one golden step: the mask widened to
-  // 64 bits (sign extension) selects the step.
+}
+
+// The drawing lanes' keys and dimensions, one draw on: the mask widened to
+// 64 bits (sign extension) selects the key's golden step.
+void advance(U64& key03, U64& key47, U8& dimension, M8 draws) {
   const hn::FixedTag<int64_t, 4> di64;
   const hn::FixedTag<int32_t, 4> half_di;
+  const DU64 d64;
   const I8 drawing = hn::VecFromMask(DI(), hn::RebindMask(DI(), draws));
-  const U64 golden = hn::Set(d64, kGolden);
+  const U64 golden = hn::Set(d64, PixelSamplerLanes::kGolden);
   const auto step = [&](auto half_mask) {
     return hn::And(hn::BitCast(d64, hn::PromoteTo(di64, half_mask)), golden);
   };
-  hn::Store(key03 + step(hn::LowerHalf(half_di, drawing)), d64, s.draw_key);
-  hn::Store(key47 + step(hn::UpperHalf(half_di, drawing)), d64, s.draw_key + 4);
-  hn::Store(hn::IfThenElse(hn::RebindMask(du, draws), dimension + hn::Set(du, 1u), dimension), du,
-            s.dimension);
+  key03 = key03 + step(hn::LowerHalf(half_di, drawing));
+  key47 = key47 + step(hn::UpperHalf(half_di, drawing));
+  dimension = hn::IfThenElse(hn::RebindMask(DU(), draws), dimension + hn::Set(DU(), 1u), dimension);
+}
+
+}  // namespace
+
+// Both pairs' keys are known before either is hashed, so the two hash chains
+// run side by side (each alone is bound by its latency).
+void PixelSamplerLanes::two_uniform2(State& s, M8 first, M8 second, F8& u1, F8& v1, F8& u2,
+                                     F8& v2) {
+  const DU64 d64;
+  const U8 reversed_index = hn::Load(DU(), s.reversed_index);
+  U64 key03 = hn::Load(d64, s.draw_key), key47 = hn::Load(d64, s.draw_key + 4);
+  U8 dimension = hn::Load(DU(), s.dimension);
+  const U64 first03 = key03, first47 = key47;
+  const U8 first_dimension = dimension;
+  advance(key03, key47, dimension, first);
+  draw_pair(first03, first47, first_dimension, reversed_index, first, u1, v1);
+  draw_pair(key03, key47, dimension, reversed_index, second, u2, v2);
+  advance(key03, key47, dimension, second);
+  hn::Store(key03, d64, s.draw_key);
+  hn::Store(key47, d64, s.draw_key + 4);
+  hn::Store(dimension, DU(), s.dimension);
+}
+
+void PixelSamplerLanes::uniform2(State& s, M8 draws, F8& u, F8& v) {
+  F8 none_u, none_v;
+  two_uniform2(s, draws, no_lanes(), u, v, none_u, none_v);
 }
 
 glm::vec2 PixelSampler::uniform2() {
