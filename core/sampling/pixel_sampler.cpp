@@ -37,18 +37,29 @@ U8 high_words(U64 lanes03, U64 lanes47) {
   return hn::ConcatOdd(DU(), hn::BitCast(DU(), lanes47), hn::BitCast(DU(), lanes03));
 }
 
+// The bytes of each word in reverse order, then the bits of each byte
+// reversed by two nibble look-ups (a nibble's reversal moves it to the other
+// half of its byte).
 U8 reverse_bits(U8 v) {
   const hn::FixedTag<uint8_t, 32> d8;
   alignas(32) static constexpr uint8_t kByteSwap[32] = {3, 2,  1,  0,  7,  6, 5,  4,  11, 10, 9,
                                                         8, 15, 14, 13, 12, 3, 2,  1,  0,  7,  6,
                                                         5, 4,  11, 10, 9,  8, 15, 14, 13, 12};
-  v = hn::BitCast(DU(), hn::TableLookupBytes(hn::BitCast(d8, v), hn::Load(d8, kByteSwap)));
-  const auto swap = [](U8 x, int shift, uint32_t mask) {
-    const U8 m = hn::Set(DU(), mask);
-    return hn::Or(hn::And(hn::ShiftRightSame(x, shift), m),
-                  hn::ShiftLeftSame(hn::And(x, m), shift));
-  };
-  return swap(swap(swap(v, 1, 0x55555555u), 2, 0x33333333u), 4, 0x0f0f0f0fu);
+  // Nibble n reversed, in the high half (from the low nibble) or the low half.
+  alignas(32) static constexpr uint8_t kToHigh[32] = {
+      0x00, 0x80, 0x40, 0xc0, 0x20, 0xa0, 0x60, 0xe0, 0x10, 0x90, 0x50,
+      0xd0, 0x30, 0xb0, 0x70, 0xf0, 0x00, 0x80, 0x40, 0xc0, 0x20, 0xa0,
+      0x60, 0xe0, 0x10, 0x90, 0x50, 0xd0, 0x30, 0xb0, 0x70, 0xf0};
+  alignas(32) static constexpr uint8_t kToLow[32] = {
+      0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
+      0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf};
+  const auto bytes = hn::TableLookupBytes(hn::BitCast(d8, v), hn::Load(d8, kByteSwap));
+  const auto nibble = hn::Set(d8, uint8_t{0x0f});
+  const auto low = hn::And(bytes, nibble);
+  const auto high = hn::BitCast(
+      d8, hn::And(hn::ShiftRight<4>(hn::BitCast(DU(), bytes)), hn::Set(DU(), 0x0f0f0f0fu)));
+  return hn::BitCast(DU(), hn::Or(hn::TableLookupBytes(hn::Load(d8, kToHigh), low),
+                                  hn::TableLookupBytes(hn::Load(d8, kToLow), high)));
 }
 
 // A random permutation of 32-bit words in which each bit depends only on
