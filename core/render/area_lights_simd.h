@@ -24,7 +24,7 @@ inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I
   using namespace simd;
   const DI di;
   const CdfSample8 pick = sample_cdf(tables.by_area, light, ux);
-  const I8 slot = hn::GatherIndex(di, tables.first_slot, light) + pick.index;
+  const I8 slot = lookup(tables.first_slot, light) + pick.index;
   // Each lane's slot, its sixteen floats read as columns.
   F8 field[AreaLights::kSlotFloats];
   load_columns<AreaLights::kSlotFloats / 4>(tables.slots,
@@ -36,7 +36,7 @@ inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I
   out.normal = field3(9);
   out.radiance = field3(12);
   out.offset = field[15];
-  out.area = hn::GatherIndex(DF(), tables.area, light);
+  out.area = lookup(tables.area, light);
   return out;
 }
 

@@ -23,19 +23,20 @@ inline CdfSample8 sample_cdf(const DiscreteCdf::Table& table, simd::I8 distribut
   constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
   const DI di;
   u = min(max(u, zero()), splat(kOneMinusEpsilon));
-  const I8 begin = hn::GatherIndex(di, table.begin, distribution);
-  const I8 one = hn::Set(di, 1);
+  const I8 begin = lookup(table.begin, distribution);
   // The answer lies in [first, first + candidates) and cdf[first] <= u.
   I8 first = begin;
-  I8 candidates = hn::GatherIndex(di, table.size, distribution);
+  I8 candidates = lookup(table.size, distribution);
+  const I8 one = hn::Set(di, 1);
   while (!hn::AllFalse(di, hn::Gt(candidates, one))) {
     const I8 half = hn::ShiftRight<1>(candidates);
     const M8 above = hn::Le(hn::GatherIndex(DF(), table.cdf, first + half), u);
     first = hn::IfThenElse(hn::RebindMask(di, above), first + half, first);
     candidates = candidates - half;
   }
-  const F8 low = hn::GatherIndex(DF(), table.cdf, first);
-  const F8 width = hn::GatherIndex(DF(), table.cdf, first + one) - low;
+  F8 low, high;
+  load_pairs(table.cdf, first, low, high);
+  const F8 width = high - low;
   return {first - begin, width, min((u - low) / width, splat(kOneMinusEpsilon))};
 }
 

@@ -208,6 +208,35 @@ inline V3 load_rows3(const float* base, I8 offset) {
   return {columns[0], columns[1], columns[2]};
 }
 
+// table[index[i]] for each lane: one load and a broadcast where every lane
+// asks for the same entry (a per-light table in a loop over the lights), a
+// gather otherwise.
+template <class T>
+inline hn::Vec<hn::FixedTag<T, kLanes>> lookup(const T* table, I8 index) {
+  const hn::FixedTag<T, kLanes> d;
+  const int32_t first = hn::GetLane(index);
+  if (hn::AllTrue(DI(), hn::Eq(index, hn::Set(DI(), first)))) return hn::Set(d, table[first]);
+  return hn::GatherIndex(d, table, index);
+}
+
+// Floats offset[i] and offset[i] + 1 of a table for each lane, as two
+// vectors: a 64-bit load per lane and a transpose.
+inline void load_pairs(const float* base, I8 offset, F8& first, F8& second) {
+  alignas(32) int32_t at[kLanes];
+  hn::Store(offset, DI(), at);
+  __m256 r[4];
+  for (int k = 0; k < 4; ++k) {
+    const __m128 low = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(base + at[k])));
+    const __m128 high =
+        _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(base + at[k + 4])));
+    r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(low), high, 1);
+  }
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]);
+  first = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
+  second = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
+}
+
 // Eight glm::vec3 in and out of SoA form.
 inline V3 load3(const glm::vec3* v) {
   alignas(32) float x[kLanes], y[kLanes], z[kLanes];
