@@ -157,8 +157,8 @@ inline glm::vec3 lane(const V3& v, int i) {
 // Rows of a table read as columns: lane i's row starts at base + offset[i]
 // (in floats) and column k of the result holds float k of each lane's row.
 // One load per row half and a transpose in registers cost a fraction of a
-// gather per column (Zen 3 and Haswell split a gather into a load per lane
-// plus its bookkeeping), and the values are the same bits.
+// gather per column (Zen 3 splits a gather into a load per lane plus its
+// bookkeeping), and the values are the same bits.
 namespace rows_detail {
 
 // Four rows per 128-bit half (lanes 0-3 below, 4-7 above) into four columns.
@@ -226,9 +226,11 @@ inline void load_pairs(const float* base, I8 offset, F8& first, F8& second) {
   hn::Store(offset, DI(), at);
   __m256 r[4];
   for (int k = 0; k < 4; ++k) {
-    const __m128 low = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(base + at[k])));
+    // __m128i may alias the floats, so the 64-bit loads are well defined.
+    const __m128 low =
+        _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(base + at[k])));
     const __m128 high =
-        _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(base + at[k + 4])));
+        _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(base + at[k + 4])));
     r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(low), high, 1);
   }
   const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
