@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """MSE of images against a reference given as two independent halves.
 
-    python3 bench/peer/image_mse.py REF_A.exr REF_B.exr IMAGE.exr [IMAGE.exr ...]
+    python3 bench/peer/image_mse.py REF_A.exr REF_B.exr IMAGE.exr|IMAGE.npy [...]
 
 MSE is eq. 6.1 squared (mean over pixels of |dRGB|^2, linear radiance)
 against (A + B) / 2, minus that reference's own variance, mean |A - B|^2 / 4
 (the reference's noise adds to every MSE). Also prints which share of the
 MSE the worst 0.1 % and 1 % of pixels carry. Reads EXR through Mitsuba's
-Bitmap (bench/peer/install-peer.sh); exits 0 with a message without it.
+Bitmap (bench/peer/install-peer.sh; exits 0 with a message without it) and
+the .npy images of `mitsuba_peer.py --time`.
 """
 import sys
 
@@ -24,7 +25,10 @@ def main():
     except Exception as e:  # noqa: BLE001
         print(f"image_mse: skipped: Mitsuba 3 cannot be imported ({e}); run bench/peer/install-peer.sh")
         return 0
-    load = lambda p: np.array(mi.Bitmap(p), dtype=np.float64)[..., :3]  # noqa: E731
+    def load(path):
+        image = np.load(path) if path.endswith(".npy") else np.array(mi.Bitmap(path))
+        return image.astype(np.float64)[..., :3]
+
     a, b = load(sys.argv[1]), load(sys.argv[2])
     ref, ref_var = (a + b) / 2, float(np.mean(np.sum((a - b) ** 2, axis=-1)) / 4)
     print(f"reference variance {ref_var:.3e}")

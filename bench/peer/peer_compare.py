@@ -13,7 +13,7 @@ Scenes at 320x240, B = 5 (Mitsuba max_depth 6). For each scene:
   2. References (untimed, cached in OUT/refs, --force-refs renders them again): two
      independent halves A and B per renderer (ref = (A+B)/2, its own per-pixel variance
      |A-B|^2/4): dtracer with --local-clients 2, Mitsuba with 2 threads, its independent
-     sampler and the `path` integrator that is timed.
+     sampler and the integrator that is timed (`path`; `dtpath` on the real models).
   3. Conventions check, Mitsuba's reference against dtracer's, per region (material group
      x flat/smooth x textured, walls and boxes also by face orientation; pixels whose
      centre ray and 4 neighbours hit the same region): z = difference of the means over
@@ -23,16 +23,19 @@ Scenes at 320x240, B = 5 (Mitsuba max_depth 6). For each scene:
      Mitsuba's kd x texel equal to dtracer's lookup. A scene that fails is not timed.
   4. Timed renders, one process at a time, each single-threaded, at every --spp with
      seeds 1..R (--runs; R = 3 at 64 spp, 2 at 256): dtracer as one client renders
-     (build/dtracer_accuracy --threads 1, its render CPU seconds); Mitsuba (variant llvm_ad_rgb, one thread) with each of its
-     samplers, all from one loaded scene: ldsampler, multijitter, stratified, orthogonal
-     (at the nearest square of a prime: 49 for 64, 289 for 256) and, at the lowest spp,
-     independent. A configuration's first render compiles Dr.Jit's kernels: its image
-     counts, its time does not. The renderers alternate by seed, so that the machine's
-     load drifts over both.
+     (build/dtracer_accuracy --threads 1, its render CPU seconds); Mitsuba (variant
+     llvm_ad_rgb, one thread) with each of its samplers (--samplers), all from one loaded
+     scene: ldsampler, multijitter, stratified, orthogonal (at the nearest square of a
+     prime: 49 for 64, 289 for 256) and, at the lowest spp, independent. A
+     configuration's first render compiles Dr.Jit's kernels: its image counts, its time
+     does not. The renderers alternate by seed, so that the machine's load drifts over
+     both.
   5. MSE (eq. 6.1 squared: mean over pixels of |dRGB|^2, linear radiance) against
      dtracer's reference, minus that reference's own variance, mean over the seeds. Time:
      the least CPU seconds of the timed renders (their spread is reported).
      Efficiency = 1 / (MSE x CPU s). Mitsuba's best sampler: the highest efficiency.
+  6. Fireflies (build/dtracer_fireflies: pixels above 10x their 3x3 median) in every
+     timed image at the lowest spp.
 Writes OUT/results.json and figures (tonemapped clamp(L/range) sRGB) into --images; the
 Markdown tables go to stdout. Exits 0 with a message when Mitsuba cannot be imported,
 1 when a conventions check fails.
@@ -79,10 +82,10 @@ class Scene:
     model: str            # relative to the repository root, or absolute
     config: str = None    # relative to the repository root, or None
     textured: bool = True  # False: loaded from a directory that holds the model only
-    # Mitsuba's integrator for the reference: `path`, as timed, or `dtpath` (the same with
-    # dtracer's ray offsets, mitsuba_peer.define_dtpath) where Mitsuba's own offsets move
-    # the image (the real models' sun shadows and smooth terminators). Such a scene is
-    # checked, not timed: the timed `path` would converge to another image.
+    # Mitsuba's integrator, for the reference and the timed renders: `path`, or `dtpath`
+    # (the same with dtracer's ray offsets, mitsuba_peer.define_dtpath) where Mitsuba's own
+    # offsets move the image (the real models' sun shadows and smooth terminators): `path`
+    # would converge to another image, and its bias would count as error.
     integrator: str = "path"
 
 
@@ -493,11 +496,11 @@ def dtracer_timed(build, scene, out, ref_exr, spps, seed):
 
 def mitsuba_timed(exp, out, scene, configs, seeds):
     """Mitsuba, one thread, every (sampler, spp) of configs for every seed from one loaded
-    scene (mitsuba_peer.py --time): one record per render."""
+    scene (mitsuba_peer.py --time), with the scene's integrator: one record per render."""
     d = os.path.join(out, "timed", scene.name, "mitsuba")
     cmd = [sys.executable, os.path.join(HERE, "mitsuba_peer.py"), exp, d, "--bounces", str(BOUNCES),
-           "--threads", "1", "--variant", VARIANT, "--time"] + [f"{s}:{n}" for s, n in configs] + [
-           "--seeds"] + [str(k) for k in seeds]
+           "--threads", "1", "--variant", VARIANT, "--integrator", scene.integrator,
+           "--time"] + [f"{s}:{n}" for s, n in configs] + ["--seeds"] + [str(k) for k in seeds]
     home = tempfile.mkdtemp(prefix="drjit-home-")  # an empty kernel cache: the first render compiles
     try:
         p, wall, _, others, _ = timed(cmd, env=dict(os.environ, HOME=home))
@@ -543,8 +546,8 @@ def efficiency(args, mi, scene, exp, out, refs):
     mi.Bitmap(d_ref.astype(np.float32), mi.Bitmap.PixelFormat.RGB).write(ref_exr)
     shutil.rmtree(os.path.join(out, "timed", scene.name, "mitsuba"), ignore_errors=True)
     low = min(args.spp)
-    configs = {spp: [(s, mitsuba_peer.sampler_spp(s, spp)) for s in SAMPLERS + ["independent"] * (spp == low)]
-               for spp in args.spp}
+    configs = {spp: [(s, mitsuba_peer.sampler_spp(s, spp))
+                     for s in args.samplers if s != "independent" or spp == low] for spp in args.spp}
     seeds = {spp: list(range(1, args.runs[spp] + 1)) for spp in args.spp}
     # Alternate: dtracer seed 1, Mitsuba at the first spp, dtracer seed 2, ...
     steps = [("dt", k) for k in range(1, max(args.runs.values()) + 1)]
@@ -651,6 +654,39 @@ def error_shares(mi, eff, labels, names, d_ref):
     return {"spp": int(spp), "mitsuba_sampler": e["best_sampler"], "share": share}, first
 
 
+FIREFLY_FACTOR = 10  # a firefly: a pixel above this many times its 3x3 median (docs/accuracy.md)
+
+
+def fireflies(mi, build, eff):
+    """Fireflies in every timed image at the lowest spp, per renderer and sampler, counted
+    by build/dtracer_fireflies (Mitsuba's .npy images are written as EXR for it): the
+    count per seed and the brightest pixel's ratio to its 3x3 median. None without the
+    tool."""
+    tool = os.path.join(build, "dtracer_fireflies")
+    if not os.path.exists(tool):
+        log(f"  fireflies: not counted, {rel(tool)} is not built")
+        return None
+    spp = str(min(int(s) for s in eff))
+    counts = {}
+    for who, summary in eff[spp]["summary"].items():
+        paths = []
+        for r in summary["runs"]:
+            path = os.path.join(ROOT, r["image"])
+            if path.endswith(".npy"):
+                exr = path[:-len(".npy")] + ".exr"
+                mi.Bitmap(read_image(mi, path).astype(np.float32), mi.Bitmap.PixelFormat.RGB).write(exr)
+                path = exr
+            paths.append(path)
+        p = subprocess.run([tool, *paths, "--factor", str(FIREFLY_FACTOR)], capture_output=True, text=True,
+                           check=True)
+        seeds = []
+        for line in p.stdout.splitlines():
+            m = re.search(r": (\d+) fireflies(?:.*brightest ratio ([0-9.eE+-]+))?", line)
+            seeds.append({"fireflies": int(m.group(1)), "brightest_ratio": float(m.group(2) or 0.0)})
+        counts[who] = seeds
+    return {"spp": int(spp), "factor": FIREFLY_FACTOR, "counts": counts}
+
+
 # ---------------------------------------------------------------- tables
 
 def timing_noise(results):
@@ -675,6 +711,11 @@ def spread(summary):
     return f"+{100 * summary['cpu_spread']:.0f} % over {n}" if n > 1 else "one timed render"
 
 
+def mitsuba_label(r, sampler):
+    integrator = r.get("mitsuba_integrator", "path")
+    return f"Mitsuba `{sampler}`" + (f" (`{integrator}`)" if integrator != "path" else "")
+
+
 def print_tables(results):
     print(f"CPU: {results['cpu']}; dtracer {results['dtracer']}; Mitsuba {results['mitsuba']} "
           f"(drjit {results['drjit']}, {results['variant']}, one thread)\n")
@@ -685,15 +726,15 @@ def print_tables(results):
     for name, r in results["scenes"].items():
         for spp, e in r.get("efficiency", {}).items():
             s, best = e["summary"], e["best_sampler"]
-            shown = [("dtracer", "dtracer"), (best, f"Mitsuba `{best}` (best)")]
+            shown = [("dtracer", "dtracer"), (best, f"{mitsuba_label(r, best)} (best)")]
             if "independent" in s and best != "independent":
-                shown.append(("independent", "Mitsuba `independent` (default)"))
+                shown.append(("independent", f"{mitsuba_label(r, 'independent')} (default)"))
             for who, label in shown:
                 x = s[who]
                 ratio = "" if who == "dtracer" else f"**{x['dtracer_ratio']:.2f}**"
                 mse_ratio = "" if who == "dtracer" or x["dtracer_mse_ratio"] is None else f"{x['dtracer_mse_ratio']:.2f}"
                 print(f"| {name} | {spp} | {label}: {x['spp']} | {x['cpu_s']:.2f} | {x['mse']:.3e} | "
-                      f"{max(x['mse'], 0.0) ** 0.5:.4f} | {x['efficiency']:.4g} | {ratio} | {mse_ratio} |")
+                      f"{max(x['mse'], 0.0) ** 0.5:.3g} | {x['efficiency']:.4g} | {ratio} | {mse_ratio} |")
     print()
     print("| scene | spp | renderer, sampler | its spp | MSE, mean of the seeds (range) | CPU s, least (spread) | "
           "1/(MSE·CPU s) | dtracer ÷ this: efficiency | MSE, at the same spp |")
@@ -703,7 +744,7 @@ def print_tables(results):
             s = e["summary"]
             for who in sorted(s, key=lambda w: (w != "dtracer", -s[w]["efficiency"])):
                 x = s[who]
-                label = "dtracer" if who == "dtracer" else f"Mitsuba `{who}`" + (" (best)" if who == e["best_sampler"] else "")
+                label = "dtracer" if who == "dtracer" else mitsuba_label(r, who) + (" (best)" if who == e["best_sampler"] else "")
                 ratio = "" if who == "dtracer" else f"{x['dtracer_ratio']:.2f}"
                 mse_ratio = "" if who == "dtracer" or x["dtracer_mse_ratio"] is None else f"{x['dtracer_mse_ratio']:.2f}"
                 print(f"| {name} | {spp} | {label} | {x['spp']} | {x['mse']:.3e} ({min(x['mse_seeds']):.3e}–"
@@ -715,6 +756,19 @@ def print_tables(results):
               f"(median) and up to {100 * noise['max']:.0f} % ({noise['max_at']}) between seeds; load average "
               f"{noise['load_min']:.1f}–{noise['load_max']:.1f} (2 cores).")
     print()
+    if any(r.get("fireflies") for r in results["scenes"].values()):
+        print("| scene | spp | renderer, sampler | fireflies per seed (pixels above 10× their 3×3 median) | "
+              "brightest, × its median |")
+        print("| --- | ---: | --- | --- | ---: |")
+        for name, r in results["scenes"].items():
+            f = r.get("fireflies")
+            if not f:
+                continue
+            for who, seeds in f["counts"].items():
+                label = "dtracer" if who == "dtracer" else mitsuba_label(r, who)
+                print(f"| {name} | {f['spp']} | {label} | {', '.join(str(x['fireflies']) for x in seeds)} | "
+                      f"{max(x['brightest_ratio'] for x in seeds):.3g} |")
+        print()
     print("| conventions check (B = 5) | reference spp, dtracer / Mitsuba | whole-image mean luminance, Mitsuba ÷ dtracer − 1 (± 1σ) | "
           "regions | luminance beyond 2σ (chance allows) | max \\|z\\|, any channel | smooth-face pixels shaded from opposite sides | verdict |")
     print("| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |")
@@ -795,16 +849,15 @@ def run_scene(args, dr, mi, scene):
     log(f"== {scene.name}: conventions check")
     r["convention"], labels, names = conventions(args, dr, mi, exp, (d_a, d_b, m_a, m_b))
     rng = RANGE.get(scene.name) or float(np.quantile(d_ref @ LUMINANCE, 0.995)) or 1.0
-    timed_here = r["convention"]["verdict"]["pass"] and args.spp and scene.integrator == "path"
-    if scene.integrator != "path":
-        log(f"== {scene.name}: not timed (checked with Mitsuba's {scene.integrator}, timed would be path)")
-    if not timed_here:
+    r["mitsuba_integrator"] = scene.integrator
+    if not (r["convention"]["verdict"]["pass"] and args.spp):
         if args.images and args.spp:  # a check-only run leaves the figures of a full one
             r["figure"] = save_figure(scene.name, args.images, d_ref, m_ref, None, None, None, None, rng)
         return r
     log(f"== {scene.name}: timed renders")
     r["efficiency"] = efficiency(args, mi, scene, exp, args.out, (d_ref, ref_var, m_ref, m_ref_var))
     r["mse_by_region"], first = error_shares(mi, r["efficiency"], labels, names, d_ref)
+    r["fireflies"] = fireflies(mi, args.build, r["efficiency"])
     if args.images:
         m = r["mse_by_region"]
         r["figure"] = save_figure(scene.name, args.images, d_ref, m_ref, first["dtracer"],
@@ -821,6 +874,8 @@ def main():
     ap.add_argument("--runs", nargs="+", default=[],
                     help="seeds per renderer and sampler, at least 2: N (every spp) or SPP=N ... "
                          f"(default {' '.join(f'{k}={v}' for k, v in RUNS.items())}, 2 at any other spp)")
+    ap.add_argument("--samplers", nargs="+", default=SAMPLERS + ["independent"], choices=mitsuba_peer.SAMPLERS,
+                    metavar="SAMPLER", help="Mitsuba's samplers timed (independent at the lowest spp only; default all five)")
     ap.add_argument("--ref-spp", type=int, default=REF_SPP, help="spp of each reference, in two halves")
     ap.add_argument("--mean-tolerance", type=float, default=1e-3,
                     help="largest |Mitsuba / dtracer - 1| of a whole image's mean luminance that passes")
@@ -849,6 +904,8 @@ def main():
     if any(n < 2 for n in runs.values()):
         ap.error("--runs: at least 2 (a configuration's first Mitsuba render compiles; its time does not count)")
     args.runs = runs
+    if len(args.spp) > 1 and set(args.samplers) == {"independent"}:
+        ap.error("--samplers: independent is timed at the lowest spp only; name another for the others")
     for spp in args.spp:
         if mitsuba_peer.sampler_spp("ldsampler", spp) is None:
             ap.error(f"--spp {spp}: ldsampler takes 4^k spp only")
