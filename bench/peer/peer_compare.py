@@ -28,8 +28,8 @@ Scenes at 320x240, B = 5 (Mitsuba max_depth 6). For each scene:
      scene: ldsampler, multijitter, stratified, orthogonal (at the nearest square of a
      prime: 49 for 64, 289 for 256) and, at the lowest spp, independent. A
      configuration's first render compiles Dr.Jit's kernels: its image counts, its time
-     does not. The renderers alternate by seed, so that the machine's load drifts over
-     both.
+     does not. Mitsuba's integrator is the reference's (--timed-integrator changes it).
+     The renderers alternate by seed, so that the machine's load drifts over both.
   5. MSE (eq. 6.1 squared: mean over pixels of |dRGB|^2, linear radiance) against
      dtracer's reference, minus that reference's own variance, mean over the seeds. Time:
      the least CPU seconds of the timed renders (their spread is reported).
@@ -494,12 +494,12 @@ def dtracer_timed(build, scene, out, ref_exr, spps, seed):
             for spp in spps}
 
 
-def mitsuba_timed(exp, out, scene, configs, seeds):
+def mitsuba_timed(exp, out, scene, integrator, configs, seeds):
     """Mitsuba, one thread, every (sampler, spp) of configs for every seed from one loaded
-    scene (mitsuba_peer.py --time), with the scene's integrator: one record per render."""
+    scene (mitsuba_peer.py --time): one record per render."""
     d = os.path.join(out, "timed", scene.name, "mitsuba")
     cmd = [sys.executable, os.path.join(HERE, "mitsuba_peer.py"), exp, d, "--bounces", str(BOUNCES),
-           "--threads", "1", "--variant", VARIANT, "--integrator", scene.integrator,
+           "--threads", "1", "--variant", VARIANT, "--integrator", integrator,
            "--time"] + [f"{s}:{n}" for s, n in configs] + ["--seeds"] + [str(k) for k in seeds]
     home = tempfile.mkdtemp(prefix="drjit-home-")  # an empty kernel cache: the first render compiles
     try:
@@ -564,7 +564,8 @@ def efficiency(args, mi, scene, exp, out, refs):
             for spp, r in dtracer_timed(args.build, scene, out, ref_exr, spps, what).items():
                 recs.setdefault((spp, "dtracer"), []).append(r)
         else:
-            for r in mitsuba_timed(exp, out, scene, configs[what], seeds[what]):
+            for r in mitsuba_timed(exp, out, scene, args.timed_integrator or scene.integrator, configs[what],
+                                   seeds[what]):
                 recs.setdefault((what, r["sampler"]), []).append(r)
     result = {}
     for spp in args.spp:
@@ -849,7 +850,7 @@ def run_scene(args, dr, mi, scene):
     log(f"== {scene.name}: conventions check")
     r["convention"], labels, names = conventions(args, dr, mi, exp, (d_a, d_b, m_a, m_b))
     rng = RANGE.get(scene.name) or float(np.quantile(d_ref @ LUMINANCE, 0.995)) or 1.0
-    r["mitsuba_integrator"] = scene.integrator
+    r["mitsuba_integrator"] = args.timed_integrator or scene.integrator
     if not (r["convention"]["verdict"]["pass"] and args.spp):
         if args.images and args.spp:  # a check-only run leaves the figures of a full one
             r["figure"] = save_figure(scene.name, args.images, d_ref, m_ref, None, None, None, None, rng)
@@ -876,6 +877,10 @@ def main():
                          f"(default {' '.join(f'{k}={v}' for k, v in RUNS.items())}, 2 at any other spp)")
     ap.add_argument("--samplers", nargs="+", default=SAMPLERS + ["independent"], choices=mitsuba_peer.SAMPLERS,
                     metavar="SAMPLER", help="Mitsuba's samplers timed (independent at the lowest spp only; default all five)")
+    ap.add_argument("--timed-integrator", choices=("path", "dtpath"),
+                    help="Mitsuba's integrator for the timed renders (default: the scene's, which its reference "
+                         "and conventions check use); `path` on a real model counts the bias of its ray offsets "
+                         "as error")
     ap.add_argument("--ref-spp", type=int, default=REF_SPP, help="spp of each reference, in two halves")
     ap.add_argument("--mean-tolerance", type=float, default=1e-3,
                     help="largest |Mitsuba / dtracer - 1| of a whole image's mean luminance that passes")
