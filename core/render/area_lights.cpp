@@ -56,4 +56,10 @@ LightPoint AreaLights::sample(uint32_t light, glm::vec2 u) const {
           simd::lane(p.offset, 0)};
 }
 
+float shadow_ray_end(const glm::vec3& to_light, const LightPoint& point, float cos_light) {
+  using namespace simd;
+  const F8 distance = sqrt(splat(glm::dot(to_light, to_light)));
+  return lane(shadow_ray_end(distance, splat(point.offset), splat(cos_light)), 0);
+}
+
 }  // namespace dtracer

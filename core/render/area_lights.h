@@ -25,17 +25,9 @@ struct LightPoint {
   float offset;        // rounding scale of the point, for ending shadow rays short of it
 };
 
-// Where a shadow ray (origin + t * to_light, t = 1 at the light point) must
-// end to stop short of the light's own triangle: the sampled point is
-// rounded by about `offset`, and what counts is the distance from the
-// light's plane, which shrinks with the cosine at the light. Seen edge-on, a
-// fixed fraction of the length would end on the far side of the plane.
-inline float shadow_ray_end(const glm::vec3& to_light, const LightPoint& point, float cos_light) {
-  const float length =
-      std::sqrt(to_light.x * to_light.x + to_light.y * to_light.y + to_light.z * to_light.z);
-  const float margin = 4.0f * point.offset / (length * std::max(cos_light, 1e-6f));
-  return std::max(0.0f, std::min(1.0f - 0x1p-20f, 1.0f - margin));
-}
+// Where a shadow ray to `point` must end (one lane of the kernel's
+// shadow_ray_end, area_lights_simd.h).
+float shadow_ray_end(const glm::vec3& to_light, const LightPoint& point, float cos_light);
 
 class AreaLights {
  public:

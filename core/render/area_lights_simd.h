@@ -4,6 +4,7 @@
 #pragma once
 
 #include "core/render/area_lights.h"
+#include "core/render/surface.h"
 #include "core/sampling/discrete_cdf_simd.h"
 #include "core/sampling/simd.h"
 #include "core/sampling/warps_simd.h"
@@ -45,6 +46,18 @@ inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I
 // density in solid angle, d^2 / (A cos).
 inline simd::F8 solid_angle_pdf(simd::F8 distance2, simd::F8 area, simd::F8 cos_light) {
   return distance2 / (area * cos_light);
+}
+
+// Where a shadow ray (origin + t * to_light, t = 1 at the light point, at
+// `distance`) must end to stop short of the light's own triangle: the
+// sampled point is rounded by about `offset` (LightPoint), and what counts is
+// the distance from the light's plane, which shrinks with the cosine at the
+// light. Seen edge-on, a fixed fraction of the length would end on the far
+// side of the plane.
+inline simd::F8 shadow_ray_end(simd::F8 distance, simd::F8 offset, simd::F8 cos_light) {
+  using namespace simd;
+  const F8 margin = splat(4.0f) * offset / (distance * max(cos_light, splat(1e-6f)));
+  return max(zero(), min(splat(kShadowRayEnd), splat(1.0f) - margin));
 }
 
 }  // namespace dtracer

@@ -315,13 +315,12 @@ void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSa
   valid = hn::AndNot(is_black(contribution), valid);
   if (!simd::any(valid)) return;
   // A shadow ray spans origin to light point (t = 1) and stops short of it:
-  // of the light's own triangle by its rounding scale over the cosine there
-  // (shadow_ray_end in area_lights.h), of a point light by kShadowRayEnd.
-  const F8 margin = splat(4.0f) * s.offset / (distance * max(cos_light, splat(1e-6f)));
-  const F8 area_end = max(zero(), min(splat(kShadowRayEnd), splat(1.0f) - margin));
+  // of an area light's own triangle by shadow_ray_end, of a point light by
+  // kShadowRayEnd.
   RayPacket8 shadow;
-  RayPacket8Lanes::set(shadow, valid, origin, to_light,
-                       select(is_area, area_end, splat(kShadowRayEnd)));
+  RayPacket8Lanes::set(
+      shadow, valid, origin, to_light,
+      select(is_area, shadow_ray_end(distance, s.offset, cos_light), splat(kShadowRayEnd)));
   shadow.occluded(trace_.handle(), false, stats_);
   paths.radiance = paths.radiance + select_zero(RayPacket8Lanes::unblocked(shadow), contribution);
 }
