@@ -28,9 +28,9 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
   using namespace simd;
   const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes),
                                   hn::LoadU(DI(), reinterpret_cast<const int32_t*>(face)));
-  const I8 material = hn::IfThenElseZero(
-      hn::RebindMask(DI(), lanes),
-      hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene.face_materials.data()), f));
+  // Lanes off `lanes` read face 0's row, which column() zeroes.
+  const I8 material =
+      hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene.face_materials.data()), f);
   const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
   // Each lane's row read as columns: the first eight floats always, the
   // rest only where some material refracts or has a map.

@@ -24,13 +24,12 @@ struct WhittedIntegrator::Rays {
 
 namespace {
 
-// The direct term: one shadow packet per point light from the lanes
-// `shaded`, each adding its Phong-lit share `weight` where the light is in view.
+// The direct term: one shadow packet per point light from `origin` (the hit
+// offset to the side the ray came from) on the lanes `shaded`, each adding
+// its Phong-lit share `weight` where the light is in view.
 void add_point_lights(const Scene& scene, RTCScene handle, bool coherent, TraceStats& stats,
-                      const SurfaceHits8& h, const V3& wo, const PhongParams8& params,
+                      const V3& origin, const V3& n, const V3& wo, const PhongParams8& params,
                       const V3& weight, M8 shaded, V3& radiance) {
-  const V3 n = h.normal;
-  const V3 origin = h.point + h.side * h.offset;
   for (const PointLight& light : scene.lights) {
     const V3 to_light = splat(light.position) - origin;
     const M8 toward = hn::And(shaded, hn::Gt(dot(to_light, n), zero()));
@@ -97,6 +96,8 @@ void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
   const F8 v = select_zero(landed, RayPacket8Lanes::v(packet));
   const SurfaceHits8 h = make_surface_hits(scene_, face, u, v, rays.direction, landed);
   const MaterialLanes m = gather_materials(scene_, trace_.materials(), face, u, v, landed);
+  // Where the mirror ray and the shadow rays leave from.
+  const V3 above = h.point + h.side * h.offset;
 
   // The mirror and refraction children: pushed last, so that `rays` (the
   // stack's top entry) is read in place until then; either way they add
@@ -121,7 +122,7 @@ void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
       }
     }
     mirror.active = hn::AndNot(is_black(mirror_weight), landed);
-    mirror.origin = h.point + h.side * h.offset;
+    mirror.origin = above;
     mirror.direction = mirror_direction(h.normal, -rays.direction);
     mirror.weight = mirror_weight;
   }
@@ -130,8 +131,8 @@ void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
   const M8 shaded =
       hn::AndNot(hn::Or(is_black(weight), hn::And(is_black(m.kd), is_black(m.ks))), landed);
   if (!scene_.lights.empty() && simd::any(shaded)) {
-    add_point_lights(scene_, trace_.handle(), rays.depth == 0, stats_, h, -rays.direction,
-                     {m.kd, m.ks, m.exponent}, weight, shaded, radiance.sum);
+    add_point_lights(scene_, trace_.handle(), rays.depth == 0, stats_, above, h.normal,
+                     -rays.direction, {m.kd, m.ks, m.exponent}, weight, shaded, radiance.sum);
   }
   if (simd::any(refracted.active)) push(refracted);
   if (simd::any(mirror.active)) push(mirror);
