@@ -5,11 +5,12 @@
 // kernel's rays/s over raw Embree's on the very same rays (recorded packets
 // traced again with nothing else done). Times are the thread's CPU time.
 #include <benchmark/benchmark.h>
-
 #include <time.h>
 
-#include <map>
+#include <algorithm>
 #include <filesystem>
+#include <limits>
+#include <map>
 
 #include "core/loader/scene_loader.h"
 #include "core/render/render.h"
@@ -77,18 +78,42 @@ double render_blocks(LoadedScene& s, const RenderParams& p, uint32_t stride, Tra
   return cpu_seconds() - start;
 }
 
-// Kernel rays/s divided by raw Embree rays/s on the same recorded rays.
-double ceiling_ratio(LoadedScene& s, const RenderParams& p, uint32_t stride) {
-  TraceStats plain;
-  const double kernel_seconds = render_blocks(s, p, stride, plain);
-  std::vector<RecordedPacket> packets;
-  TraceStats recording;
-  recording.record = &packets;
-  render_blocks(s, p, stride, recording);
+// Kernel rays/s divided by raw Embree rays/s on the same recorded rays: the
+// least CPU time of each over kCeilingRounds alternating runs. The machine is
+// a shared virtual one, and a single run of either swings by up to 1.5x (its
+// neighbours' caches and memory traffic), so one pair of runs gave ratios
+// from 0.45 to 0.79 on the same build.
+constexpr int kCeilingRounds = 5;
+
+// Traces the recorded packets again, a chunk at a time: a trace overwrites a
+// packet's hits and ray ends, so each chunk is copied (untimed) and traced.
+double replay_seconds(LoadedScene& s, const std::vector<RecordedPacket>& recorded) {
+  constexpr size_t kChunk = 4096;
   ScopedFlushDenormals flush;
-  const double start = cpu_seconds();
-  for (RecordedPacket& packet : packets) RayPacket8::replay(s.trace->handle(), packet);
-  const double raw_seconds = cpu_seconds() - start;
+  std::vector<RecordedPacket> chunk;
+  double seconds = 0.0;
+  for (size_t first = 0; first < recorded.size(); first += kChunk) {
+    chunk.assign(recorded.begin() + first,
+                 recorded.begin() + std::min(recorded.size(), first + kChunk));
+    const double start = cpu_seconds();
+    for (RecordedPacket& packet : chunk) RayPacket8::replay(s.trace->handle(), packet);
+    seconds += cpu_seconds() - start;
+  }
+  return seconds;
+}
+
+double ceiling_ratio(LoadedScene& s, const RenderParams& p, uint32_t stride) {
+  std::vector<RecordedPacket> recorded;
+  TraceStats recording;
+  recording.record = &recorded;
+  render_blocks(s, p, stride, recording);
+  double kernel_seconds = std::numeric_limits<double>::infinity();
+  double raw_seconds = kernel_seconds;
+  for (int round = 0; round < kCeilingRounds; ++round) {
+    TraceStats plain;
+    kernel_seconds = std::min(kernel_seconds, render_blocks(s, p, stride, plain));
+    raw_seconds = std::min(raw_seconds, replay_seconds(s, recorded));
+  }
   return raw_seconds / kernel_seconds;
 }
 
