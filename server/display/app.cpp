@@ -141,7 +141,7 @@ void DisplayApp::ui_frame() {
 
 void DisplayApp::on_frame_complete() {
   const FrameStatus& f = frames_.status();
-  if (f.preview) return;
+  if (f.preview) return previews_.completed(now_seconds());
   ++refined_frames_;
   log_ << "dtracer_server: gui: refined frame " << refined_frames_ << " ("
        << describe(frames_.params()) << ") in " << f.seconds << " s, " << f.samples_per_second()
@@ -247,6 +247,13 @@ void DisplayApp::schedule_frame(double now) {
 void DisplayApp::begin_frame(bool preview, uint32_t pass_spp) {
   RenderParams params = preview ? preview_params(settings_.render) : settings_.render;
   if (pass_spp > 0) params.spp = pass_spp;
+  if (preview) {
+    previews_.began(now_seconds());
+  } else if (const std::optional<PreviewRate::Spell> spell = previews_.end()) {
+    log_ << "dtracer_server: gui: " << spell->complete << " previews complete in " << spell->seconds
+         << " s of moving (" << spell->per_second() << " frames/s, "
+         << describe(preview_params(settings_.render)) << ")\n";
+  }
   if (!preview) shown_spp_ = params.spp;
   params.camera = camera_.camera();
   frames_.begin(params, preview);

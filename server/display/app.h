@@ -112,6 +112,7 @@ class DisplayApp : public ScriptHost {
   std::optional<std::filesystem::path> pending_screenshot_;
   bool option_screenshot_done_ = false;
   uint32_t refined_frames_ = 0;
+  PreviewRate previews_;  // the preview frame rate of each spell of moving, for the log
   bool quit_ = false;
   int exit_code_ = 0;
 };

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <optional>
 
 namespace dtracer {
 
@@ -31,6 +32,41 @@ class UiTiming {
   static constexpr double kSlowMs = 50.0;  // the responsiveness target
   double last_ms_ = 0.0, max_ms_ = 0.0, sum_ms_ = 0.0;
   uint64_t frames_ = 0, rendering_frames_ = 0, slow_frames_ = 0;
+};
+
+// The previews of one spell of moving (from the first preview begun to the
+// refined frame that follows): how many completed and over how long, i.e. the
+// frame rate the user sees while the camera moves.
+class PreviewRate {
+ public:
+  struct Spell {
+    uint32_t complete = 0;
+    double seconds = 0.0;  // first preview begun to the last one complete
+    double per_second() const { return seconds > 0.0 ? double(complete) / seconds : 0.0; }
+  };
+
+  void began(double now) {
+    if (moving_) return;
+    moving_ = true;
+    spell_ = {};
+    first_begun_ = now;
+  }
+  void completed(double now) {
+    if (!moving_) return;
+    ++spell_.complete;
+    spell_.seconds = now - first_begun_;
+  }
+  // A refined frame begins: the spell that ends, if one had a preview complete.
+  std::optional<Spell> end() {
+    const bool had = moving_ && spell_.complete > 0;
+    moving_ = false;
+    return had ? std::optional<Spell>(spell_) : std::nullopt;
+  }
+
+ private:
+  bool moving_ = false;
+  double first_begun_ = 0.0;
+  Spell spell_;
 };
 
 }  // namespace dtracer

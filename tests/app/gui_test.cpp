@@ -30,6 +30,7 @@
 #include "server/display/layout.h"
 #include "server/display/script.h"
 #include "server/display/settings.h"
+#include "server/display/timing.h"
 
 namespace dtracer {
 namespace {
@@ -341,6 +342,25 @@ TEST(GuiAnimation, RealTimeFollowsTheClockAndStops) {
   EXPECT_EQ(player.next_frame(), std::nullopt);
   EXPECT_DOUBLE_EQ(player.real_time(110.0), 3.0);
   EXPECT_FALSE(player.playing());
+}
+
+// The log's preview frame rate: previews completed over one spell of moving.
+TEST(GuiTiming, PreviewRateCountsOneSpellOfMoving) {
+  PreviewRate rate;
+  EXPECT_FALSE(rate.end().has_value()) << "nothing moved";
+  rate.completed(0.5);  // a refined frame's completion is no preview's
+  rate.began(1.0);
+  rate.began(1.1);  // the next preview of the same spell
+  rate.completed(1.2);
+  rate.completed(1.5);
+  const std::optional<PreviewRate::Spell> spell = rate.end();
+  ASSERT_TRUE(spell.has_value());
+  EXPECT_EQ(spell->complete, 2u);
+  EXPECT_DOUBLE_EQ(spell->seconds, 0.5);
+  EXPECT_DOUBLE_EQ(spell->per_second(), 4.0);
+  EXPECT_FALSE(rate.end().has_value()) << "the spell ended";
+  rate.began(3.0);
+  EXPECT_FALSE(rate.end().has_value()) << "no preview of this spell completed";
 }
 
 // ---------------------------------------------------------------- block hand-off
