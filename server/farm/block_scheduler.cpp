@@ -283,7 +283,45 @@ BlockScheduler::Outcome BlockScheduler::block_received(uint64_t id, uint32_t blo
   state.queued = false;  // if its holders were lost before it came
   refill(id, outcome.sends);
   for (uint64_t holder : cancelled) refill(holder, outcome.sends);
+  // Past the overdue mark a client that has delivered everything backs up
+  // what the others still owe.
+  if (overdue_ && clients_.at(id).held.empty() && ready_.count(id) > 0) {
+    assign(id, owed_without_backup(), outcome.sends);
+  }
   return outcome;
+}
+
+// Owed blocks (not received) that have at most one holder, increasing.
+std::vector<uint32_t> BlockScheduler::owed_without_backup() const {
+  std::vector<uint32_t> owed;
+  for (uint32_t b = 0; b < blocks_.size(); ++b) {
+    if (!blocks_[b].received && blocks_[b].holders.size() <= 1) owed.push_back(b);
+  }
+  return owed;
+}
+
+// Ready clients that hold nothing, in id order.
+std::vector<uint64_t> BlockScheduler::idle_clients() const {
+  std::vector<uint64_t> idle;
+  for (uint64_t id : ready_) {
+    const ClientState* state = find_client(id);
+    if (state == nullptr || state->held.empty()) idle.push_back(id);
+  }
+  return idle;
+}
+
+BlockScheduler::Sends BlockScheduler::overdue() {
+  Sends sends;
+  if (!timed() || overdue_) return sends;
+  overdue_ = true;
+  const std::vector<uint32_t> owed = owed_without_backup();
+  overdue_blocks_ = static_cast<uint32_t>(owed.size());
+  const std::vector<uint64_t> idle = idle_clients();
+  if (idle.empty()) return sends;
+  std::vector<std::vector<uint32_t>> shares(idle.size());
+  for (size_t i = 0; i < owed.size(); ++i) shares[i % idle.size()].push_back(owed[i]);
+  for (size_t i = 0; i < idle.size(); ++i) assign(idle[i], std::move(shares[i]), sends);
+  return sends;
 }
 
 BlockScheduler::Outcome BlockScheduler::pilot_received(uint64_t id, uint32_t block, double metric) {

@@ -31,6 +31,13 @@
 // the others' blocks (CANCELled there; later, moving them would cost them
 // more samples than it adds).
 //
+// A time-limited frame past kOverdueFactor times its limit (RenderServer
+// says when: overdue()) backs up every block still owed at the clients that
+// owe nothing, and at each client that delivers its last block later: a
+// block given after the limit comes back after its first round (one sample
+// per pixel), so a client whose results crawl over a slow link cannot hold
+// the frame back; the first copy in is taken, as with backups.
+//
 // Clients are named by their connection id. The caller checks that a message
 // is of this frame (frame()) and parses it against grid() before passing it on.
 #pragma once
@@ -54,6 +61,9 @@ class BlockScheduler {
  public:
   // Blocks a client of a queued frame holds ready to work on.
   static constexpr uint32_t kAhead = 2;
+  // How late a time-limited frame may be before its owed blocks are backed
+  // up: the bound a straggler may cost a frame (issue #16), 20 %.
+  static constexpr double kOverdueFactor = 1.2;
 
   // A message the caller sends to one client: RENDER of job(), MINIMA of
   // minima(), ASSIGN or CANCEL of `blocks` (increasing). Sends are returned
@@ -111,6 +121,12 @@ class BlockScheduler {
   // A PILOT of this frame; the last one missing makes MINIMA go to every
   // client that holds blocks. Of a frame that wants none, no pilot is owned.
   Outcome pilot_received(uint64_t client, uint32_t block, double metric);
+  // A time-limited frame is kOverdueFactor times its limit old: the blocks
+  // still owed are dealt over the ready clients that hold none, as backups.
+  // Nothing for a frame without a time limit.
+  Sends overdue();
+  // Blocks still owed when overdue() was called (0 before).
+  uint32_t overdue_blocks() const { return overdue_blocks_; }
 
  private:
   // A client's held blocks are keyed (ASSIGN number, block): the order it
@@ -150,6 +166,8 @@ class BlockScheduler {
   void deal(const std::vector<uint32_t>& blocks, Sends& sends);
   void take_share(uint64_t joiner, Sends& sends);
   bool owned(uint64_t client, uint32_t block) const;
+  std::vector<uint32_t> owed_without_backup() const;
+  std::vector<uint64_t> idle_clients() const;
 
   uint32_t frame_;
   RenderParams params_;
@@ -166,6 +184,8 @@ class BlockScheduler {
   std::vector<double> pilot_metrics_;
   uint32_t pilots_missing_ = 0;
   std::optional<protocol::Minima> minima_;
+  bool overdue_ = false;
+  uint32_t overdue_blocks_ = 0;
 };
 
 std::ostream& operator<<(std::ostream& out, const BlockScheduler::Send& send);  // test failures

@@ -361,6 +361,44 @@ TEST(BlockScheduler, ATimedJoinerTakesWhatNobodyHolds) {
             (Sends{render(2), assign(2, {0, 1, 2, 3, 4, 6, 7, 8, 9, 10, 11})}));
 }
 
+TEST(BlockScheduler, AnOverdueTimedFrameBacksUpWhatIsOwedAtTheClientsThatOweNothing) {
+  BlockScheduler schedule(1, twelve_timed_blocks(1.0));
+  Clients clients(schedule);
+  const std::vector<uint64_t> ready = {1, 2, 3};
+  clients.apply(schedule.start(ready));            // 1: 0 3 6 9, 2: 1 4 7 10, 3: 2 5 8 11
+  for (int i = 0; i < 4; ++i) clients.deliver(1);  // at the limit, over a fast link
+  clients.deliver(2);                              // a slow link: one result so far
+  // 3 has sent nothing yet. Overdue: 2's and 3's owed blocks go round robin to 1,
+  // the one client that owes nothing.
+  EXPECT_EQ(clients.apply(schedule.overdue()), (Sends{assign(1, {2, 4, 5, 7, 8, 10, 11})}));
+  EXPECT_EQ(schedule.overdue_blocks(), 7u);
+  EXPECT_EQ(schedule.overdue(), Sends{}) << "once";
+  // 1's copy comes first: the slow holder is told to drop its own.
+  EXPECT_EQ(schedule.block_received(1, 2).sends, (Sends{cancel(3, {2})}));
+  // The slow holder's copy comes first: 1 drops its backup.
+  EXPECT_EQ(schedule.block_received(2, 4).sends, (Sends{cancel(1, {4})}));
+  // A copy already on its way when the CANCEL went out counts once.
+  EXPECT_EQ(schedule.block_received(3, 2).receipt, Receipt::kRepeat);
+}
+
+TEST(BlockScheduler, PastTheOverdueMarkAClientThatDeliversItsLastBlockBacksUpTheRest) {
+  BlockScheduler schedule(1, twelve_timed_blocks(1.0));
+  Clients clients(schedule);
+  const std::vector<uint64_t> ready = {1, 2};
+  clients.apply(schedule.start(ready));  // 1: 0 2 4 6 8 10, 2: 1 3 5 7 9 11
+  EXPECT_EQ(schedule.overdue(), Sends{}) << "nobody is idle yet";
+  for (int i = 0; i < 5; ++i) clients.deliver(1);
+  EXPECT_EQ(clients.deliver(1), (Sends{assign(1, {1, 3, 5, 7, 9, 11})}));
+}
+
+TEST(BlockScheduler, OnlyATimedFrameIsEverOverdue) {
+  BlockScheduler schedule(1, twelve_blocks());
+  const std::vector<uint64_t> ready = {1, 2};
+  schedule.start(ready);
+  EXPECT_EQ(schedule.overdue(), Sends{});
+  EXPECT_EQ(schedule.overdue_blocks(), 0u);
+}
+
 // ---- pilots and minima ----
 
 TEST(BlockScheduler, BeforeMinimaAPilotBringsTheNextBlockToPilot) {

@@ -173,6 +173,7 @@ class RenderServer::Impl {
   void quit_all(const std::string& why);                     // network thread
   void throw_if_stopped() const;                             // mutex held
   void send_all(const std::vector<Send>& sends);             // mutex held
+  void arm_overdue(uint32_t frame, double seconds);          // mutex held
   void send_to(uint64_t connection_id, MessagePtr message);  // mutex held
   Frame* frame_for(const Message& message);                  // mutex held
   std::vector<uint64_t> ready_clients() const;               // mutex held; in id order
@@ -689,7 +690,13 @@ void RenderServer::Impl::send_all(const std::vector<Send>& sends) {
     switch (send.what) {
       case Send::What::kRender: {
         protocol::RenderJob job = schedule.job();
-        if (!frame_->started) frame_->started = Clock::now();
+        if (!frame_->started) {
+          frame_->started = Clock::now();
+          if (schedule.timed()) {
+            arm_overdue(schedule.frame(),
+                        BlockScheduler::kOverdueFactor * schedule.params().time_limit);
+          }
+        }
         if (schedule.timed()) {
           // A client that joins late has what is left of the limit; past it,
           // a sliver, in which it still takes every block's first sample.
@@ -715,6 +722,28 @@ void RenderServer::Impl::send_all(const std::vector<Send>& sends) {
         break;
     }
   }
+}
+
+// A timer of its own per time-limited frame (started on any thread: nothing
+// else touches it); when it fires, the frame, if it is still this one, backs
+// up what is still owed (BlockScheduler::overdue).
+void RenderServer::Impl::arm_overdue(uint32_t frame, double seconds) {
+  auto timer = std::make_shared<asio::steady_timer>(
+      io_, std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds)));
+  timer->async_wait([this, timer, frame, seconds](boost::system::error_code error) {
+    if (error) return;
+    boost::lock_guard<boost::mutex> lock(mutex_);
+    if (!frame_ || frame_->schedule.frame() != frame || frame_->schedule.complete()) return;
+    const std::vector<Send> sends = frame_->schedule.overdue();
+    char text[160];
+    std::snprintf(text, sizeof text,
+                  "frame %u: %u block(s) still owed %.2f s in (%.1fx its time limit); backed up at "
+                  "the clients that owe none",
+                  frame, frame_->schedule.overdue_blocks(), seconds,
+                  BlockScheduler::kOverdueFactor);
+    log_.line(text);
+    send_all(sends);
+  });
 }
 
 void RenderServer::Impl::send_to(uint64_t connection_id, MessagePtr message) {

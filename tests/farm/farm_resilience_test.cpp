@@ -70,6 +70,37 @@ std::thread mute_client(uint16_t port) {
   });
 }
 
+// A client that takes its blocks and says it is still at work on them (ALIVE
+// every 50 ms), but never delivers: a straggler behind a link that carries
+// nothing. It ends when the server drops it or `done` is set.
+std::thread alive_mute_client(uint16_t port, const std::atomic<bool>& done) {
+  return std::thread([port, &done] {
+    asio::io_context io;
+    tcp::socket socket(io);
+    socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    socket.non_blocking(true);
+    protocol::MessageParser parser;
+    asio::write(socket, asio::buffer(protocol::format(protocol::make_hello())));
+    std::array<char, 65536> buffer;
+    std::optional<uint32_t> frame;
+    while (!done) {
+      boost::system::error_code error;
+      const size_t n = socket.read_some(asio::buffer(buffer), error);
+      if (error && error != asio::error::would_block) return;  // the server dropped us
+      parser.feed(std::string_view(buffer.data(), n));
+      while (auto m = parser.next()) {
+        const auto code = static_cast<unsigned>(m->code);
+        if (code >= 200 && code <= 212) {  // SCENE, the scene and INIT
+          asio::write(socket, asio::buffer(protocol::format(protocol::make_ok())));
+        }
+        if (m->code == protocol::Code::kAssign) frame = protocol::frame_number(*m);
+      }
+      if (frame) asio::write(socket, asio::buffer(protocol::format(protocol::make_alive(*frame))));
+      std::this_thread::sleep_for(50ms);
+    }
+  });
+}
+
 TEST(FarmResilience, KillNineMidFrameLosesNothing) {
   const Scene scene = whitted();
   const RenderParams p = test::small_frame(scene, 64);
@@ -211,6 +242,39 @@ TEST(FarmResilience, TimeLimitedFrameWithALostClientCompletesWithHonestCounts) {
     ASSERT_LT(n, p.spp);
   }
   EXPECT_NE(log.str().find("was lost with block(s)"), std::string::npos) << log.str();
+}
+
+// A time-limited frame does not wait for a client that never delivers (but
+// keeps saying it is at work): at 1.2x the limit its blocks are backed up
+// at the client that has delivered its own, which gives each its first
+// round, and the frame completes with honest counts.
+TEST(FarmResilience, AnOverdueTimeLimitedFrameBacksUpAClientThatNeverDelivers) {
+  const Scene scene = whitted();
+  RenderParams p = test::small_frame(scene, 1u << 20);  // far more than the limit allows
+  p.time_limit = 0.5;
+  std::ostringstream log;
+  ServerOptions options;
+  options.init = p;
+  std::atomic<bool> done{false};
+  std::optional<std::thread> good, straggler;
+  {
+    RenderServer server(scene, options, log);
+    straggler.emplace(alive_mute_client(server.port(), done));
+    ASSERT_TRUE(server.wait_for_ready_clients(1, 60s));
+    good.emplace(client_thread(server.port()));
+    ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
+    const uint32_t id = server.begin_frame(p);
+    const std::optional<FrameImage> image = server.wait_frame(id, 30s);
+    done = true;
+    ASSERT_TRUE(image.has_value()) << log.str();
+    for (uint32_t n : image->samples()) {
+      ASSERT_GE(n, 1u);
+      ASSERT_LT(n, p.spp);
+    }
+    EXPECT_NE(log.str().find("still owed"), std::string::npos) << log.str();
+  }
+  straggler->join();
+  good->join();
 }
 
 // A peer that takes its blocks and never delivers them (a straggler at its
