@@ -270,7 +270,8 @@ bool BlockScheduler::owned(uint64_t id, uint32_t block) const {
   return block < grid_.block_count() && found != clients_.end() && found->second.ever[block];
 }
 
-BlockScheduler::Outcome BlockScheduler::block_received(uint64_t id, uint32_t block) {
+BlockScheduler::Outcome BlockScheduler::block_received(uint64_t id, uint32_t block,
+                                                       double elapsed) {
   if (!owned(id, block)) return {Receipt::kNotOwned, {}};
   BlockState& state = blocks_[block];
   if (state.received) return {Receipt::kRepeat, {}};
@@ -283,11 +284,13 @@ BlockScheduler::Outcome BlockScheduler::block_received(uint64_t id, uint32_t blo
   state.queued = false;  // if its holders were lost before it came
   refill(id, outcome.sends);
   for (uint64_t holder : cancelled) refill(holder, outcome.sends);
+  const bool idle = clients_.at(id).held.empty() && ready_.count(id) > 0;
+  if (timed() && idle && !overdue_ && elapsed < params_.time_limit / 2) {
+    take_share(id, outcome.sends);  // its share settled early: it helps the others
+  }
   // Past the overdue mark a client that has delivered everything backs up
   // what the others still owe.
-  if (overdue_ && clients_.at(id).held.empty() && ready_.count(id) > 0) {
-    assign(id, owed_without_backup(), outcome.sends);
-  }
+  if (overdue_ && idle) assign(id, owed_without_backup(), outcome.sends);
   return outcome;
 }
 

@@ -29,7 +29,9 @@
 // blocks are dealt out over all the others; a client that joins takes what
 // nobody holds and, while more than half of the limit is left, its share of
 // the others' blocks (CANCELled there; later, moving them would cost them
-// more samples than it adds).
+// more samples than it adds). So does a client whose whole share settled
+// (every pixel stopped) while more than half of the limit is left: no client
+// idles while another still has pixels to sample.
 //
 // A time-limited frame past kOverdueFactor times its limit (RenderServer
 // says when: overdue()) backs up every block still owed at the clients that
@@ -44,6 +46,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <map>
 #include <optional>
 #include <ostream>
@@ -116,8 +119,13 @@ class BlockScheduler {
   Sends client_ready(uint64_t client, double elapsed = 0.0);
   // A client's connection closed: its unfinished blocks go to the others.
   Sends client_lost(uint64_t client);
-  // A BLOCK of this frame, its index checked against grid().
-  Outcome block_received(uint64_t client, uint32_t block);
+  // A BLOCK of this frame, its index checked against grid(), `elapsed`
+  // seconds after the frame's first RENDER went out (only a time-limited
+  // frame asks: a client whose whole share settled while more than half of
+  // the limit is left takes a share of the others' blocks, as a joiner does;
+  // unknown counts as late).
+  Outcome block_received(uint64_t client, uint32_t block,
+                         double elapsed = std::numeric_limits<double>::infinity());
   // A PILOT of this frame; the last one missing makes MINIMA go to every
   // client that holds blocks. Of a frame that wants none, no pilot is owned.
   Outcome pilot_received(uint64_t client, uint32_t block, double metric);

@@ -391,6 +391,29 @@ TEST(BlockScheduler, PastTheOverdueMarkAClientThatDeliversItsLastBlockBacksUpThe
   EXPECT_EQ(clients.deliver(1), (Sends{assign(1, {1, 3, 5, 7, 9, 11})}));
 }
 
+TEST(BlockScheduler, AClientWhoseTimedShareSettlesEarlyTakesAShareOfTheOthers) {
+  BlockScheduler schedule(1, twelve_timed_blocks(10.0));
+  Clients clients(schedule);
+  const std::vector<uint64_t> ready = {1, 2};
+  clients.apply(schedule.start(ready));  // 1: 0 2 4 6 8 10, 2: 1 3 5 7 9 11
+  for (uint32_t b : {0u, 2u, 4u, 6u, 8u}) {
+    EXPECT_EQ(schedule.block_received(1, b, 3.0).sends, Sends{});
+  }
+  // Its last block, 3 s into a 10 s frame: it takes the last half of 2's.
+  EXPECT_EQ(schedule.block_received(1, 10, 3.0).sends,
+            (Sends{cancel(2, {7, 9, 11}), assign(1, {7, 9, 11})}));
+  EXPECT_EQ(schedule.held_by(2), (Blocks{1, 3, 5}));
+}
+
+TEST(BlockScheduler, PastHalfTheLimitASettledClientTakesNothing) {
+  BlockScheduler schedule(1, twelve_timed_blocks(10.0));
+  const std::vector<uint64_t> ready = {1, 2};
+  schedule.start(ready);
+  for (uint32_t b : {0u, 2u, 4u, 6u, 8u}) schedule.block_received(1, b, 6.0);
+  EXPECT_EQ(schedule.block_received(1, 10, 6.0).sends, Sends{});
+  EXPECT_EQ(schedule.held_by(2), (Blocks{1, 3, 5, 7, 9, 11}));
+}
+
 TEST(BlockScheduler, OnlyATimedFrameIsEverOverdue) {
   BlockScheduler schedule(1, twelve_blocks());
   const std::vector<uint64_t> ready = {1, 2};

@@ -820,7 +820,8 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   Frame* frame = frame_for(message);
   if (frame == nullptr) return;  // the camera moved on
   protocol::BlockResult result = protocol::parse_block(message, frame->schedule.grid());
-  const auto [receipt, sends] = frame->schedule.block_received(connection.id(), result.block);
+  const auto [receipt, sends] =
+      frame->schedule.block_received(connection.id(), result.block, frame->elapsed());
   if (receipt == Receipt::kNotOwned) throw_not_owned("BLOCK", result.block);
   if (receipt == Receipt::kRepeat) return;  // another client's copy came first
   send_all(sends);
