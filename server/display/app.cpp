@@ -16,7 +16,6 @@ namespace {
 
 constexpr float kPanelWidth = 420.0f;       // window units
 constexpr double kSettleSeconds = 0.15;     // no move for this long: refine
-constexpr double kPreviewMaxAge = 0.25;     // replace an unfinished preview after this
 constexpr double kClientPollSeconds = 0.5;  // clients() takes the server's lock
 constexpr double kMovingFrameSeconds = 1.0 / 60.0;
 constexpr double kRenderingFrameSeconds = 1.0 / 20.0;  // blocks arriving: leave the CPU to clients
@@ -141,7 +140,10 @@ void DisplayApp::ui_frame() {
 
 void DisplayApp::on_frame_complete() {
   const FrameStatus& f = frames_.status();
-  if (f.preview) return previews_.completed(now_seconds());
+  if (f.preview) {
+    last_preview_seconds_ = f.seconds;
+    return previews_.completed(now_seconds());
+  }
   ++refined_frames_;
   log_ << "dtracer_server: gui: refined frame " << refined_frames_ << " ("
        << describe(frames_.params()) << ") in " << f.seconds << " s, " << f.samples_per_second()
@@ -235,7 +237,7 @@ void DisplayApp::schedule_frame(double now) {
   if (!same_camera(camera, requested_camera_)) {
     // Blocks come back top row first: restarting a preview at every UI frame
     // would only ever refresh the top of the image.
-    if (!f.preview || f.complete || f.seconds > kPreviewMaxAge) {
+    if (!f.preview || f.complete || f.seconds > preview_max_age(last_preview_seconds_)) {
       begin_frame(settings_.preview_while_moving);
     }
     return;

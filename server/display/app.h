@@ -113,6 +113,7 @@ class DisplayApp : public ScriptHost {
   bool option_screenshot_done_ = false;
   uint32_t refined_frames_ = 0;
   PreviewRate previews_;  // the preview frame rate of each spell of moving, for the log
+  double last_preview_seconds_ = 0.0;  // how long the last complete preview took
   bool quit_ = false;
   int exit_code_ = 0;
 };

@@ -53,6 +53,10 @@ RenderParams preview_params(const RenderParams& user) {
   return preview;
 }
 
+double preview_max_age(double last_preview_seconds) {
+  return std::max(0.25, 2.0 * last_preview_seconds);
+}
+
 std::optional<uint32_t> next_refinement(const RenderParams& user, uint32_t shown,
                                         uint32_t refine_spp, double estimated_rmse) {
   if (shown >= refine_spp || user.time_limit > 0.0) return std::nullopt;

@@ -27,6 +27,13 @@ struct DisplaySettings {
 // refined frame, only noisier or with fewer reflections.
 RenderParams preview_params(const RenderParams& user);
 
+// How old an unfinished preview may get before a moving camera replaces it:
+// 0.25 s, or on a farm whose previews take longer, twice the last one's time.
+// Blocks come back top row first, so a preview replaced before it completes
+// only ever changes the top of the image; a slow farm's previews run to the
+// end instead, and the image follows the camera whole, at the farm's rate.
+double preview_max_age(double last_preview_seconds);
+
 // The samples per pixel of the refinement pass after one of `shown` spp, or
 // none: none past `refine_spp`, none under a time limit (a frame already
 // spends its time) and none once the frame's estimated RMSE meets the target

@@ -195,6 +195,12 @@ TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {
   EXPECT_TRUE(same_settings(moved, user));  // the camera is not a setting
 }
 
+TEST(GuiSettings, ASlowFarmsPreviewsRunToTheEnd) {
+  EXPECT_DOUBLE_EQ(preview_max_age(0.0), 0.25) << "before any preview completed";
+  EXPECT_DOUBLE_EQ(preview_max_age(0.05), 0.25);
+  EXPECT_DOUBLE_EQ(preview_max_age(0.6), 1.2) << "twice the last preview's time";
+}
+
 TEST(GuiSettings, RefinementDoublesUpToItsTargetAndNotPast) {
   RenderParams user;
   user.spp = 3;
