@@ -8,7 +8,10 @@
 // taken as at least --floor times the image's mean value (so that noise in
 // a black region, whose median is 0, does not count). Border pixels use the
 // neighbours they have. Prints one line per image:
-//   IMAGE: N fireflies (of W x H), brightest ratio R at (x, y)
+//   IMAGE: N fireflies (of W x H), brightest ratio R at (x, y); values up to
+//   V x the image's mean, their medians A..B x it
+// (the last part says whether they are bright specks or noise in dark
+// regions: a pixel below the image's mean is no speck).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <iostream>
@@ -22,6 +25,8 @@ struct Count {
   size_t fireflies = 0;
   double worst_ratio = 0.0;
   uint32_t worst_x = 0, worst_y = 0;
+  // Over the fireflies, relative to the image's mean value.
+  double top_value = 0.0, least_median = 1e300, top_median = 0.0;
 };
 
 Count count_fireflies(const dtracer::FrameImage& image, double factor, double floor) {
@@ -52,7 +57,14 @@ Count count_fireflies(const dtracer::FrameImage& image, double factor, double fl
       if (!(v > factor * median)) continue;
       ++c.fireflies;
       const double ratio = median > 0.0 ? v / median : 1e30;
-      if (ratio > c.worst_ratio) c = {c.fireflies, ratio, x, y};
+      if (ratio > c.worst_ratio) {
+        c.worst_ratio = ratio;
+        c.worst_x = x;
+        c.worst_y = y;
+      }
+      c.top_value = std::max(c.top_value, v / mean);
+      c.least_median = std::min(c.least_median, median / mean);
+      c.top_median = std::max(c.top_median, median / mean);
     }
   }
   return c;
@@ -77,7 +89,9 @@ int main(int argc, char** argv) {
                 << image.height() << ")";
       if (c.fireflies > 0) {
         std::cout << ", brightest ratio " << c.worst_ratio << " at (" << c.worst_x << ", "
-                  << c.worst_y << ")";
+                  << c.worst_y << "); values up to " << c.top_value
+                  << " x the image's mean, their medians " << c.least_median << ".." << c.top_median
+                  << " x it";
       }
       std::cout << "\n";
     }
