@@ -101,6 +101,21 @@ std::thread alive_mute_client(uint16_t port, const std::atomic<bool>& done) {
   });
 }
 
+// A frame whose spp the limit cannot reach.
+RenderParams time_limited_frame(const Scene& scene, double seconds) {
+  RenderParams p = test::small_frame(scene, 1u << 20);
+  p.time_limit = seconds;
+  return p;
+}
+
+// Every pixel has its first sample and, cut by the limit, fewer than its spp.
+void expect_honest_counts(const FrameImage& image, const RenderParams& p) {
+  for (uint32_t n : image.samples()) {
+    ASSERT_GE(n, 1u);
+    ASSERT_LT(n, p.spp);
+  }
+}
+
 TEST(FarmResilience, KillNineMidFrameLosesNothing) {
   const Scene scene = whitted();
   const RenderParams p = test::small_frame(scene, 64);
@@ -223,8 +238,7 @@ TEST(FarmResilience, ClientLostMidAdaptiveFrameLosesNothing) {
 // it): the frame completes, every count honest.
 TEST(FarmResilience, TimeLimitedFrameWithALostClientCompletesWithHonestCounts) {
   const Scene scene = whitted();
-  RenderParams p = test::small_frame(scene, 1u << 20);  // far more than the limit allows
-  p.time_limit = 1.0;
+  const RenderParams p = time_limited_frame(scene, 1.0);
   std::ostringstream log;
   ServerOptions options;
   options.init = p;
@@ -237,10 +251,7 @@ TEST(FarmResilience, TimeLimitedFrameWithALostClientCompletesWithHonestCounts) {
   kill(clients->pid(1), SIGKILL);
   const std::optional<FrameImage> image = server.wait_frame(id, 60s);
   ASSERT_TRUE(image.has_value()) << log.str();
-  for (uint32_t n : image->samples()) {
-    ASSERT_GE(n, 1u);
-    ASSERT_LT(n, p.spp);
-  }
+  expect_honest_counts(*image, p);
   EXPECT_NE(log.str().find("was lost with block(s)"), std::string::npos) << log.str();
 }
 
@@ -250,8 +261,7 @@ TEST(FarmResilience, TimeLimitedFrameWithALostClientCompletesWithHonestCounts) {
 // round, and the frame completes with honest counts.
 TEST(FarmResilience, AnOverdueTimeLimitedFrameBacksUpAClientThatNeverDelivers) {
   const Scene scene = whitted();
-  RenderParams p = test::small_frame(scene, 1u << 20);  // far more than the limit allows
-  p.time_limit = 0.5;
+  const RenderParams p = time_limited_frame(scene, 0.5);
   std::ostringstream log;
   ServerOptions options;
   options.init = p;
@@ -267,10 +277,7 @@ TEST(FarmResilience, AnOverdueTimeLimitedFrameBacksUpAClientThatNeverDelivers) {
     const std::optional<FrameImage> image = server.wait_frame(id, 30s);
     done = true;
     ASSERT_TRUE(image.has_value()) << log.str();
-    for (uint32_t n : image->samples()) {
-      ASSERT_GE(n, 1u);
-      ASSERT_LT(n, p.spp);
-    }
+    expect_honest_counts(*image, p);
     EXPECT_NE(log.str().find("still owed"), std::string::npos) << log.str();
   }
   straggler->join();
