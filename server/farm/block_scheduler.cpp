@@ -290,15 +290,17 @@ BlockScheduler::Outcome BlockScheduler::block_received(uint64_t id, uint32_t blo
   }
   // Past the overdue mark a client that has delivered everything backs up
   // what the others still owe.
-  if (overdue_ && idle) assign(id, owed_without_backup(), outcome.sends);
+  if (overdue_ && idle) assign(id, owed_by_slow_clients(), outcome.sends);
   return outcome;
 }
 
-// Owed blocks (not received) that have at most one holder, increasing.
-std::vector<uint32_t> BlockScheduler::owed_without_backup() const {
+// Owed blocks (not received) held by a slow client alone, increasing.
+std::vector<uint32_t> BlockScheduler::owed_by_slow_clients() const {
   std::vector<uint32_t> owed;
   for (uint32_t b = 0; b < blocks_.size(); ++b) {
-    if (!blocks_[b].received && blocks_[b].holders.size() <= 1) owed.push_back(b);
+    const BlockState& state = blocks_[b];
+    if (state.received || state.holders.size() != 1) continue;
+    if (slow_.count(state.holders.begin()->first) > 0) owed.push_back(b);
   }
   return owed;
 }
@@ -313,11 +315,12 @@ std::vector<uint64_t> BlockScheduler::idle_clients() const {
   return idle;
 }
 
-BlockScheduler::Sends BlockScheduler::overdue() {
+BlockScheduler::Sends BlockScheduler::overdue(std::span<const uint64_t> slow) {
   Sends sends;
   if (!timed() || overdue_) return sends;
   overdue_ = true;
-  const std::vector<uint32_t> owed = owed_without_backup();
+  slow_.insert(slow.begin(), slow.end());
+  const std::vector<uint32_t> owed = owed_by_slow_clients();
   overdue_blocks_ = static_cast<uint32_t>(owed.size());
   const std::vector<uint64_t> idle = idle_clients();
   if (idle.empty()) return sends;

@@ -34,11 +34,12 @@
 // idles while another still has pixels to sample.
 //
 // A time-limited frame past kOverdueFactor times its limit (RenderServer
-// says when: overdue()) backs up every block still owed at the clients that
-// owe nothing, and at each client that delivers its last block later: a
-// block given after the limit comes back after its first round (one sample
-// per pixel), so a client whose results crawl over a slow link cannot hold
-// the frame back; the first copy in is taken, as with backups.
+// says when, and which clients deliver too slowly: overdue()) backs up every
+// block those slow clients still owe at the clients that owe nothing, and at
+// each client that delivers its last block later: a block given after the
+// limit comes back after its first round (one sample per pixel), so a client
+// whose results crawl over a slow link cannot hold the frame back; the first
+// copy in is taken, as with backups.
 //
 // Clients are named by their connection id. The caller checks that a message
 // is of this frame (frame()) and parses it against grid() before passing it on.
@@ -130,10 +131,10 @@ class BlockScheduler {
   // client that holds blocks. Of a frame that wants none, no pilot is owned.
   Outcome pilot_received(uint64_t client, uint32_t block, double metric);
   // A time-limited frame is kOverdueFactor times its limit old: the blocks
-  // still owed are dealt over the ready clients that hold none, as backups.
-  // Nothing for a frame without a time limit.
-  Sends overdue();
-  // Blocks still owed when overdue() was called (0 before).
+  // still owed by the `slow` clients are dealt over the ready clients that
+  // hold none, as backups. Nothing for a frame without a time limit.
+  Sends overdue(std::span<const uint64_t> slow);
+  // Blocks still owed by the slow clients when overdue() was called (0 before).
   uint32_t overdue_blocks() const { return overdue_blocks_; }
 
  private:
@@ -174,7 +175,7 @@ class BlockScheduler {
   void deal(const std::vector<uint32_t>& blocks, Sends& sends);
   void take_share(uint64_t joiner, Sends& sends);
   bool owned(uint64_t client, uint32_t block) const;
-  std::vector<uint32_t> owed_without_backup() const;
+  std::vector<uint32_t> owed_by_slow_clients() const;
   std::vector<uint64_t> idle_clients() const;
 
   uint32_t frame_;
@@ -193,6 +194,7 @@ class BlockScheduler {
   uint32_t pilots_missing_ = 0;
   std::optional<protocol::Minima> minima_;
   bool overdue_ = false;
+  std::set<uint64_t> slow_;  // the clients overdue() was told deliver too slowly
   uint32_t overdue_blocks_ = 0;
 };
 

@@ -370,9 +370,10 @@ TEST(BlockScheduler, AnOverdueTimedFrameBacksUpWhatIsOwedAtTheClientsThatOweNoth
   clients.deliver(2);                              // a slow link: one result so far
   // 3 has sent nothing yet. Overdue: 2's and 3's owed blocks go round robin to 1,
   // the one client that owes nothing.
-  EXPECT_EQ(clients.apply(schedule.overdue()), (Sends{assign(1, {2, 4, 5, 7, 8, 10, 11})}));
+  const std::vector<uint64_t> slow = {2, 3};
+  EXPECT_EQ(clients.apply(schedule.overdue(slow)), (Sends{assign(1, {2, 4, 5, 7, 8, 10, 11})}));
   EXPECT_EQ(schedule.overdue_blocks(), 7u);
-  EXPECT_EQ(schedule.overdue(), Sends{}) << "once";
+  EXPECT_EQ(schedule.overdue(slow), Sends{}) << "once";
   // 1's copy comes first: the slow holder is told to drop its own.
   EXPECT_EQ(schedule.block_received(1, 2).sends, (Sends{cancel(3, {2})}));
   // The slow holder's copy comes first: 1 drops its backup.
@@ -386,7 +387,8 @@ TEST(BlockScheduler, PastTheOverdueMarkAClientThatDeliversItsLastBlockBacksUpThe
   Clients clients(schedule);
   const std::vector<uint64_t> ready = {1, 2};
   clients.apply(schedule.start(ready));  // 1: 0 2 4 6 8 10, 2: 1 3 5 7 9 11
-  EXPECT_EQ(schedule.overdue(), Sends{}) << "nobody is idle yet";
+  const std::vector<uint64_t> slow = {2};
+  EXPECT_EQ(schedule.overdue(slow), Sends{}) << "nobody is idle yet";
   for (int i = 0; i < 5; ++i) clients.deliver(1);
   EXPECT_EQ(clients.deliver(1), (Sends{assign(1, {1, 3, 5, 7, 9, 11})}));
 }
@@ -414,11 +416,25 @@ TEST(BlockScheduler, PastHalfTheLimitASettledClientTakesNothing) {
   EXPECT_EQ(schedule.held_by(2), (Blocks{1, 3, 5, 7, 9, 11}));
 }
 
+TEST(BlockScheduler, AnOverdueFrameBacksUpOnlyTheSlowClientsBlocks) {
+  BlockScheduler schedule(1, twelve_timed_blocks(1.0));
+  Clients clients(schedule);
+  const std::vector<uint64_t> ready = {1, 2, 3};
+  clients.apply(schedule.start(ready));  // 1: 0 3 6 9, 2: 1 4 7 10, 3: 2 5 8 11
+  for (int i = 0; i < 4; ++i) clients.deliver(1);
+  clients.deliver(2);  // 2 delivers at 1's pace, 3 not at all
+  const std::vector<uint64_t> slow = {3};
+  EXPECT_EQ(clients.apply(schedule.overdue(slow)), (Sends{assign(1, {2, 5, 8, 11})}));
+  // 2 finishing later takes nothing: 3's blocks have their backups.
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(clients.deliver(2), Sends{});
+}
+
 TEST(BlockScheduler, OnlyATimedFrameIsEverOverdue) {
   BlockScheduler schedule(1, twelve_blocks());
   const std::vector<uint64_t> ready = {1, 2};
   schedule.start(ready);
-  EXPECT_EQ(schedule.overdue(), Sends{});
+  const std::vector<uint64_t> slow = {2};
+  EXPECT_EQ(schedule.overdue(slow), Sends{});
   EXPECT_EQ(schedule.overdue_blocks(), 0u);
 }
 

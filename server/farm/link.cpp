@@ -26,6 +26,28 @@ std::optional<double> silent_too_long(bool owes, std::chrono::steady_clock::time
   return std::nullopt;
 }
 
+std::vector<uint64_t> slow_deliverers(const std::map<uint64_t, Delivery>& delivered,
+                                      const std::vector<uint64_t>& owing,
+                                      const std::vector<uint64_t>& done,
+                                      std::chrono::steady_clock::time_point now) {
+  const auto rate = [&](uint64_t client, bool finished) {
+    const auto found = delivered.find(client);
+    if (found == delivered.end() || found->second.bytes == 0) return 0.0;
+    const Delivery& d = found->second;
+    const double span = std::chrono::duration<double>((finished ? d.last : now) - d.first).count();
+    return double(d.bytes) / std::max(span, kRateWindow);
+  };
+  double fastest = 0.0;
+  for (uint64_t client : done) fastest = std::max(fastest, rate(client, true));
+  std::vector<uint64_t> slow;
+  if (done.empty()) return slow;
+  for (uint64_t client : owing) {
+    const double r = rate(client, false);
+    if (r == 0.0 || r < fastest / 4) slow.push_back(client);
+  }
+  return slow;
+}
+
 std::string utc_timestamp(std::chrono::system_clock::time_point time) {
   const auto milliseconds =
       std::chrono::floor<std::chrono::milliseconds>(time).time_since_epoch().count();

@@ -5,8 +5,11 @@
 
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/util/keepalive.h"
 
@@ -21,6 +24,26 @@ namespace dtracer {
 std::optional<double> silent_too_long(bool owes, std::chrono::steady_clock::time_point last_read,
                                       std::chrono::steady_clock::time_point last_progress,
                                       std::chrono::steady_clock::time_point now, double timeout);
+
+// What one client delivered of a frame: BLOCK payload bytes, and when its
+// first and last BLOCK came.
+struct Delivery {
+  uint64_t bytes = 0;
+  std::chrono::steady_clock::time_point first{}, last{};
+};
+
+// Which of the clients that still owe a time-limited frame's blocks deliver
+// too slowly to wait for: those that sent none, and those whose rate is
+// under a quarter of the fastest client that owes nothing. A rate is bytes
+// over the time from a client's first BLOCK to its last (to `now` while it
+// still owes), counted as at least kRateWindow, so that a burst of a few
+// blocks does not look fast beyond measure. With no client done, none is
+// slow: there is nobody to back them up.
+inline constexpr double kRateWindow = 0.1;  // seconds
+std::vector<uint64_t> slow_deliverers(const std::map<uint64_t, Delivery>& delivered,
+                                      const std::vector<uint64_t>& owing,
+                                      const std::vector<uint64_t>& done,
+                                      std::chrono::steady_clock::time_point now);
 
 // The server log's time stamp: ISO 8601 UTC with milliseconds,
 // 2026-12-17T17:40:43.123Z.

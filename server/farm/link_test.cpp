@@ -34,6 +34,22 @@ TEST(SilentTooLong, TheTimeoutItselfIsNotTooLong) {
   EXPECT_FALSE(silent_too_long(true, t0, t0, t0 + 1s, 1.0));
 }
 
+TEST(SlowDeliverers, UnderAQuarterOfTheFastestFinishedClientOrNothingAtAll) {
+  const auto t0 = std::chrono::steady_clock::time_point{} + std::chrono::hours(1);
+  const auto at = [&](double s) {
+    return t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                    std::chrono::duration<double>(s));
+  };
+  std::map<uint64_t, Delivery> delivered;
+  delivered[1] = {2'000'000, at(0.0), at(0.2)};  // done: 10 MB/s
+  delivered[2] = {1'000'000, at(0.0), at(0.3)};  // owing, 0.4 s in: 2.5 MB/s, a quarter
+  delivered[3] = {200'000, at(0.0), at(0.3)};    // owing: 0.5 MB/s
+  delivered[5] = {1'000, at(0.39), at(0.39)};    // done in a burst: counted over 0.1 s
+  EXPECT_EQ(slow_deliverers(delivered, {2, 3, 4}, {1, 5}, at(0.4)), (std::vector<uint64_t>{3, 4}))
+      << "4 sent nothing";
+  EXPECT_TRUE(slow_deliverers(delivered, {2, 3, 4}, {}, at(0.4)).empty()) << "nobody to back up";
+}
+
 TEST(UtcTimestamp, Iso8601WithMilliseconds) {
   using namespace std::chrono;
   const system_clock::time_point t = sys_days{year{2026} / 12 / 17} + 17h + 40min + 43s + 123ms;

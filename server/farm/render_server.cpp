@@ -162,6 +162,7 @@ class RenderServer::Impl {
     FrameImage image;
     BlockCallback on_block;
     MessagePtr minima;  // encoded once for all its clients, when the scheduler first sends it
+    std::map<uint64_t, Delivery> delivered;  // per client: what its BLOCKs brought, and when
     // When its first RENDER went out: a time limit counts from there.
     std::optional<Clock::time_point> started;
     double elapsed() const {
@@ -734,12 +735,19 @@ void RenderServer::Impl::arm_overdue(uint32_t frame, double seconds) {
     if (error) return;
     boost::lock_guard<boost::mutex> lock(mutex_);
     if (!frame_ || frame_->schedule.frame() != frame || frame_->schedule.complete()) return;
-    const std::vector<Send> sends = frame_->schedule.overdue();
-    char text[160];
+    std::vector<uint64_t> owing, done;
+    for (uint64_t client : ready_clients()) {
+      (frame_->schedule.held_by(client).empty() ? done : owing).push_back(client);
+    }
+    const std::vector<uint64_t> slow =
+        slow_deliverers(frame_->delivered, owing, done, Clock::now());
+    const std::vector<Send> sends = frame_->schedule.overdue(slow);
+    if (frame_->schedule.overdue_blocks() == 0) return;
+    char text[200];
     std::snprintf(text, sizeof text,
-                  "frame %u: %u block(s) still owed %.2f s in (%.1fx its time limit); backed up at "
-                  "the clients that owe none",
-                  frame, frame_->schedule.overdue_blocks(), seconds,
+                  "frame %u: %u block(s) still owed by %zu slow client(s) %.2f s in (%.1fx its "
+                  "time limit); backed up at the clients that owe none",
+                  frame, frame_->schedule.overdue_blocks(), slow.size(), seconds,
                   BlockScheduler::kOverdueFactor);
     log_.line(text);
     send_all(sends);
@@ -831,6 +839,10 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   Peer& peer = peers_.at(connection.id());
   ++peer.blocks;
   peer.last_block = Clock::now();
+  Delivery& delivery = frame->delivered[connection.id()];
+  if (delivery.bytes == 0) delivery.first = peer.last_block;
+  delivery.bytes += message.payload.size();
+  delivery.last = peer.last_block;
   if (frame->on_block) frame->on_block(block, frame->image);
   if (frame->schedule.complete()) changed_.notify_all();
 }
