@@ -8,7 +8,7 @@
 
 #include "core/render/material_table.h"
 #include "core/render/surface.h"
-#include "core/render/texture.h"
+#include "core/render/texture_simd.h"
 #include "core/sampling/simd.h"
 #include "core/scene/scene.h"
 
@@ -53,25 +53,27 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
   if (!table.any_textured()) return m;
   const M8 textured = hn::And(lanes, hn::Ge(column(MaterialTable::kTexture), zero()));
   if (!simd::any(textured)) return m;
-  // A texel is fetched lane by lane: bilinear from one of the scene's maps.
+  // The texture coordinates interpolated as make_surface_hits interpolates
+  // the point, then each textured lane's map (sample_textures).
+  const V3 corners = load_rows3(reinterpret_cast<const float*>(scene.faces.data()),
+                                hn::Mul(f, hn::Set(DI(), 3)));
+  const float* texcoords = reinterpret_cast<const float*>(scene.texcoords.data());
+  const I8 two = hn::Set(DI(), 2);
+  F8 sa, ta, sb, tb, sc, tc;
+  load_pairs(texcoords, hn::Mul(hn::BitCast(DI(), corners.x), two), sa, ta);
+  load_pairs(texcoords, hn::Mul(hn::BitCast(DI(), corners.y), two), sb, tb);
+  load_pairs(texcoords, hn::Mul(hn::BitCast(DI(), corners.z), two), sc, tc);
+  const F8 w = splat(1.0f) - u - v;
   bool looks_up[kLanes];
   store_mask(textured, looks_up);
   alignas(32) int32_t materials[kLanes];
   hn::Store(material, DI(), materials);
-  alignas(32) float ul[kLanes], vl[kLanes];
-  hn::Store(u, DF(), ul);
-  hn::Store(v, DF(), vl);
-  glm::vec3 diffuse[kLanes];
-  store3(m.kd, diffuse);
+  const Texture* maps[kLanes] = {};
   for (int lane = 0; lane < kLanes; ++lane) {
-    if (!looks_up[lane]) continue;
-    SurfaceHit at;
-    at.face = face[lane];
-    at.u = ul[lane];
-    at.v = vl[lane];
-    diffuse[lane] = diffuse_at(scene, scene.materials[static_cast<size_t>(materials[lane])], at);
+    if (looks_up[lane])
+      maps[lane] = &scene.textures[scene.materials[static_cast<size_t>(materials[lane])].texture];
   }
-  m.kd = load3(diffuse);
+  m.kd = m.kd * sample_textures(maps, sa * w + sb * u + sc * v, ta * w + tb * u + tc * v, textured);
   return m;
 }
 

@@ -1,8 +1,8 @@
 #include "core/render/texture.h"
 
-#include <algorithm>
+#include <cmath>
 
-#include "core/util/srgb.h"
+#include "core/render/texture_simd.h"
 
 namespace dtracer {
 namespace {
@@ -13,30 +13,36 @@ uint32_t wrap(int64_t i, uint32_t size) {
   return static_cast<uint32_t>(m < 0 ? m + size : m);
 }
 
-glm::vec3 texel(const Texture& t, uint32_t x, uint32_t y) {
-  const size_t i = (size_t{y} * t.width + x) * 3;
-  if (t.is_8bit()) {
-    return {kSrgb8ToLinear[t.srgb8[i]], kSrgb8ToLinear[t.srgb8[i + 1]],
-            kSrgb8ToLinear[t.srgb8[i + 2]]};
-  }
-  return {t.rgb[i], t.rgb[i + 1], t.rgb[i + 2]};
-}
-
 }  // namespace
 
-glm::vec3 sample_texture(const Texture& texture, glm::vec2 uv) {
-  if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) return glm::vec3(1.0f);
+TexelFootprint texel_footprint(const Texture& texture, glm::vec2 uv) {
+  TexelFootprint at;
+  if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) return at;
   // Rows are stored from the top; v grows upwards.
   const float x = uv.x * static_cast<float>(texture.width) - 0.5f;
   const float y = (1.0f - uv.y) * static_cast<float>(texture.height) - 0.5f;
   const float fx = std::floor(x), fy = std::floor(y);
-  const float tx = x - fx, ty = y - fy;
+  at.tx = x - fx;
+  at.ty = y - fy;
   const int64_t x0 = static_cast<int64_t>(fx), y0 = static_cast<int64_t>(fy);
   const uint32_t xa = wrap(x0, texture.width), xb = wrap(x0 + 1, texture.width);
   const uint32_t ya = wrap(y0, texture.height), yb = wrap(y0 + 1, texture.height);
-  const glm::vec3 top = texel(texture, xa, ya) * (1.0f - tx) + texel(texture, xb, ya) * tx;
-  const glm::vec3 bottom = texel(texture, xa, yb) * (1.0f - tx) + texel(texture, xb, yb) * tx;
-  return top * (1.0f - ty) + bottom * ty;
+  const auto index = [&](uint32_t tx, uint32_t ty) {
+    return (size_t{ty} * texture.width + tx) * 3;
+  };
+  at.texel[0] = index(xa, ya);
+  at.texel[1] = index(xb, ya);
+  at.texel[2] = index(xa, yb);
+  at.texel[3] = index(xb, yb);
+  at.finite = true;
+  return at;
+}
+
+glm::vec3 sample_texture(const Texture& texture, glm::vec2 uv) {
+  const Texture* maps[simd::kLanes] = {&texture};
+  return simd::lane(sample_textures(maps, simd::splat(uv.x), simd::splat(uv.y),
+                                    simd::hn::FirstN(simd::DF(), 1)),
+                    0);
 }
 
 }  // namespace dtracer

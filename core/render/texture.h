@@ -2,26 +2,28 @@
 // name a map look one up: a scene without textures pays one branch.
 #pragma once
 
-#include <cmath>
-
+#include <cstddef>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
-#include "core/render/surface.h"
 #include "core/scene/scene.h"
 
 namespace dtracer {
 
-// Bilinear, repeating lookup; texel centres at half-integers, v = 0 at the
-// image's bottom row (3DS/OpenGL convention).
-glm::vec3 sample_texture(const Texture& texture, glm::vec2 uv);
+// Where a bilinear, repeating look-up at `uv` reads: texel centres at
+// half-integers, v = 0 at the image's bottom row (3DS/OpenGL convention).
+// `texel` holds the index of the first channel of the top left, top right,
+// bottom left and bottom right texels (into srgb8 or rgb); tx and ty weigh
+// the right and the bottom ones. A non-finite uv reads nothing (`finite`
+// false) and looks up white, so no NaN reaches kd.
+struct TexelFootprint {
+  size_t texel[4] = {};
+  float tx = 0.0f, ty = 0.0f;
+  bool finite = false;
+};
+TexelFootprint texel_footprint(const Texture& texture, glm::vec2 uv);
 
-inline glm::vec3 diffuse_at(const Scene& scene, const Material& material, const SurfaceHit& hit) {
-  if (material.texture < 0) return material.diffuse;
-  const glm::uvec3 f = scene.faces[hit.face];
-  const glm::vec2 uv = scene.texcoords[f.x] * (1.0f - hit.u - hit.v) + scene.texcoords[f.y] * hit.u +
-                       scene.texcoords[f.z] * hit.v;
-  return material.diffuse * sample_texture(scene.textures[material.texture], uv);
-}
+// The look-up at `uv`: one lane of sample_textures (texture_simd.h).
+glm::vec3 sample_texture(const Texture& texture, glm::vec2 uv);
 
 }  // namespace dtracer
