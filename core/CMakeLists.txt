@@ -39,7 +39,7 @@ dtracer_add_tests(protocol/protocol_test.cpp protocol/payload_packing_test.cpp
 # render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
 # tracing) and the adaptive block renderer.
 dtracer_layer(render render/trace_scene.cpp render/phong.cpp render/area_lights.cpp render/light_selection.cpp
-              render/material_table.cpp render/surface.cpp render/texture.cpp render/whitted.cpp
+              render/material_table.cpp render/face_table.cpp render/surface.cpp render/texture.cpp render/whitted.cpp
               render/path_tracer.cpp render/render.cpp render/adaptive_render.cpp render/camera_packets.cpp)
 target_link_libraries(dtracer_render PUBLIC dtracer::sampling dtracer::frame dtracer::adaptive
                                             embree)

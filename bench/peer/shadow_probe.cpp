@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
       cam.set(0, eye, target - eye);
       cam.intersect(trace.handle(), false, stats);
       if (!cam.hit(0)) continue;
-      SurfaceHit hit = make_surface_hit(scene, cam.face(0), cam.u(0), cam.v(0), target - eye);
+      SurfaceHit hit =
+          make_surface_hit(trace.faces(), cam.face(0), cam.u(0), cam.v(0), target - eye);
       if (!(hit.geometric_normal.y > 0.9f)) continue;  // back wall only
       for (int k = 0; k < 64; ++k) {
         LightPoint p = lights.sample(0, {U(rng), U(rng)});

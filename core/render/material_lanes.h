@@ -6,6 +6,7 @@
 
 #include <cstdint>
 
+#include "core/render/face_table.h"
 #include "core/render/material_table.h"
 #include "core/render/surface.h"
 #include "core/render/texture_simd.h"
@@ -20,17 +21,13 @@ struct MaterialLanes {
   simd::F8 ior;  // 1 where nothing refracts
 };
 
-// The materials of faces face[lane] hit at barycentrics (u, v), on `lanes`;
-// the other lanes get black, non-reflecting, non-refracting rows.
+// The materials `material` (SurfaceHits8::material) of faces `face` hit at
+// barycentrics (u, v), on `lanes`; the other lanes get black,
+// non-reflecting, non-refracting rows (they may hold any valid index).
 inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& table,
-                                      const uint32_t* face, simd::F8 u, simd::F8 v,
-                                      simd::M8 lanes) {
+                                      const FaceTable& faces, simd::I8 face, simd::I8 material,
+                                      simd::F8 u, simd::F8 v, simd::M8 lanes) {
   using namespace simd;
-  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes),
-                                  hn::LoadU(DI(), reinterpret_cast<const int32_t*>(face)));
-  // Lanes off `lanes` read face 0's row, which column() zeroes.
-  const I8 material =
-      hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene.face_materials.data()), f);
   const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
   // Each lane's row read as columns: the first eight floats always, the
   // rest only where some material refracts or has a map.
@@ -52,17 +49,13 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
                                  : splat(1.0f);
   if (!table.any_textured()) return m;
   const M8 textured = hn::And(lanes, hn::Ge(column(MaterialTable::kTexture), zero()));
-  if (!simd::any(textured)) return m;
+  if (!simd::any(textured) || faces.corner_rows() == nullptr) return m;
   // The texture coordinates interpolated as make_surface_hits interpolates
   // the point, then each textured lane's map (sample_textures).
-  const V3 corners = load_rows3(reinterpret_cast<const float*>(scene.faces.data()),
-                                hn::Mul(f, hn::Set(DI(), 3)));
-  const float* texcoords = reinterpret_cast<const float*>(scene.texcoords.data());
-  const I8 two = hn::Set(DI(), 2);
-  F8 sa, ta, sb, tb, sc, tc;
-  load_pairs(texcoords, hn::Mul(hn::BitCast(DI(), corners.x), two), sa, ta);
-  load_pairs(texcoords, hn::Mul(hn::BitCast(DI(), corners.y), two), sb, tb);
-  load_pairs(texcoords, hn::Mul(hn::BitCast(DI(), corners.z), two), sc, tc);
+  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), textured), face);
+  F8 corner[8];  // floats 8 to 15 of each lane's corner row
+  load_columns<2>(faces.corner_rows(), hn::Mul(f, hn::Set(DI(), FaceTable::kRowFloats)), 8, corner);
+  const auto st = [&](int c, int k) { return corner[FaceTable::kTexcoords - 8 + 2 * c + k]; };
   const F8 w = splat(1.0f) - u - v;
   bool looks_up[kLanes];
   store_mask(textured, looks_up);
@@ -73,7 +66,8 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
     if (looks_up[lane])
       maps[lane] = &scene.textures[scene.materials[static_cast<size_t>(materials[lane])].texture];
   }
-  m.kd = m.kd * sample_textures(maps, sa * w + sb * u + sc * v, ta * w + tb * u + tc * v, textured);
+  m.kd = m.kd * sample_textures(maps, st(0, 0) * w + st(1, 0) * u + st(2, 0) * v,
+                                st(0, 1) * w + st(1, 1) * u + st(2, 1) * v, textured);
   return m;
 }
 

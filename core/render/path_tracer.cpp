@@ -123,20 +123,18 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   paths.active = no_lanes();
   const M8 on = RayPacket8Lanes::hit(packet);
   if (!simd::any(on)) return false;
-  alignas(32) uint32_t face[kLanes];
-  hn::Store(
-      hn::IfThenElseZero(hn::RebindMask(DU(), on), hn::LoadU(DU(), RayPacket8Lanes::faces(packet))),
-      DU(), face);
+  const I8 f = hn::IfThenElseZero(
+      hn::RebindMask(DI(), on),
+      hn::LoadU(DI(), reinterpret_cast<const int32_t*>(RayPacket8Lanes::faces(packet))));
   const F8 u = select_zero(on, RayPacket8Lanes::u(packet));
   const F8 v = select_zero(on, RayPacket8Lanes::v(packet));
-  const SurfaceHits8 h = make_surface_hits(scene_, face, u, v, paths.direction, on);
-  const I8 f = hn::Load(DI(), reinterpret_cast<const int32_t*>(face));
+  const SurfaceHits8 h = make_surface_hits(trace_.faces(), f, u, v, paths.direction, on);
   // Emitters end their paths (lights reflect nothing); a lane on one seen
   // from the front adds its L_e.
   M8 surface = on;
   const AreaLights::Tables lights = lights_.tables();
   if (lights.light_of_face != nullptr) {
-    const I8 light = hn::GatherIndex(DI(), lights.light_of_face, f);
+    const I8 light = h.light;
     const M8 emitter = hn::And(on, hn::RebindMask(DF(), hn::Gt(light, hn::Set(DI(), -1))));
     surface = hn::AndNot(emitter, on);
     const M8 lit = hn::And(emitter, h.front_side);
@@ -180,7 +178,8 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   if (!simd::any(surface)) return false;
   // The surface lanes' materials, gathered by material index from one table
   // (MaterialTable); the other lanes weigh nothing.
-  const MaterialLanes m = gather_materials(scene_, trace_.materials(), face, u, v, surface);
+  const MaterialLanes m =
+      gather_materials(scene_, trace_.materials(), trace_.faces(), f, h.material, u, v, surface);
   hits.point = h.point;
   hits.side = h.side;
   hits.normal = h.normal;

@@ -47,7 +47,8 @@ inline bool is_black(const glm::vec3& c) {
 
 // The hit of a ray travelling along `ray_direction` on `face` at barycentrics
 // (u, v): one lane of make_surface_hits (surface_simd.h), the kernel's.
-SurfaceHit make_surface_hit(const Scene& scene, uint32_t face, float u, float v,
+class FaceTable;
+SurfaceHit make_surface_hit(const FaceTable& faces, uint32_t face, float u, float v,
                             const glm::vec3& ray_direction);
 
 }  // namespace dtracer

@@ -1,10 +1,10 @@
 // make_surface_hit (surface.h) for the eight lanes of a traced packet at once:
 // the one implementation (make_surface_hit runs it on one lane). The
-// triangles' indices, vertices and normals are read row by row from the
-// scene's flat arrays (load_rows3, simd.h). Only for translation units built for the
-// kernel's target.
+// triangles are read from the FaceTable (face_table.h), a row per lane. Only
+// for translation units built for the kernel's target.
 #pragma once
 
+#include "core/render/face_table.h"
 #include "core/render/surface.h"
 #include "core/sampling/simd.h"
 
@@ -14,64 +14,48 @@ struct SurfaceHits8 {
   simd::V3 point, geometric_normal, side, normal;
   simd::F8 offset;
   simd::M8 front_side;
+  simd::I8 material, light;  // the face's (FaceTable); light -1 where none
 };
 
-namespace surface_detail {
-
-// Row `index` of a table of glm::vec3 (or glm::uvec3) for each lane.
-template <class Vec3>
-inline simd::V3 rows3(const Vec3* base, simd::I8 index) {
+// Lanes in `lanes` get the hit on face[lane]; the others are computed on
+// face 0 and mean nothing. Each lane's face row is read as columns
+// (load_columns, simd.h), its corner row too where the face is smooth.
+inline SurfaceHits8 make_surface_hits(const FaceTable& faces, simd::I8 face, simd::F8 u, simd::F8 v,
+                                      const simd::V3& ray_direction, simd::M8 lanes) {
   using namespace simd;
-  return load_rows3(reinterpret_cast<const float*>(base), hn::Mul(index, hn::Set(DI(), 3)));
-}
-
-inline simd::F8 max_abs_component(const simd::V3& v) {
-  using namespace simd;
-  return max(max(abs(v.x), abs(v.y)), abs(v.z));
-}
-
-}  // namespace surface_detail
-
-// Lanes in `lanes` get their hit; the others are computed on face 0 and
-// mean nothing.
-inline SurfaceHits8 make_surface_hits(const Scene& scene, const uint32_t* face, simd::F8 u,
-                                      simd::F8 v, const simd::V3& ray_direction, simd::M8 lanes) {
-  using namespace simd;
-  using surface_detail::max_abs_component;
-  using surface_detail::rows3;
-  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes),
-                                  hn::LoadU(DI(), reinterpret_cast<const int32_t*>(face)));
-  const V3 corners = rows3(scene.faces.data(), f);
-  const I8 ia = hn::BitCast(DI(), corners.x);
-  const I8 ib = hn::BitCast(DI(), corners.y);
-  const I8 ic = hn::BitCast(DI(), corners.z);
-  const V3 a = rows3(scene.vertices.data(), ia);
-  const V3 b = rows3(scene.vertices.data(), ib);
-  const V3 c = rows3(scene.vertices.data(), ic);
+  using F = FaceTable;
+  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes), face);
+  const I8 row = hn::Mul(f, hn::Set(DI(), F::kRowFloats));
+  F8 column[F::kRowFloats];
+  load_columns<F::kRowFloats / 4>(faces.rows(), row, 0, column);
+  const auto column3 = [&](int32_t first) {
+    return V3{column[first], column[first + 1], column[first + 2]};
+  };
   const F8 w = splat(1.0f) - u - v;
   SurfaceHits8 hit;
-  hit.point = a * w + b * u + c * v;
-  hit.offset = splat(kRelativeOffset) *
-               max(max(max_abs_component(a), max_abs_component(b)), max_abs_component(c));
-  hit.geometric_normal = rows3(scene.face_normals.data(), f);
+  hit.point =
+      column3(F::kCorners) * w + column3(F::kCorners + 3) * u + column3(F::kCorners + 6) * v;
+  hit.offset = column[F::kOffset];
+  hit.geometric_normal = column3(F::kNormal);
+  hit.material = hn::BitCast(DI(), column[F::kMaterial]);
+  hit.light = hn::BitCast(DI(), column[F::kLight]);
   hit.front_side = hn::Lt(dot(ray_direction, hit.geometric_normal), zero());
   const V3 facing = select(hit.front_side, hit.geometric_normal, -hit.geometric_normal);
   hit.side = facing;
   hit.normal = facing;
-  if (scene.face_smooth.empty()) return hit;
-  bool smooth[kLanes];
-  store_mask(lanes, smooth);
-  bool any_smooth = false;
-  for (int i = 0; i < kLanes; ++i)
-    any_smooth |= smooth[i] = smooth[i] && scene.face_smooth[face[i]] != 0;
-  if (!any_smooth) return hit;
-  const V3 interpolated = rows3(scene.vertex_normals.data(), ia) * w +
-                          rows3(scene.vertex_normals.data(), ib) * u +
-                          rows3(scene.vertex_normals.data(), ic) * v;
+  if (!faces.any_smooth()) return hit;
+  const M8 smooth = hn::And(lanes, hn::Gt(column[F::kSmooth], zero()));
+  if (!simd::any(smooth)) return hit;
+  F8 corner[12];
+  load_columns<3>(faces.corner_rows(), row, F::kCornerNormals, corner);
+  const auto corner3 = [&](int32_t first) {
+    return V3{corner[first], corner[first + 1], corner[first + 2]};
+  };
+  const V3 interpolated = corner3(0) * w + corner3(3) * u + corner3(6) * v;
   const F8 length = sqrt(dot(interpolated, interpolated));
   const V3 shading = interpolated / length;
   const V3 turned = select(hn::Lt(dot(shading, facing), zero()), -shading, shading);
-  hit.normal = select(hn::And(load_mask(smooth), hn::Gt(length, zero())), turned, facing);
+  hit.normal = select(hn::And(smooth, hn::Gt(length, zero())), turned, facing);
   return hit;
 }
 

@@ -40,9 +40,9 @@ TexelFootprint texel_footprint(const Texture& texture, glm::vec2 uv) {
 
 glm::vec3 sample_texture(const Texture& texture, glm::vec2 uv) {
   const Texture* maps[simd::kLanes] = {&texture};
-  return simd::lane(sample_textures(maps, simd::splat(uv.x), simd::splat(uv.y),
-                                    simd::hn::FirstN(simd::DF(), 1)),
-                    0);
+  return simd::lane(
+      sample_textures(maps, simd::splat(uv.x), simd::splat(uv.y), simd::hn::FirstN(simd::DF(), 1)),
+      0);
 }
 
 }  // namespace dtracer

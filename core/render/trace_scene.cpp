@@ -34,7 +34,10 @@ void EmbreeDevice::throw_if_failed(const char* what) const {
 }
 
 TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene)
-    : area_lights_(scene), light_selection_(scene, area_lights_), materials_(scene) {
+    : area_lights_(scene),
+      light_selection_(scene, area_lights_),
+      materials_(scene),
+      faces_(scene, area_lights_) {
   scene_ = rtcNewScene(device.handle());
   // Robust traversal: rays through shared edges and vertices must not leak
   // (the extremes suite shoots rays exactly there).

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/render/area_lights.h"
+#include "core/render/face_table.h"
 #include "core/render/light_selection.h"
 #include "core/render/material_table.h"
 #include "core/scene/scene.h"
@@ -47,12 +48,14 @@ class TraceScene {
   const AreaLights& area_lights() const { return area_lights_; }
   const LightSelection& light_selection() const { return light_selection_; }
   const MaterialTable& materials() const { return materials_; }
+  const FaceTable& faces() const { return faces_; }
 
  private:
   RTCScene scene_ = nullptr;
   AreaLights area_lights_;
   LightSelection light_selection_;
   MaterialTable materials_;
+  FaceTable faces_;
 };
 
 // Flushes denormals to zero for the current thread while alive (Embree's

@@ -88,14 +88,14 @@ void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
   const M8 landed = RayPacket8Lanes::hit(packet);
   if (!simd::any(landed)) return;
 
-  alignas(32) uint32_t face[kLanes];
-  hn::Store(hn::IfThenElseZero(hn::RebindMask(DU(), landed),
-                               hn::LoadU(DU(), RayPacket8Lanes::faces(packet))),
-            DU(), face);
+  const I8 face = hn::IfThenElseZero(
+      hn::RebindMask(DI(), landed),
+      hn::LoadU(DI(), reinterpret_cast<const int32_t*>(RayPacket8Lanes::faces(packet))));
   const F8 u = select_zero(landed, RayPacket8Lanes::u(packet));
   const F8 v = select_zero(landed, RayPacket8Lanes::v(packet));
-  const SurfaceHits8 h = make_surface_hits(scene_, face, u, v, rays.direction, landed);
-  const MaterialLanes m = gather_materials(scene_, trace_.materials(), face, u, v, landed);
+  const SurfaceHits8 h = make_surface_hits(trace_.faces(), face, u, v, rays.direction, landed);
+  const MaterialLanes m =
+      gather_materials(scene_, trace_.materials(), trace_.faces(), face, h.material, u, v, landed);
   // Where the mirror ray and the shadow rays leave from.
   const V3 above = h.point + h.side * h.offset;
 
