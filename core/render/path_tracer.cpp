@@ -346,16 +346,23 @@ void PathTracer::scatter(Paths& paths, const Hits& hits, const EventPair& event)
   V3 wi = zero3(), weight = zero3();
   F8 pdf = paths.scatter_pdf;
   const M8 diffuse = hn::And(is(Event::kDiffuse), lobes_traced);
-  if (simd::any(diffuse)) {
-    const V3 d = sample_phong_diffuse(hits.normal, u, v);
+  const M8 glossy = hn::And(is(Event::kGlossy), lobes_traced);
+  const bool any_diffuse = simd::any(diffuse), any_glossy = simd::any(glossy);
+  // A packet with both kinds draws both at once (the same bits, one sine,
+  // cosine and basis).
+  const V3 either = any_diffuse && any_glossy
+                        ? sample_phong_diffuse_or_glossy(diffuse, hits.phong.exponent,
+                                                         hits.normal, wo, u, v)
+                        : zero3();
+  if (any_diffuse) {
+    const V3 d = any_glossy ? either : sample_phong_diffuse(hits.normal, u, v);
     wi = select(diffuse, d, wi);
     weight = select(diffuse, hits.weights.w[static_cast<size_t>(Event::kDiffuse)], weight);
     pdf = select(diffuse, choice.probability * phong_diffuse_pdf(hits.normal, d), pdf);
   }
-  const M8 glossy = hn::And(is(Event::kGlossy), lobes_traced);
-  if (simd::any(glossy)) {
+  if (any_glossy) {
     const F8 n = hits.phong.exponent;
-    const V3 g = sample_phong_glossy(n, hits.normal, wo, u, v);
+    const V3 g = any_diffuse ? either : sample_phong_glossy(n, hits.normal, wo, u, v);
     wi = select(glossy, g, wi);
     weight = select(glossy,
                     hits.weights.w[static_cast<size_t>(Event::kGlossy)] *

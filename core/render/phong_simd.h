@@ -72,6 +72,25 @@ inline simd::V3 sample_phong_glossy(simd::F8 exponent, const simd::V3& normal, c
       .to_world(sample_phong_lobe(ux, uy, exponent));
 }
 
+// sample_phong_diffuse on the lanes of `diffuse` and sample_phong_glossy on
+// the others, for a packet that draws both: one sine, one cosine and one
+// basis serve both kinds, and each lane gets the bits of its own kind's
+// function (the same operations on the same inputs).
+inline simd::V3 sample_phong_diffuse_or_glossy(simd::M8 diffuse, simd::F8 exponent,
+                                               const simd::V3& normal, const simd::V3& wo,
+                                               simd::F8 ux, simd::F8 uy) {
+  using namespace simd;
+  const DiskPolar8 disk = concentric_disk_polar(ux, uy);
+  const LobePolar8 lobe = phong_lobe_polar(ux, uy, exponent);
+  const F8 phi = select(diffuse, disk.phi, lobe.phi);
+  const F8 cos_phi = hn::Cos(DF(), phi), sin_phi = hn::Sin(DF(), phi);
+  F8 x, y;
+  concentric_disk_point(disk, cos_phi, sin_phi, x, y);
+  const V3 local =
+      select(diffuse, cosine_hemisphere_above(x, y), phong_lobe_direction(lobe, cos_phi, sin_phi));
+  return OrthonormalBasis8(select(diffuse, normal, mirror_direction(normal, wo))).to_world(local);
+}
+
 inline simd::F8 phong_glossy_pdf(simd::F8 exponent, const simd::V3& normal, const simd::V3& wi,
                                  const simd::V3& wo) {
   return phong_lobe_pdf_1mcos(phong_one_minus_cos_alpha(normal, wi, wo), exponent);

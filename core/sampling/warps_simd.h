@@ -19,25 +19,49 @@ inline constexpr float kInv2Pi = 0.5f * std::numbers::inv_pi_v<float>;
 inline constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
 }  // namespace warp_constants
 
-// Shirley-Chiu concentric map onto the unit disk.
-inline void sample_concentric_disk(simd::F8 ux, simd::F8 uy, simd::F8& x, simd::F8& y) {
+// Shirley-Chiu concentric map onto the unit disk, in polar form: the point
+// is r (cos phi, sin phi), or the centre. The warps are split around their
+// sine and cosine so that a packet drawing two kinds of direction takes one
+// of each for both (sample_phong_diffuse_or_glossy, phong_simd.h).
+struct DiskPolar8 {
+  simd::F8 r, phi;
+  simd::M8 centre;
+};
+
+inline DiskPolar8 concentric_disk_polar(simd::F8 ux, simd::F8 uy) {
   using namespace simd;
   using warp_constants::kPi;
   const F8 px = splat(2.0f) * ux - splat(1.0f), py = splat(2.0f) * uy - splat(1.0f);
-  const M8 centre = hn::And(hn::Eq(px, zero()), hn::Eq(py, zero()));
   const M8 wide = hn::Gt(abs(px), abs(py));
-  const F8 r = select(wide, px, py);
-  const F8 phi = select(wide, splat(0.25f * kPi) * (py / px),
-                        splat(0.5f * kPi) - splat(0.25f * kPi) * (px / py));
-  x = select(centre, zero(), r * hn::Cos(DF(), phi));
-  y = select(centre, zero(), r * hn::Sin(DF(), phi));
+  return {select(wide, px, py),
+          select(wide, splat(0.25f * kPi) * (py / px),
+                 splat(0.5f * kPi) - splat(0.25f * kPi) * (px / py)),
+          hn::And(hn::Eq(px, zero()), hn::Eq(py, zero()))};
+}
+
+inline void concentric_disk_point(const DiskPolar8& p, simd::F8 cos_phi, simd::F8 sin_phi,
+                                  simd::F8& x, simd::F8& y) {
+  using namespace simd;
+  x = select(p.centre, zero(), p.r * cos_phi);
+  y = select(p.centre, zero(), p.r * sin_phi);
+}
+
+inline void sample_concentric_disk(simd::F8 ux, simd::F8 uy, simd::F8& x, simd::F8& y) {
+  using namespace simd;
+  const DiskPolar8 p = concentric_disk_polar(ux, uy);
+  concentric_disk_point(p, hn::Cos(DF(), p.phi), hn::Sin(DF(), p.phi), x, y);
+}
+
+// Malley's method: the disk point lifted onto the hemisphere.
+inline simd::V3 cosine_hemisphere_above(simd::F8 x, simd::F8 y) {
+  using namespace simd;
+  return {x, y, sqrt(max(zero(), splat(1.0f) - x * x - y * y))};
 }
 
 inline simd::V3 sample_cosine_hemisphere(simd::F8 ux, simd::F8 uy) {
-  using namespace simd;
-  F8 x, y;
+  simd::F8 x, y;
   sample_concentric_disk(ux, uy, x, y);
-  return {x, y, sqrt(max(zero(), splat(1.0f) - x * x - y * y))};
+  return cosine_hemisphere_above(x, y);
 }
 
 inline simd::F8 cosine_hemisphere_pdf(simd::F8 cos_theta) {
@@ -53,17 +77,30 @@ inline simd::F8 cos_power(simd::F8 one_minus_cos, simd::F8 n) {
   return select_zero(inside, select(hn::Eq(n, zero()), splat(1.0f), power));
 }
 
-// The Phong lobe about +z, pdf (n+1)/(2 pi) cos^n(alpha), in the 1 - cos form.
-inline simd::V3 sample_phong_lobe(simd::F8 ux, simd::F8 uy, simd::F8 n) {
+// The Phong lobe about +z, pdf (n+1)/(2 pi) cos^n(alpha), in the 1 - cos
+// form; in polar form, the direction is (sin_alpha (cos phi, sin phi), cos_alpha).
+struct LobePolar8 {
+  simd::F8 sin_alpha, phi, cos_alpha;
+};
+
+inline LobePolar8 phong_lobe_polar(simd::F8 ux, simd::F8 uy, simd::F8 n) {
   using namespace simd;
   using namespace warp_constants;
   n = max(n, zero());
   const F8 log_cos = hn::Log1p(DF(), -min(ux, splat(kOneMinusEpsilon))) / (n + splat(1.0f));
   const F8 one_minus_cos = -hn::Expm1(DF(), log_cos);
-  const F8 sin_alpha = sqrt(one_minus_cos * (splat(2.0f) - one_minus_cos));
-  const F8 phi = splat(2.0f * kPi) * uy;
-  return {sin_alpha * hn::Cos(DF(), phi), sin_alpha * hn::Sin(DF(), phi),
+  return {sqrt(one_minus_cos * (splat(2.0f) - one_minus_cos)), splat(2.0f * kPi) * uy,
           splat(1.0f) - one_minus_cos};
+}
+
+inline simd::V3 phong_lobe_direction(const LobePolar8& p, simd::F8 cos_phi, simd::F8 sin_phi) {
+  return {p.sin_alpha * cos_phi, p.sin_alpha * sin_phi, p.cos_alpha};
+}
+
+inline simd::V3 sample_phong_lobe(simd::F8 ux, simd::F8 uy, simd::F8 n) {
+  using namespace simd;
+  const LobePolar8 p = phong_lobe_polar(ux, uy, n);
+  return phong_lobe_direction(p, hn::Cos(DF(), p.phi), hn::Sin(DF(), p.phi));
 }
 
 inline simd::F8 phong_lobe_pdf_1mcos(simd::F8 one_minus_cos_alpha, simd::F8 n) {
