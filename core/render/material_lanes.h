@@ -6,9 +6,10 @@
 
 #include <cstdint>
 
+#include "core/render/face_table.h"
 #include "core/render/material_table.h"
 #include "core/render/surface.h"
-#include "core/render/texture.h"
+#include "core/render/texture_simd.h"
 #include "core/sampling/simd.h"
 #include "core/scene/scene.h"
 
@@ -20,17 +21,13 @@ struct MaterialLanes {
   simd::F8 ior;  // 1 where nothing refracts
 };
 
-// The materials of faces face[lane] hit at barycentrics (u, v), on `lanes`;
-// the other lanes get black, non-reflecting, non-refracting rows.
+// The materials `material` (SurfaceHits8::material) of faces `face` hit at
+// barycentrics (u, v), on `lanes`; the other lanes get black,
+// non-reflecting, non-refracting rows (they may hold any valid index).
 inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& table,
-                                      const uint32_t* face, simd::F8 u, simd::F8 v,
-                                      simd::M8 lanes) {
+                                      const FaceTable& faces, simd::I8 face, simd::I8 material,
+                                      simd::F8 u, simd::F8 v, simd::M8 lanes) {
   using namespace simd;
-  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes),
-                                  hn::LoadU(DI(), reinterpret_cast<const int32_t*>(face)));
-  // Lanes off `lanes` read face 0's row, which column() zeroes.
-  const I8 material =
-      hn::GatherIndex(DI(), reinterpret_cast<const int32_t*>(scene.face_materials.data()), f);
   const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
   // Each lane's row read as columns: the first eight floats always, the
   // rest only where some material refracts or has a map.
@@ -52,26 +49,25 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
                                  : splat(1.0f);
   if (!table.any_textured()) return m;
   const M8 textured = hn::And(lanes, hn::Ge(column(MaterialTable::kTexture), zero()));
-  if (!simd::any(textured)) return m;
-  // A texel is fetched lane by lane: bilinear from one of the scene's maps.
+  if (!simd::any(textured) || faces.corner_rows() == nullptr) return m;
+  // The texture coordinates interpolated as make_surface_hits interpolates
+  // the point, then each textured lane's map (sample_textures).
+  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), textured), face);
+  F8 corner[8];  // floats 8 to 15 of each lane's corner row
+  load_columns<2>(faces.corner_rows(), hn::Mul(f, hn::Set(DI(), FaceTable::kRowFloats)), 8, corner);
+  const auto st = [&](int c, int k) { return corner[FaceTable::kTexcoords - 8 + 2 * c + k]; };
+  const F8 w = splat(1.0f) - u - v;
   bool looks_up[kLanes];
   store_mask(textured, looks_up);
   alignas(32) int32_t materials[kLanes];
   hn::Store(material, DI(), materials);
-  alignas(32) float ul[kLanes], vl[kLanes];
-  hn::Store(u, DF(), ul);
-  hn::Store(v, DF(), vl);
-  glm::vec3 diffuse[kLanes];
-  store3(m.kd, diffuse);
+  const Texture* maps[kLanes] = {};
   for (int lane = 0; lane < kLanes; ++lane) {
-    if (!looks_up[lane]) continue;
-    SurfaceHit at;
-    at.face = face[lane];
-    at.u = ul[lane];
-    at.v = vl[lane];
-    diffuse[lane] = diffuse_at(scene, scene.materials[static_cast<size_t>(materials[lane])], at);
+    if (looks_up[lane])
+      maps[lane] = &scene.textures[scene.materials[static_cast<size_t>(materials[lane])].texture];
   }
-  m.kd = load3(diffuse);
+  m.kd = m.kd * sample_textures(maps, st(0, 0) * w + st(1, 0) * u + st(2, 0) * v,
+                                st(0, 1) * w + st(1, 1) * u + st(2, 1) * v, textured);
   return m;
 }
 
