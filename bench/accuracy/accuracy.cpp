@@ -230,8 +230,10 @@ Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, 
           std::vector<glm::dvec3> pass_sum(block.pixel_count(), glm::dvec3(0.0));
           TraceStats stats;
           render_samples(s.scene(), s.session->trace(), block, pass, work, stats,
-                         [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) {
-                           pass_sum[pixel] += glm::dvec3(radiance);
+                         [&](const CameraPacket& packet, const PacketRadiance& radiance) {
+                           for (int lane = 0; lane < packet.count; ++lane) {
+                             pass_sum[packet.pixel[lane]] += glm::dvec3(radiance[lane]);
+                           }
                          });
           for (uint32_t i = 0; i < block.pixel_count(); ++i) {
             const glm::dvec3 mean = pass_sum[i] / double(per_pass);

@@ -37,10 +37,13 @@ void AdaptiveRenderer::sample(BlockState& state, const std::vector<PixelSamples>
   const uint64_t rays_before = stats_.rays + stats_.shadow_rays;
   render_samples(
       scene_, trace_, state.block, params_, work, stats_,
-      [&](uint32_t pixel, uint32_t sample, const glm::vec3& radiance) {
-        state.pixels[pixel].add(radiance, params_.stop_range, sample);
-        state.moments[pixel].add(radiance);
-        ++state.samples;
+      [&](const CameraPacket& packet, const PacketRadiance& radiance) {
+        for (int lane = 0; lane < packet.count; ++lane) {
+          const uint32_t pixel = packet.pixel[lane];
+          state.pixels[pixel].add(radiance[lane], params_.stop_range, packet.sample[lane]);
+          state.moments[pixel].add(radiance[lane]);
+        }
+        state.samples += static_cast<uint64_t>(packet.count);
       },
       out_of_time);
   state.rays += stats_.rays + stats_.shadow_rays - rays_before;

@@ -9,7 +9,7 @@ namespace dtracer {
 
 void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
                     const RenderParams& params, std::span<const PixelSamples> work,
-                    TraceStats& stats, const SampleVisitor& visit,
+                    TraceStats& stats, const PacketVisitor& visit,
                     const std::function<bool()>& stop) {
   ScopedFlushDenormals flush_denormals;
   const CameraRays camera(params.camera, params.width, params.height);
@@ -20,9 +20,7 @@ void render_samples(const Scene& scene, const TraceScene& trace, const Block& bl
       PacketRadiance radiance;
       radiance.fill(glm::vec3(0.0f));
       integrator.trace(packet, radiance);
-      for (int lane = 0; lane < packet.count; ++lane) {
-        visit(packet.pixel[lane], packet.sample[lane], radiance[lane]);
-      }
+      visit(packet, radiance);
     });
   };
   switch (params.algorithm) {
@@ -46,15 +44,19 @@ BlockRadiance render_block(const Scene& scene, const TraceScene& trace, const Bl
   // preview's frames) does not have.
   const bool estimates = params.spp >= 2;
   std::vector<PixelMoments> moments(estimates ? block.pixel_count() : 0);
-  render_samples(scene, trace, block, params, work, stats != nullptr ? *stats : local_stats,
-                 [&](uint32_t pixel, uint32_t, const glm::vec3& radiance) {
-                   sum[pixel] += radiance;
-                   if (estimates) moments[pixel].add(radiance);
-                 },
-                 [&] {
-                   if (between_packets) between_packets();
-                   return false;
-                 });
+  render_samples(
+      scene, trace, block, params, work, stats != nullptr ? *stats : local_stats,
+      [&](const CameraPacket& packet, const PacketRadiance& radiance) {
+        for (int lane = 0; lane < packet.count; ++lane) {
+          const uint32_t pixel = packet.pixel[lane];
+          sum[pixel] += radiance[lane];
+          if (estimates) moments[pixel].add(radiance[lane]);
+        }
+      },
+      [&] {
+        if (between_packets) between_packets();
+        return false;
+      });
   BlockRadiance out;
   out.rgb.resize(size_t{block.pixel_count()} * 3);
   out.samples.assign(block.pixel_count(), params.spp);

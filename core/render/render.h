@@ -18,15 +18,17 @@
 
 namespace dtracer {
 
-// Renders the given camera samples of `block` and hands each sample's
-// radiance to `visit(pixel, sample, radiance)`, in a fixed order: every
-// pixel's samples arrive in increasing sample index.
-using SampleVisitor = std::function<void(uint32_t pixel, uint32_t sample, const glm::vec3&)>;
+// Renders the given camera samples of `block` and hands each packet's
+// radiance to `visit(packet, radiance)` (lane i of [0, packet.count): the
+// sample packet.sample[i] of block pixel packet.pixel[i]), in a fixed order:
+// every pixel's samples arrive in increasing sample index. One call per
+// packet, not per sample: per sample it was 1.6 % of a glossy frame.
+using PacketVisitor = std::function<void(const CameraPacket&, const PacketRadiance&)>;
 // `stop`, if given, is asked before each packet: true ends the work there
 // (a time limit; samples not taken are simply not visited).
 void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
                     const RenderParams& params, std::span<const PixelSamples> work,
-                    TraceStats& stats, const SampleVisitor& visit,
+                    TraceStats& stats, const PacketVisitor& visit,
                     const std::function<bool()>& stop = {});
 
 // Every pixel's samples [0, spp), averaged. `between_packets`, if given, is

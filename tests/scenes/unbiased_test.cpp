@@ -39,14 +39,18 @@ Moments render_moments(const Scene& scene, const TraceScene& trace, const Render
       for (uint32_t k = 0; k < p.spp; ++k) {
         one.seed = p.seed + k;
         render_samples(scene, trace, block, one, work, stats,
-                       [&](uint32_t pixel, uint32_t, const glm::vec3& l) {
-                         const size_t i = size_t{block.y + pixel / block.width} * p.width +
-                                          block.x + pixel % block.width;
-                         const double x = (double(l.x) + l.y + l.z) / 3.0;
-                         s1[i] += x;
-                         s2[i] += x * x;
-                         s3[i] += x * x * x;
-                         s4[i] += x * x * x * x;
+                       [&](const CameraPacket& packet, const PacketRadiance& radiance) {
+                         for (int lane = 0; lane < packet.count; ++lane) {
+                           const uint32_t pixel = packet.pixel[lane];
+                           const glm::vec3& l = radiance[lane];
+                           const size_t i = size_t{block.y + pixel / block.width} * p.width +
+                                            block.x + pixel % block.width;
+                           const double x = (double(l.x) + l.y + l.z) / 3.0;
+                           s1[i] += x;
+                           s2[i] += x * x;
+                           s3[i] += x * x * x;
+                           s4[i] += x * x * x * x;
+                         }
                        });
       }
     }
