@@ -184,20 +184,23 @@ TEST_F(LanTest, LinkDownMidFrameTheOthersFinishIt) {
 
 // The scene (167 KB packed) crosses a 512 kbit/s link in several times
 // --client-timeout: the node is kept while it takes the bytes, joins and
-// renders the frame alone.
+// renders the frame alone. The timeout leaves the client time to decode the
+// last message and answer it when the suite's other tests hold both cores (at
+// 0.5 s a CI run once dropped it there, after every byte had been taken).
 TEST_F(LanTest, SlowLinkNodeJoinsAndRenders) {
+  constexpr double kTimeout = 0.8;  // seconds; the scene takes about 2.6 s to cross
   Lan lan(1);
   lan.cap(0, "512kbit");
   const FrameWords frame = {"--size", "96x64", "--block", "16x16"};  // Whitted, adaptive
-  auto server = start_server(lan, frame, 1, "0.5");
+  auto server = start_server(lan, frame, 1, std::to_string(kTimeout));
   auto client = start_client(lan, 0);
   expect_served(*server, frame);
   const std::string log = server->log();
   EXPECT_EQ(log.find("silent for"), std::string::npos) << log;
   const auto connected = stamp_of(log, ": connected"), ready = stamp_of(log, ": has the scene");
   ASSERT_TRUE(connected && ready) << log;
-  EXPECT_GT(*ready - *connected, 2 * 0.5) << "the link was not slow enough to test anything:\n"
-                                          << log;
+  EXPECT_GT(*ready - *connected, 2 * kTimeout) << "the link was not slow enough to test anything:\n"
+                                               << log;
   EXPECT_EQ(describe(client->wait(kBound)), "exit 0") << client->log();
 }
 
