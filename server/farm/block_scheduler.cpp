@@ -186,9 +186,12 @@ void BlockScheduler::refill(uint64_t id, Sends& sends) {
   announce(id, std::move(picked), sends);
 }
 
-// Round robin over the ready clients in id order, one ASSIGN each.
-void BlockScheduler::deal(const std::vector<uint32_t>& blocks, Sends& sends) {
-  const std::vector<uint64_t> takers(ready_.begin(), ready_.end());
+// Round robin over `takers` (the ready clients, in id order, unless given),
+// one ASSIGN each.
+void BlockScheduler::deal(const std::vector<uint32_t>& blocks, Sends& sends,
+                          std::optional<std::vector<uint64_t>> given_takers) {
+  const std::vector<uint64_t> takers =
+      given_takers ? std::move(*given_takers) : std::vector<uint64_t>(ready_.begin(), ready_.end());
   if (takers.empty()) return;
   std::vector<std::vector<uint32_t>> shares(takers.size());
   for (size_t i = 0; i < blocks.size(); ++i) shares[i % takers.size()].push_back(blocks[i]);
@@ -322,11 +325,7 @@ BlockScheduler::Sends BlockScheduler::overdue(std::span<const uint64_t> slow) {
   slow_.insert(slow.begin(), slow.end());
   const std::vector<uint32_t> owed = owed_by_slow_clients();
   overdue_blocks_ = static_cast<uint32_t>(owed.size());
-  const std::vector<uint64_t> idle = idle_clients();
-  if (idle.empty()) return sends;
-  std::vector<std::vector<uint32_t>> shares(idle.size());
-  for (size_t i = 0; i < owed.size(); ++i) shares[i % idle.size()].push_back(owed[i]);
-  for (size_t i = 0; i < idle.size(); ++i) assign(idle[i], std::move(shares[i]), sends);
+  deal(owed, sends, idle_clients());
   return sends;
 }
 

@@ -172,7 +172,8 @@ class BlockScheduler {
   std::optional<uint32_t> next_queued();
   std::vector<uint32_t> take_queue();
   std::optional<uint32_t> backup_for(uint64_t thief) const;
-  void deal(const std::vector<uint32_t>& blocks, Sends& sends);
+  void deal(const std::vector<uint32_t>& blocks, Sends& sends,
+            std::optional<std::vector<uint64_t>> takers = std::nullopt);
   void take_share(uint64_t joiner, Sends& sends);
   bool owned(uint64_t client, uint32_t block) const;
   std::vector<uint32_t> owed_by_slow_clients() const;
