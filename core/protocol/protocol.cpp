@@ -72,7 +72,7 @@ constexpr std::array kSpecs = {
     Spec{Code::kMinima, "MINIMA", kS, kPay, 1, 1, "301 MINIMA <frame> <LGT>"},
     Spec{Code::kAssign, "ASSIGN", kS, kPay, 1, 1, "302 ASSIGN <frame> <LGT>"},
     Spec{Code::kCancel, "CANCEL", kS, kPay, 1, 1, "303 CANCEL <frame> <LGT>"},
-    Spec{Code::kBlock, "BLOCK", kC, kPay, 2, 2, "400 BLOCK <frame> <block-index> <LGT>"},
+    Spec{Code::kBlock, "BLOCK", kC, kPay, 3, 3, "400 BLOCK <frame> <block-index> <spp> <LGT>"},
     Spec{Code::kDone, "DONE", kC, kArgs, 1, 1, "401 DONE <frame>"},
     Spec{Code::kPilot, "PILOT", kC, kArgs, 3, 3, "402 PILOT <frame> <block-index> <metric>"},
     Spec{Code::kAlive, "ALIVE", kC, kArgs, 1, 1, "403 ALIVE <frame>"},
@@ -724,17 +724,36 @@ RenderJob parse_render(const Message& m) {
   return job;
 }
 
+namespace {
+
+// Every pixel's sample count when they are all the same, else 0 (BLOCK's
+// `spp` argument: then the counts travel per pixel).
+uint32_t uniform_samples(const std::vector<uint32_t>& samples) {
+  if (samples.empty() || samples.front() == 0) return 0;
+  for (uint32_t n : samples) {
+    if (n != samples.front()) return 0;
+  }
+  return samples.front();
+}
+
+}  // namespace
+
 Message make_block(const BlockResult& result) {
   if (result.rgb.size() != 3 * result.samples.size() ||
       result.variance.size() != result.samples.size())
     throw std::invalid_argument(
         "protocol: BLOCK: rgb must hold 3 floats and variance 1 per sample count");
+  const uint32_t spp = uniform_samples(result.samples);
+  if (spp == 1 && std::any_of(result.variance.begin(), result.variance.end(),
+                              [](float v) { return v != 0.0f; }))
+    throw std::invalid_argument("protocol: BLOCK: a pixel of one sample has no variance (0)");
   PayloadWriter writer(4 * (result.rgb.size() + result.samples.size() + result.variance.size()));
   writer.f32s(result.rgb);
-  writer.u32s(result.samples);
-  writer.f32s(result.variance);
-  return Message{
-      Code::kBlock, {std::to_string(result.frame), std::to_string(result.block)}, writer.take()};
+  if (spp == 0) writer.u32s(result.samples);
+  if (spp != 1) writer.f32s(result.variance);  // one sample per pixel: no estimate, all 0
+  return Message{Code::kBlock,
+                 {std::to_string(result.frame), std::to_string(result.block), std::to_string(spp)},
+                 writer.take()};
 }
 
 namespace {
@@ -753,17 +772,20 @@ uint32_t parse_block_index(const std::string& token, const std::string& word,
 
 BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   expect_code(m, Code::kBlock);
-  check_args(m, 2);
+  check_args(m, 3);
   BlockResult result;
   result.frame = parse_u32(m.args[0], "BLOCK frame");
   result.block = parse_block_index(m.args[1], "BLOCK", grid);
+  const uint32_t spp = parse_u32(m.args[2], "BLOCK spp");
   const Block block = grid.block(result.block);
   const std::string what = "BLOCK " + m.args[1];
   const uint64_t pixels = block.pixel_count();
-  if (m.payload.size() != 20 * pixels)
+  const uint64_t bytes_per_pixel = spp == 0 ? 20 : spp == 1 ? 12 : 16;
+  if (m.payload.size() != bytes_per_pixel * pixels)
     bad_payload(what + ": payload length " + std::to_string(m.payload.size()) + ", expected " +
-                std::to_string(20 * pixels) + " for a " + std::to_string(block.width) + "x" +
-                std::to_string(block.height) + " block (20 bytes per pixel)");
+                std::to_string(bytes_per_pixel * pixels) + " for a " + std::to_string(block.width) +
+                "x" + std::to_string(block.height) + " block of spp " + m.args[2] + " (" +
+                std::to_string(bytes_per_pixel) + " bytes per pixel)");
   PayloadReader reader(m.payload, what);
   result.rgb.resize(3 * pixels);
   reader.f32s(result.rgb);
@@ -773,10 +795,10 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
       bad_payload(what + ": radiance " + float_text(v) + " of pixel " + std::to_string(i / 3) +
                   " channel " + std::to_string(i % 3) + " is not finite and >= 0");
   }
-  result.samples.resize(pixels);
-  reader.u32s(result.samples);
-  result.variance.resize(pixels);
-  reader.f32s(result.variance);
+  result.samples.assign(pixels, spp);
+  if (spp == 0) reader.u32s(result.samples);
+  result.variance.assign(pixels, 0.0f);
+  if (spp != 1) reader.f32s(result.variance);
   for (size_t i = 0; i < pixels; ++i) {
     const float v = result.variance[i];
     if (!(std::isfinite(v) && v >= 0))

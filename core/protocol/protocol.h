@@ -23,7 +23,7 @@
 
 namespace dtracer::protocol {
 
-inline constexpr int kVersion = 2;
+inline constexpr int kVersion = 3;
 
 // The numeric code of a line; kOk is the line "OK", which has no number.
 enum class Code : uint16_t {
@@ -268,6 +268,10 @@ struct BlockResult {
   std::vector<float> variance;
   bool operator==(const BlockResult&) const = default;
 };
+// The counts travel only when they differ between pixels (BLOCK's spp
+// argument is 0 then, else every pixel's count), and the variances only when
+// some pixel has two samples or more: a frame of 1 spp sends 12 bytes a
+// pixel, a fixed frame of more 16, others 20.
 Message make_block(const BlockResult& result);
 // Checks the block index against `grid`, the payload size against that block,
 // every radiance and variance value finite and >= 0, and the variance 0 where

@@ -184,8 +184,8 @@ void expect_line_error(std::string_view bytes, Code reply, std::string_view need
 TEST(ProtocolFormat, WritesTheExactWireBytes) {
   EXPECT_EQ(format(make_ok()), "OK\n");
   EXPECT_EQ(format(make_ok("fine")), "OK fine\n");
-  EXPECT_EQ(format(make_hello("tok")), "100 HELLO 2 tok\n");
-  EXPECT_EQ(format(make_hello()), "100 HELLO 2\n");
+  EXPECT_EQ(format(make_hello("tok")), "100 HELLO 3 tok\n");
+  EXPECT_EQ(format(make_hello()), "100 HELLO 3\n");
   const std::string id = "b8ad047213b1882722055c2f7a7e98061bb9c61a19d80ef694af2c130495fd3f";
   EXPECT_EQ(format(make_scene(id)), "212 SCENE " + id + "\n");
   EXPECT_EQ(format(make_have(id)), "404 HAVE " + id + "\n");
@@ -233,6 +233,33 @@ TEST(ProtocolFormat, RefusesMessagesThatBreakTheGrammar) {
   EXPECT_THROW(make_error(Code::kOk, "x"), std::invalid_argument);
   EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f}, {1}, {0.0f}}), std::invalid_argument);
   EXPECT_THROW(make_block(BlockResult{1, 0, {1.0f, 1.0f, 1.0f}, {1}, {}}), std::invalid_argument);
+}
+
+// A block whose pixels all have the same count sends it once, in the line,
+// and no variances when that count is one: what a fixed frame's blocks are.
+TEST(ProtocolRoundTrip, BlocksOfUniformCountsLeaveOutWhatTheyDoNotNeed) {
+  const BlockGrid grid(3, 2, 2, 2);  // block 1 is the clipped 1x2 column
+  BlockResult one = sample_block();
+  one.samples = {1, 1};
+  one.variance = {0.0f, 0.0f};
+  Message m = make_block(one);
+  EXPECT_EQ(m.args[2], "1");
+  EXPECT_EQ(m.payload.size(), 12u * 2);
+  EXPECT_EQ(parse_block(parse_one(format(m)), grid), one);
+
+  BlockResult four = sample_block();
+  four.samples = {4, 4};
+  m = make_block(four);
+  EXPECT_EQ(m.args[2], "4");
+  EXPECT_EQ(m.payload.size(), 16u * 2);
+  EXPECT_EQ(parse_block(parse_one(format(m)), grid), four);
+
+  m = make_block(sample_block());  // 16 and 17 samples: the counts travel
+  EXPECT_EQ(m.args[2], "0");
+  EXPECT_EQ(m.payload.size(), 20u * 2);
+
+  one.variance[1] = 0.5f;  // an estimate from one sample: the caller's bug
+  EXPECT_THROW(make_block(one), std::invalid_argument);
 }
 
 TEST(ProtocolRoundTrip, EveryMessageTypeParsesBackEqual) {
@@ -431,7 +458,7 @@ TEST(ProtocolErrors, BadPayloadLength) {
   expect_line_error("200 VERTICES raw 12 +12\n", Code::kBadLine, "not a decimal number");
   expect_line_error("200 VERTICES raw 12\n", Code::kBadLine, "missing <LGT>");
   expect_line_error("209 TEXTURE 0 1 1 f32 raw 12\n", Code::kBadLine, "missing <LGT>");
-  expect_line_error("400 BLOCK 1 2 3 16\n", Code::kBadLine, "wrong argument count");
+  expect_line_error("400 BLOCK 1 2 3 4 16\n", Code::kBadLine, "wrong argument count");
   expect_line_error("200 VERTICES raw 101 101\n", Code::kLimit, "exceeds the limit of 100 bytes",
                     Limits{.max_payload = 100});
 }
@@ -465,7 +492,7 @@ TEST(ProtocolErrors, BadTokens) {
   expect_line_error("401 DONE 1\r\r\n", Code::kBadLine, "0x0D");
   expect_line_error("401 DONE \xc3\xa9\n", Code::kBadLine, "0xC3");
   expect_line_error("100 HELLO\n", Code::kBadLine, "wrong argument count");
-  expect_line_error("100 HELLO 2 a b\n", Code::kBadLine, "wrong argument count");
+  expect_line_error("100 HELLO 3 a b\n", Code::kBadLine, "wrong argument count");
 }
 
 TEST(ProtocolErrors, ErrorNamesTheByteOffsetAndIsSticky) {
@@ -666,9 +693,16 @@ TEST(ProtocolErrors, BadBlocks) {
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
                         "payload length 40, expected 80 for a 2x2");
   m = make_block(sample_block());
-  m.payload.resize(32);  // a version 2 client's BLOCK: no variance
+  m.payload.resize(32);  // no variances
   expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
-                        "payload length 32, expected 40 for a 1x2 block (20 bytes per pixel)");
+                        "payload length 32, expected 40 for a 1x2 block of spp 0 (20 bytes per "
+                        "pixel)");
+  m = make_block(sample_block());
+  m.args[2] = "1";  // said to be one sample a pixel, but carries the counts and variances
+  expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
+                        "expected 24 for a 1x2 block of spp 1 (12 bytes per pixel)");
+  m.args[2] = "-1";
+  expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadLine, "BLOCK spp");
   BlockResult bad = sample_block();
   bad.rgb[4] = std::numeric_limits<float>::quiet_NaN();
   expect_protocol_error([&] { parse_block(make_block(bad), grid); }, Code::kBadPayload,

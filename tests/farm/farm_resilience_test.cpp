@@ -451,7 +451,7 @@ TEST(FarmResilience, AddressThatKeepsFailingIsBlocklisted) {
   };
   EXPECT_FALSE(exchange("garbage\n").empty());  // a 5xx each time
   EXPECT_FALSE(exchange("OK\n").empty());
-  EXPECT_NE(exchange("100 HELLO 2\n").find("blocklisted after 2 failures"), std::string::npos);
+  EXPECT_NE(exchange("100 HELLO 3\n").find("blocklisted after 2 failures"), std::string::npos);
 }
 
 TEST(FarmResilience, WithNoClientTheFrameWaitsAndSaysSo) {

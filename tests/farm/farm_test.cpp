@@ -143,7 +143,7 @@ TEST(Farm, BadClientsAreDroppedWhileTheFrameCompletes) {
       {"malformed line", "HELLO there\n", false},
       {"http", "GET / HTTP/1.1\r\nHost: x\r\n\r\n", false},
       {"wrong version", "100 HELLO 99\n", false},
-      {"block for a frame never asked", "400 BLOCK 77 0 12\n123456789012", true},
+      {"block for a frame never asked", "400 BLOCK 77 0 0 12\n123456789012", true},
       {"unknown code", "999 WHAT\n", true},
   };
   for (const BadInput& bad : cases) {
@@ -193,7 +193,7 @@ TEST(Farm, ClientLostMidFrameWithATruncatedBlockLosesNothing) {
       ASSERT_TRUE(assign.has_value());
       const protocol::BlockList blocks = protocol::parse_assign(*assign, grid);
       peer.send("400 BLOCK " + std::to_string(job.frame) + " " +
-                std::to_string(blocks.blocks.front()) + " 4096\n" + std::string(100, '\0'));
+                std::to_string(blocks.blocks.front()) + " 0 4096\n" + std::string(100, '\0'));
     });
     ASSERT_TRUE(server.wait_for_ready_clients(2, 60s));
     const FrameImage remote = server.render_frame(p);

@@ -276,20 +276,21 @@ const std::vector<Abuse> kLengths = {
      kOverLimit},
     {"TwoToThe64", Before::kNothing, "200 VERTICES raw 1 18446744073709551616\n", Code::kLimit,
      kOverLimit},
-    {"ThirtyDigits", Before::kHandshake, "400 BLOCK 1 0 999999999999999999999999999999\n",
+    {"ThirtyDigits", Before::kHandshake, "400 BLOCK 1 0 0 999999999999999999999999999999\n",
      Code::kLimit, kOverLimit},
-    {"JustOverTheLimit", Before::kHandshake, "400 BLOCK 1 0 1073741825\n", Code::kLimit,
+    {"JustOverTheLimit", Before::kHandshake, "400 BLOCK 1 0 0 1073741825\n", Code::kLimit,
      kOverLimit},
     {"NonNumeric", Before::kNothing, "200 VERTICES raw 1 abc\n", Code::kBadLine,
      "not a decimal number"},
     {"Hex", Before::kNothing, "200 VERTICES raw 1 0x10\n", Code::kBadLine, "not a decimal number"},
-    {"Exponent", Before::kHandshake, "400 BLOCK 1 0 1e3\n", Code::kBadLine, "not a decimal number"},
+    {"Exponent", Before::kHandshake, "400 BLOCK 1 0 0 1e3\n", Code::kBadLine,
+     "not a decimal number"},
     {"PlusSign", Before::kNothing, "200 VERTICES raw 1 +5\n", Code::kBadLine,
      "not a decimal number"},
     {"Missing", Before::kNothing, "200 VERTICES raw 12\n", Code::kBadLine, "missing <LGT>"},
-    {"MissingAfterArguments", Before::kHandshake, "400 BLOCK 1 0\n", Code::kBadLine,
+    {"MissingAfterArguments", Before::kHandshake, "400 BLOCK 1 0 0\n", Code::kBadLine,
      "missing <LGT>"},
-    {"Empty", Before::kHandshake, "400 BLOCK 1 0 \n", Code::kBadLine, "empty token"},
+    {"Empty", Before::kHandshake, "400 BLOCK 1 0 0 \n", Code::kBadLine, "empty token"},
 };
 
 const std::vector<Abuse> kLongLines = {
@@ -300,7 +301,7 @@ const std::vector<Abuse> kLongLines = {
      kTooLong},
     {"OneByteOverTheLimit", Before::kNothing, "OK " + std::string(4094, 'x') + "\n", Code::kLimit,
      kTooLong},
-    {"LongHelloToken", Before::kNothing, "100 HELLO 2 " + std::string(5000, 't') + "\n",
+    {"LongHelloToken", Before::kNothing, "100 HELLO 3 " + std::string(5000, 't') + "\n",
      Code::kLimit, kTooLong},
     // 4096 bytes is allowed: this one is refused for its place, not its size.
     {"AtTheLimitIsNotTooLong", Before::kNothing, "OK " + std::string(4093, 'x') + "\n",
@@ -312,14 +313,14 @@ const std::vector<Abuse> kUnknownCommands = {
     {"UnknownCodeAfterHandshake", Before::kHandshake, "299 WHAT\n", Code::kBadLine,
      "unknown code 299"},
     {"CodeZero", Before::kNothing, "000 OK\n", Code::kBadLine, "unknown code 000"},
-    {"WordWithoutCode", Before::kNothing, "HELLO 2\n", Code::kBadLine, kNotCode},
+    {"WordWithoutCode", Before::kNothing, "HELLO 3\n", Code::kBadLine, kNotCode},
     {"LowerCaseWord", Before::kNothing, "100 hello 1\n", Code::kBadLine, "is HELLO, not"},
     {"WrongWordForCode", Before::kNothing, "100 VERTICES 1\n", Code::kBadLine, "is HELLO, not"},
     {"MemcachedGet", Before::kNothing, "get foo\r\n", Code::kBadLine, kNotCode},
     {"MemcachedStats", Before::kHandshake, "stats\r\n", Code::kBadLine, kNotCode},
     {"RedisInline", Before::kNothing, "*1\r\n$4\r\nPING\r\n", Code::kBadLine, kNotCode},
-    {"DoubleSpace", Before::kNothing, "100  HELLO 2\n", Code::kBadLine, "is HELLO, not"},
-    {"TrailingSpace", Before::kNothing, "100 HELLO 2 \n", Code::kBadLine, "empty token"},
+    {"DoubleSpace", Before::kNothing, "100  HELLO 3\n", Code::kBadLine, "is HELLO, not"},
+    {"TrailingSpace", Before::kNothing, "100 HELLO 3 \n", Code::kBadLine, "empty token"},
     {"EmptyLine", Before::kNothing, "\n", Code::kBadLine, "empty line"},
     {"EmptyLineCrLf", Before::kHandshake, "\r\n", Code::kBadLine, "empty line"},
 };
@@ -333,17 +334,17 @@ const std::vector<Abuse> kOutOfOrder = {
      Code::kLimit, "exceeds the limit of 0 bytes"},
     {"DoneBeforeHello", Before::kNothing, "401 DONE 0\n", Code::kBadSequence,
      "expected HELLO, got 401 DONE"},
-    {"BlockBeforeInit", Before::kHello, "400 BLOCK 1 0 0\n", Code::kBadSequence,
+    {"BlockBeforeInit", Before::kHello, "400 BLOCK 1 0 0 0\n", Code::kBadSequence,
      "expected OK, got 400 BLOCK"},
     {"RenderFromClient", Before::kHandshake, render_line(), Code::kBadSequence,
      "unexpected RENDER"},
-    {"HelloTwice", Before::kHandshake, "100 HELLO 2\n", Code::kBadSequence, "unexpected HELLO"},
+    {"HelloTwice", Before::kHandshake, "100 HELLO 3\n", Code::kBadSequence, "unexpected HELLO"},
     {"OkWhileRendering", Before::kHandshake, "OK\n", Code::kBadSequence, "unexpected OK"},
-    {"BlockForAFrameNeverAsked", Before::kHandshake, "400 BLOCK 77 0 0\n", Code::kBadSequence,
+    {"BlockForAFrameNeverAsked", Before::kHandshake, "400 BLOCK 77 0 0 0\n", Code::kBadSequence,
      "never asked for"},
-    {"BlockWithBadFrame", Before::kHandshake, "400 BLOCK x 0 0\n", Code::kBadLine,
+    {"BlockWithBadFrame", Before::kHandshake, "400 BLOCK x 0 0 0\n", Code::kBadLine,
      "BLOCK frame: \"x\" is not an unsigned 32-bit integer"},
-    {"HelloAndGarbageInOneWrite", Before::kNothing, "100 HELLO 2\nGARBAGE\n", Code::kBadLine,
+    {"HelloAndGarbageInOneWrite", Before::kNothing, "100 HELLO 3\nGARBAGE\n", Code::kBadLine,
      kNotCode},
     {"TenThousandLines", Before::kNothing, repeat("OK\n", 10000), Code::kBadSequence,
      "expected HELLO, got OK"},
@@ -352,7 +353,7 @@ const std::vector<Abuse> kOutOfOrder = {
 const std::vector<Abuse> kTruncated = {
     {"PayloadBeforeHello", Before::kNothing, "200 VERTICES raw 1000 1000\n" + std::string(10, '\0'),
      Code::kLimit, "exceeds the limit of 0 bytes", true},
-    {"BlockPayload", Before::kHandshake, "400 BLOCK 1 0 4096\n" + std::string(100, '\0'),
+    {"BlockPayload", Before::kHandshake, "400 BLOCK 1 0 0 4096\n" + std::string(100, '\0'),
      std::nullopt, "disconnected", true},
     {"HalfALine", Before::kNothing, "100 HEL", std::nullopt, "disconnected", true},
     {"TlsClientHello", Before::kNothing,
@@ -363,9 +364,9 @@ const std::vector<Abuse> kTruncated = {
 const std::vector<Abuse> kBinary = {
     {"NulBytes", Before::kNothing, std::string("\0\0\0\n", 4), Code::kBadLine,
      "byte 0x00 at column 1"},
-    {"NulInHello", Before::kNothing, std::string("100 HELLO 2\0\n", 13), Code::kBadLine,
+    {"NulInHello", Before::kNothing, std::string("100 HELLO 3\0\n", 13), Code::kBadLine,
      "byte 0x00 at column 12"},
-    {"HighBitBytes", Before::kNothing, "100 HELLO 2 \xff\xfe\n", Code::kBadLine,
+    {"HighBitBytes", Before::kNothing, "100 HELLO 3 \xff\xfe\n", Code::kBadLine,
      "byte 0xFF at column 13"},
     {"BareCarriageReturn", Before::kNothing, "100 HELLO\r1\n", Code::kBadLine, "byte 0x0D"},
     {"Garbage", Before::kNothing, garbage(4096, 100), Code::kBadLine, kUnprintable},
@@ -386,22 +387,23 @@ const std::vector<Abuse> kHttp = {
 
 const std::vector<Abuse> kVersions = {
     {"One", Before::kNothing, "100 HELLO 1\n", Code::kBadVersion,
-     "protocol version 1 not supported (this server speaks 2)"},
-    {"Three", Before::kNothing, "100 HELLO 3\n", Code::kBadVersion, "protocol version 3"},
+     "protocol version 1 not supported (this server speaks 3)"},
+    {"Two", Before::kNothing, "100 HELLO 2\n", Code::kBadVersion, "protocol version 2"},
+    {"Four", Before::kNothing, "100 HELLO 4\n", Code::kBadVersion, "protocol version 4"},
     {"Zero", Before::kNothing, "100 HELLO 0\n", Code::kBadVersion, "protocol version 0"},
     {"Negative", Before::kNothing, "100 HELLO -1\n", Code::kBadVersion, "protocol version -1"},
     {"TwoToThe63", Before::kNothing, "100 HELLO 9223372036854775808\n", Code::kBadLine,
      "is not an integer"},
     {"NotANumber", Before::kNothing, "100 HELLO one\n", Code::kBadLine, "is not an integer"},
-    {"Decimal", Before::kNothing, "100 HELLO 2.0\n", Code::kBadLine, "is not an integer"},
+    {"Decimal", Before::kNothing, "100 HELLO 3.0\n", Code::kBadLine, "is not an integer"},
     {"Missing", Before::kNothing, "100 HELLO\n", Code::kBadLine, "wrong argument count"},
-    {"ExtraArgument", Before::kNothing, "100 HELLO 2 token extra\n", Code::kBadLine,
+    {"ExtraArgument", Before::kNothing, "100 HELLO 3 token extra\n", Code::kBadLine,
      "wrong argument count"},
-    {"MissingToken", Before::kNothing, "100 HELLO 2\n", Code::kBadAuth, "wrong or missing token",
+    {"MissingToken", Before::kNothing, "100 HELLO 3\n", Code::kBadAuth, "wrong or missing token",
      false, true},
-    {"WrongToken", Before::kNothing, "100 HELLO 2 guess\n", Code::kBadAuth,
+    {"WrongToken", Before::kNothing, "100 HELLO 3 guess\n", Code::kBadAuth,
      "wrong or missing token", false, true},
-    {"TokenPrefix", Before::kNothing, "100 HELLO 2 s3cre\n", Code::kBadAuth,
+    {"TokenPrefix", Before::kNothing, "100 HELLO 3 s3cre\n", Code::kBadAuth,
      "wrong or missing token", false, true},
 };
 
@@ -502,7 +504,7 @@ TEST(ProtocolAbuseChurn, TwoHundredConnectionsOpenAndClose) {
       for (int i = 0; i < 50; ++i) {
         peers.push_back(std::make_unique<RawPeer>(server.port()));
         ASSERT_TRUE(peers.back()->connected());
-        static const char* const kSent[] = {"", "100 HEL", "100 HELLO 2\n", "\x80\x81\n"};
+        static const char* const kSent[] = {"", "100 HEL", "100 HELLO 3\n", "\x80\x81\n"};
         peers.back()->send(kSent[i % 4]);
       }
       for (size_t i = 0; i < peers.size(); ++i) {
@@ -532,7 +534,7 @@ TEST(ProtocolAbuseChurn, SilentAndNonReadingPeersDoNotBlockOthers) {
     RenderServer server(tiny_scene(), options, log);
     RawPeer silent(server.port());
     RawPeer deaf(server.port());
-    deaf.send("100 HELLO 2\n");
+    deaf.send("100 HELLO 3\n");
     good.emplace(server.port(), "");
     expect_serves_a_frame(server, 1);
     silent.close();
@@ -613,11 +615,11 @@ TEST(ProtocolAbuseVariance, OfASingleSample) {
       "variance 0.01 of pixel 2 from 1 sample(s): an estimate needs two");
 }
 
-// A client of before the variance: radiance and counts only.
+// Every pixel of 4 samples: radiance and variances, without the variances.
 TEST(ProtocolAbuseVariance, Missing) {
   run_bad_block(
-      [](protocol::BlockResult& r, Message& m) { m.payload.resize(16 * r.samples.size()); },
-      "(20 bytes per pixel)");
+      [](protocol::BlockResult& r, Message& m) { m.payload.resize(12 * r.samples.size()); },
+      "block of spp 4 (16 bytes per pixel)");
 }
 
 // ---- Server bugs these cases exposed, fixed: the cases stay ----
@@ -627,7 +629,7 @@ TEST(ProtocolAbuseVariance, Missing) {
 // holds for 0 <= 0): a client may send BLOCK 0 before any frame, and gets
 // neither 503 BADSEQUENCE nor a close, only silence.
 TEST(ProtocolAbuseBugs, BlockForFrameZeroBeforeAnyFrameIsRefused) {
-  run_abuse({"BlockForFrameZero", Before::kHandshake, "400 BLOCK 0 0 0\n", Code::kBadSequence,
+  run_abuse({"BlockForFrameZero", Before::kHandshake, "400 BLOCK 0 0 0 0\n", Code::kBadSequence,
              "never asked for"});
 }
 

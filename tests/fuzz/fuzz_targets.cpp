@@ -1069,7 +1069,7 @@ std::vector<Seed> protocol_stream_seeds() {
   const std::string replies =
       "OK\nOK done\r\n500 ERROR boom\n501 BADLINE byte 0: bad\n502 BADPAYLOAD\n"
       "503 BADSEQUENCE x\n504 VERSION 2\n505 AUTH no\n506 LIMIT too long\n600 QUIT\n";
-  const std::string crlf = "100 HELLO 2\r\nOK\r\n212 SCENE " + encode_scene(Scene{}).id +
+  const std::string crlf = "100 HELLO 3\r\nOK\r\n212 SCENE " + encode_scene(Scene{}).id +
                            "\r\nOK\r\n200 VERTICES raw 0 0\r\n202 FACES raw 0 0\r\n203 "
                            "FACENORMALS raw 0 0\r\n204 FACEMATERIALS raw 0 0\r\n205 MATERIALS "
                            "raw 0 0\r\n210 INIT 1 1 1 1\r\n";
