@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <future>
 #include <iomanip>
 #include <iostream>
 #include <mutex>
@@ -160,6 +161,31 @@ void write_all(const std::vector<std::filesystem::path>& files, const FrameImage
   }
 }
 
+// A sequence's frames are written on a thread of their own while the next
+// frame renders: a farm's clients would otherwise wait for each frame's
+// encoding and writing (a 640x480 BMP: about 3 ms, a tenth of a frame at 30
+// frames/s). One write at a time, so at most one finished frame waits in
+// memory; a write's error comes out of the next write() or finish().
+class FrameWriter {
+ public:
+  explicit FrameWriter(float range) : range_(range) {}
+  ~FrameWriter() {
+    if (pending_.valid()) pending_.wait();
+  }
+  void write(std::vector<std::filesystem::path> files, FrameImage image) {
+    finish();
+    pending_ = std::async(std::launch::async, [files = std::move(files), image = std::move(image),
+                                               range = range_] { write_all(files, image, range); });
+  }
+  void finish() {
+    if (pending_.valid()) pending_.get();
+  }
+
+ private:
+  float range_;
+  std::future<void> pending_;
+};
+
 }  // namespace
 
 std::vector<SequenceFrame> plan_sequence(const CameraPath& path, ServerCommand::Mode mode,
@@ -216,19 +242,21 @@ int run_headless(const ServerCommand& command, RenderServer& server, const Rende
     // Real time: each frame shows the path at the wall-clock time it starts,
     // so a slow farm skips through the path rather than falling behind.
     Progress progress(0, server);
+    FrameWriter writer(params.range);
     const auto start = Clock::now();
     uint32_t index = 0;
     for (double t = 0.0; t <= path.end() - path.start(); t = seconds_since(start), ++index) {
       const auto frame_start = Clock::now();
       const SequenceFrame frame{index, camera_at(path, path.start() + t, up)};
-      write_all(files_of(command, index), render_one(server, params, frame.camera, progress),
-                params.range);
+      writer.write(files_of(command, index), render_one(server, params, frame.camera, progress));
       progress.frame_done(frame, seconds_since(frame_start));
     }
+    writer.finish();
     return 0;
   }
   const std::vector<SequenceFrame> frames = plan_sequence(path, command.mode, command.fps, up);
   Progress progress(frames.size(), server);
+  FrameWriter writer(params.range);
   size_t skipped = 0;
   for (const SequenceFrame& frame : frames) {
     const std::vector<std::filesystem::path> files = files_of(command, frame.index);
@@ -238,9 +266,10 @@ int run_headless(const ServerCommand& command, RenderServer& server, const Rende
       continue;
     }
     const auto frame_start = Clock::now();
-    write_all(files, render_one(server, params, frame.camera, progress), params.range);
+    writer.write(files, render_one(server, params, frame.camera, progress));
     progress.frame_done(frame, seconds_since(frame_start));
   }
+  writer.finish();
   if (skipped > 0) {
     std::cerr << "dtracer_server: " << skipped << " of " << frames.size()
               << " frame(s) already on disk, skipped (--resume)\n";

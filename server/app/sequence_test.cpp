@@ -73,5 +73,27 @@ TEST(Sequence, HeadlessAnimationIsWrittenAndResumed) {
   fs::remove_all(dir);
 }
 
+// Frames are written while the next one renders; a write that fails still
+// stops the sequence with an error naming the file, not a hang or exit 0,
+// the last frame's too (here the only one: a path of one point).
+TEST(Sequence, AFrameThatCannotBeWrittenStopsTheSequence) {
+  const fs::path dir = fs::temp_directory_path() / ("dtracer_seq_fail_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "cam.txt") << "0 0 -6.5 2.2 0 0 0.7 40\n";
+  std::ofstream(dir / "blocker") << "a file where the frames' directory should be\n";
+  const std::string scenes = std::string(DTRACER_SOURCE_DIR) + "/scenes/whitted/";
+  const std::string command = std::string(DTRACER_SERVER_EXE) + " " + scenes + "whitted.3ds " +
+                              scenes + "whitted.cfg 40 30 --headless --local-clients 1 --path " +
+                              (dir / "cam.txt").string() + " --mode animation --fps 4 -o " +
+                              (dir / "blocker" / "f_%04d.bmp").string() + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string output;
+  char buffer[4096];
+  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
+  EXPECT_NE(pclose(pipe), 0) << output;
+  EXPECT_NE(output.find((dir / "blocker").string()), std::string::npos) << output;
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace dtracer
