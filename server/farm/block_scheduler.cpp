@@ -169,14 +169,22 @@ std::optional<uint32_t> BlockScheduler::backup_for(uint64_t thief) const {
   return best;
 }
 
-// A queued frame's client with room takes from the queue, then backups.
+uint32_t BlockScheduler::refill_target() const {
+  const auto clients = static_cast<uint32_t>(std::max<size_t>(1, ready_.size()));
+  return std::clamp(remaining_ / (4 * clients), kAhead, kMostAhead);
+}
+
+// A queued frame's client that runs low takes from the queue, then backups.
 void BlockScheduler::refill(uint64_t id, Sends& sends) {
   if (timed() || complete() || ready_.count(id) == 0) return;
+  if (client(id).workable >= kAhead) return;
   const uint32_t assignment = next_assignment_;
+  const uint32_t target = refill_target();
   std::vector<uint32_t> picked;
-  while (client(id).workable < kAhead) {
+  while (client(id).workable < target) {
     std::optional<uint32_t> next = next_queued();
-    if (!next) next = backup_for(id);
+    // Backups one at a time, as the first copy's holder may still be first.
+    if (!next && client(id).workable < kAhead) next = backup_for(id);
     if (!next) break;
     hold(id, *next, assignment);  // held at once, so that the next pick sees it
     picked.push_back(*next);

@@ -7,15 +7,19 @@
 // is) and sends what it returns, so that every decision can be tested
 // without a farm.
 //
-// Without a time limit the frame is a work queue. Every ready client holds
-// kAhead blocks it can work on (one to render while the next is on its way)
-// and takes the next ones as its results come in; a client that joins takes
-// its blocks at once. Once the queue is empty, a client with room takes a
-// backup copy of a block that one other client holds: the last one of the
-// client with the most left (the block it would reach last), the one held
-// longest among equals (a straggler's, whose results are slow to come). The
-// first copy of a result to arrive is taken and the block is CANCELled at
-// the others. A lost client's unfinished blocks go back to the front of the
+// Without a time limit the frame is a work queue. A ready client whose
+// blocks run low (fewer than kAhead it can work on: one to render while the
+// next is on its way) takes more, as many as it takes to hold a quarter of
+// an even share of the blocks left, remaining / (4 x ready clients), between
+// kAhead and kMostAhead: a frame of many cheap blocks (a 1-spp frame's 300
+// take 0.2 ms each) costs a few ASSIGNs and DONEs, not one of each per
+// block, and its last blocks still go out two at a time. A client that
+// joins takes its blocks at once. Once the queue is empty, a client with
+// room takes a backup copy of a block that one other client holds: the last
+// one of the client with the most left (the block it would reach last), the
+// one held longest among equals (a straggler's, whose results are slow to
+// come). The first copy of a result to arrive is taken and the block is
+// CANCELled at the others. A lost client's unfinished blocks go back to the front of the
 // queue, so they go to whichever clients ask next; its received blocks stay.
 // With snr and contrast the work before MINIMA is the pilots: a client keeps
 // the blocks it piloted (their samples are there) and takes more to pilot,
@@ -63,8 +67,11 @@ namespace dtracer {
 
 class BlockScheduler {
  public:
-  // Blocks a client of a queued frame holds ready to work on.
+  // A client of a queued frame with fewer blocks than this to work on is
+  // sent more (refill_target's worth); backups go to it below this too.
   static constexpr uint32_t kAhead = 2;
+  // The most blocks a refill tops a client up to.
+  static constexpr uint32_t kMostAhead = 16;
   // How late a time-limited frame may be before its owed blocks are backed
   // up: the bound a straggler may cost a frame (issue #16), 20 %.
   static constexpr double kOverdueFactor = 1.2;
@@ -168,6 +175,7 @@ class BlockScheduler {
   void assign(uint64_t client, std::vector<uint32_t> blocks, Sends& sends);
   void cancel_elsewhere(uint32_t block, uint64_t keeper, Sends& sends,
                         std::vector<uint64_t>& cancelled);
+  uint32_t refill_target() const;
   void refill(uint64_t client, Sends& sends);
   std::optional<uint32_t> next_queued();
   std::vector<uint32_t> take_queue();

@@ -147,6 +147,66 @@ TEST(BlockScheduler, EachResultBringsTheNextBlockOfTheQueue) {
   EXPECT_EQ(clients.held(2), (std::deque<uint32_t>{4, 5}));
 }
 
+// 640x480 in 32x32 blocks: 300 of them, each a fraction of a millisecond at 1 spp.
+RenderParams three_hundred_blocks() {
+  RenderParams params;
+  params.width = 640;
+  params.height = 480;
+  params.block_width = 32;
+  params.block_height = 32;
+  params.spp = 1;
+  return params;
+}
+
+// A client runs low (below kAhead) before it is given more, and then takes a
+// quarter of an even share of the blocks left, at most kMostAhead: 300
+// blocks over 2 clients go out in 16s while 128 or more are left, then in
+// ever fewer, the last two at a time.
+TEST(BlockScheduler, ManyBlocksGoOutInSharesOfWhatIsLeft) {
+  BlockScheduler schedule(1, three_hundred_blocks());
+  Clients clients(schedule);
+  const std::vector<uint64_t> ready = {1, 2};
+  const Sends start = clients.apply(schedule.start(ready));
+  ASSERT_EQ(start.size(), 4u);
+  EXPECT_EQ(start[1].blocks.size(), 16u);  // 300 / (4 x 2) = 37, at most 16
+  EXPECT_EQ(start[3].blocks.size(), 16u);
+  for (int i = 0; i < 14; ++i) EXPECT_EQ(clients.deliver(1), Sends{}) << i;  // 2 left: enough
+  const Sends more = clients.deliver(1);  // 1 left: topped up to 16
+  ASSERT_EQ(more.size(), 1u);
+  EXPECT_EQ(more[0].blocks, (Blocks{32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46}));
+  // Client 1 delivers two blocks to each one of client 2's (twice as fast).
+  std::vector<size_t> sizes;
+  for (int turn = 0; !schedule.complete(); ++turn) {
+    const uint64_t client = turn % 3 == 2 ? 2 : 1;
+    if (clients.held(client).empty()) continue;
+    for (const Send& send : clients.deliver(client)) {
+      if (send.what == Send::What::kAssign) sizes.push_back(send.blocks.size());
+    }
+  }
+  EXPECT_LT(sizes.size(), 60u) << "300 blocks, one ASSIGN each before";
+  ASSERT_GE(sizes.size(), 2u);
+  EXPECT_LE(sizes.back(), BlockScheduler::kAhead);
+  for (uint32_t b = 0; b < 300; ++b) EXPECT_GE(clients.times_assigned(b), 1) << b;
+}
+
+// Once the queue is empty, backups still go one at a time, whatever the share.
+TEST(BlockScheduler, BackupsOfAManyBlockFrameGoTwoAtMost) {
+  BlockScheduler schedule(1, three_hundred_blocks());
+  Clients clients(schedule);
+  const std::vector<uint64_t> ready = {1, 2};
+  clients.apply(schedule.start(ready));
+  // Client 2 never delivers: client 1 takes the queue, then backs up client 2.
+  size_t most = 0;
+  while (!schedule.complete()) {
+    for (const Send& send : clients.deliver(1)) {
+      if (send.what == Send::What::kAssign && clients.times_assigned(send.blocks.front()) > 1)
+        most = std::max(most, send.blocks.size());
+    }
+  }
+  EXPECT_GT(most, 0u) << "no backups";
+  EXPECT_LE(most, size_t{BlockScheduler::kAhead});
+}
+
 TEST(BlockScheduler, ABlockIsAcceptedOnlyFromAClientThatWasGivenIt) {
   BlockScheduler schedule(1, twelve_blocks());
   const std::vector<uint64_t> ready = {3, 7};
@@ -175,7 +235,8 @@ TEST(BlockScheduler, WithNoClientReadyTheFirstReadyOneStartsTheFrame) {
   BlockScheduler schedule(1, twelve_blocks());
   EXPECT_EQ(schedule.start({}), Sends{});
   EXPECT_TRUE(schedule.stranded());
-  EXPECT_EQ(schedule.client_ready(4), (Sends{render(4), assign(4, {0, 1})}));
+  // Alone, it tops up to a quarter of the 12 blocks left.
+  EXPECT_EQ(schedule.client_ready(4), (Sends{render(4), assign(4, {0, 1, 2})}));
   EXPECT_FALSE(schedule.stranded());
 }
 
@@ -494,9 +555,10 @@ TEST(BlockScheduler, ALostClientsPilotedBlocksWaitForMinimaThenGoOut) {
   clients.apply(schedule.start(ready));    // 1: 0 1, 2: 2 3
   clients.pilot(2, 0.5);                   // 2 piloted block 2; takes 4
   clients.apply(schedule.client_lost(2));  // 2 (piloted) and 3, 4 go back
-  // Before MINIMA only unpiloted blocks are work: 3 and 4, not 2.
-  EXPECT_EQ(clients.pilot(1, 0.5), Sends{assign(1, {3})});
-  EXPECT_EQ(clients.pilot(1, 0.5), Sends{assign(1, {4})});
+  // Before MINIMA only unpiloted blocks are work: 3 and 4, not 2 (alone,
+  // client 1 tops up to a quarter of the 12 blocks not yet in).
+  EXPECT_EQ(clients.pilot(1, 0.5), Sends{assign(1, {3, 4})});
+  EXPECT_EQ(clients.pilot(1, 0.5), Sends{});
   Sends last;
   while (!schedule.minima()) last = clients.pilot(1, 0.5);
   EXPECT_EQ(clients.times_assigned(2), 1) << "not yet given out again";
