@@ -293,6 +293,10 @@ class SocketClient {
   // Between packets: tells the server we are alive if we have been quiet a
   // while (its --client-timeout drops clients that owe work and say nothing).
   void keep_alive(uint32_t frame) {
+    // The clock every 32nd packet: read at each, it was 1.2 % of a Whitted
+    // animation's CPU, and 32 packets take a few milliseconds at most.
+    if (++packets_unclocked_ < kPacketsPerClockRead) return;
+    packets_unclocked_ = 0;
     const Clock::time_point now = Clock::now();
     if (now - last_sent_ < kHeartbeatInterval) return;
     link_.write(protocol::make_alive(frame));
@@ -300,6 +304,7 @@ class SocketClient {
   }
 
   static constexpr std::chrono::milliseconds kHeartbeatInterval{200};
+  static constexpr uint32_t kPacketsPerClockRead = 32;
 
   ServerLink& link_;
   const std::atomic<bool>* stop_;
@@ -307,6 +312,7 @@ class SocketClient {
   std::optional<FrameRun> run_;  // the last RENDER's frame, until a newer one
   Clock::time_point deadline_ = Clock::time_point::max();  // its time limit
   Clock::time_point last_sent_ = Clock::now();
+  uint32_t packets_unclocked_ = 0;
 };
 
 enum class Ending { kQuit, kStopped, kRefused, kFailed };
