@@ -33,15 +33,18 @@ Send cancel(uint64_t client, Blocks blocks) {
   return {Send::What::kCancel, client, blocks};
 }
 
+RenderParams frame_of(uint32_t width, uint32_t height, uint32_t block, uint32_t spp) {
+  RenderParams params;
+  params.width = width;
+  params.height = height;
+  params.block_width = params.block_height = block;
+  params.spp = spp;
+  return params;
+}
+
 // 8 x 6 pixels in 2 x 2 blocks: 4 columns, 3 rows, 12 blocks.
 RenderParams twelve_blocks() {
-  RenderParams params;
-  params.width = 8;
-  params.height = 6;
-  params.block_width = 2;
-  params.block_height = 2;
-  params.spp = 16;
-  return params;
+  return frame_of(8, 6, 2, 16);
 }
 
 RenderParams twelve_adaptive_blocks(PilotMethod method) {
@@ -149,13 +152,7 @@ TEST(BlockScheduler, EachResultBringsTheNextBlockOfTheQueue) {
 
 // 640x480 in 32x32 blocks: 300 of them, each a fraction of a millisecond at 1 spp.
 RenderParams three_hundred_blocks() {
-  RenderParams params;
-  params.width = 640;
-  params.height = 480;
-  params.block_width = 32;
-  params.block_height = 32;
-  params.spp = 1;
-  return params;
+  return frame_of(640, 480, 32, 1);
 }
 
 // A client runs low (below kAhead) before it is given more, and then takes a
