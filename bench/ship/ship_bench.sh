@@ -9,8 +9,8 @@
 #
 #   bench/ship/ship_bench.sh BEFORE_BUILD AFTER_BUILD [SCENE.3ds ...]
 #
-# BEFORE_BUILD speaks protocol version 1, AFTER_BUILD version 2 (VERSIONS
-# overrides, e.g. VERSIONS="2 2"). Without scenes: the shared data's Sponza
+# BEFORE_BUILD speaks protocol version 1, AFTER_BUILD version 3, whose scene
+# shipping is version 2's (VERSIONS overrides, e.g. VERSIONS="3 3"). Without scenes: the shared data's Sponza
 # and a 1M-triangle scene made from it (bench/ship/make_big_scene.py).
 # CLIENTS (default "1 4 16 64"), RATES (default "unlimited 1gbit 100mbit")
 # and TIMEOUT (seconds per run, default 60) may be set. Prints one line per
@@ -22,7 +22,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 [ "$(id -u)" -eq 0 ] || { echo "$0: needs root (ip netns, tc)" >&2; exit 2; }
 before=$(cd "$1" && pwd) after=$(cd "$2" && pwd)
 shift 2
-read -r -a versions <<<"${VERSIONS:-1 2}"
+read -r -a versions <<<"${VERSIONS:-1 3}"
 read -r -a clients <<<"${CLIENTS:-1 4 16 64}"
 read -r -a rates <<<"${RATES:-unlimited 1gbit 100mbit}"
 timeout=${TIMEOUT:-60}

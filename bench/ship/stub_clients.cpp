@@ -2,8 +2,9 @@
 // INIT as dtracer_client does (HELLO, OK to SCENE and to every scene message,
 // OK to INIT) but neither decode the scene nor build a BVH, so that one
 // machine can stand in for a farm of N: what they measure is the shipping.
-// They parse only the line grammar, which versions 1 and 2 share, so the
-// same stubs measure either server (--version). Prints when the first, the
+// They parse only the line grammar, which versions 1 to 3 share, so the
+// same stubs measure any of those servers (--version; the scene shipping of
+// 2 and 3 is the same). Prints when the first, the
 // median and the last of them had INIT, counted from when all started.
 #include <arpa/inet.h>
 #include <netdb.h>
@@ -29,7 +30,7 @@ struct Options {
   std::string host;
   std::string port;
   int clients = 1;
-  int version = 2;
+  int version = 3;
   double timeout = 60;
 };
 
@@ -143,7 +144,7 @@ int main(int argc, char** argv) {
   }
   if (positional.size() != 3) {
     std::fprintf(stderr,
-                 "usage: dtracer_stub_clients HOST PORT N [--version 1|2] [--timeout SECONDS]\n");
+                 "usage: dtracer_stub_clients HOST PORT N [--version 1|2|3] [--timeout SECONDS]\n");
     return 2;
   }
   o.host = positional[0];
