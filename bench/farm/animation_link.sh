@@ -4,6 +4,7 @@
 # animation of docs/performance.md, 640x480, D = 5, 1 spp, rendered by K
 # client nodes on the LAN of bench/farm/lan.sh, each node's link capped by
 # tc tbf at RATE in both directions, frames written as BMP. Prints the
+# server's own CPU time (its start-up, about 0.35 s, included) and the
 # frames/s over the frames' own times (the server's "frame k (..) in T s"
 # lines: shipping the scene is not in them).
 #
@@ -43,7 +44,7 @@ printf '0 0 -6.5 2.2 0 0 0.7 40\n2 3 -5.5 2.2 0 0 0.7 40\n4 -3 -5.5 2.5 0 0 0.7 
 
 log=$work/server.log
 scene=scenes/whitted/whitted
-ip netns exec "$LAN-s" "$server_exe" "$scene.3ds" "$scene.cfg" --headless --listen 0.0.0.0 \
+ip netns exec "$LAN-s" /usr/bin/time -f "server CPU: %U s user %S s sys" "$server_exe" "$scene.3ds" "$scene.cfg" --headless --listen 0.0.0.0 \
   --port 7000 --clients "$nodes" --algorithm rt --depth 5 --spp 1 --psm off --size 640x480 \
   --path "$work/path.txt" --mode animation --fps "$fps" -o "$work/f_%04d.bmp" >"$log" 2>&1 &
 server=$!
@@ -55,6 +56,7 @@ for ((n = 0; n < nodes; n++)); do
   ip netns exec "$LAN-n$n" "$client_exe" "$(lan_server "$n")" 7000 >"$work/client$n.log" 2>&1 &
 done
 wait "$server" || { echo "animation_link.sh: the server failed:" >&2; cat "$log" >&2; exit 1; }
+grep "server CPU" "$log"
 grep -o ") in [0-9.e+-]* s" "$log" | awk -v nodes="$nodes" -v rate="$rate" '
   { seconds += $3; frames++ }
   END { printf "%d node(s) at %s each: %d frames in %.2f s, %.2f frames/s\n", nodes, rate, frames, seconds, frames / seconds }'
