@@ -247,18 +247,19 @@ void DisplayApp::schedule_frame(double now) {
 }
 
 void DisplayApp::begin_frame(bool preview, uint32_t pass_spp) {
-  RenderParams params = preview ? preview_params(settings_.render) : settings_.render;
+  const uint32_t scale = preview ? settings_.preview_scale : 1;
+  RenderParams params = preview ? preview_params(settings_.render, scale) : settings_.render;
   if (pass_spp > 0) params.spp = pass_spp;
   if (preview) {
     previews_.began(now_seconds());
   } else if (const std::optional<PreviewRate::Spell> spell = previews_.end()) {
     log_ << "dtracer_server: gui: " << spell->complete << " previews complete in " << spell->seconds
          << " s of moving (" << spell->per_second() << " frames/s, "
-         << describe(preview_params(settings_.render)) << ")\n";
+         << describe(preview_params(settings_.render, settings_.preview_scale)) << ")\n";
   }
   if (!preview) shown_spp_ = params.spp;
   params.camera = camera_.camera();
-  frames_.begin(params, preview);
+  frames_.begin(params, preview, scale);
   requested_camera_ = params.camera;
   requested_settings_ = settings_.render;
   // A setting changed mid-animation re-renders the animation's frame: that

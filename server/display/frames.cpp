@@ -1,5 +1,7 @@
 #include "server/display/frames.h"
 
+#include <algorithm>
+
 #include "core/protocol/protocol.h"
 
 namespace dtracer {
@@ -17,8 +19,33 @@ FrameDriver::~FrameDriver() {
   queue_->close();
 }
 
-void FrameDriver::begin(const RenderParams& params, bool preview) {
+BlockCopy enlarged(const BlockCopy& copy, uint32_t scale, uint32_t width, uint32_t height) {
+  const Block& small = copy.block;
+  BlockCopy big{copy.generation, small, {}};
+  big.block.x = small.x * scale;
+  big.block.y = small.y * scale;
+  big.block.width = std::min(small.width * scale, width - std::min(width, big.block.x));
+  big.block.height = std::min(small.height * scale, height - std::min(height, big.block.y));
+  const size_t pixels = big.block.pixel_count();
+  const bool has_variance = !copy.pixels.variance.empty();
+  big.pixels.rgb.resize(3 * pixels);
+  big.pixels.samples.resize(pixels);
+  if (has_variance) big.pixels.variance.resize(pixels);
+  for (uint32_t y = 0; y < big.block.height; ++y) {
+    for (uint32_t x = 0; x < big.block.width; ++x) {
+      const size_t from = size_t{y / scale} * small.width + x / scale;
+      const size_t to = size_t{y} * big.block.width + x;
+      std::copy_n(copy.pixels.rgb.begin() + 3 * from, 3, big.pixels.rgb.begin() + 3 * to);
+      big.pixels.samples[to] = copy.pixels.samples[from];
+      if (has_variance) big.pixels.variance[to] = copy.pixels.variance[from];
+    }
+  }
+  return big;
+}
+
+void FrameDriver::begin(const RenderParams& params, bool preview, uint32_t scale) {
   params_ = params;
+  scale_ = std::max(scale, 1u);
   const uint64_t generation = status_.generation + 1;
   status_ = FrameStatus{};
   status_.generation = generation;
@@ -41,8 +68,14 @@ bool FrameDriver::drain(const std::function<void(const Block&, const float*)>& u
   }
   for (const BlockCopy& copy : queue_->take()) {
     if (copy.generation != status_.generation) continue;
-    shown_.set_block(copy.block, copy.pixels);
-    upload(copy.block, copy.pixels.rgb.data());
+    if (scale_ > 1) {
+      const BlockCopy big = enlarged(copy, scale_, shown_.width(), shown_.height());
+      shown_.set_block(big.block, big.pixels);
+      upload(big.block, big.pixels.rgb.data());
+    } else {
+      shown_.set_block(copy.block, copy.pixels);
+      upload(copy.block, copy.pixels.rgb.data());
+    }
     ++status_.blocks_done;
     for (size_t i = 0; i < copy.pixels.samples.size(); ++i) {
       status_.samples += copy.pixels.samples[i];

@@ -36,6 +36,11 @@ struct FrameStatus {
   }
 };
 
+// A block of a preview rendered at 1/scale of the width and height, as the
+// full-size image shows it: every pixel repeated scale x scale times (the
+// counts and variances too), clipped to `width` x `height`.
+BlockCopy enlarged(const BlockCopy& copy, uint32_t scale, uint32_t width, uint32_t height);
+
 class FrameDriver {
  public:
   // `wake` is called from the network thread when blocks wait in the queue.
@@ -45,8 +50,9 @@ class FrameDriver {
   FrameDriver& operator=(const FrameDriver&) = delete;
 
   // Starts a frame; the one in progress is abandoned (the server drops its
-  // late blocks, and so does drain()).
-  void begin(const RenderParams& params, bool preview);
+  // late blocks, and so does drain()). A frame of `scale` > 1 (a coarse
+  // preview) is 1/scale of the shown image's width and height.
+  void begin(const RenderParams& params, bool preview, uint32_t scale = 1);
 
   // UI thread: moves the queued blocks of the current frame into shown() and
   // hands each to `upload`. Returns true if the current frame completed now.
@@ -64,6 +70,7 @@ class FrameDriver {
   std::shared_ptr<BlockQueue> queue_;  // shared with the server's callback
   FrameImage shown_;
   RenderParams params_;
+  uint32_t scale_ = 1;
   FrameStatus status_;
   std::chrono::steady_clock::time_point start_;
 };

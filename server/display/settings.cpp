@@ -42,8 +42,13 @@ bool parse_switch(std::string_view name, std::string_view text) {
 
 }  // namespace
 
-RenderParams preview_params(const RenderParams& user) {
+RenderParams preview_params(const RenderParams& user, uint32_t scale) {
   RenderParams preview = user;
+  scale = std::max(scale, 1u);
+  preview.width = (user.width + scale - 1) / scale;
+  preview.height = (user.height + scale - 1) / scale;
+  preview.block_width = std::min(user.block_width, preview.width);
+  preview.block_height = std::min(user.block_height, preview.height);
   preview.spp = 1;
   preview.depth = std::min(user.depth, 2u);
   preview.bounces = std::min(user.bounces, 2u);
@@ -87,6 +92,7 @@ void clamp_settings(DisplaySettings& s) {
   p.stop_range = std::clamp(p.stop_range, 1e-6f, 1e6f);
   s.speed = std::clamp(s.speed, 0.01f, 100.0f);
   s.refine_spp = std::min(s.refine_spp, 1u << 20);
+  s.preview_scale = std::clamp(s.preview_scale, 1u, 4u);
 }
 
 void apply_setting(DisplaySettings& s, std::string_view name, std::string_view value) {
@@ -138,12 +144,14 @@ void apply_setting(DisplaySettings& s, std::string_view name, std::string_view v
     s.speed = parse<float>(name, value);
   } else if (name == "refine") {
     s.refine_spp = parse<uint32_t>(name, value);
+  } else if (name == "preview_scale") {
+    s.preview_scale = parse<uint32_t>(name, value);
   } else {
     throw InputError(
         "'" + std::string(name) +
         "' is not a setting (algorithm, depth, spp, bounces, roulette, pilot, ci, time_limit, "
         "target_error, seed, "
-        "block, range, stop_range, zoom, preview, speed, refine)");
+        "block, range, stop_range, zoom, preview, preview_scale, speed, refine)");
   }
   clamp_settings(s);
 }

@@ -20,12 +20,19 @@ struct DisplaySettings {
   // While the camera is still, passes of 2, 4, 8, ... times the samples per
   // pixel follow the frame up to this many (0: none).
   uint32_t refine_spp = 0;
+  // Previews render 1/preview_scale of the width and of the height (1 to 4),
+  // each of their pixels shown as preview_scale x preview_scale: at 2 a
+  // quarter of the rays, so the image follows a moving camera four times as
+  // often.
+  uint32_t preview_scale = 2;
 };
 
 // While the camera moves: 1 sample per pixel (no pilot method), Whitted depth
-// and path bounces capped at 2, no time limit. Same algorithm, so the preview looks like the
-// refined frame, only noisier or with fewer reflections.
-RenderParams preview_params(const RenderParams& user);
+// and path bounces capped at 2, no time limit, the width and height divided
+// by `scale` (rounded up; the same camera and blocks). Same algorithm, so the
+// preview looks like the refined frame, only noisier, coarser or with fewer
+// reflections.
+RenderParams preview_params(const RenderParams& user, uint32_t scale);
 
 // How old an unfinished preview may get before a moving camera replaces it:
 // 0.25 s, or on a farm whose previews take longer, twice the last one's time.

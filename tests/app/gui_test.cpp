@@ -26,6 +26,7 @@
 #include "server/display/block_queue.h"
 #include "server/display/camera.h"
 #include "server/display/export.h"
+#include "server/display/frames.h"
 #include "server/display/interactive.h"
 #include "server/display/layout.h"
 #include "server/display/script.h"
@@ -183,7 +184,18 @@ TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {
   user.bounces = 6;
   user.time_limit = 5;
   user.seed = 7;
-  const RenderParams preview = preview_params(user);
+  user.width = 641;
+  user.height = 480;
+  user.block_width = 32;
+  user.block_height = 500;
+  RenderParams preview = preview_params(user, 1);
+  EXPECT_EQ(preview.width, 641u);
+  EXPECT_EQ(preview.height, 480u);
+  preview = preview_params(user, 2);
+  EXPECT_EQ(preview.width, 321u);  // rounded up: its pixels cover the whole image
+  EXPECT_EQ(preview.height, 240u);
+  EXPECT_EQ(preview.block_width, 32u);
+  EXPECT_EQ(preview.block_height, 240u);  // no block larger than the frame
   EXPECT_EQ(preview.spp, 1u);
   EXPECT_EQ(preview.depth, 2u);
   EXPECT_EQ(preview.bounces, 2u);
@@ -239,7 +251,14 @@ TEST(GuiSettings, OnlyTheStopRangeOfAnAdaptiveFrameNeedsANewFrame) {
   EXPECT_EQ(s.render.pilot, PilotMethod::kHalfBuffer);
   EXPECT_THROW(apply_setting(s, "pilot", "magic"), InputError);
   s.render.pilot = PilotMethod::kContrast;
-  EXPECT_EQ(preview_params(s.render).pilot, PilotMethod::kOff);
+  EXPECT_EQ(preview_params(s.render, 2).pilot, PilotMethod::kOff);
+  apply_setting(s, "preview_scale", "3");
+  EXPECT_EQ(s.preview_scale, 3u);
+  apply_setting(s, "preview_scale", "0");  // clamped to 1..4, as the panel's slider
+  EXPECT_EQ(s.preview_scale, 1u);
+  apply_setting(s, "preview_scale", "9");
+  EXPECT_EQ(s.preview_scale, 4u);
+  EXPECT_THROW(apply_setting(s, "preview_scale", "half"), InputError);
 }
 
 // ---------------------------------------------------------------- scripts
@@ -397,6 +416,32 @@ TEST(GuiBlocks, CopiesOneBlockAndWakesOncePerBatch) {
   queue.push(copy);
   EXPECT_TRUE(queue.take().empty());
   EXPECT_EQ(wakes, 2);
+}
+
+// A coarse preview's block lands in the full-size image as scale x scale
+// copies of each pixel, clipped at the image's edge.
+TEST(GuiBlocks, APreviewBlockIsShownEnlarged) {
+  BlockCopy small{4, Block{1, 2, 1, 2, 2}, {}};  // preview pixels (2,1) (3,1) (2,2) (3,2)
+  for (int i = 0; i < 4; ++i) {
+    small.pixels.rgb.insert(small.pixels.rgb.end(), {float(i), 0.5f, 1.0f});
+    small.pixels.samples.push_back(1);
+    small.pixels.variance.push_back(float(i) / 8);
+  }
+  // Scale 2 into a 7 x 5 image: the block covers x 4..7 and y 2..5, clipped to 4..6, 2..4.
+  const BlockCopy big = enlarged(small, 2, 7, 5);
+  EXPECT_EQ(big.generation, 4u);
+  EXPECT_EQ(big.block.x, 4u);
+  EXPECT_EQ(big.block.y, 2u);
+  EXPECT_EQ(big.block.width, 3u);
+  EXPECT_EQ(big.block.height, 3u);
+  ASSERT_EQ(big.pixels.rgb.size(), 27u);
+  const std::vector<float> reds = {0, 0, 1, 0, 0, 1, 2, 2, 3};  // row by row
+  for (size_t i = 0; i < 9; ++i) EXPECT_EQ(big.pixels.rgb[3 * i], reds[i]) << i;
+  EXPECT_EQ(big.pixels.variance[8], 3.0f / 8);
+  EXPECT_EQ(big.pixels.samples, std::vector<uint32_t>(9, 1));
+  const BlockCopy same = enlarged(small, 1, 7, 5);
+  EXPECT_EQ(same.block.x, 2u);
+  EXPECT_EQ(same.pixels.rgb, small.pixels.rgb);
 }
 
 TEST(GuiExport, PathFollowsTheFormat) {
