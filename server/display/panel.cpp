@@ -123,7 +123,7 @@ void render_section(DisplaySettings& s) {
   if (ImGui::SliderInt("preview scale", &scale, 1, 4))
     s.preview_scale = static_cast<uint32_t>(scale);
   tip("Previews render 1/scale of the width and height, each pixel shown as scale x scale:\n"
-      "at 2 a quarter of the rays, so the image follows the camera four times as often.");
+      "at 2 a quarter of the rays, so the image keeps up with a moving camera.");
   input_u32("refine to spp", &s.refine_spp,
             "While the camera is still, render the frame again at 2, 4, 8, ... times\n"
             "'samples / pixel', up to this many (0: no passes). A pass of N is the headless\n"

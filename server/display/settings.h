@@ -22,8 +22,8 @@ struct DisplaySettings {
   uint32_t refine_spp = 0;
   // Previews render 1/preview_scale of the width and of the height (1 to 4),
   // each of their pixels shown as preview_scale x preview_scale: at 2 a
-  // quarter of the rays, so the image follows a moving camera four times as
-  // often.
+  // quarter of the rays (2.6x the previews a second at 640x480 on 2 cores,
+  // docs/gui.md).
   uint32_t preview_scale = 2;
 };
 
