@@ -162,7 +162,8 @@ class RenderServer::Impl {
     FrameImage image;
     BlockCallback on_block;
     MessagePtr minima;  // encoded once for all its clients, when the scheduler first sends it
-    std::map<uint64_t, Delivery> delivered;  // per client: what its BLOCKs brought, and when
+    // Per client of a time-limited frame: what its BLOCKs brought, and when.
+    std::map<uint64_t, Delivery> delivered;
     // When its first RENDER went out: a time limit counts from there.
     std::optional<Clock::time_point> started;
     double elapsed() const {
@@ -839,10 +840,12 @@ void RenderServer::Impl::on_block(Connection& connection, const Message& message
   Peer& peer = peers_.at(connection.id());
   ++peer.blocks;
   peer.last_block = Clock::now();
-  Delivery& delivery = frame->delivered[connection.id()];
-  if (delivery.bytes == 0) delivery.first = peer.last_block;
-  delivery.bytes += message.payload.size();
-  delivery.last = peer.last_block;
+  if (frame->schedule.timed()) {  // only an overdue time-limited frame asks (arm_overdue)
+    Delivery& delivery = frame->delivered[connection.id()];
+    if (delivery.bytes == 0) delivery.first = peer.last_block;
+    delivery.bytes += message.payload.size();
+    delivery.last = peer.last_block;
+  }
   if (frame->on_block) frame->on_block(block, frame->image);
   if (frame->schedule.complete()) changed_.notify_all();
 }
