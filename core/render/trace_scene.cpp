@@ -41,7 +41,8 @@ TraceScene::TraceScene(const EmbreeDevice& device, const Scene& scene)
   scene_ = rtcNewScene(device.handle());
   // Robust traversal: rays through shared edges and vertices must not leak
   // (trace_scene_test.cpp shoots rays exactly there; without it 4 % of them
-  // escape). It costs 17-27 % of Embree's time on the path tracer's rays
+  // escape). The Plucker intersector it selects is what holds them and what
+  // costs: 17-27 % of Embree's time on the path tracer's rays
   // (docs/performance.md).
   rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
   rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
