@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <type_traits>
 
 #include "core/loader/scene_loader.h"
 #include "core/render/render.h"
@@ -185,13 +186,22 @@ void BM_PrimaryPackets(benchmark::State& state) {
 }
 
 // What a path's random numbers cost: one camera sample's first draws
-// (pixel, light point, lobe direction), stratified vs independent pcg32.
+// (pixel, light point, lobe direction), stratified vs independent pcg32;
+// the stratified ones in Burley's order (an adaptive frame's) or shuffled
+// within runs of 16 (a fixed 64-spp frame's, render.h's sample_sequence).
 template <class Sampler>
 void BM_SampleDraws(benchmark::State& state) {
   uint32_t sample = 0;
   float sum = 0.0f;
+  const auto sequence = [&] {
+    if constexpr (std::is_same_v<Sampler, PixelSampler>) {
+      return SampleSequence(1, static_cast<uint32_t>(state.range(0)));
+    } else {
+      return uint64_t{1};
+    }
+  }();
   for (auto _ : state) {
-    Sampler sampler(1, sample & 255u, sample >> 8, sample);
+    Sampler sampler(sequence, sample & 255u, sample >> 8, sample);
     ++sample;
     for (int vertex = 0; vertex < 4; ++vertex) {
       const glm::vec2 a = sampler.uniform2();
@@ -201,7 +211,7 @@ void BM_SampleDraws(benchmark::State& state) {
   benchmark::DoNotOptimize(sum);
   state.SetItemsProcessed(state.iterations() * 12);  // dimensions drawn
 }
-BENCHMARK_TEMPLATE(BM_SampleDraws, PixelSampler);
+BENCHMARK_TEMPLATE(BM_SampleDraws, PixelSampler)->ArgName("run_bits")->Arg(0)->Arg(4);
 BENCHMARK_TEMPLATE(BM_SampleDraws, SampleRng);
 
 BENCHMARK(BM_PrimaryPackets)->Unit(benchmark::kMillisecond);

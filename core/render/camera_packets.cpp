@@ -8,12 +8,12 @@ namespace dtracer {
 // the pixel plus its jitter, CameraRays::direction, glm::normalize), so each
 // lane has the bits one sample at a time gave. Lanes past `count` hold the
 // previous packet's (or zero) coordinates: computed and ignored.
-void aim_camera_packet(CameraPacket& packet, uint64_t seed, const CameraRays& camera,
-                       const PixelSampler::Batch<uint32_t>& x,
+void aim_camera_packet(CameraPacket& packet, const SampleSequence& sequence,
+                       const CameraRays& camera, const PixelSampler::Batch<uint32_t>& x,
                        const PixelSampler::Batch<uint32_t>& y) {
   using namespace simd;
   alignas(32) PixelSampler::Batch<float> jitter_x, jitter_y;
-  PixelSampler::first_pairs(seed, x, y, packet.sample, packet.sampler, jitter_x, jitter_y);
+  PixelSampler::first_pairs(sequence, x, y, packet.sample, packet.sampler, jitter_x, jitter_y);
   const DI di;
   const F8 image_x =
       hn::ConvertTo(DF(), hn::BitCast(di, hn::LoadU(DU(), x.data()))) + load(jitter_x.data());

@@ -38,16 +38,17 @@ using PacketRadiance = std::array<glm::vec3, kPacketWidth>;
 
 // Fills the packet's directions and samplers, lanes [0, count), from each
 // lane's pixel (in the frame) and sample index: all lanes at once.
-void aim_camera_packet(CameraPacket& packet, uint64_t seed, const CameraRays& camera,
-                       const PixelSampler::Batch<uint32_t>& x,
+void aim_camera_packet(CameraPacket& packet, const SampleSequence& sequence,
+                       const CameraRays& camera, const PixelSampler::Batch<uint32_t>& x,
                        const PixelSampler::Batch<uint32_t>& y);
 
 // Each sample is uniform over its pixel's square (a box filter), from the
 // sample's own sequence (dimensions 0 and 1), so it is the same whoever
 // renders it; integrators draw the rest of the path from that sequence.
 template <class Visit>
-void for_each_camera_packet(const Block& block, std::span<const PixelSamples> work, uint64_t seed,
-                            const CameraRays& camera, Visit&& visit) {
+void for_each_camera_packet(const Block& block, std::span<const PixelSamples> work,
+                            const SampleSequence& sequence, const CameraRays& camera,
+                            Visit&& visit) {
   CameraPacket packet;
   packet.origin = camera.origin();
   PixelSampler::Batch<uint32_t> x{}, y{};
@@ -61,14 +62,14 @@ void for_each_camera_packet(const Block& block, std::span<const PixelSamples> wo
       packet.pixel[lane] = item.pixel;
       packet.sample[lane] = s;
       if (packet.count == kPacketWidth) {
-        aim_camera_packet(packet, seed, camera, x, y);
+        aim_camera_packet(packet, sequence, camera, x, y);
         visit(packet);
         packet.count = 0;
       }
     }
   }
   if (packet.count > 0) {
-    aim_camera_packet(packet, seed, camera, x, y);
+    aim_camera_packet(packet, sequence, camera, x, y);
     visit(packet);
   }
 }

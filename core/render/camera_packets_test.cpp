@@ -15,9 +15,9 @@ struct ScalarSample {
   glm::vec3 direction;
 };
 
-ScalarSample scalar_sample(uint64_t seed, const CameraRays& camera, uint32_t x, uint32_t y,
-                           uint32_t s) {
-  ScalarSample out{PixelSampler(seed, x, y, s), {}};
+ScalarSample scalar_sample(const SampleSequence& sequence, const CameraRays& camera, uint32_t x,
+                           uint32_t y, uint32_t s) {
+  ScalarSample out{PixelSampler(sequence, x, y, s), {}};
   const glm::vec2 jitter = out.sampler.uniform2();
   out.direction = glm::normalize(
       camera.direction(static_cast<float>(x) + jitter.x, static_cast<float>(y) + jitter.y));
@@ -44,15 +44,16 @@ TEST(CameraPackets, EightLanesAtOnceMatchTheScalarSamplesBitForBit) {
   const Block block{.x = 96, .y = 200, .width = 13, .height = 9};
   std::vector<PixelSamples> work;
   for (uint32_t p = 0; p < block.width * block.height; ++p) work.push_back({p, p % 5, 1 + p % 3});
-  for (const uint64_t seed : {uint64_t{0}, uint64_t{0x1234567890abcdefull}}) {
+  for (const SampleSequence sequence :
+       {SampleSequence(0), SampleSequence(0x1234567890abcdefull, 2)}) {
     size_t visited = 0, samples = 0;
     for (const PixelSamples& item : work) samples += item.count;
-    for_each_camera_packet(block, work, seed, camera, [&](const CameraPacket& packet) {
+    for_each_camera_packet(block, work, sequence, camera, [&](const CameraPacket& packet) {
       ASSERT_GT(packet.count, 0);
       for (int lane = 0; lane < packet.count; ++lane, ++visited) {
         const uint32_t x = block.x + packet.pixel[lane] % block.width;
         const uint32_t y = block.y + packet.pixel[lane] / block.width;
-        ScalarSample expected = scalar_sample(seed, camera, x, y, packet.sample[lane]);
+        ScalarSample expected = scalar_sample(sequence, camera, x, y, packet.sample[lane]);
         expect_same_bits(packet.direction[lane], expected.direction, "direction");
         PixelSampler got = packet.sampler[lane];
         for (uint32_t draw = 0; draw < PixelSampler::kStratifiedDraws + 2; ++draw) {

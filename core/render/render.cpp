@@ -1,11 +1,23 @@
 #include "core/render/render.h"
 
+#include <algorithm>
+#include <bit>
+
+#include "core/adaptive/adaptive.h"
 #include "core/frame/error_estimate.h"
 #include "core/render/camera_packets.h"
 #include "core/render/path_tracer.h"
 #include "core/render/whitted.h"
 
 namespace dtracer {
+
+SampleSequence sample_sequence(const RenderParams& params) {
+  const bool every_pixel_takes_spp =
+      effective_pilot(params) == PilotMethod::kOff && params.time_limit <= 0.0;
+  // The error estimate reads the nets at P, P/2 and P/4: runs of P/4.
+  const int run_bits = std::bit_width(std::max(params.spp, 1u)) - 1 - 2;
+  return {params.seed, every_pixel_takes_spp ? static_cast<uint32_t>(std::max(run_bits, 0)) : 0u};
+}
 
 void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,
                     const RenderParams& params, std::span<const PixelSamples> work,
@@ -15,13 +27,14 @@ void render_samples(const Scene& scene, const TraceScene& trace, const Block& bl
   const CameraRays camera(params.camera, params.width, params.height);
   auto run = [&](auto&& integrator) {
     bool stopped = false;
-    for_each_camera_packet(block, work, params.seed, camera, [&](const CameraPacket& packet) {
-      if (stopped || (stop && (stopped = stop()))) return;
-      PacketRadiance radiance;
-      radiance.fill(glm::vec3(0.0f));
-      integrator.trace(packet, radiance);
-      visit(packet, radiance);
-    });
+    for_each_camera_packet(block, work, sample_sequence(params), camera,
+                           [&](const CameraPacket& packet) {
+                             if (stopped || (stop && (stopped = stop()))) return;
+                             PacketRadiance radiance;
+                             radiance.fill(glm::vec3(0.0f));
+                             integrator.trace(packet, radiance);
+                             visit(packet, radiance);
+                           });
   };
   switch (params.algorithm) {
     case Algorithm::kRayTracing:

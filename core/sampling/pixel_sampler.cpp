@@ -1,5 +1,7 @@
 #include "core/sampling/pixel_sampler.h"
 
+#include <utility>
+
 #include "core/sampling/pixel_sampler_simd.h"
 
 namespace dtracer {
@@ -96,6 +98,45 @@ F8 to_unit(U8 v) {
   return hn::ConvertTo(DF(), hn::BitCast(DI(), hn::ShiftRight<8>(v))) * splat(0x1p-24f);
 }
 
+// A keyed permutation of [0, 2^bits): a six-round Feistel network over the
+// index's low and high halves (unbalanced for odd bits), each round xoring a
+// multiplicative hash of one half (and the key) to the other. Unlike
+// Kensler's permutation (Correlated Multi-Jittered Sampling, 2013), whose
+// masked steps barely mix a few bits (on four bits, samples 2i and 2i+1 were
+// in the same half of a pair 56 % of the time instead of 47 %), its rounds
+// pair any index with any: tested in pixel_sampler_test.cpp.
+U8 keyed_permutation(U8 i, int bits, U8 key) {
+  static constexpr uint32_t kRound[6] = {0x9e3779b9u, 0x85ebca6bu, 0xc2b2ae35u,
+                                         0x27d4eb2fu, 0x165667b1u, 0xd3a2646du};
+  int low_bits = bits / 2, high_bits = bits - low_bits;
+  if (low_bits == 0) return hn::And(hn::Xor(i, key), hn::Set(DU(), 1u));
+  for (const uint32_t round : kRound) {
+    const U8 low = hn::And(i, hn::Set(DU(), (1u << low_bits) - 1u));
+    U8 high = hn::ShiftRightSame(i, low_bits);
+    U8 x = hn::Xor(low, key) * hn::Set(DU(), round);
+    x = hn::Xor(x, hn::ShiftRight<15>(x)) * hn::Set(DU(), 0x2c1b3c6du);
+    high = hn::Xor(high, hn::ShiftRightSame(x, 32 - high_bits));
+    i = hn::Or(hn::ShiftLeftSame(low, high_bits), high);  // the halves swap places
+    std::swap(low_bits, high_bits);
+    key = hn::RotateRight<7>(key);
+  }
+  return i;
+}
+
+// The place of a sample (given bit-reversed) in one dimension pair's order:
+// Burley's nested shuffle, then, within its aligned run of 2^shuffle_bits
+// (SampleSequence), a permutation of the run hashed from the run's number.
+U8 shuffled_index(U8 reversed_index, U8 shuffle_seed, uint32_t shuffle_bits) {
+  const U8 nested = reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
+  if (shuffle_bits == 0) return nested;
+  const int bits = static_cast<int>(shuffle_bits);
+  const U8 mask = hn::Set(DU(), (1u << bits) - 1u);
+  const U8 sample = reverse_bits(reversed_index);
+  const U8 run_key =
+      hn::Xor(shuffle_seed, hn::ShiftRightSame(sample, bits) * hn::Set(DU(), 0x9e3779b9u));
+  return hn::Or(hn::AndNot(mask, nested), keyed_permutation(hn::And(sample, mask), bits, run_key));
+}
+
 // Owen's scramble of a Sobol value given bit-reversed.
 F8 owen_scrambled(U8 reversed_value, U8 seed) {
   return to_unit(reverse_bits(laine_karras_permutation(reversed_value, seed)));
@@ -114,12 +155,13 @@ namespace {
 // stratified draws that hash seeds the sample's place in a shuffled order
 // (Owen scrambling of its index, Burley's shuffle, which maps each aligned
 // block of 2^k indices onto another, so the first 2^k samples are still a
-// net) and each axis's scramble; past them, a second hash with the sample
-// index gives the pair.
+// net; then shuffled_index's permutation within runs) and each axis's
+// scramble; past them, a second hash with the sample index gives the pair.
 //
 // One pair of each lane of `draws`, whose draw hashes `key` (lanes 0-3,
 // 4-7) at `dimension`; the other lanes get (0, 0).
-void draw_pair(U64 key03, U64 key47, U8 dimension, U8 reversed_index, M8 draws, F8& u, F8& v) {
+void draw_pair(U64 key03, U64 key47, U8 dimension, U8 reversed_index, uint32_t shuffle_bits,
+               M8 draws, F8& u, F8& v) {
   const DU du;
   const DU64 d64;
   const hn::FixedTag<uint32_t, 4> half;
@@ -134,7 +176,7 @@ void draw_pair(U64 key03, U64 key47, U8 dimension, U8 reversed_index, M8 draws, 
     const U8 shuffle_seed = low_words(hash03, hash47);
     const U8 x_seed = high_words(hash03, hash47);
     const U8 y_seed = x_seed * hn::Set(du, 0x9e3779b9u) + hn::Set(du, 0x7f4a7c15u);
-    const U8 index = reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
+    const U8 index = shuffled_index(reversed_index, shuffle_seed, shuffle_bits);
     u = owen_scrambled(index, x_seed);
     v = owen_scrambled(reversed_sobol_dimension1(index), y_seed);
   }
@@ -179,8 +221,8 @@ void PixelSamplerLanes::two_uniform2(State& s, M8 first, M8 second, F8& u1, F8& 
   const U64 first03 = key03, first47 = key47;
   const U8 first_dimension = dimension;
   advance(key03, key47, dimension, first);
-  draw_pair(first03, first47, first_dimension, reversed_index, first, u1, v1);
-  draw_pair(key03, key47, dimension, reversed_index, second, u2, v2);
+  draw_pair(first03, first47, first_dimension, reversed_index, s.shuffle_bits, first, u1, v1);
+  draw_pair(key03, key47, dimension, reversed_index, s.shuffle_bits, second, u2, v2);
   advance(key03, key47, dimension, second);
   hn::Store(key03, d64, s.draw_key);
   hn::Store(key47, d64, s.draw_key + 4);
@@ -201,10 +243,10 @@ glm::vec2 PixelSampler::uniform2() {
   return {lane(u, 0), lane(v, 0)};
 }
 
-void PixelSampler::first_pairs(uint64_t frame_seed, const Batch<uint32_t>& x,
+void PixelSampler::first_pairs(const SampleSequence& sequence, const Batch<uint32_t>& x,
                                const Batch<uint32_t>& y, const Batch<uint32_t>& sample,
                                Batch<PixelSampler>& samplers, Batch<float>& u, Batch<float>& v) {
-  for (int i = 0; i < kBatch; ++i) samplers[i] = PixelSampler(frame_seed, x[i], y[i], sample[i]);
+  for (int i = 0; i < kBatch; ++i) samplers[i] = PixelSampler(sequence, x[i], y[i], sample[i]);
   PixelSamplerLanes::State s = PixelSamplerLanes::load(samplers);
   F8 first_u, first_v;
   PixelSamplerLanes::uniform2(s, all_lanes(), first_u, first_v);

@@ -20,6 +20,24 @@
 
 namespace dtracer {
 
+// Which sequence a frame's samples take. Burley's shuffle keeps every
+// aligned run of 2^k samples of one dimension pair together in every other
+// pair, so that any prefix of 2^k samples is a net in each; the price is
+// that samples 2i and 2i+1 (and 4i..4i+3, ...) are partners in every pair,
+// and their correlation costs variance. Within aligned runs of
+// 2^shuffle_bits samples each pair instead takes the run's points in an
+// order of its own (a keyed permutation), as Mitsuba's samplers do with a
+// frame's whole count; runs stay nets, so whole runs lose nothing. 0 keeps
+// Burley's shuffle, for frames whose pixels stop anywhere (render.h's
+// sample_sequence decides; the MSE it gains, 0.4-3.8 %, is in
+// docs/performance.md).
+struct SampleSequence {
+  constexpr SampleSequence(uint64_t frame_seed = 0, uint32_t shuffle_bits = 0)
+      : seed(frame_seed), shuffle_bits(shuffle_bits) {}
+  uint64_t seed;
+  uint32_t shuffle_bits;  // below 32
+};
+
 inline uint32_t reverse_bits(uint32_t v) {
   v = __builtin_bswap32(v);
   v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
@@ -43,21 +61,23 @@ class PixelSampler {
   static constexpr uint32_t kStratifiedDraws = 8;
 
   PixelSampler() = default;
-  PixelSampler(uint64_t frame_seed, uint32_t pixel_x, uint32_t pixel_y, uint32_t sample_index)
-      : pixel_key_(pixel_key(frame_seed, pixel_x, pixel_y)),
-        reversed_index_(reverse_bits(sample_index)) {}
+  PixelSampler(const SampleSequence& sequence, uint32_t pixel_x, uint32_t pixel_y,
+               uint32_t sample_index)
+      : pixel_key_(pixel_key(sequence.seed, pixel_x, pixel_y)),
+        reversed_index_(reverse_bits(sample_index)),
+        shuffle_bits_(sequence.shuffle_bits) {}
 
   // Eight samples' camera pair at once: samplers[i] and (u[i], v[i]) are bit
-  // for bit what PixelSampler(frame_seed, x[i], y[i], sample[i]) and its
+  // for bit what PixelSampler(sequence, x[i], y[i], sample[i]) and its
   // first uniform2() give, drawn in vectors (pixel_sampler_simd.h): at 1 spp
   // every pixel draws this, and one sample at a time it cost about a tenth
   // of a Whitted frame (docs/performance.md).
   static constexpr int kBatch = 8;
   template <class T>
   using Batch = std::array<T, kBatch>;
-  static void first_pairs(uint64_t frame_seed, const Batch<uint32_t>& x, const Batch<uint32_t>& y,
-                          const Batch<uint32_t>& sample, Batch<PixelSampler>& samplers,
-                          Batch<float>& u, Batch<float>& v);
+  static void first_pairs(const SampleSequence& sequence, const Batch<uint32_t>& x,
+                          const Batch<uint32_t>& y, const Batch<uint32_t>& sample,
+                          Batch<PixelSampler>& samplers, Batch<float>& u, Batch<float>& v);
 
   // The next two dimensions, as one stratified pair: one lane of
   // PixelSamplerLanes::uniform2, the kernel's draw.
@@ -75,6 +95,7 @@ class PixelSampler {
   uint64_t pixel_key_ = 0;
   uint32_t reversed_index_ = 0;  // the sample index, bit-reversed once
   uint32_t dimension_ = 0;       // draws so far
+  uint32_t shuffle_bits_ = 0;    // SampleSequence's
 };
 
 }  // namespace dtracer

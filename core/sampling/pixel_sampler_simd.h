@@ -20,12 +20,14 @@ struct PixelSamplerLanes {
     alignas(32) uint64_t draw_key[simd::kLanes];
     alignas(32) uint32_t reversed_index[simd::kLanes];
     alignas(32) uint32_t dimension[simd::kLanes];
+    uint32_t shuffle_bits = 0;  // the frame's, the same in every lane
   };
   static constexpr uint64_t kGolden = 0x9e3779b97f4a7c15ull;
   static void set_lane(State& s, int lane, const PixelSampler& sampler) {
     s.draw_key[lane] = sampler.pixel_key_ + (uint64_t{sampler.dimension_} + 1) * kGolden;
     s.reversed_index[lane] = sampler.reversed_index_;
     s.dimension[lane] = sampler.dimension_;
+    s.shuffle_bits = sampler.shuffle_bits_;
   }
   static State load(const PixelSampler::Batch<PixelSampler>& samplers) {
     State s;

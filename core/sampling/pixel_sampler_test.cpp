@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstring>
 #include <vector>
 
@@ -20,16 +21,17 @@ uint32_t cell_of(float u, uint32_t cells) {
 // The first 2^m samples of a pixel put exactly one point of every dimension
 // pair into every elementary interval of area 2^-m (every 2^a x 2^(m-a)
 // grid): Sobol's (0,m,2)-net property, which Owen scrambling and the
-// shuffle keep.
+// shuffle keep, and so does a shuffle within runs of up to 2^m samples.
 TEST(PixelSampler, FirstPowerOfTwoSamplesFormANetInEveryDimensionPair) {
   for (uint32_t m : {2u, 5u, 8u}) {
     const uint32_t n = 1u << m;
-    for (uint32_t draw = 0; draw < PixelSampler::kStratifiedDraws;
-         ++draw) {  // the 1st, 2nd, ... uniform2 of each sample
+    for (uint32_t draw = 0; draw < PixelSampler::kStratifiedDraws * 3;
+         ++draw) {  // the 1st, 2nd, ... uniform2 of each sample, for each of three runs
+      const SampleSequence sequence(42, std::array{0u, m / 2, m}[draw % 3]);
       std::vector<glm::vec2> points;
       for (uint32_t s = 0; s < n; ++s) {
-        PixelSampler sampler(42, 7, 9, s);
-        for (uint32_t d = 0; d < draw; ++d) sampler.uniform2();
+        PixelSampler sampler(sequence, 7, 9, s);
+        for (uint32_t d = 0; d < draw / 3; ++d) sampler.uniform2();
         points.push_back(sampler.uniform2());
       }
       for (uint32_t a = 0; a <= m; ++a) {
@@ -38,8 +40,8 @@ TEST(PixelSampler, FirstPowerOfTwoSamplesFormANetInEveryDimensionPair) {
         for (const glm::vec2& p : points)
           ++count[cell_of(p.y, rows) * columns + cell_of(p.x, columns)];
         for (uint32_t c = 0; c < n; ++c) {
-          ASSERT_EQ(count[c], 1) << "n " << n << " draw " << draw << " grid " << columns << "x"
-                                 << rows;
+          ASSERT_EQ(count[c], 1) << "n " << n << " draw " << draw / 3 << " runs of 2^"
+                                 << sequence.shuffle_bits << " grid " << columns << "x" << rows;
         }
       }
     }
@@ -81,6 +83,35 @@ TEST(PixelSampler, DimensionPairsAndPixelsAreDecorrelated) {
   const std::vector<double> expected(cells * cells, double(n) / (cells * cells));
   chi2::expect_accepted(chi2::from_counts(across_dims, expected), "sampler: draw 1 x draw 2");
   chi2::expect_accepted(chi2::from_counts(across_pixels, expected), "sampler: pixel x neighbour");
+}
+
+// Burley's shuffle keeps samples 2i and 2i+1 partners in every dimension
+// pair: always in opposite halves of a pair's first axis, as Sobol's points
+// 2j and 2j+1 are. Within a run of 16 each pair orders the run's points on
+// its own, so two samples are in opposite halves as often as two of the
+// run's points taken at random: 8 times in 15.
+TEST(PixelSampler, ARunsShuffleEndsThePartnersOfBurleysShuffle) {
+  const uint32_t pixels = 512, run = 16;
+  for (const uint32_t bits : {0u, 4u}) {
+    for (uint32_t draw = 0; draw < 3; ++draw) {
+      uint32_t opposite = 0, pairs = 0;
+      for (uint32_t pixel = 0; pixel < pixels; ++pixel) {
+        for (uint32_t s = 0; s < run; s += 2) {
+          PixelSampler a(SampleSequence(6, bits), pixel, 1, s),
+              b(SampleSequence(6, bits), pixel, 1, s + 1);
+          for (uint32_t d = 0; d < draw; ++d) a.uniform2(), b.uniform2();
+          opposite += (a.uniform2().x < 0.5f) != (b.uniform2().x < 0.5f);
+          ++pairs;
+        }
+      }
+      const double fraction = double(opposite) / pairs;
+      if (bits == 0) {
+        EXPECT_EQ(opposite, pairs) << "draw " << draw;
+      } else {
+        EXPECT_NEAR(fraction, 8.0 / 15.0, 0.04) << "draw " << draw;  // 5 sigma of 4096 pairs
+      }
+    }
+  }
 }
 
 // Past the stratified draws the numbers are still uniform (no net: nothing

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/frame/frame_image.h"
+#include "core/render/render.h"
 #include "core/sampling/pixel_sampler.h"
 #include "tests/support/test_render.h"
 
@@ -37,7 +38,7 @@ struct Measured {
   double estimate, independent, truth;
 };
 
-Measured integrate(uint32_t n) {
+Measured integrate(uint32_t n, const SampleSequence& sequence) {
   const uint32_t side = 64, block_side = 32;
   std::vector<float> variance(side * side);
   std::vector<uint32_t> counts(side * side, n);
@@ -49,7 +50,7 @@ Measured integrate(uint32_t n) {
         const uint32_t x = bx + i % block_side, y = by + i / block_side;
         const float edge = edge_of(x, y);
         for (uint32_t s = 0; s < n; ++s) {
-          PixelSampler sampler(11, x, y, s);
+          PixelSampler sampler(sequence, x, y, s);
           block[i].add(integrand(sampler, edge));
         }
         const glm::dvec3 mean(2.0 * edge, 1.0 / 3.0, 0.2);
@@ -68,14 +69,22 @@ Measured integrate(uint32_t n) {
 }
 
 // The samples' own variance over n overstates a stratified pixel's error
-// (here 1.5x at 16 samples and 2.8x at 256); the doubling estimate does not.
+// (here 1.5x at 16 samples and 2.8x at 256); the doubling estimate does not,
+// in the order an adaptive frame takes its samples and in the order of a
+// frame of exactly n (shuffled within runs, render.h's sample_sequence).
 TEST(ErrorEstimateStatistics, MatchesTheErrorOfStratifiedSamples) {
   for (uint32_t n : {16u, 64u, 256u}) {
-    const Measured m = integrate(n);
-    std::cout << n << " samples: estimated RMSE " << m.estimate << ", measured " << m.truth
-              << ", sigma/sqrt(n) " << m.independent << "\n";
-    EXPECT_NEAR(m.estimate / m.truth, 1.0, 0.15) << n << " samples";
-    EXPECT_GT(m.independent / m.truth, 1.3) << n << " samples";
+    RenderParams fixed;
+    fixed.spp = n;
+    fixed.seed = 11;
+    for (const SampleSequence& sequence : {SampleSequence(11), sample_sequence(fixed)}) {
+      const Measured m = integrate(n, sequence);
+      std::cout << n << " samples, runs of 2^" << sequence.shuffle_bits << ": estimated RMSE "
+                << m.estimate << ", measured " << m.truth << ", sigma/sqrt(n) " << m.independent
+                << "\n";
+      EXPECT_NEAR(m.estimate / m.truth, 1.0, 0.15) << n << " samples";
+      EXPECT_GT(m.independent / m.truth, 1.3) << n << " samples";
+    }
   }
 }
 
