@@ -25,16 +25,16 @@ void render_samples(const Scene& scene, const TraceScene& trace, const Block& bl
                     const std::function<bool()>& stop) {
   ScopedFlushDenormals flush_denormals;
   const CameraRays camera(params.camera, params.width, params.height);
+  const SampleSequence sequence = sample_sequence(params);
   auto run = [&](auto&& integrator) {
     bool stopped = false;
-    for_each_camera_packet(block, work, sample_sequence(params), camera,
-                           [&](const CameraPacket& packet) {
-                             if (stopped || (stop && (stopped = stop()))) return;
-                             PacketRadiance radiance;
-                             radiance.fill(glm::vec3(0.0f));
-                             integrator.trace(packet, radiance);
-                             visit(packet, radiance);
-                           });
+    for_each_camera_packet(block, work, sequence, camera, [&](const CameraPacket& packet) {
+      if (stopped || (stop && (stopped = stop()))) return;
+      PacketRadiance radiance;
+      radiance.fill(glm::vec3(0.0f));
+      integrator.trace(packet, radiance);
+      visit(packet, radiance);
+    });
   };
   switch (params.algorithm) {
     case Algorithm::kRayTracing:
