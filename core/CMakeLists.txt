@@ -47,7 +47,7 @@ target_compile_options(dtracer_render PRIVATE ${DTRACER_KERNEL_OPTIONS})
 dtracer_add_tests(render/phong_test.cpp render/texture_test.cpp render/material_table_test.cpp
                   render/whitted_test.cpp render/path_tracer_test.cpp render/light_selection_test.cpp
                   render/surface_test.cpp render/trace_scene_test.cpp
-                  render/camera_packets_test.cpp)
+                  render/camera_packets_test.cpp render/render_test.cpp)
 
 if(DTRACER_SERVER)
   # image: frames as EXR / PNG / BMP files through OpenImageIO.

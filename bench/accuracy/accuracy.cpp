@@ -227,6 +227,7 @@ Frame render_reference(const Loaded& s, const RenderParams& p, uint32_t passes, 
         for (uint32_t k = 0; k < passes; ++k) {
           RenderParams pass = p;
           pass.seed = p.seed + k;
+          pass.spp = per_pass;  // each pass is a frame of its own: its samples' order
           std::vector<glm::dvec3> pass_sum(block.pixel_count(), glm::dvec3(0.0));
           TraceStats stats;
           render_samples(s.scene(), s.session->trace(), block, pass, work, stats,

@@ -20,11 +20,11 @@ namespace dtracer {
 
 // The sequence a frame's samples take. A frame whose pixels all take exactly
 // spp samples (no adaptive stop, no time limit) shuffles its samples within
-// runs of a quarter of spp (rounded down to a power of two): its first spp/4
-// and spp/2 samples stay nets, as the error estimate's doublings need
-// (core/frame/error_estimate.h), and no pair of samples is partnered in
-// every dimension pair. Any other frame keeps Burley's shuffle, whose every
-// prefix of 2^k samples is a net.
+// runs of a quarter of spp (rounded down to a power of two, and to one that
+// divides spp): its first spp/4 and spp/2 samples stay nets, as the error
+// estimate's doublings need (core/frame/error_estimate.h), and no pair of
+// samples is partnered in every dimension pair. Any other frame keeps
+// Burley's shuffle, whose every prefix of 2^k samples is a net.
 SampleSequence sample_sequence(const RenderParams& params);
 
 // Renders the given camera samples of `block` and hands each packet's

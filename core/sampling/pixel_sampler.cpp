@@ -98,23 +98,29 @@ F8 to_unit(U8 v) {
   return hn::ConvertTo(DF(), hn::BitCast(DI(), hn::ShiftRight<8>(v))) * splat(0x1p-24f);
 }
 
+// A multiplicative hash of v: its high bits depend on all of v's.
+U8 round_hash(U8 v, uint32_t multiplier) {
+  v = v * hn::Set(DU(), multiplier);
+  return hn::Xor(v, hn::ShiftRight<15>(v)) * hn::Set(DU(), 0x2c1b3c6du);
+}
+
 // A keyed permutation of [0, 2^bits): a six-round Feistel network over the
 // index's low and high halves (unbalanced for odd bits), each round xoring a
-// multiplicative hash of one half (and the key) to the other. Unlike
-// Kensler's permutation (Correlated Multi-Jittered Sampling, 2013), whose
-// masked steps barely mix a few bits (on four bits, samples 2i and 2i+1 were
-// in the same half of a pair 56 % of the time instead of 47 %), its rounds
-// pair any index with any: tested in pixel_sampler_test.cpp.
+// hash of one half (and the key) into the other; a run of two swaps by a
+// hashed bit of the key. Unlike Kensler's permutation (Correlated
+// Multi-Jittered Sampling, 2013), whose masked steps barely mix a few bits
+// (on four bits, samples 2i and 2i+1 were in the same half of a pair 56 % of
+// the time instead of 47 %), every bit of the key moves every run's order:
+// tested in pixel_sampler_test.cpp.
 U8 keyed_permutation(U8 i, int bits, U8 key) {
   static constexpr uint32_t kRound[6] = {0x9e3779b9u, 0x85ebca6bu, 0xc2b2ae35u,
                                          0x27d4eb2fu, 0x165667b1u, 0xd3a2646du};
   int low_bits = bits / 2, high_bits = bits - low_bits;
-  if (low_bits == 0) return hn::And(hn::Xor(i, key), hn::Set(DU(), 1u));
+  if (low_bits == 0) return hn::Xor(i, hn::ShiftRight<31>(round_hash(key, kRound[0])));
   for (const uint32_t round : kRound) {
     const U8 low = hn::And(i, hn::Set(DU(), (1u << low_bits) - 1u));
     U8 high = hn::ShiftRightSame(i, low_bits);
-    U8 x = hn::Xor(low, key) * hn::Set(DU(), round);
-    x = hn::Xor(x, hn::ShiftRight<15>(x)) * hn::Set(DU(), 0x2c1b3c6du);
+    const U8 x = round_hash(hn::Xor(low, key), round);
     high = hn::Xor(high, hn::ShiftRightSame(x, 32 - high_bits));
     i = hn::Or(hn::ShiftLeftSame(low, high_bits), high);  // the halves swap places
     std::swap(low_bits, high_bits);

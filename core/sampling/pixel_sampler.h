@@ -32,6 +32,7 @@ namespace dtracer {
 // sample_sequence decides; the MSE it gains, 0.4-3.8 %, is in
 // docs/performance.md).
 struct SampleSequence {
+  // A frame seed alone is Burley's order (what tests and tools mostly draw).
   constexpr SampleSequence(uint64_t frame_seed = 0, uint32_t shuffle_bits = 0)
       : seed(frame_seed), shuffle_bits(shuffle_bits) {}
   uint64_t seed;

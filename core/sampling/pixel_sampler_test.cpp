@@ -114,6 +114,28 @@ TEST(PixelSampler, ARunsShuffleEndsThePartnersOfBurleysShuffle) {
   }
 }
 
+// What the runs are for: each dimension pair orders a run on its own, so
+// whether a sample falls in the same half of two pairs' first axes says
+// nothing about another run's samples. Over the runs after a pixel's first,
+// a sample's relation matches the first sample's half the time, for runs of
+// 2 (the width whose Feistel network has no halves) to 16.
+TEST(PixelSampler, RunsOrderEachDimensionPairOnItsOwn) {
+  for (const uint32_t bits : {1u, 2u, 3u, 4u}) {
+    const uint32_t run = 1u << bits, n = 8 * run;
+    uint32_t same = 0, compared = 0;
+    for (uint32_t pixel = 0; pixel < 1000; ++pixel) {
+      const auto relation = [&](uint32_t s) {
+        PixelSampler sampler(SampleSequence(6, bits), pixel, 3, s);
+        const bool first = sampler.uniform2().x < 0.5f;
+        return first != (sampler.uniform2().x < 0.5f);
+      };
+      const bool reference = relation(0);
+      for (uint32_t s = run; s < n; ++s, ++compared) same += relation(s) == reference;
+    }
+    EXPECT_NEAR(double(same) / compared, 0.5, 0.03) << "runs of " << run;
+  }
+}
+
 // Past the stratified draws the numbers are still uniform (no net: nothing
 // to assert but the histogram).
 TEST(PixelSampler, DrawsPastTheStratifiedOnesAreUniform) {

@@ -71,7 +71,10 @@ Measured integrate(uint32_t n, const SampleSequence& sequence) {
 // The samples' own variance over n overstates a stratified pixel's error
 // (here 1.5x at 16 samples and 2.8x at 256); the doubling estimate does not,
 // in the order an adaptive frame takes its samples and in the order of a
-// frame of exactly n (shuffled within runs, render.h's sample_sequence).
+// frame of exactly n (shuffled within runs, render.h's sample_sequence). Each
+// channel reads one draw, so the two orders give the same sums wherever the
+// runs are no longer than n/4: this guards the runs' length, which the
+// doubling needs (pixel_sampler_test.cpp tests the shuffle itself).
 TEST(ErrorEstimateStatistics, MatchesTheErrorOfStratifiedSamples) {
   for (uint32_t n : {16u, 64u, 256u}) {
     RenderParams fixed;
