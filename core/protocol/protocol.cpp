@@ -736,6 +736,15 @@ uint32_t uniform_samples(const std::vector<uint32_t>& samples) {
   return samples.front();
 }
 
+// What a BLOCK's payload carries after the radiance (12 bytes a pixel), by
+// its spp argument: the counts when they differ (spp 0), the variances unless
+// every pixel has one sample.
+struct BlockLayout {
+  bool counts, variances;
+  explicit BlockLayout(uint32_t spp) : counts(spp == 0), variances(spp != 1) {}
+  uint64_t bytes_per_pixel() const { return 12 + 4 * uint64_t{counts} + 4 * uint64_t{variances}; }
+};
+
 }  // namespace
 
 Message make_block(const BlockResult& result) {
@@ -744,13 +753,14 @@ Message make_block(const BlockResult& result) {
     throw std::invalid_argument(
         "protocol: BLOCK: rgb must hold 3 floats and variance 1 per sample count");
   const uint32_t spp = uniform_samples(result.samples);
-  if (spp == 1 && std::any_of(result.variance.begin(), result.variance.end(),
-                              [](float v) { return v != 0.0f; }))
+  const BlockLayout layout(spp);
+  if (!layout.variances && std::any_of(result.variance.begin(), result.variance.end(),
+                                       [](float v) { return v != 0.0f; }))
     throw std::invalid_argument("protocol: BLOCK: a pixel of one sample has no variance (0)");
   PayloadWriter writer(4 * (result.rgb.size() + result.samples.size() + result.variance.size()));
   writer.f32s(result.rgb);
-  if (spp == 0) writer.u32s(result.samples);
-  if (spp != 1) writer.f32s(result.variance);  // one sample per pixel: no estimate, all 0
+  if (layout.counts) writer.u32s(result.samples);
+  if (layout.variances) writer.f32s(result.variance);  // one sample per pixel: no estimate, all 0
   return Message{Code::kBlock,
                  {std::to_string(result.frame), std::to_string(result.block), std::to_string(spp)},
                  writer.take()};
@@ -780,7 +790,8 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   const Block block = grid.block(result.block);
   const std::string what = "BLOCK " + m.args[1];
   const uint64_t pixels = block.pixel_count();
-  const uint64_t bytes_per_pixel = spp == 0 ? 20 : spp == 1 ? 12 : 16;
+  const BlockLayout layout(spp);
+  const uint64_t bytes_per_pixel = layout.bytes_per_pixel();
   if (m.payload.size() != bytes_per_pixel * pixels)
     bad_payload(what + ": payload length " + std::to_string(m.payload.size()) + ", expected " +
                 std::to_string(bytes_per_pixel * pixels) + " for a " + std::to_string(block.width) +
@@ -796,9 +807,9 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
                   " channel " + std::to_string(i % 3) + " is not finite and >= 0");
   }
   result.samples.assign(pixels, spp);
-  if (spp == 0) reader.u32s(result.samples);
+  if (layout.counts) reader.u32s(result.samples);
   result.variance.assign(pixels, 0.0f);
-  if (spp != 1) reader.f32s(result.variance);
+  if (layout.variances) reader.f32s(result.variance);
   for (size_t i = 0; i < pixels; ++i) {
     const float v = result.variance[i];
     if (!(std::isfinite(v) && v >= 0))
