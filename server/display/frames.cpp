@@ -68,14 +68,12 @@ bool FrameDriver::drain(const std::function<void(const Block&, const float*)>& u
   }
   for (const BlockCopy& copy : queue_->take()) {
     if (copy.generation != status_.generation) continue;
-    if (scale_ > 1) {
-      const BlockCopy big = enlarged(copy, scale_, shown_.width(), shown_.height());
-      shown_.set_block(big.block, big.pixels);
-      upload(big.block, big.pixels.rgb.data());
-    } else {
-      shown_.set_block(copy.block, copy.pixels);
-      upload(copy.block, copy.pixels.rgb.data());
-    }
+    // A full-size block is placed as it came; only a coarse preview's is copied.
+    const BlockCopy big =
+        scale_ > 1 ? enlarged(copy, scale_, shown_.width(), shown_.height()) : BlockCopy{};
+    const BlockCopy& placed = scale_ > 1 ? big : copy;
+    shown_.set_block(placed.block, placed.pixels);
+    upload(placed.block, placed.pixels.rgb.data());
     ++status_.blocks_done;
     for (size_t i = 0; i < copy.pixels.samples.size(); ++i) {
       status_.samples += copy.pixels.samples[i];
