@@ -28,14 +28,8 @@ while [[ $# -gt 0 ]]; do
     *) echo "animation_link.sh: unknown argument $1 (see the header for usage)" >&2; exit 2 ;;
   esac
 done
-server_exe=$(realpath "$build/dtracer_server")
-client_exe=$(realpath "$build/dtracer_client")
-for exe in "$server_exe" "$client_exe"; do
-  [[ -x "$exe" ]] || { echo "animation_link.sh: no $exe (build it, or pass --build DIR)" >&2; exit 2; }
-done
-[[ $EUID -eq 0 ]] || { echo "animation_link.sh: network namespaces need root" >&2; exit 2; }
-
 . bench/farm/lan.sh
+lan_executables animation_link.sh "$build"
 work=$(mktemp -d)
 trap 'lan_down; rm -rf "$work"' EXIT
 lan_up "$nodes"
@@ -48,10 +42,7 @@ ip netns exec "$LAN-s" /usr/bin/time -f "server CPU: %U s user %S s sys" "$serve
   --port 7000 --clients "$nodes" --algorithm rt --depth 5 --spp 1 --psm off --size 640x480 \
   --path "$work/path.txt" --mode animation --fps "$fps" -o "$work/f_%04d.bmp" >"$log" 2>&1 &
 server=$!
-until grep -q "listening on" "$log"; do
-  kill -0 "$server" 2>/dev/null || { echo "animation_link.sh: the server failed:" >&2; cat "$log" >&2; exit 1; }
-  sleep 0.05
-done
+lan_wait_listening animation_link.sh "$server" "$log"
 for ((n = 0; n < nodes; n++)); do
   ip netns exec "$LAN-n$n" "$client_exe" "$(lan_server "$n")" 7000 >"$work/client$n.log" 2>&1 &
 done

@@ -5,6 +5,7 @@
 # RFC 2544's benchmarking range, never routed). Sourced:
 #
 #   . bench/farm/lan.sh
+#   lan_executables my.sh build      # $server_exe, $client_exe, checked; and root
 #   lan_up 3                         # namespaces $LAN-s, $LAN-n0 .. $LAN-n2
 #   lan_cap 2 1mbit                  # node 2's link, both directions (tc tbf)
 #   lan_link 0 down                  # node 0's cable pulled (up: back)
@@ -16,6 +17,27 @@
 LAN=dtlan-$$-sh
 
 lan_server() { echo "198.18.$(($1 + 1)).1"; }
+
+# The farm's executables of build directory $2 as $server_exe and
+# $client_exe, checked, and root checked; errors name the script $1.
+lan_executables() {
+  local script=$1 exe
+  server_exe=$(realpath "$2/dtracer_server")
+  client_exe=$(realpath "$2/dtracer_client")
+  for exe in "$server_exe" "$client_exe"; do
+    [[ -x "$exe" ]] || { echo "$script: no $exe (build it, or pass --build DIR)" >&2; exit 2; }
+  done
+  [[ $EUID -eq 0 ]] || { echo "$script: network namespaces need root" >&2; exit 2; }
+}
+
+# Waits until the server of pid $2, logging to $3, listens (it loads the
+# scene first); if it dies first, prints its log and exits, naming script $1.
+lan_wait_listening() {
+  until grep -q "listening on" "$3"; do
+    kill -0 "$2" 2>/dev/null || { echo "$1: the server failed:" >&2; cat "$3" >&2; exit 1; }
+    sleep 0.05
+  done
+}
 
 lan_up() {
   local nodes=$1 n ns

@@ -39,14 +39,8 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 server_options=("$@")
-server_exe=$(realpath "$build/dtracer_server")
-client_exe=$(realpath "$build/dtracer_client")
-for exe in "$server_exe" "$client_exe"; do
-  [[ -x "$exe" ]] || { echo "straggler.sh: no $exe (build it, or pass --build DIR)" >&2; exit 2; }
-done
-[[ $EUID -eq 0 ]] || { echo "straggler.sh: network namespaces need root" >&2; exit 2; }
-
 . bench/farm/lan.sh
+lan_executables straggler.sh "$build"
 work=$(mktemp -d)
 trap 'lan_down; rm -rf "$work"' EXIT
 lan_up $((fast + 1))
@@ -63,10 +57,7 @@ frame_seconds() {
   local server=$! pids=() n
   # Clients connect once it listens (the scene loads first): no --retry, so
   # none waits on for a server that is gone.
-  until grep -q "listening on" "$log"; do
-    kill -0 "$server" 2>/dev/null || { echo "straggler.sh: the server failed:" >&2; cat "$log" >&2; exit 1; }
-    sleep 0.05
-  done
+  lan_wait_listening straggler.sh "$server" "$log"
   for ((n = 0; n < clients; n++)); do
     ip netns exec "$LAN-n$n" "$client_exe" "$(lan_server "$n")" 7000 >"$work/client$n.log" 2>&1 &
     pids+=($!)
