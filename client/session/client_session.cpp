@@ -29,7 +29,7 @@ FrameRun::FrameRun(const Scene& scene, const TraceScene& trace, const protocol::
       sink_(std::move(sink)),
       hooks_(std::move(hooks)) {
   const RenderParams& p = job_.params;
-  if (p.pilot != PilotMethod::kOff || p.time_limit > 0.0) renderer_.emplace(scene_, trace_, p);
+  if (!every_pixel_takes_spp(p)) renderer_.emplace(scene_, trace_, p);
 }
 
 void FrameRun::assign(const std::vector<uint32_t>& blocks) {

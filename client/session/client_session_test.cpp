@@ -327,6 +327,30 @@ TEST_F(ClientSessionTest, IntervalAndHalfBufferNeedNoMinima) {
   }
 }
 
+// Where the pilot would take every sample (spp <= 4) a frame of any method
+// renders as the fixed frame: block after block, in one round, no PILOT.
+TEST_F(ClientSessionTest, AMethodWithNothingToAdaptRendersTheFixedFrame) {
+  RenderParams fixed = tiny_params(4);
+  fixed.pilot = PilotMethod::kOff;
+  Recorded expected;
+  run_for(session, fixed, {2, 5}, expected.sink(), {}, 1).run_to_end();
+  for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kInterval}) {
+    RenderParams p = fixed;
+    p.pilot = method;
+    Recorded r;
+    FrameRun run = run_for(session, p, {2, 5}, r.sink(), {}, 1);
+    run.run_to_end();
+    EXPECT_EQ(r.events, expected.events) << pilot_method_name(method);
+    EXPECT_EQ(run.rounds(), 0u) << pilot_method_name(method);
+    for (uint32_t b : {2u, 5u}) {
+      EXPECT_EQ(r.blocks[b].rgb, expected.blocks[b].rgb) << pilot_method_name(method);
+      EXPECT_EQ(r.blocks[b].samples, expected.blocks[b].samples);
+      EXPECT_EQ(r.blocks[b].variance, expected.blocks[b].variance);
+    }
+  }
+  EXPECT_EQ(expected.events, (std::vector<std::string>{"block 2", "block 5", "done"}));
+}
+
 // Under a time limit the frame ends when the injected clock says so, and
 // still sends every block it holds, with the samples each pixel has.
 TEST_F(ClientSessionTest, ATimeLimitStillSendsEveryBlockHeld) {

@@ -44,6 +44,10 @@ PilotMethod effective_pilot(const RenderParams& params) {
   return pilot_samples(params.spp) < params.spp ? params.pilot : PilotMethod::kOff;
 }
 
+bool every_pixel_takes_spp(const RenderParams& params) {
+  return effective_pilot(params) == PilotMethod::kOff && params.time_limit <= 0.0;
+}
+
 double block_metric(PilotMethod method, std::span<const PilotPixel> pixels) {
   if (method == PilotMethod::kContrast) {
     double lo = 1.0, hi = 0.0;

@@ -45,6 +45,10 @@ bool uses_confidence_interval(PilotMethod method);
 // takes every sample (spp <= 4), since nothing is left to adapt and the
 // pilot round trip would only cost time.
 PilotMethod effective_pilot(const RenderParams& params);
+// Whether every pixel of the frame takes exactly `spp` samples: no adaptive
+// stop and no time limit. Such a frame renders block after block, without
+// rounds, and may order its samples for a whole spp (sample_sequence).
+bool every_pixel_takes_spp(const RenderParams& params);
 
 // The block's metric from its pilot samples' grey stop value (mean of
 // the three stop values), given per pixel as (sum, sum of squares, count).

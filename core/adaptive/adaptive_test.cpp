@@ -556,5 +556,24 @@ TEST(Adaptive, NothingAdaptsWhereThePilotTakesEverySample) {
   EXPECT_EQ(effective_pilot(p), PilotMethod::kOff);
 }
 
+// A frame takes exactly spp per pixel where nothing adapts and no clock cuts it.
+TEST(Adaptive, EveryPixelTakesSppWithoutAStopOrATimeLimit) {
+  RenderParams p;
+  p.spp = 64;
+  p.pilot = PilotMethod::kOff;
+  EXPECT_TRUE(every_pixel_takes_spp(p));
+  p.time_limit = 2.0;
+  EXPECT_FALSE(every_pixel_takes_spp(p)) << "the clock may cut a fixed frame short";
+  p.time_limit = 0.0;
+  for (PilotMethod method : {PilotMethod::kSnr, PilotMethod::kContrast, PilotMethod::kInterval,
+                             PilotMethod::kHalfBuffer}) {
+    p.pilot = method;
+    p.spp = 64;
+    EXPECT_FALSE(every_pixel_takes_spp(p)) << static_cast<int>(method);
+    p.spp = 4;
+    EXPECT_TRUE(every_pixel_takes_spp(p)) << "the pilot takes every sample";
+  }
+}
+
 }  // namespace
 }  // namespace dtracer

@@ -12,14 +12,13 @@
 namespace dtracer {
 
 SampleSequence sample_sequence(const RenderParams& params) {
-  const bool every_pixel_takes_spp =
-      effective_pilot(params) == PilotMethod::kOff && params.time_limit <= 0.0;
   // The error estimate reads the nets at P, P/2 and P/4: runs of P/4. And
   // runs divide spp: a part of a run would be a random part of its net.
   const uint32_t spp = std::max(params.spp, 1u);
   const int run_bits = std::min(static_cast<int>(std::bit_width(spp)) - 1 - 2,
                                 static_cast<int>(std::countr_zero(spp)));
-  return {params.seed, every_pixel_takes_spp ? static_cast<uint32_t>(std::max(run_bits, 0)) : 0u};
+  return {params.seed,
+          every_pixel_takes_spp(params) ? static_cast<uint32_t>(std::max(run_bits, 0)) : 0u};
 }
 
 void render_samples(const Scene& scene, const TraceScene& trace, const Block& block,

@@ -7,6 +7,8 @@
 // target (core/sampling, core/render).
 #pragma once
 
+#include <cassert>
+
 #include "core/sampling/pixel_sampler.h"
 #include "core/sampling/simd.h"
 
@@ -27,6 +29,8 @@ struct PixelSamplerLanes {
     s.draw_key[lane] = sampler.pixel_key_ + (uint64_t{sampler.dimension_} + 1) * kGolden;
     s.reversed_index[lane] = sampler.reversed_index_;
     s.dimension[lane] = sampler.dimension_;
+    // One frame's samplers: a lane of another sequence would draw in this one's runs.
+    assert(lane == 0 || s.shuffle_bits == sampler.shuffle_bits_);
     s.shuffle_bits = sampler.shuffle_bits_;
   }
   static State load(const PixelSampler::Batch<PixelSampler>& samplers) {
