@@ -83,6 +83,10 @@ inline constexpr std::array<std::pair<std::string_view, Roulette>, 2> kRouletteN
     {"thesis", Roulette::kThesis},
 }};
 
+// The most samples a pixel may take, whoever sets spp (command line, GUI,
+// settings file).
+inline constexpr uint32_t kMaxSpp = 1u << 20;
+
 struct RenderParams {
   uint32_t width = 320;
   uint32_t height = 240;

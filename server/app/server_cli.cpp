@@ -119,7 +119,11 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--algorithm", algorithm, "rt (Whitted ray tracing) or pt (path tracing)")
       ->check(CLI::IsMember({"rt", "pt"}));
   app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)");
-  app.add_option("--spp", p.spp, "samples per pixel (default 1)")->check(CLI::Range(1u, 1u << 20));
+  app.add_option("--spp", p.spp,
+                 "samples per pixel (default 1; with --time-limit or --target-error, as many "
+                 "as the budget takes: " +
+                     std::to_string(kMaxSpp) + ")")
+      ->check(CLI::Range(1u, kMaxSpp));
   app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
   app.add_option("--roulette", roulette,
                  "how a path ends: throughput (default: it carries the albedo, and after a few "
@@ -210,6 +214,9 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
                                  "needs an adaptive --psm (--psm off takes exactly --spp)");
     }
     p.roulette = *value_named<Roulette>(kRouletteNames, roulette);
+    // A time or an error to reach is the budget: one sample a pixel would
+    // spend none of it, so unless --spp caps them pixels take what it allows.
+    if ((p.time_limit > 0.0 || p.target_error > 0.0) && app.count("--spp") == 0) p.spp = kMaxSpp;
     if (command.token.empty()) {
       if (const char* token = std::getenv("DTRACER_TOKEN")) command.token = token;
     }

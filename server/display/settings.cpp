@@ -82,7 +82,7 @@ void clamp_settings(DisplaySettings& s) {
   RenderParams& p = s.render;
   p.depth = std::min(p.depth, 64u);
   p.bounces = std::min(p.bounces, 64u);
-  p.spp = std::clamp(p.spp, 1u, 1u << 20);
+  p.spp = std::clamp(p.spp, 1u, kMaxSpp);
   p.block_width = std::clamp(p.block_width, 1u, std::max(1u, p.width));
   p.block_height = std::clamp(p.block_height, 1u, std::max(1u, p.height));
   p.confidence = std::clamp(p.confidence, 0.5, 0.999999);
@@ -91,7 +91,7 @@ void clamp_settings(DisplaySettings& s) {
   p.range = std::clamp(p.range, 1e-6f, 1e6f);
   p.stop_range = std::clamp(p.stop_range, 1e-6f, 1e6f);
   s.speed = std::clamp(s.speed, 0.01f, 100.0f);
-  s.refine_spp = std::min(s.refine_spp, 1u << 20);
+  s.refine_spp = std::min(s.refine_spp, kMaxSpp);
   s.preview_scale = std::clamp(s.preview_scale, 1u, 4u);
 }
 

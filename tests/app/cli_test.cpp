@@ -151,6 +151,26 @@ TEST(Cli, AdaptiveIntervalIsTheDefaultAndOffStaysAvailable) {
   EXPECT_EQ(fixed->params.range, 4.0f);
 }
 
+// A time limit or an error target is the frame's budget: without --spp the
+// pixels are not held to one sample, which would spend none of it.
+TEST(Cli, ABudgetWithoutSppLetsPixelsTakeWhatItAllows) {
+  for (const char* budget : {"--time-limit", "--target-error"}) {
+    const std::optional<ServerCommand> open = parse({"scene.3ds", budget, "0.5"});
+    ASSERT_TRUE(open) << budget;
+    EXPECT_EQ(open->params.spp, kMaxSpp) << budget;
+    const std::optional<ServerCommand> capped = parse({"scene.3ds", budget, "0.5", "--spp", "256"});
+    ASSERT_TRUE(capped) << budget;
+    EXPECT_EQ(capped->params.spp, 256u) << budget;
+  }
+  const std::optional<ServerCommand> cut_fixed =
+      parse({"scene.3ds", "--psm", "off", "--time-limit", "2"});
+  ASSERT_TRUE(cut_fixed);
+  EXPECT_EQ(cut_fixed->params.spp, kMaxSpp) << "fixed sampling cut by the clock";
+  const std::optional<ServerCommand> plain = parse({"scene.3ds"});
+  ASSERT_TRUE(plain);
+  EXPECT_EQ(plain->params.spp, 1u);
+}
+
 TEST(Cli, EveryBinaryHasHelp) {
   const Outcome server = run("--help");
   EXPECT_EQ(server.exit_code, 0);
