@@ -7,7 +7,8 @@
 # Per scene (SCENES, default cornell glossy cornell-mirror; 320x240, B = 5):
 # a 4096-spp reference (two threads) and the fixed curve (one thread, 4 to
 # 1024 spp), both cached in OUT/SCENE; then dtracer_accuracy --study
-# time-limit with the default sampling (interval, max 4096) and fixed
+# time-limit with the default sampling (interval, at most MAX_SPP samples a
+# pixel: default 1048576, dtracer_server's under a time limit) and fixed
 # sampling cut by the same clock, at LIMITS1 seconds with one client and
 # LIMITS2 with two. The table compares each with fixed sampling run to its
 # end at the same CPU time (the fixed curve, log-log between its points).
@@ -19,6 +20,7 @@ build=${BUILD:-build}
 scenes=${SCENES:-cornell glossy cornell-mirror}
 limits1=${LIMITS1:-1,3,10,30,60}
 limits2=${LIMITS2:-1,3,10,30}
+max_spp=${MAX_SPP:-1048576}
 
 for s in $scenes; do
   d=$out/$s
@@ -33,8 +35,8 @@ for s in $scenes; do
   if ! grep -q "^$s,[0-9]*,[0-9]*,1,[0-9]*,1024," "$d/accuracy_fixed.csv" 2>/dev/null; then
     acc --threads 1 --study fixed --fixed-spp 4,8,16,32,64,128,256,512,1024
   fi
-  acc --threads 1 --study time-limit --methods interval --max-spp 4096 --time-limits "$limits1"
-  acc --threads 2 --study time-limit --methods interval --max-spp 4096 --time-limits "$limits2"
+  acc --threads 1 --study time-limit --methods interval --max-spp "$max_spp" --time-limits "$limits1"
+  acc --threads 2 --study time-limit --methods interval --max-spp "$max_spp" --time-limits "$limits2"
 done
 
 python3 - "$out" $scenes <<'EOF'
