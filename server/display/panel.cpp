@@ -100,7 +100,9 @@ void render_section(DisplaySettings& s) {
       "does not change it.");
   ImGui::EndDisabled();
   ImGui::InputDouble("time limit (s)", &p.time_limit, 1.0, 10.0, "%.1f");
-  tip("Seconds per frame the clients may spend; 0 = no limit.");
+  tip("Seconds per frame the clients may spend; 0 = no limit. Samples / pixel still caps\n"
+      "each pixel, so raise it for the time to be spent (the command line's --time-limit\n"
+      "without --spp lets a pixel take up to 2^20).");
   ImGui::BeginDisabled(p.pilot == PilotMethod::kOff);
   ImGui::InputDouble("target error", &p.target_error, 0.001, 0.01, "%.4f");
   tip("The estimated RMSE (linear radiance) a frame stops at; 0 = none. Each pixel stops\n"
