@@ -757,7 +757,7 @@ Message make_block(const BlockResult& result) {
   if (!layout.variances && std::any_of(result.variance.begin(), result.variance.end(),
                                        [](float v) { return v != 0.0f; }))
     throw std::invalid_argument("protocol: BLOCK: a pixel of one sample has no variance (0)");
-  PayloadWriter writer(4 * (result.rgb.size() + result.samples.size() + result.variance.size()));
+  PayloadWriter writer(layout.bytes_per_pixel() * result.samples.size());
   writer.f32s(result.rgb);
   if (layout.counts) writer.u32s(result.samples);
   if (layout.variances) writer.f32s(result.variance);  // one sample per pixel: no estimate, all 0
