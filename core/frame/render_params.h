@@ -84,8 +84,15 @@ inline constexpr std::array<std::pair<std::string_view, Roulette>, 2> kRouletteN
 }};
 
 // The most samples a pixel may take, whoever sets spp (command line, GUI,
-// settings file).
+// settings file, a RENDER line).
 inline constexpr uint32_t kMaxSpp = 1u << 20;
+// The deepest Whitted ray tree and the most scattering events of a path,
+// whoever sets them. A client holds a stack of D + 2 packets (whitted.h),
+// about 300 bytes each, so D is memory that a RENDER line asks for; and a
+// path in a closed white box ends only at B. 64 levels of mirrors of
+// reflection 0.9 still carry 0.1 % of the light.
+inline constexpr uint32_t kMaxDepth = 64;
+inline constexpr uint32_t kMaxBounces = 1024;
 
 struct RenderParams {
   uint32_t width = 320;

@@ -272,12 +272,17 @@ std::string float_text(T value) {
   return std::string(buffer.data(), end);
 }
 
-uint32_t parse_image_size(std::string_view token, std::string_view what) {
+uint32_t parse_at_most(std::string_view token, std::string_view what, uint32_t limit) {
   const uint32_t value = parse_u32(token, what);
-  if (value == 0) bad_line(std::string(what) + ": must be at least 1");
-  if (value > kMaxImageSide)
+  if (value > limit)
     over_limit(std::string(what) + ": " + std::to_string(value) + " exceeds the limit of " +
-               std::to_string(kMaxImageSide));
+               std::to_string(limit));
+  return value;
+}
+
+uint32_t parse_image_size(std::string_view token, std::string_view what) {
+  const uint32_t value = parse_at_most(token, what, kMaxImageSide);
+  if (value == 0) bad_line(std::string(what) + ": must be at least 1");
   return value;
 }
 
@@ -702,10 +707,10 @@ RenderJob parse_render(const Message& m) {
   p.camera.vertical_fov_degrees = parse_finite<float>(a[14], "RENDER fov");
   check_camera(p.camera);
   p.algorithm = parse_algorithm(a[15]);
-  p.depth = parse_u32(a[16], "RENDER depth");
-  p.spp = parse_u32(a[17], "RENDER spp");
+  p.depth = parse_at_most(a[16], "RENDER depth", kMaxDepth);
+  p.spp = parse_at_most(a[17], "RENDER spp", kMaxSpp);
   if (p.spp == 0) bad_line("RENDER spp: must be at least 1");
-  p.bounces = parse_u32(a[18], "RENDER bounces");
+  p.bounces = parse_at_most(a[18], "RENDER bounces", kMaxBounces);
   p.pilot = parse_pilot_method(a[19]);
   p.confidence = parse_finite<double>(a[20], "RENDER ci");
   if (!(p.confidence > 0 && p.confidence < 1))

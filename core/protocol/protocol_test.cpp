@@ -545,6 +545,17 @@ void expect_render_error(size_t index, std::string value, Code reply, std::strin
   expect_protocol_error([&] { parse_render(parse_one(format(m))); }, reply, needle);
 }
 
+TEST(Protocol, RenderTakesItsLimits) {
+  RenderJob job = sample_job();
+  job.params.depth = kMaxDepth;
+  job.params.spp = kMaxSpp;
+  job.params.bounces = kMaxBounces;
+  const RenderJob back = parse_render(parse_one(format(make_render(job))));
+  EXPECT_EQ(back.params.depth, kMaxDepth);
+  EXPECT_EQ(back.params.spp, kMaxSpp);
+  EXPECT_EQ(back.params.bounces, kMaxBounces);
+}
+
 TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(0, "x", Code::kBadLine, "RENDER frame");
   expect_render_error(1, "0", Code::kBadLine, "RENDER W");
@@ -557,8 +568,15 @@ TEST(ProtocolErrors, BadRenderValues) {
   expect_render_error(14, "0", Code::kBadLine, "RENDER fov");
   expect_render_error(15, "mlt", Code::kBadLine, "RENDER algorithm: \"mlt\" is neither rt nor pt");
   expect_render_error(16, "-1", Code::kBadLine, "RENDER depth");
+  // A client would hold D + 2 packets of rays: 4294967295 was a bad_alloc.
+  expect_render_error(16, "4294967295", Code::kLimit,
+                      "RENDER depth: 4294967295 exceeds the limit of 64");
+  expect_render_error(16, "65", Code::kLimit, "RENDER depth: 65 exceeds the limit of 64");
   expect_render_error(17, "0", Code::kBadLine, "RENDER spp: must be at least 1");
+  expect_render_error(17, "1048577", Code::kLimit,
+                      "RENDER spp: 1048577 exceeds the limit of 1048576");
   expect_render_error(18, "1.5", Code::kBadLine, "RENDER bounces");
+  expect_render_error(18, "1025", Code::kLimit, "RENDER bounces: 1025 exceeds the limit of 1024");
   expect_render_error(19, "on", Code::kBadLine, "RENDER psm");
   expect_render_error(20, "1", Code::kBadLine, "RENDER ci: 1 is not in (0, 1)");
   expect_render_error(21, "-1", Code::kBadLine, "RENDER time-limit: -1 is negative");

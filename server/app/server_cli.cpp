@@ -118,13 +118,15 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
   app.add_option("--clients", command.remote_clients, "wait for K clients to connect");
   app.add_option("--algorithm", algorithm, "rt (Whitted ray tracing) or pt (path tracing)")
       ->check(CLI::IsMember({"rt", "pt"}));
-  app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)");
+  app.add_option("--depth", p.depth, "Whitted branching depth D (default 5)")
+      ->check(CLI::Range(0u, kMaxDepth));
   app.add_option("--spp", p.spp,
                  "samples per pixel (default 1; with --time-limit or --target-error, as many "
                  "as the budget takes: " +
                      std::to_string(kMaxSpp) + ")")
       ->check(CLI::Range(1u, kMaxSpp));
-  app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)");
+  app.add_option("--bounces", p.bounces, "path tracing scattering events B (default 5)")
+      ->check(CLI::Range(0u, kMaxBounces));
   app.add_option("--roulette", roulette,
                  "how a path ends: throughput (default: it carries the albedo, and after a few "
                  "events it survives with its throughput), thesis (absorption is an event at "

@@ -80,8 +80,8 @@ bool same_settings(const RenderParams& a, const RenderParams& b) {
 
 void clamp_settings(DisplaySettings& s) {
   RenderParams& p = s.render;
-  p.depth = std::min(p.depth, 64u);
-  p.bounces = std::min(p.bounces, 64u);
+  p.depth = std::min(p.depth, kMaxDepth);
+  p.bounces = std::min(p.bounces, kMaxBounces);
   p.spp = std::clamp(p.spp, 1u, kMaxSpp);
   p.block_width = std::clamp(p.block_width, 1u, std::max(1u, p.width));
   p.block_height = std::clamp(p.block_height, 1u, std::max(1u, p.height));

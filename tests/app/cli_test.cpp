@@ -117,6 +117,10 @@ TEST(Cli, ErrorsNameTheProblemAndExitNonZero) {
       {kWhitted + " --stop-range nan --headless -o x.png", "--stop-range"},
       {kWhitted + " --range inf --headless -o x.png", "--range"},
       {kWhitted + " --target-error -0.1 --headless -o x.png", "--target-error"},
+      // Its clients failed with "std::bad_alloc" and the server waited for others.
+      {kWhitted + " --depth 4294967295 --headless -o x.png",
+       "--depth: Value 4294967295 not in range"},
+      {kWhitted + " --bounces 1025 --headless -o x.png", "--bounces: Value 1025 not in range"},
       {kWhitted + " --target-error nan --headless -o x.png", "--target-error"},
       {kWhitted + " --psm off --target-error 0.01 --headless -o x.png",
        "--target-error: needs an adaptive --psm"},
