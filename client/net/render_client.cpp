@@ -18,6 +18,7 @@
 #include <system_error>
 #include <thread>
 
+#include "client/net/outgoing_batch.h"
 #include "client/session/client_session.h"
 #include "core/protocol/protocol.h"
 #include "core/util/asio.h"
@@ -150,12 +151,42 @@ class ServerLink {
     return false;
   }
 
-  void write(const Message& message) {
-    const std::string header = protocol::format_header(message);
-    const std::array<asio::const_buffer, 2> buffers = {asio::buffer(header),
-                                                       asio::buffer(message.payload)};
-    asio::write(socket_, buffers);
+  // Writes `message` now, after any results still waiting in the batch.
+  void write(Message message) {
+    batch_.add(std::move(message), Clock::now());
+    flush();
   }
+
+  // A result (BLOCK, PILOT): it leaves with the batch, when that is due.
+  void send_soon(Message message) {
+    const Clock::time_point now = Clock::now();
+    batch_.add(std::move(message), now);
+    flush_if_due(now);
+  }
+
+  void flush_if_due(Clock::time_point now) {
+    if (batch_.due(now)) flush();
+  }
+
+  // The batch in one gather write.
+  void flush() {
+    if (batch_.empty()) return;
+    const std::vector<Message>& messages = batch_.messages();
+    std::vector<std::string> headers;
+    std::vector<asio::const_buffer> buffers;
+    headers.reserve(messages.size());
+    buffers.reserve(2 * messages.size());
+    for (const Message& message : messages) {
+      headers.push_back(protocol::format_header(message));
+      buffers.push_back(asio::buffer(headers.back()));
+      buffers.push_back(asio::buffer(message.payload));
+    }
+    asio::write(socket_, buffers);
+    batch_.clear();
+    last_write_ = Clock::now();
+  }
+
+  Clock::time_point last_write() const { return last_write_; }
 
  private:
   void take_parsed() {
@@ -196,6 +227,8 @@ class ServerLink {
   protocol::MessageParser parser_;
   std::deque<Message> inbox_;  // parsed, not yet handled
   std::array<char, 1 << 16> buffer_;
+  OutgoingBatch batch_;  // results not yet written
+  Clock::time_point last_write_ = Clock::now();
 };
 
 // The socket around a ClientSession: every message goes to the session,
@@ -214,6 +247,7 @@ class SocketClient {
       const std::optional<Message> message = link_.read_until(wake_at(), promised());
       if (message && !handle(*message)) return;
       work();
+      link_.flush();  // before waiting: nothing finished stays behind
     }
   }
 
@@ -254,9 +288,9 @@ class SocketClient {
     deadline_ = p.time_limit > 0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                       std::chrono::duration<double>(p.time_limit))
                                  : Clock::time_point::max();
-    FrameSink sink = message_sink([this](const Message& m) {
-      link_.write(m);
-      if (m.code == Code::kBlock) last_sent_ = Clock::now();
+    FrameSink sink = message_sink([this](Message m) {
+      if (m.code == Code::kBlock || m.code == Code::kPilot) return link_.send_soon(std::move(m));
+      link_.write(std::move(m));
     });
     FrameHooks hooks;
     hooks.between_packets = [this, frame = job.frame] {
@@ -290,17 +324,18 @@ class SocketClient {
     if (stop_ != nullptr && *stop_) throw StopRequested{};
   }
 
-  // Between packets: tells the server we are alive if we have been quiet a
-  // while (its --client-timeout drops clients that owe work and say nothing).
+  // Between packets: sends the results that have waited long enough, and
+  // tells the server we are alive if we have been quiet a while (its
+  // --client-timeout drops clients that owe work and say nothing).
   void keep_alive(uint32_t frame) {
     // The clock every 32nd packet: read at each, it was 1.2 % of a Whitted
     // animation's CPU, and 32 packets take a few milliseconds at most.
     if (++packets_unclocked_ < kPacketsPerClockRead) return;
     packets_unclocked_ = 0;
     const Clock::time_point now = Clock::now();
-    if (now - last_sent_ < kHeartbeatInterval) return;
+    link_.flush_if_due(now);
+    if (now - link_.last_write() < kHeartbeatInterval) return;
     link_.write(protocol::make_alive(frame));
-    last_sent_ = now;
   }
 
   static constexpr std::chrono::milliseconds kHeartbeatInterval{200};
@@ -311,7 +346,6 @@ class SocketClient {
   ClientSession session_;
   std::optional<FrameRun> run_;  // the last RENDER's frame, until a newer one
   Clock::time_point deadline_ = Clock::time_point::max();  // its time limit
-  Clock::time_point last_sent_ = Clock::now();
   uint32_t packets_unclocked_ = 0;
 };
 
@@ -346,7 +380,13 @@ Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& bac
   } catch (const StopRequested&) {
     // Nothing is half-written (writes are whole); closing is the goodbye.
     log << "dtracer_client: " << server << ": asked to stop; closing the connection\n";
-    if (link) link->close_gracefully(std::chrono::seconds(1));
+    if (link) {
+      try {
+        link->flush();  // the finished blocks still count
+      } catch (const std::exception&) {
+      }
+      link->close_gracefully(std::chrono::seconds(1));
+    }
     return Ending::kStopped;
   } catch (const protocol::ProtocolError& error) {
     log << "dtracer_client: " << server << " sent bad input: " << error.what() << "\n";

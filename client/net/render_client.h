@@ -1,7 +1,7 @@
 // The compute client: single-threaded and synchronous. It says HELLO,
 // receives the scene (or names the one it holds), builds its Embree scene on
 // INIT, renders the blocks each ASSIGN of a RENDER's frame names, and sends
-// each block back as it finishes.
+// the blocks back as they finish, a few at a time (outgoing_batch.h).
 #pragma once
 
 #include <atomic>

@@ -10,7 +10,7 @@ namespace dtracer {
 using protocol::Code;
 using protocol::Message;
 
-FrameSink message_sink(std::function<void(const Message&)> send) {
+FrameSink message_sink(std::function<void(Message)> send) {
   FrameSink sink;
   sink.block = [send](protocol::BlockResult result) { send(protocol::make_block(result)); };
   sink.pilot = [send](const protocol::PilotResult& pilot) { send(protocol::make_pilot(pilot)); };

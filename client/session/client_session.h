@@ -39,7 +39,7 @@ struct FrameSink {
   std::function<void(uint32_t frame)> done;                 // 401 DONE, one per ASSIGN
 };
 // A sink that turns each result into its protocol message.
-FrameSink message_sink(std::function<void(const protocol::Message&)> send);
+FrameSink message_sink(std::function<void(protocol::Message)> send);
 
 // What a frame asks of its surroundings while it renders; both may be empty.
 struct FrameHooks {
