@@ -177,9 +177,9 @@ uint32_t BlockScheduler::refill_target() const {
 // A queued frame's client that runs low takes from the queue, then backups.
 void BlockScheduler::refill(uint64_t id, Sends& sends) {
   if (timed() || complete() || ready_.count(id) == 0) return;
-  if (client(id).workable >= kAhead) return;
-  const uint32_t assignment = next_assignment_;
   const uint32_t target = refill_target();
+  if (client(id).workable >= std::max(kAhead, target / 2)) return;
+  const uint32_t assignment = next_assignment_;
   std::vector<uint32_t> picked;
   while (client(id).workable < target) {
     std::optional<uint32_t> next = next_queued();

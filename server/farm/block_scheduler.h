@@ -7,13 +7,17 @@
 // is) and sends what it returns, so that every decision can be tested
 // without a farm.
 //
-// Without a time limit the frame is a work queue. A ready client whose
-// blocks run low (fewer than kAhead it can work on: one to render while the
-// next is on its way) takes more, as many as it takes to hold a quarter of
-// an even share of the blocks left, remaining / (4 x ready clients), between
-// kAhead and kMostAhead: a frame of many cheap blocks (a 1-spp frame's 300
-// take 0.2 ms each) costs a few ASSIGNs and DONEs, not one of each per
-// block, and its last blocks still go out two at a time. A client that
+// Without a time limit the frame is a work queue. A ready client takes more
+// blocks once it holds fewer than half of a refill it can work on (and
+// fewer than kAhead at the least: one to render while the next is on its
+// way), as many as it takes to hold a quarter of an even share of the
+// blocks left, remaining / (4 x ready clients), between kAhead and
+// kMostAhead: a frame of many cheap blocks (a 1-spp frame's 300 take 0.2 ms
+// each) costs a few dozen ASSIGNs and DONEs, not one of each per block, and
+// its last blocks still go out two at a time. Half a refill ahead, because
+// results come back a few at a time (client/net/outgoing_batch.h): a client
+// topped up only when it was down to one block ran dry while its finished
+// ones and the next ASSIGN were on their way. A client that
 // joins takes its blocks at once. Once the queue is empty, a client with
 // room takes a backup copy of a block that one other client holds: the last
 // one of the client with the most left (the block it would reach last), the
@@ -67,8 +71,9 @@ namespace dtracer {
 
 class BlockScheduler {
  public:
-  // A client of a queued frame with fewer blocks than this to work on is
-  // sent more (refill_target's worth); backups go to it below this too.
+  // A client of a queued frame with fewer blocks than this (or than half of
+  // refill_target) to work on is sent more, up to refill_target; backups
+  // go to it below this.
   static constexpr uint32_t kAhead = 2;
   // The most blocks a refill tops a client up to.
   static constexpr uint32_t kMostAhead = 16;

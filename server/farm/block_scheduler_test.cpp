@@ -155,10 +155,11 @@ RenderParams three_hundred_blocks() {
   return frame_of(640, 480, 32, 1);
 }
 
-// A client runs low (below kAhead) before it is given more, and then takes a
-// quarter of an even share of the blocks left, at most kMostAhead: 300
-// blocks over 2 clients go out in 16s while 128 or more are left, then in
-// ever fewer, the last two at a time.
+// A client runs low (below half of a refill, at least kAhead) before it is
+// given more, and then is topped up to a quarter of an even share of the
+// blocks left, at most kMostAhead: 300 blocks over 2 clients go out 16 at
+// first and in 8s or more while 128 or more are left, then in ever fewer,
+// the last two at a time.
 TEST(BlockScheduler, ManyBlocksGoOutInSharesOfWhatIsLeft) {
   BlockScheduler schedule(1, three_hundred_blocks());
   Clients clients(schedule);
@@ -167,10 +168,10 @@ TEST(BlockScheduler, ManyBlocksGoOutInSharesOfWhatIsLeft) {
   ASSERT_EQ(start.size(), 4u);
   EXPECT_EQ(start[1].blocks.size(), 16u);  // 300 / (4 x 2) = 37, at most 16
   EXPECT_EQ(start[3].blocks.size(), 16u);
-  for (int i = 0; i < 14; ++i) EXPECT_EQ(clients.deliver(1), Sends{}) << i;  // 2 left: enough
-  const Sends more = clients.deliver(1);  // 1 left: topped up to 16
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(clients.deliver(1), Sends{}) << i;  // 8 left: enough
+  const Sends more = clients.deliver(1);  // 7 left: topped up to 16
   ASSERT_EQ(more.size(), 1u);
-  EXPECT_EQ(more[0].blocks, (Blocks{32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46}));
+  EXPECT_EQ(more[0].blocks, (Blocks{32, 33, 34, 35, 36, 37, 38, 39, 40}));
   // Client 1 delivers two blocks to each one of client 2's (twice as fast).
   std::vector<size_t> sizes;
   for (int turn = 0; !schedule.complete(); ++turn) {
