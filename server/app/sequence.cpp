@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/image/image_io.h"
+#include "core/util/background_priority.h"
 #include "core/util/error.h"
 
 namespace dtracer {
@@ -165,7 +166,8 @@ void write_all(const std::vector<std::filesystem::path>& files, const FrameImage
 // frame renders: a farm's clients would otherwise wait for each frame's
 // encoding and writing (a 640x480 BMP: about 3 ms, a tenth of a frame at 30
 // frames/s). One write at a time, so at most one finished frame waits in
-// memory; a write's error comes out of the next write() or finish().
+// memory; a write's error comes out of the next write() or finish(). The
+// writing thread runs at the lowest priority (background_priority.h).
 class FrameWriter {
  public:
   explicit FrameWriter(float range) : range_(range) {}
@@ -174,8 +176,11 @@ class FrameWriter {
   }
   void write(std::vector<std::filesystem::path> files, FrameImage image) {
     finish();
-    pending_ = std::async(std::launch::async, [files = std::move(files), image = std::move(image),
-                                               range = range_] { write_all(files, image, range); });
+    pending_ = std::async(std::launch::async,
+                          [files = std::move(files), image = std::move(image), range = range_] {
+                            lower_this_thread_to_background();
+                            write_all(files, image, range);
+                          });
   }
   void finish() {
     if (pending_.valid()) pending_.get();
