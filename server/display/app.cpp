@@ -91,8 +91,9 @@ int DisplayApp::run() {
 
 double DisplayApp::wait_seconds() const {
   const double now = now_seconds();
+  const bool scripted_action = !script_.finished() && !script_.waiting_for_frame();
   const bool moving = now - last_move_ < 2 * kSettleSeconds || animation_.playing() ||
-                      ImGui::IsAnyItemActive() || !script_.finished();
+                      ImGui::IsAnyItemActive() || scripted_action;
   const bool rendering = !frames_.status().complete;
   const double period = moving      ? kMovingFrameSeconds
                         : rendering ? kRenderingFrameSeconds

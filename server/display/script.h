@@ -52,6 +52,8 @@ class ScriptRunner {
   explicit ScriptRunner(std::vector<ScriptCommand> commands) : commands_(std::move(commands)) {}
 
   bool finished() const { return next_ >= commands_.size(); }
+  // At a `wait`: the script watches the frame render, as a user would.
+  bool waiting_for_frame() const { return !finished() && commands_[next_].name == "wait"; }
   // Runs commands until one must wait (for the frame or the clock) or the
   // script ends. Errors come back as InputError("file:line: name: problem").
   void step(ScriptHost& host, double now);

@@ -299,15 +299,19 @@ TEST(GuiScript, WaitsForTheFrameAndTheClock) {
       write_file(temp_dir("runner") / "s.txt", "orbit 1 2\nwait 10\nset spp 2\nsleep 1\nquit\n");
   ScriptRunner runner(load_gui_script(path));
   FakeHost host;
+  EXPECT_FALSE(runner.waiting_for_frame());
   runner.step(host, 0.0);
   EXPECT_EQ(host.ran, std::vector<std::string>{"orbit"});
   runner.step(host, 1.0);  // not settled yet
   EXPECT_EQ(host.ran.size(), 1u);
+  // The display redraws at its rendering rate, not its moving one, meanwhile.
+  EXPECT_TRUE(runner.waiting_for_frame());
   host.settled_ = true;
   runner.step(host, 2.0);  // wait done; set; sleep starts at 2.0
   EXPECT_EQ(host.ran, (std::vector<std::string>{"orbit", "set"}));
   runner.step(host, 2.5);
   EXPECT_EQ(host.ran.size(), 2u);
+  EXPECT_FALSE(runner.waiting_for_frame()) << "a sleep is the script's own timing";
   runner.step(host, 3.0);
   EXPECT_EQ(host.ran.back(), "quit");
   EXPECT_TRUE(runner.finished());
