@@ -6,13 +6,15 @@
 // context switches they caused cost more than the bytes.
 //
 // The batch is due once it holds kFullBytes, or once its oldest message has
-// waited kMaxWait (so a slow block never holds a finished one back for
-// long); whatever else is written (DONE, ALIVE, a reply) takes the batch
-// along first, in order.
+// waited kMaxWait: the client looks at each result it adds and every 32nd
+// camera packet, so a slow block holds a finished one back a little past
+// kMaxWait at most. Whatever else is written (DONE, ALIVE, a reply) takes
+// the batch along first, in order.
 #pragma once
 
 #include <chrono>
 #include <cstddef>
+#include <utility>
 #include <vector>
 
 #include "core/protocol/protocol.h"
@@ -38,11 +40,12 @@ class OutgoingBatch {
   }
 
   bool empty() const { return messages_.empty(); }
-  const std::vector<protocol::Message>& messages() const { return messages_; }
 
-  void clear() {
-    messages_.clear();
+  // The held messages, oldest first; the batch is empty after, whatever
+  // becomes of them (a write that fails half-way is not tried again).
+  std::vector<protocol::Message> take() {
     bytes_ = 0;
+    return std::exchange(messages_, {});
   }
 
  private:

@@ -33,7 +33,7 @@ TEST(OutgoingBatch, SmallResultsWaitUntilTheyFillTheBatch) {
   }
   batch.add(block_of(block), t0);
   EXPECT_TRUE(batch.due(t0));
-  EXPECT_EQ(batch.messages().size(), OutgoingBatch::kFullBytes / block + 1);
+  EXPECT_EQ(batch.take().size(), OutgoingBatch::kFullBytes / block + 1);
 }
 
 TEST(OutgoingBatch, AResultWaitsNoLongerThanTheMaximumWait) {
@@ -46,12 +46,12 @@ TEST(OutgoingBatch, AResultWaitsNoLongerThanTheMaximumWait) {
   EXPECT_TRUE(batch.due(t0 + OutgoingBatch::kMaxWait));
 }
 
-TEST(OutgoingBatch, ClearingStartsTheWaitAndTheBytesAfresh) {
+TEST(OutgoingBatch, TakingStartsTheWaitAndTheBytesAfresh) {
   OutgoingBatch batch;
   const Clock::time_point t0 = Clock::now();
   batch.add(block_of(OutgoingBatch::kFullBytes), t0);
   ASSERT_TRUE(batch.due(t0));
-  batch.clear();
+  EXPECT_EQ(batch.take().size(), 1u);
   EXPECT_TRUE(batch.empty());
   EXPECT_FALSE(batch.due(t0 + OutgoingBatch::kMaxWait));
   const Clock::time_point t1 = t0 + std::chrono::seconds(5);
@@ -66,10 +66,11 @@ TEST(OutgoingBatch, MessagesLeaveInTheOrderTheyCame) {
   batch.add(block_of(10, 'a'), t0);
   batch.add(Message{Code::kDone, {"7"}, {}}, t0);
   batch.add(block_of(10, 'b'), t0);
-  ASSERT_EQ(batch.messages().size(), 3u);
-  EXPECT_EQ(batch.messages()[0].payload, std::string(10, 'a'));
-  EXPECT_EQ(batch.messages()[1].code, Code::kDone);
-  EXPECT_EQ(batch.messages()[2].payload, std::string(10, 'b'));
+  const std::vector<Message> taken = batch.take();
+  ASSERT_EQ(taken.size(), 3u);
+  EXPECT_EQ(taken[0].payload, std::string(10, 'a'));
+  EXPECT_EQ(taken[1].code, Code::kDone);
+  EXPECT_EQ(taken[2].payload, std::string(10, 'b'));
 }
 
 }  // namespace

@@ -171,7 +171,7 @@ class ServerLink {
   // The batch in one gather write.
   void flush() {
     if (batch_.empty()) return;
-    const std::vector<Message>& messages = batch_.messages();
+    const std::vector<Message> messages = batch_.take();
     std::vector<std::string> headers;
     std::vector<asio::const_buffer> buffers;
     headers.reserve(messages.size());
@@ -182,7 +182,6 @@ class ServerLink {
       buffers.push_back(asio::buffer(message.payload));
     }
     asio::write(socket_, buffers);
-    batch_.clear();
     last_write_ = Clock::now();
   }
 
