@@ -1,8 +1,7 @@
 # The layers under the processes, in dependency order (each folder's header
 # comments say what it holds; docs/architecture.md has the map).
 
-# util: errors, the sRGB curve, atomic file writes, TCP keepalive, SHA-256, the Asio include,
-# the background priority of writing threads.
+# util: errors, the sRGB curve, atomic file writes, TCP keepalive, SHA-256, the Asio include.
 dtracer_layer(util util/atomic_file.cpp util/keepalive.cpp util/sha256.cpp)
 target_link_libraries(dtracer_util PUBLIC OpenSSL::Crypto)
 dtracer_add_tests(util/keepalive_test.cpp util/sha256_test.cpp util/srgb_test.cpp)

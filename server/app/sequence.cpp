@@ -1,5 +1,6 @@
 #include "server/app/sequence.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cctype>
@@ -13,7 +14,6 @@
 #include <sstream>
 
 #include "core/image/image_io.h"
-#include "core/util/background_priority.h"
 #include "core/util/error.h"
 
 namespace dtracer {
@@ -166,8 +166,15 @@ void write_all(const std::vector<std::filesystem::path>& files, const FrameImage
 // frame renders: a farm's clients would otherwise wait for each frame's
 // encoding and writing (a 640x480 BMP: about 3 ms, a tenth of a frame at 30
 // frames/s). One write at a time, so at most one finished frame waits in
-// memory; a write's error comes out of the next write() or finish(). The
-// writing thread runs at the lowest priority (background_priority.h).
+// memory; a write's error comes out of the next write() or finish().
+//
+// The writing thread runs at nice 10. Its write of frame k begins at the
+// very moment frame k + 1's RENDER must go out, and at normal priority it
+// took the core that the server's network thread or a local client was
+// woken on, and they waited out its 3 ms (docs/performance.md, the Whitted
+// animation). At nice 10 a woken thread preempts it, and it still has about
+// a tenth of a core when local clients keep both busy: time enough to finish
+// within the next frame, so that finish() does not make the clients wait.
 class FrameWriter {
  public:
   explicit FrameWriter(float range) : range_(range) {}
@@ -178,7 +185,7 @@ class FrameWriter {
     finish();
     pending_ = std::async(std::launch::async,
                           [files = std::move(files), image = std::move(image), range = range_] {
-                            lower_this_thread_to_background();
+                            setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
                             write_all(files, image, range);
                           });
   }

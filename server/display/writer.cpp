@@ -1,7 +1,5 @@
 #include "server/display/writer.h"
 
-#include "core/util/background_priority.h"
-
 namespace dtracer {
 
 BackgroundWriter::BackgroundWriter() : worker_([this] { work(); }) {}
@@ -36,7 +34,6 @@ void BackgroundWriter::wait_idle() {
 }
 
 void BackgroundWriter::work() {
-  lower_this_thread_to_background();
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
     wake_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
