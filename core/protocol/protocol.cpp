@@ -280,6 +280,13 @@ uint32_t parse_at_most(std::string_view token, std::string_view what, uint32_t l
   return value;
 }
 
+void check_block_pixels(uint32_t width, uint32_t height, std::string_view what) {
+  const uint64_t pixels = uint64_t{width} * height;
+  if (pixels > kMaxBlockPixels)
+    over_limit(std::string(what) + " BW x BH: " + std::to_string(pixels) +
+               " pixels exceed the limit of " + std::to_string(kMaxBlockPixels));
+}
+
 uint32_t parse_image_size(std::string_view token, std::string_view what) {
   const uint32_t value = parse_at_most(token, what, kMaxImageSide);
   if (value == 0) bad_line(std::string(what) + ": must be at least 1");
@@ -663,6 +670,7 @@ InitInfo parse_init(const Message& m) {
   info.height = parse_image_size(m.args[1], "INIT H");
   info.block_width = parse_image_size(m.args[2], "INIT BW");
   info.block_height = parse_image_size(m.args[3], "INIT BH");
+  check_block_pixels(info.block_width, info.block_height, "INIT");
   return info;
 }
 
@@ -701,6 +709,7 @@ RenderJob parse_render(const Message& m) {
   p.height = parse_image_size(a[2], "RENDER H");
   p.block_width = parse_image_size(a[3], "RENDER BW");
   p.block_height = parse_image_size(a[4], "RENDER BH");
+  check_block_pixels(p.block_width, p.block_height, "RENDER");
   p.camera.position = parse_vec3(a, 5, "p");
   p.camera.target = parse_vec3(a, 8, "t");
   p.camera.up = parse_vec3(a, 11, "u");

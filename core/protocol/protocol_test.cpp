@@ -550,10 +550,29 @@ TEST(Protocol, RenderTakesItsLimits) {
   job.params.depth = kMaxDepth;
   job.params.spp = kMaxSpp;
   job.params.bounces = kMaxBounces;
+  job.params.block_width = job.params.block_height = 4096;  // kMaxBlockPixels
   const RenderJob back = parse_render(parse_one(format(make_render(job))));
   EXPECT_EQ(back.params.depth, kMaxDepth);
   EXPECT_EQ(back.params.spp, kMaxSpp);
   EXPECT_EQ(back.params.bounces, kMaxBounces);
+  EXPECT_EQ(back.params.block_width, 4096u);
+}
+
+// A client holds a block's per-pixel state: one block of 32768 x 32768 was a bad_alloc.
+TEST(ProtocolErrors, BlocksOfTooManyPixels) {
+  for (const bool init : {true, false}) {
+    RenderJob job = sample_job();
+    job.params.block_width = 4097;
+    job.params.block_height = 4096;
+    const Message m = init ? make_init(job.params) : make_render(job);
+    SCOPED_TRACE(format_header(m));
+    expect_protocol_error(
+        [&] {
+          const Message parsed = parse_one(format(m));
+          init ? (void)parse_init(parsed) : (void)parse_render(parsed);
+        },
+        Code::kLimit, "BW x BH: 16781312 pixels exceed the limit of 16777216");
+  }
 }
 
 TEST(ProtocolErrors, BadRenderValues) {

@@ -19,6 +19,7 @@
 
 #include "core/image/image_io.h"
 #include "core/loader/scene_loader.h"
+#include "core/protocol/protocol.h"
 #include "core/scene/camera_path.h"
 #include "core/util/error.h"
 #include "server/app/server_cli.h"
@@ -175,6 +176,14 @@ TEST(GuiSettings, ApplySettingParsesAndChecks) {
   EXPECT_THROW(apply_setting(s, "target_error", "small"), InputError);
   apply_setting(s, "target_error", "-1");  // held to the range RENDER accepts
   EXPECT_EQ(s.render.target_error, 0.0);
+  apply_setting(s, "depth", "1000");
+  apply_setting(s, "bounces", "100000");
+  EXPECT_EQ(s.render.depth, kMaxDepth);
+  EXPECT_EQ(s.render.bounces, kMaxBounces);
+  s.render.width = s.render.height = 8192;
+  apply_setting(s, "block", "8192x8192");
+  EXPECT_EQ(s.render.block_width, 8192u);
+  EXPECT_EQ(uint64_t{s.render.block_width} * s.render.block_height, protocol::kMaxBlockPixels);
 }
 
 TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {
