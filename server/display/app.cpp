@@ -19,6 +19,11 @@ constexpr double kSettleSeconds = 0.15;     // no move for this long: refine
 constexpr double kClientPollSeconds = 0.5;  // clients() takes the server's lock
 constexpr double kMovingFrameSeconds = 1.0 / 60.0;
 constexpr double kRenderingFrameSeconds = 1.0 / 20.0;  // blocks arriving: leave the CPU to clients
+// A time-limited frame's blocks all come at its limit (docs/accuracy.md §4):
+// until then only the panel's clock moves, and under Xvfb a redraw at 20 Hz
+// took 40 % of a core from the local clients (cornell at 10 s: 191 spp
+// against 247 headless).
+constexpr double kTimedFrameSeconds = 0.25;
 constexpr double kIdleFrameSeconds = 0.5;              // input and blocks wake the loop anyway
 constexpr double kRedrawSeconds = 0.5;                 // redraw anyway: repairs an exposed window
 
@@ -95,9 +100,11 @@ double DisplayApp::wait_seconds() const {
   const bool moving = now - last_move_ < 2 * kSettleSeconds || animation_.playing() ||
                       ImGui::IsAnyItemActive() || scripted_action;
   const bool rendering = !frames_.status().complete;
-  const double period = moving      ? kMovingFrameSeconds
-                        : rendering ? kRenderingFrameSeconds
-                                    : kIdleFrameSeconds;
+  const bool timed = frames_.params().time_limit > 0.0;
+  const double period = moving               ? kMovingFrameSeconds
+                        : rendering && timed ? kTimedFrameSeconds
+                        : rendering          ? kRenderingFrameSeconds
+                                             : kIdleFrameSeconds;
   return std::max(0.0, last_ui_frame_ + period - now);
 }
 
