@@ -1,0 +1,118 @@
+#!/usr/bin/env bash
+# Time-limited frames as users get them, through dtracer_server with local
+# clients, against fixed frames of the same server at equal wall time
+# (docs/accuracy.md §4, "Through the server"):
+#
+#   bench/accuracy/display_time_limit.sh [OUT]     # default out/display-time-limit
+#
+# Per scene (SCENES, default cornell; 320x240, B = 5, CLIENTS local clients,
+# default 2) and time limit (LIMITS, default "1 3 10" seconds), three ways
+# of asking for the same frame: headless (--time-limit T), the display
+# (its time limit set to T, under xvfb-run; skipped without it) and the
+# real-time mode (--mode realtime, a camera path that stands still for
+# 3 T, every frame time-limited). Fixed frames of FIXED spp (default "16 32
+# 64 128 256 512") give the curve of RMSE against frame time. A frame's time
+# is the server's "frame k in T s"; RMSE is against the 2048-spp references
+# of bench/peer/peer_compare.py (out/peer/refs, their own variance taken
+# out: bench/peer/image_mse.py, which needs Mitsuba: bench/peer/install-peer.sh).
+# BUILD (default build) holds dtracer_server.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=${1:-out/display-time-limit}
+build=${BUILD:-build}
+scenes=${SCENES:-cornell}
+limits=${LIMITS:-1 3 10}
+fixed=${FIXED:-16 32 64 128 256 512}
+clients=${CLIENTS:-2}
+refs=${REFS:-out/peer/refs}
+
+server() {  # server LOG ARGS...: runs dtracer_server, its log in LOG
+  local log=$1
+  shift
+  "$build/dtracer_server" "$@" > "$log" 2>&1 || { cat "$log" >&2; exit 1; }
+}
+
+for s in $scenes; do
+  [[ -f $refs/$s-dt-ref-a.exr ]] || {
+    echo "display_time_limit.sh: no $refs/$s-dt-ref-a.exr (run bench/peer/peer_compare.py first)" >&2
+    exit 2
+  }
+  d=$out/$s
+  mkdir -p "$d"
+  common=("scenes/$s/$s.3ds" "scenes/$s/$s.cfg" 320 240 --local-clients "$clients" --algorithm pt
+    --bounces 5)
+  for n in $fixed; do
+    server "$d/fixed-$n.log" "${common[@]}" --headless --psm off --spp "$n" -o "$d/fixed-$n.exr"
+  done
+  for t in $limits; do
+    server "$d/headless-$t.log" "${common[@]}" --headless --time-limit "$t" -o "$d/headless-$t.exr"
+    span=$(python3 -c "print(3 * $t)")
+    # A path that stands still at the scene's own camera (--describe's).
+    python3 - "$d/still.txt" "$span" "$build" "$s" <<'EOF'
+import re, subprocess, sys
+path, span, build, scene = sys.argv[1:]
+text = subprocess.run([f"{build}/dtracer_server", f"scenes/{scene}/{scene}.3ds",
+                       f"scenes/{scene}/{scene}.cfg", "320", "240", "--describe"],
+                      capture_output=True, text=True, check=True).stdout
+view = re.search(r"camera +at (\S+ \S+ \S+) looking at (\S+ \S+ \S+), vertical fov (\S+)", text)
+if not view:
+    sys.exit("display_time_limit.sh: --describe printed no camera:\n" + text)
+p, t, fov = view.groups()
+open(path, "w").write(f"0 {p} {t} {fov}\n{span} {p} {t} {fov}\n")
+EOF
+    server "$d/realtime-$t.log" "${common[@]}" --headless --time-limit "$t" --path "$d/still.txt" \
+      --mode realtime -o "$d/realtime-$t-%04d.exr"
+    if command -v xvfb-run > /dev/null; then
+      printf 'wait 600\nexport %s\nquit\n' "$d/display-$t.exr" > "$d/display-$t.txt"
+      xvfb-run -a -s "-screen 0 1280x800x24" "$build/dtracer_server" "${common[@]}" \
+        --time-limit "$t" --gui-script "$d/display-$t.txt" > "$d/display-$t.log" 2>&1 ||
+        { cat "$d/display-$t.log" >&2; exit 1; }
+    fi
+  done
+done
+
+python3 - "$out" "$refs" "$scenes" "$limits" "$fixed" <<'EOF'
+import glob, math, os, re, subprocess, sys
+out, refs, scenes, limits, fixed = sys.argv[1], sys.argv[2], *[a.split() for a in sys.argv[3:]]
+import mitsuba as mi
+mi.set_variant("scalar_rgb")
+import numpy as np
+
+def frame_seconds(log):  # the server's "frame k (...) in T s" or the display's "refined frame k (...) in T s"
+    return [float(m.group(1)) for m in re.finditer(r"frame \d+ \(.*?\) in ([0-9.e-]+) s", open(log).read())]
+
+def mse(ref_a, ref_b, image):
+    line = subprocess.run(["python3", "bench/peer/image_mse.py", ref_a, ref_b, image],
+                          capture_output=True, text=True, check=True).stdout
+    return float(re.search(r"MSE ([0-9.e+-]+)", line).group(1))
+
+def spp(image):
+    return float(np.array(mi.Bitmap(image))[..., 3].mean())
+
+print("| scene | asked as | limit s | frame s | mean spp | RMSE | fixed RMSE at equal time | **RMSE / fixed's** |")
+print("|---|---|---:|---:|---:|---:|---:|---:|")
+for s in scenes:
+    d = os.path.join(out, s)
+    a, b = (os.path.join(refs, f"{s}-dt-ref-{h}.exr") for h in "ab")
+    curve = sorted((frame_seconds(f"{d}/fixed-{n}.log")[0], math.sqrt(mse(a, b, f"{d}/fixed-{n}.exr")))
+                   for n in fixed)
+    def fixed_at(t):  # log-log between the fixed frames' points, extended at the ends
+        pts = [(math.log(x), math.log(y)) for x, y in curve]
+        i = max(1, min(len(pts) - 1, sum(1 for x, _ in pts if x < math.log(t))))
+        (x0, y0), (x1, y1) = pts[i - 1], pts[i]
+        return math.exp(y0 + (y1 - y0) * (math.log(t) - x0) / (x1 - x0))
+    for t in limits:
+        runs = [("headless", [f"{d}/headless-{t}.exr"], frame_seconds(f"{d}/headless-{t}.log"))]
+        frames = sorted(glob.glob(f"{d}/realtime-{t}-*.exr"))
+        runs.append(("realtime", frames, frame_seconds(f"{d}/realtime-{t}.log")))
+        if os.path.exists(f"{d}/display-{t}.exr"):
+            runs.append(("display", [f"{d}/display-{t}.exr"], frame_seconds(f"{d}/display-{t}.log")))
+        for name, images, seconds in runs:
+            seconds = seconds[: len(images)]
+            rmse = [math.sqrt(mse(a, b, im)) for im in images]
+            ratios = [r / fixed_at(x) for r, x in zip(rmse, seconds)]
+            mean = lambda v: sum(v) / len(v)
+            print(f"| {s} | {name} ({len(images)} frame{'s' if len(images) > 1 else ''}) | {t} "
+                  f"| {mean(seconds):.2f} | {mean([spp(im) for im in images]):.1f} | {mean(rmse):.5f} "
+                  f"| {mean([fixed_at(x) for x in seconds]):.5f} | **{mean(ratios):.3f}** |")
+EOF
