@@ -26,6 +26,11 @@ fixed=${FIXED:-16 32 64 128 256 512}
 clients=${CLIENTS:-2}
 refs=${REFS:-out/peer/refs}
 
+python3 -c "import mitsuba" 2> /dev/null || {
+  echo "display_time_limit.sh: needs Mitsuba 3's Python module for the EXRs (bash bench/peer/install-peer.sh)" >&2
+  exit 2
+}
+
 server() {  # server LOG ARGS...: runs dtracer_server, its log in LOG
   local log=$1
   shift

@@ -25,6 +25,7 @@ done
 for build in "${builds[@]}"; do
   [[ -x $build/dtracer_server ]] || { echo "whitted_animation.sh: no $build/dtracer_server" >&2; exit 2; }
 done
+[[ -x /usr/bin/time ]] || { echo "whitted_animation.sh: needs GNU time (apt-get install time)" >&2; exit 2; }
 has_perf=0
 perf stat -e context-switches -- true > /dev/null 2>&1 && has_perf=1
 
