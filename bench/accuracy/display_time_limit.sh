@@ -49,22 +49,14 @@ for s in $scenes; do
   for n in $fixed; do
     server "$d/fixed-$n.log" "${common[@]}" --headless --psm off --spp "$n" -o "$d/fixed-$n.exr"
   done
+  # A path that stands still at the scene's own camera (--describe's), for the real-time mode.
+  view=$("$build/dtracer_server" "scenes/$s/$s.3ds" "scenes/$s/$s.cfg" 320 240 --describe 2> /dev/null |
+    sed -n 's/^camera *at \(.*\) looking at \(.*\), vertical fov \(.*\)$/\1 \2 \3/p')
+  [[ -n $view ]] || { echo "display_time_limit.sh: --describe printed no camera for $s" >&2; exit 1; }
   for t in $limits; do
     server "$d/headless-$t.log" "${common[@]}" --headless --time-limit "$t" -o "$d/headless-$t.exr"
-    span=$(python3 -c "print(3 * $t)")
-    # A path that stands still at the scene's own camera (--describe's).
-    python3 - "$d/still.txt" "$span" "$build" "$s" <<'EOF'
-import re, subprocess, sys
-path, span, build, scene = sys.argv[1:]
-text = subprocess.run([f"{build}/dtracer_server", f"scenes/{scene}/{scene}.3ds",
-                       f"scenes/{scene}/{scene}.cfg", "320", "240", "--describe"],
-                      capture_output=True, text=True, check=True).stdout
-view = re.search(r"camera +at (\S+ \S+ \S+) looking at (\S+ \S+ \S+), vertical fov (\S+)", text)
-if not view:
-    sys.exit("display_time_limit.sh: --describe printed no camera:\n" + text)
-p, t, fov = view.groups()
-open(path, "w").write(f"0 {p} {t} {fov}\n{span} {p} {t} {fov}\n")
-EOF
+    printf '0 %s\n%s %s\n' "$view" "$(python3 -c "print(3 * $t)")" "$view" > "$d/still.txt"
+    rm -f "$d/realtime-$t-"*.exr  # a frame count of an earlier run would linger
     server "$d/realtime-$t.log" "${common[@]}" --headless --time-limit "$t" --path "$d/still.txt" \
       --mode realtime -o "$d/realtime-$t-%04d.exr"
     if command -v xvfb-run > /dev/null; then
@@ -86,10 +78,10 @@ import numpy as np
 def frame_seconds(log):  # the server's "frame k (...) in T s" or the display's "refined frame k (...) in T s"
     return [float(m.group(1)) for m in re.finditer(r"frame \d+ \(.*?\) in ([0-9.e-]+) s", open(log).read())]
 
-def mse(ref_a, ref_b, image):
-    line = subprocess.run(["python3", "bench/peer/image_mse.py", ref_a, ref_b, image],
+def mse_of(ref_a, ref_b, images):  # one image_mse.py run: the references are read once
+    text = subprocess.run(["python3", "bench/peer/image_mse.py", ref_a, ref_b, *images],
                           capture_output=True, text=True, check=True).stdout
-    return float(re.search(r"MSE ([0-9.e+-]+)", line).group(1))
+    return {m.group(1): float(m.group(2)) for m in re.finditer(r"^(.+): MSE ([0-9.e+-]+)", text, re.M)}
 
 def spp(image):
     return float(np.array(mi.Bitmap(image))[..., 3].mean())
@@ -99,7 +91,8 @@ print("|---|---|---:|---:|---:|---:|---:|---:|")
 for s in scenes:
     d = os.path.join(out, s)
     a, b = (os.path.join(refs, f"{s}-dt-ref-{h}.exr") for h in "ab")
-    curve = sorted((frame_seconds(f"{d}/fixed-{n}.log")[0], math.sqrt(mse(a, b, f"{d}/fixed-{n}.exr")))
+    mse = mse_of(a, b, sorted(glob.glob(f"{d}/*.exr")))
+    curve = sorted((frame_seconds(f"{d}/fixed-{n}.log")[0], math.sqrt(mse[f"{d}/fixed-{n}.exr"]))
                    for n in fixed)
     def fixed_at(t):  # log-log between the fixed frames' points, extended at the ends
         pts = [(math.log(x), math.log(y)) for x, y in curve]
@@ -114,7 +107,7 @@ for s in scenes:
             runs.append(("display", [f"{d}/display-{t}.exr"], frame_seconds(f"{d}/display-{t}.log")))
         for name, images, seconds in runs:
             seconds = seconds[: len(images)]
-            rmse = [math.sqrt(mse(a, b, im)) for im in images]
+            rmse = [math.sqrt(mse[im]) for im in images]
             ratios = [r / fixed_at(x) for r, x in zip(rmse, seconds)]
             mean = lambda v: sum(v) / len(v)
             print(f"| {s} | {name} ({len(images)} frame{'s' if len(images) > 1 else ''}) | {t} "
