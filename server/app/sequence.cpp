@@ -1,20 +1,20 @@
 #include "server/app/sequence.h"
 
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <future>
 #include <iomanip>
 #include <iostream>
 #include <mutex>
 #include <sstream>
+#include <stdexcept>
 
 #include "core/image/image_io.h"
 #include "core/util/error.h"
+#include "server/app/background_writer.h"
 
 namespace dtracer {
 namespace {
@@ -166,7 +166,7 @@ void write_all(const std::vector<std::filesystem::path>& files, const FrameImage
 // frame renders: a farm's clients would otherwise wait for each frame's
 // encoding and writing (a 640x480 BMP: about 3 ms, a tenth of a frame at 30
 // frames/s). One write at a time, so at most one finished frame waits in
-// memory; a write's error comes out of the next write() or finish().
+// memory; a write's error stops the sequence at the next frame or the end.
 //
 // The writing thread runs at nice 10. Its write of frame k begins at the
 // very moment frame k + 1's RENDER must go out, and at normal priority it
@@ -174,28 +174,31 @@ void write_all(const std::vector<std::filesystem::path>& files, const FrameImage
 // woken on, and they waited out its 3 ms (docs/performance.md, the Whitted
 // animation). At nice 10 a woken thread preempts it, and it still has about
 // a tenth of a core when local clients keep both busy: time enough to finish
-// within the next frame, so that finish() does not make the clients wait.
+// within the next frame, so that the next post() does not make the clients
+// wait.
 class FrameWriter {
  public:
   explicit FrameWriter(float range) : range_(range) {}
-  ~FrameWriter() {
-    if (pending_.valid()) pending_.wait();
-  }
   void write(std::vector<std::filesystem::path> files, FrameImage image) {
-    finish();
-    pending_ = std::async(std::launch::async,
-                          [files = std::move(files), image = std::move(image), range = range_] {
-                            setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
-                            write_all(files, image, range);
-                          });
+    writer_.post([files = std::move(files), image = std::move(image),
+                  range = range_] { write_all(files, image, range); },
+                 "");
+    throw_errors();
   }
   void finish() {
-    if (pending_.valid()) pending_.get();
+    writer_.wait_idle();
+    throw_errors();
   }
 
  private:
+  void throw_errors() {
+    for (const WriteResult& result : writer_.take_results()) {
+      if (result.error) throw std::runtime_error(result.message);
+    }
+  }
+
   float range_;
-  std::future<void> pending_;
+  BackgroundWriter writer_{{.max_pending = 1, .nice = 10}};
 };
 
 }  // namespace

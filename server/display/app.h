@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/scene/scene.h"
+#include "server/app/background_writer.h"
 #include "server/display/animation.h"
 #include "server/display/camera.h"
 #include "server/display/export.h"
@@ -24,7 +25,6 @@
 #include "server/display/settings.h"
 #include "server/display/timing.h"
 #include "server/display/window.h"
-#include "server/display/writer.h"
 #include "server/farm/render_server.h"
 
 namespace dtracer {
@@ -92,7 +92,11 @@ class DisplayApp : public ScriptHost {
   AnimationEdit edit_;
   ScriptRunner script_;
   UiTiming timing_;
-  BackgroundWriter writer_;  // after the models: its jobs hold copies, not references
+  // After the models: its jobs hold copies, not references. An animation
+  // rendered to files posts a copy of each frame: with at most two pending, a
+  // disk slower than the farm holds the animation back instead of filling
+  // memory with frames (a 3840x2160 frame is 166 MB).
+  BackgroundWriter writer_{{.max_pending = 2}};
 
   std::vector<ClientStatus> clients_;
   double clients_polled_ = -1.0;

@@ -1,8 +1,12 @@
-#include "server/display/writer.h"
+#include "server/app/background_writer.h"
+
+#include <sys/resource.h>
+#include <unistd.h>
 
 namespace dtracer {
 
-BackgroundWriter::BackgroundWriter() : worker_([this] { work(); }) {}
+BackgroundWriter::BackgroundWriter(WriterOptions options)
+    : options_(options), worker_([this] { work(); }) {}
 
 BackgroundWriter::~BackgroundWriter() {
   {
@@ -15,7 +19,9 @@ BackgroundWriter::~BackgroundWriter() {
 
 void BackgroundWriter::post(std::function<void()> job, std::string done) {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (options_.max_pending > 0)
+      idle_.wait(lock, [this] { return pending() < options_.max_pending; });
     jobs_.emplace_back(std::move(job), std::move(done));
   }
   wake_.notify_all();
@@ -30,10 +36,13 @@ std::vector<WriteResult> BackgroundWriter::take_results() {
 
 void BackgroundWriter::wait_idle() {
   std::unique_lock<std::mutex> lock(mutex_);
-  idle_.wait(lock, [this] { return !running_job_ && jobs_.empty(); });
+  idle_.wait(lock, [this] { return pending() == 0; });
 }
 
 void BackgroundWriter::work() {
+  // A failed setpriority leaves the worker at the process's priority: slower
+  // for the rest, never wrong.
+  if (options_.nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), options_.nice);
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
     wake_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });

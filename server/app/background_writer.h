@@ -1,10 +1,11 @@
-// Writes files off the UI thread: encoding a PNG or EXR takes longer than a
-// UI frame, and an animation rendered to files writes one per frame. Jobs
-// run in order on one worker thread; their outcomes come back as messages
-// for the panel and the log.
+// Writes files on a worker thread of its own, so that neither the display's
+// UI thread nor a sequence's clients wait for the encoding (a 640x480 BMP
+// takes about 3 ms, a PNG or EXR more). Jobs run one at a time in the order
+// posted; their outcomes come back as messages for the panel or the log.
 #pragma once
 
 #include <condition_variable>
+#include <cstddef>
 #include <deque>
 #include <functional>
 #include <mutex>
@@ -15,13 +16,21 @@
 namespace dtracer {
 
 struct WriteResult {
-  std::string message;  // "wrote FILE" or the error
+  std::string message;  // the job's `done` text, or the error
   bool error = false;
+};
+
+struct WriterOptions {
+  // post() waits while this many jobs are queued or running (0: never), so
+  // that frames waiting to be written cannot pile up in memory.
+  size_t max_pending = 0;
+  // The worker's nice value (0: the process's own).
+  int nice = 0;
 };
 
 class BackgroundWriter {
  public:
-  BackgroundWriter();
+  explicit BackgroundWriter(WriterOptions options = {});
   ~BackgroundWriter();  // finishes every job posted before it
   BackgroundWriter(const BackgroundWriter&) = delete;
   BackgroundWriter& operator=(const BackgroundWriter&) = delete;
@@ -35,10 +44,12 @@ class BackgroundWriter {
 
  private:
   void work();
+  size_t pending() const { return jobs_.size() + (running_job_ ? 1 : 0); }
 
+  const WriterOptions options_;
   std::mutex mutex_;
   std::condition_variable wake_;  // the worker: a job or stopping
-  std::condition_variable idle_;  // wait_idle(): a job finished
+  std::condition_variable idle_;  // post() and wait_idle(): a job finished
   std::deque<std::pair<std::function<void()>, std::string>> jobs_;
   std::vector<WriteResult> results_;
   bool running_job_ = false;
