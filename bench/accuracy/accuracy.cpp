@@ -73,6 +73,7 @@
 #include "core/frame/frame_image.h"
 #include "core/image/image_io.h"
 #include "core/loader/scene_loader.h"
+#include "core/protocol/protocol.h"
 #include "core/render/render.h"
 #include "core/sampling/rng.h"
 #include "core/util/atomic_file.h"
@@ -481,10 +482,14 @@ bool parse_size(const std::string& text, uint32_t& w, uint32_t& h) {
   if (x == std::string::npos) return false;
   try {
     size_t used = 0;
-    w = static_cast<uint32_t>(std::stoul(text.substr(0, x), &used));
+    const unsigned long width = std::stoul(text.substr(0, x), &used);
     if (used != x) return false;
-    h = static_cast<uint32_t>(std::stoul(text.substr(x + 1), &used));
-    return used == text.size() - x - 1 && w > 0 && h > 0;
+    const unsigned long height = std::stoul(text.substr(x + 1), &used);
+    if (used != text.size() - x - 1 || width == 0 || height == 0) return false;
+    if (std::max(width, height) > protocol::kMaxImageSide) return false;  // not cut to 32 bits
+    w = static_cast<uint32_t>(width);
+    h = static_cast<uint32_t>(height);
+    return true;
   } catch (const std::exception&) {
     return false;
   }
@@ -1245,14 +1250,16 @@ int main(int argc, char** argv) {
   app.add_option("words", positionals, "SCENE.3ds [CONFIG]")->required()->expected(1, 2);
   app.add_option("--reference", reference, "reference image (EXR, linear radiance)");
   app.add_option("--reference-spp", o.reference_spp,
-                 "render the reference with N spp (another seed), cached in DIR");
+                 "render the reference with N spp (another seed), cached in DIR")
+      ->check(CLI::Range(0u, kMaxSpp));
   app.add_option("--reference-passes", o.reference_passes,
                  "independent passes of the rendered reference, for its noise (default 16)")
       ->check(CLI::Range(2u, 1u << 16));
   app.add_option("--reference-seed", o.reference_seed, "seed of the rendered reference's first pass");
   app.add_option("--size", size, "render size WxH (default 320x240)");
   app.add_option("--block", block, "block size WxH (default 32x32)");
-  app.add_option("--bounces", o.bounces, "path tracing scattering events B (default 5)");
+  app.add_option("--bounces", o.bounces, "path tracing scattering events B (default 5)")
+      ->check(CLI::Range(0u, kMaxBounces));
   std::string roulette{name_of<Roulette>(kRouletteNames, o.roulette)};
   app.add_option("--roulette", roulette,
                  "how paths end: " + name_list<Roulette>(kRouletteNames) + " (default " +
@@ -1295,9 +1302,11 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("give exactly one of --reference REF.exr and --reference-spp N");
     if (!reference.empty()) o.reference_file = fs::path(reference);
     if (!size.empty() && !parse_size(size, o.width, o.height))
-      throw CLI::ValidationError("--size", "'" + size + "' is not WxH");
+      throw CLI::ValidationError("--size", "'" + size + "' is not WxH, sides 1.." +
+                                               std::to_string(protocol::kMaxImageSide));
     if (!parse_size(block, o.block_width, o.block_height))
-      throw CLI::ValidationError("--block", "'" + block + "' is not WxH");
+      throw CLI::ValidationError("--block", "'" + block + "' is not WxH, sides 1.." +
+                                                std::to_string(protocol::kMaxImageSide));
     if (const auto r = value_named<Roulette>(kRouletteNames, roulette)) {
       o.roulette = *r;
     } else {
@@ -1339,10 +1348,21 @@ int main(int argc, char** argv) {
       if (!(t > 0.0 && std::isfinite(t)))
         throw CLI::ValidationError("--time-limits", "limits are finite and positive");
     }
-    for (uint32_t v : o.fixed_spp)
-      if (v == 0) throw CLI::ValidationError("--fixed-spp", "spp are positive");
-    for (uint32_t v : o.max_spp)
-      if (v == 0) throw CLI::ValidationError("--max-spp", "spp are positive");
+    // The limits a render accepts anywhere else (RENDER, dtracer_server's
+    // flags): past them a render would not end, or not fit in memory.
+    const auto check_spp = [](const std::vector<uint32_t>& list, const char* flag) {
+      for (uint32_t v : list) {
+        if (v == 0 || v > kMaxSpp)
+          throw CLI::ValidationError(flag, "spp are 1.." + std::to_string(kMaxSpp));
+      }
+    };
+    check_spp(o.fixed_spp, "--fixed-spp");
+    check_spp(o.max_spp, "--max-spp");
+    check_spp(o.equal_time_spp, "--equal-time-spp");
+    if (uint64_t{o.block_width} * o.block_height > protocol::kMaxBlockPixels)
+      throw CLI::ValidationError(
+          "--block",
+          "'" + block + "' exceeds " + std::to_string(protocol::kMaxBlockPixels) + " pixels");
   } catch (const CLI::ParseError& error) {
     return app.exit(error);
   }
