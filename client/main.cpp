@@ -13,7 +13,8 @@
 
 namespace {
 
-// Set by SIGTERM/SIGINT; the client leaves at the next packet boundary.
+// Set by SIGTERM/SIGINT; the client leaves at the next packet boundary (or in
+// a write the server takes nothing of).
 std::atomic<bool> stop_requested{false};
 static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler");
 
@@ -25,8 +26,9 @@ void install_stop_handlers() {
   struct sigaction action {};
   action.sa_handler = on_stop_signal;
   sigemptyset(&action.sa_mask);
-  // SA_RESTART: a write the signal interrupts goes on (no half-written
-  // message); the client's waits poll in short slices and see the flag.
+  // SA_RESTART: a system call the signal interrupts goes on; the client's
+  // waits, for data and for room to write, poll in short slices and see the
+  // flag.
   action.sa_flags = SA_RESTART;
   sigaction(SIGTERM, &action, nullptr);
   sigaction(SIGINT, &action, nullptr);

@@ -34,7 +34,7 @@ using protocol::Code;
 using protocol::Message;
 
 // Thrown where the client may leave once options.stop is set: between
-// packets and while it waits, never inside a write.
+// packets, while it waits, and in a write the server takes nothing of.
 struct StopRequested {};
 
 std::string seconds_text(double seconds) {
@@ -43,8 +43,10 @@ std::string seconds_text(double seconds) {
   return text.str();
 }
 
-// Message I/O over one socket: blocking reads, reads with a deadline, and a
-// non-blocking look at what has arrived. The parser bounds what is buffered.
+// Message I/O over one socket: blocking reads, reads with a deadline, a
+// non-blocking look at what has arrived, and writes that a stop request
+// interrupts. The socket is non-blocking; every wait is a poll() in short
+// slices. The parser bounds what is buffered.
 class ServerLink {
  public:
   ServerLink(asio::io_context& io, const ClientOptions& options) : options_(options), socket_(io) {
@@ -62,6 +64,7 @@ class ServerLink {
     }
     if (connected) throw boost::system::system_error(connected, "connect");
     socket_.set_option(tcp::no_delay(true));
+    socket_.non_blocking(true);
     set_keepalive(socket_.native_handle(), options.keepalive);
   }
 
@@ -135,6 +138,7 @@ class ServerLink {
     while (!error && Clock::now() < deadline) {
       pollfd fd{socket_.native_handle(), POLLIN, 0};
       if (::poll(&fd, 1, 50) > 0) socket_.read_some(asio::buffer(buffer_), error);  // EOF ends it
+      if (error == asio::error::would_block) error = {};
     }
   }
 
@@ -157,6 +161,13 @@ class ServerLink {
     flush();
   }
 
+  // As write(), on the way out (an ERROR after a failure): it gives up at
+  // `deadline` and is deaf to a stop request.
+  void write_before(Message message, Clock::time_point deadline) {
+    batch_.add(std::move(message), Clock::now());
+    flush_before(deadline);
+  }
+
   // A result (BLOCK, PILOT): it leaves with the batch, when that is due.
   void send_soon(Message message) {
     const Clock::time_point now = Clock::now();
@@ -168,8 +179,18 @@ class ServerLink {
     if (batch_.due(now)) flush();
   }
 
-  // The batch in one gather write.
-  void flush() {
+  // The batch in one gather write; a stop request ends it (send()).
+  void flush() { flush(Clock::time_point::max(), true); }
+
+  // As flush(), on the way out: the results finished before a stop still
+  // count, but a server that takes nothing must not hold a client that was
+  // asked to stop.
+  void flush_before(Clock::time_point deadline) { flush(deadline, false); }
+
+  Clock::time_point last_write() const { return last_write_; }
+
+ private:
+  void flush(Clock::time_point deadline, bool stoppable) {
     if (batch_.empty()) return;
     const std::vector<Message> messages = batch_.take();
     std::vector<std::string> headers;
@@ -181,13 +202,56 @@ class ServerLink {
       buffers.push_back(asio::buffer(headers.back()));
       buffers.push_back(asio::buffer(message.payload));
     }
-    asio::write(socket_, buffers);
+    send(std::move(buffers), deadline, stoppable);
     last_write_ = Clock::now();
   }
 
-  Clock::time_point last_write() const { return last_write_; }
+  // Writes all of `buffers`, waiting for room as reads wait for data. A
+  // server that stops reading (hung, or stopped by SIGSTOP) fills the
+  // window, and a blocking write would hold the client, deaf to SIGTERM,
+  // until TCP_USER_TIMEOUT or for ever (the server's kernel answers the
+  // window probes). A stop request (if `stoppable`) or the deadline may cut a
+  // message short: the link then writes nothing more, and the server takes
+  // half a message and the close as the end of the connection, as it takes a
+  // client's crash; the blocks it had not received go to other clients.
+  void send(std::vector<asio::const_buffer> buffers, Clock::time_point deadline, bool stoppable) {
+    if (cut_) throw std::runtime_error("a write to the server was cut short before");
+    bool started = false;
+    while (true) {
+      boost::system::error_code error;
+      size_t written = socket_.write_some(buffers, error);
+      if (error && error != asio::error::would_block)
+        throw boost::system::system_error(error, "writing to the server");
+      started = started || written > 0;
+      auto first = buffers.begin();
+      for (; first != buffers.end() && written >= first->size(); ++first) written -= first->size();
+      buffers.erase(buffers.begin(), first);
+      if (buffers.empty()) return;
+      buffers.front() += written;
+      if (!error) continue;  // a partial write: there may be room for more at once
+      wait_writable(deadline, stoppable, started);
+    }
+  }
 
- private:
+  void wait_writable(Clock::time_point deadline, bool stoppable, bool started) {
+    if (stoppable && options_.stop != nullptr && *options_.stop) {
+      cut_ = started;
+      throw StopRequested{};
+    }
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    if (left.count() <= 0) {
+      cut_ = started;
+      throw std::runtime_error("the server took nothing of a write in time");
+    }
+    pollfd fd{socket_.native_handle(), POLLOUT, 0};
+    // Ready, an error to report (write_some reads it) or a slice gone: each
+    // goes round again.
+    if (::poll(&fd, 1, static_cast<int>(std::min<int64_t>(left.count(), 100))) < 0 &&
+        errno != EINTR)
+      throw std::system_error(errno, std::generic_category(), "waiting to write to the server");
+  }
+
   void take_parsed() {
     while (std::optional<Message> message = parser_.next()) inbox_.push_back(std::move(*message));
   }
@@ -212,6 +276,7 @@ class ServerLink {
   void receive_some() {
     boost::system::error_code error;
     const size_t n = socket_.read_some(asio::buffer(buffer_), error);
+    if (error == asio::error::would_block) return;  // poll() woke us for nothing
     if (error == asio::error::eof) throw std::runtime_error("the server closed the connection");
     if (error == asio::error::timed_out) {
       throw std::runtime_error("the server's host stopped answering (TCP keepalive, " +
@@ -228,6 +293,7 @@ class ServerLink {
   std::array<char, 1 << 16> buffer_;
   OutgoingBatch batch_;  // results not yet written
   Clock::time_point last_write_ = Clock::now();
+  bool cut_ = false;  // a write ended part-way: the stream is no longer whole
 };
 
 // The socket around a ClientSession: every message goes to the session,
@@ -356,6 +422,10 @@ struct ClientState {
   SceneStore store;
 };
 
+// What a client leaving writes (its last results, an ERROR) waits at most
+// this long for the server to take it.
+constexpr std::chrono::seconds kLastWords{1};
+
 // One connection, from connect to QUIT or failure. Resets `backoff` once the
 // server accepted our HELLO.
 Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& backoff,
@@ -377,11 +447,11 @@ Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& bac
     SocketClient(*link, options.stop, state.device, state.store).serve();
     return Ending::kQuit;
   } catch (const StopRequested&) {
-    // Nothing is half-written (writes are whole); closing is the goodbye.
+    // Closing is the goodbye.
     log << "dtracer_client: " << server << ": asked to stop; closing the connection\n";
     if (link) {
       try {
-        link->flush();  // the finished blocks still count
+        link->flush_before(Clock::now() + kLastWords);  // the finished blocks still count
       } catch (const std::exception&) {
       }
       link->close_gracefully(std::chrono::seconds(1));
@@ -390,14 +460,17 @@ Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& bac
   } catch (const protocol::ProtocolError& error) {
     log << "dtracer_client: " << server << " sent bad input: " << error.what() << "\n";
     try {
-      if (link) link->write(protocol::make_error(error));
+      if (link) link->write_before(protocol::make_error(error), Clock::now() + kLastWords);
     } catch (const std::exception&) {
       // The server may already be gone; the error above is what matters.
     }
   } catch (const std::exception& error) {
     log << "dtracer_client: " << server << ": " << error.what() << "\n";
     try {  // tell the server, as the protocol asks, unless it is what went away
-      if (link) link->write(protocol::make_error(Code::kError, error.what()));
+      if (link) {
+        link->write_before(protocol::make_error(Code::kError, error.what()),
+                           Clock::now() + kLastWords);
+      }
     } catch (const std::exception&) {
     }
   }

@@ -14,7 +14,9 @@
 #include <thread>
 
 #include "core/protocol/protocol.h"
+#include "core/protocol/scene_codec.h"
 #include "core/util/asio.h"
+#include "tests/support/test_scenes.h"
 
 namespace dtracer {
 namespace {
@@ -191,6 +193,66 @@ TEST(RenderClient, StopWhileConnectingLeavesWithZero) {
   EXPECT_TRUE(left) << "the client did not see the stop while connecting";
   EXPECT_EQ(result.get(), 0) << log.str();
   for (int fd : fillers) ::close(fd);
+}
+
+// A server that stopped reading (hung, or stopped with SIGSTOP) while the
+// client sends its blocks: the client's write cannot finish, and a stop
+// request must still end it, as SIGTERM would, rather than leave it blocked
+// until the server closes (20 s here; for ever where the server's kernel
+// answers the window probes).
+TEST(RenderClient, StopWhileTheServerTakesNothingLeavesWithZero) {
+  Scene scene;
+  const uint32_t grey = test::add_material(scene, test::diffuse_material({0.6f, 0.6f, 0.6f}));
+  test::add_floor(scene, 0, 0, 3, 0, grey);
+  scene.lights.push_back(PointLight{"lamp", {1, -1, 3}, {8, 8, 8}});
+  RenderParams p;
+  p.width = p.height = 512;  // 4 MB of blocks: far more than the sockets buffer
+  p.camera.position = {0, -3, 2};
+  p.camera.target = {0, 0, 0};
+  p.algorithm = Algorithm::kRayTracing;
+  p.spp = 1;
+  p.pilot = PilotMethod::kOff;
+  const EncodedScene encoded = encode_scene(scene);
+  std::string work = "OK\n" + protocol::format(protocol::make_scene(encoded.id));
+  for (const protocol::Message& m : encoded.messages) work += protocol::format(m);
+  protocol::BlockList all{1, {}};
+  for (uint32_t b = 0; b < block_grid(p).block_count(); ++b) all.blocks.push_back(b);
+  work += protocol::format(protocol::make_init(p)) +
+          protocol::format(protocol::make_render({1, p})) +
+          protocol::format(protocol::make_assign(all));
+
+  asio::io_context io;
+  tcp::acceptor acceptor(io);
+  acceptor.open(tcp::v4());
+  acceptor.set_option(asio::socket_base::receive_buffer_size(4096));  // a small window
+  acceptor.bind(tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+  acceptor.listen();
+  std::atomic<bool> client_left{false};
+  std::thread server([&] {
+    tcp::socket socket(io);
+    acceptor.accept(socket);
+    asio::streambuf hello;
+    asio::read_until(socket, hello, '\n');
+    asio::write(socket, asio::buffer(work));
+    // Takes nothing more: its receive buffer fills, then the client's.
+    for (int i = 0; i < 2000 && !client_left; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  });
+  ClientOptions options;
+  options.port = acceptor.local_endpoint().port();
+  std::atomic<bool> stop{false};
+  options.stop = &stop;
+  std::ostringstream log;
+  auto result = std::async(std::launch::async, [&] { return run_client(options, log); });
+  // The frame renders in well under a second; most of it cannot be sent.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  stop = true;
+  const bool left = result.wait_for(std::chrono::seconds(5)) == std::future_status::ready;
+  EXPECT_TRUE(left) << "the client did not see the stop while its write waited";
+  EXPECT_EQ(result.get(), 0);
+  client_left = true;
+  server.join();
+  EXPECT_NE(log.str().find("asked to stop"), std::string::npos) << log.str();
 }
 
 TEST(RenderClient, KeepaliveIsSetAsAsked) {
