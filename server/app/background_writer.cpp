@@ -56,6 +56,8 @@ void BackgroundWriter::work() {
       job();
     } catch (const std::exception& error) {
       result = {error.what(), true};
+    } catch (...) {
+      result = {"a write failed (an exception of no standard type)", true};
     }
     lock.lock();
     running_job_ = false;

@@ -48,7 +48,8 @@ TEST(BackgroundWriter, FinishesEveryPostedJobBeforeItGoes) {
 
 // With one job pending at most, post() returns only once the job before it
 // has run: however long that job takes (the sleep makes a post that did not
-// wait return while it still runs), it is finished when post() returns.
+// wait return while it still runs), it is finished when post() returns. (The
+// job just posted may have finished too, if this thread was held up.)
 TEST(BackgroundWriter, PostWaitsWhileMaxPendingJobsAreQueuedOrRunning) {
   BackgroundWriter writer({.max_pending = 1});
   std::atomic<int> finished{0};
@@ -59,7 +60,7 @@ TEST(BackgroundWriter, PostWaitsWhileMaxPendingJobsAreQueuedOrRunning) {
           ++finished;
         },
         "");
-    EXPECT_EQ(finished.load(), i) << "post " << i << " returned with a job still pending";
+    EXPECT_GE(finished.load(), i) << "post " << i << " returned with an earlier job pending";
   }
   writer.wait_idle();
   EXPECT_EQ(finished.load(), 3);

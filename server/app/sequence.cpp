@@ -174,16 +174,16 @@ void write_all(const std::vector<std::filesystem::path>& files, const FrameImage
 // woken on, and they waited out its 3 ms (docs/performance.md, the Whitted
 // animation). At nice 10 a woken thread preempts it, and it still has about
 // a tenth of a core when local clients keep both busy: time enough to finish
-// within the next frame, so that the next post() does not make the clients
+// within the next frame, so that the next write() does not make the clients
 // wait.
 class FrameWriter {
  public:
   explicit FrameWriter(float range) : range_(range) {}
   void write(std::vector<std::filesystem::path> files, FrameImage image) {
+    finish();  // the last frame's error stops the sequence before this one is written
     writer_.post([files = std::move(files), image = std::move(image),
                   range = range_] { write_all(files, image, range); },
                  "");
-    throw_errors();
   }
   void finish() {
     writer_.wait_idle();
@@ -198,7 +198,7 @@ class FrameWriter {
   }
 
   float range_;
-  BackgroundWriter writer_{{.max_pending = 1, .nice = 10}};
+  BackgroundWriter writer_{{.nice = 10}};  // write() waits for the frame before
 };
 
 }  // namespace
