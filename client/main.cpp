@@ -13,8 +13,8 @@
 
 namespace {
 
-// Set by SIGTERM/SIGINT; the client leaves at the next packet boundary (or in
-// a write the server takes nothing of).
+// Set by SIGTERM/SIGINT; the client leaves at the next packet boundary (a
+// write under way gets a second to finish).
 std::atomic<bool> stop_requested{false};
 static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler");
 

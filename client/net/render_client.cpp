@@ -34,8 +34,12 @@ using protocol::Code;
 using protocol::Message;
 
 // Thrown where the client may leave once options.stop is set: between
-// packets, while it waits, and in a write the server takes nothing of.
+// packets, while it waits, and after a write under way (ServerLink::send).
 struct StopRequested {};
+
+// What a client leaving writes (its last results, an ERROR) waits at most
+// this long for the server to take it.
+constexpr std::chrono::seconds kLastWords{1};
 
 std::string seconds_text(double seconds) {
   std::ostringstream text;
@@ -179,7 +183,7 @@ class ServerLink {
     if (batch_.due(now)) flush();
   }
 
-  // The batch in one gather write; a stop request ends it (send()).
+  // The batch in one gather write; a stop request shortens its wait (send()).
   void flush() { flush(Clock::time_point::max(), true); }
 
   // As flush(), on the way out: the results finished before a stop still
@@ -210,46 +214,54 @@ class ServerLink {
   // server that stops reading (hung, or stopped by SIGSTOP) fills the
   // window, and a blocking write would hold the client, deaf to SIGTERM,
   // until TCP_USER_TIMEOUT or for ever (the server's kernel answers the
-  // window probes). A stop request (if `stoppable`) or the deadline may cut a
-  // message short: the link then writes nothing more, and the server takes
-  // half a message and the close as the end of the connection, as it takes a
-  // client's crash; the blocks it had not received go to other clients.
+  // window probes). A stop request that comes while a `stoppable` write
+  // waits gives it what a leaving client's last words get (kLastWords),
+  // then the stop goes on: on a slow link the blocks still arrive. A write
+  // still unfinished at its deadline is cut short: the link writes nothing
+  // more, and the server takes half a message and the close as the end of
+  // the connection, as it takes a client's crash; the blocks it had not
+  // received go to other clients.
   void send(std::vector<asio::const_buffer> buffers, Clock::time_point deadline, bool stoppable) {
     if (cut_) throw std::runtime_error("a write to the server was cut short before");
-    bool started = false;
+    bool started = false, stopping = false;
     while (true) {
       boost::system::error_code error;
       size_t written = socket_.write_some(buffers, error);
-      if (error && error != asio::error::would_block)
-        throw boost::system::system_error(error, "writing to the server");
       started = started || written > 0;
+      if (error && error != asio::error::would_block) {
+        cut_ = started;
+        throw boost::system::system_error(error, "writing to the server");
+      }
       auto first = buffers.begin();
       for (; first != buffers.end() && written >= first->size(); ++first) written -= first->size();
       buffers.erase(buffers.begin(), first);
-      if (buffers.empty()) return;
+      if (buffers.empty()) break;
       buffers.front() += written;
       if (!error) continue;  // a partial write: there may be room for more at once
-      wait_writable(deadline, stoppable, started);
+      if (stoppable && !stopping && options_.stop != nullptr && *options_.stop) {
+        stopping = true;
+        deadline = std::min(deadline, Clock::now() + kLastWords);
+      }
+      if (!wait_writable(deadline)) {
+        cut_ = started;
+        if (stopping) throw StopRequested{};
+        throw std::runtime_error("the server took nothing of a write in time");
+      }
     }
+    if (stopping) throw StopRequested{};
   }
 
-  void wait_writable(Clock::time_point deadline, bool stoppable, bool started) {
-    if (stoppable && options_.stop != nullptr && *options_.stop) {
-      cut_ = started;
-      throw StopRequested{};
-    }
+  // False once `deadline` has passed; true when there may be room (or an
+  // error, which the next write_some reports), or a slice of 100 ms has gone.
+  bool wait_writable(Clock::time_point deadline) {
     const auto left =
         std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
-    if (left.count() <= 0) {
-      cut_ = started;
-      throw std::runtime_error("the server took nothing of a write in time");
-    }
+    if (left.count() <= 0) return false;
     pollfd fd{socket_.native_handle(), POLLOUT, 0};
-    // Ready, an error to report (write_some reads it) or a slice gone: each
-    // goes round again.
     if (::poll(&fd, 1, static_cast<int>(std::min<int64_t>(left.count(), 100))) < 0 &&
         errno != EINTR)
       throw std::system_error(errno, std::generic_category(), "waiting to write to the server");
+    return true;
   }
 
   void take_parsed() {
@@ -421,10 +433,6 @@ struct ClientState {
   EmbreeDevice device;
   SceneStore store;
 };
-
-// What a client leaving writes (its last results, an ERROR) waits at most
-// this long for the server to take it.
-constexpr std::chrono::seconds kLastWords{1};
 
 // One connection, from connect to QUIT or failure. Resets `backoff` once the
 // server accepted our HELLO.

@@ -36,9 +36,10 @@ struct ClientOptions {
   // restarted client need not receive it again either.
   std::string scene_cache;
   uint64_t scene_cache_bytes = uint64_t{1} << 30;
-  // Set (e.g. by a signal handler) to leave at the next packet boundary, or
-  // in a write the server takes nothing of (cut short: the server takes that
-  // as the connection's end): the connection closed, run_client returns 0.
+  // Set (e.g. by a signal handler) to leave at the next packet boundary (a
+  // write under way gets a second to finish, then is cut short: the server
+  // takes that as the connection's end): the connection closed, run_client
+  // returns 0.
   const std::atomic<bool>* stop = nullptr;
 };
 

@@ -3,12 +3,17 @@
 #include "client/net/render_client.h"
 
 #include <gtest/gtest.h>
+#include <linux/sockios.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <array>
+#include <filesystem>
+#include <functional>
 #include <future>
 #include <sstream>
 #include <thread>
@@ -195,18 +200,16 @@ TEST(RenderClient, StopWhileConnectingLeavesWithZero) {
   for (int fd : fillers) ::close(fd);
 }
 
-// A server that stopped reading (hung, or stopped with SIGSTOP) while the
-// client sends its blocks: the client's write cannot finish, and a stop
-// request must still end it, as SIGTERM would, rather than leave it blocked
-// until the server closes (20 s here; for ever where the server's kernel
-// answers the window probes).
-TEST(RenderClient, StopWhileTheServerTakesNothingLeavesWithZero) {
+// What a server sends a client for a frame whose blocks (12 MB: a 1024x1024
+// Whitted frame of one sample) are far more than the sockets buffer: the
+// scene, INIT, RENDER and one ASSIGN of every block.
+std::string a_large_frame() {
   Scene scene;
   const uint32_t grey = test::add_material(scene, test::diffuse_material({0.6f, 0.6f, 0.6f}));
   test::add_floor(scene, 0, 0, 3, 0, grey);
   scene.lights.push_back(PointLight{"lamp", {1, -1, 3}, {8, 8, 8}});
   RenderParams p;
-  p.width = p.height = 512;  // 4 MB of blocks: far more than the sockets buffer
+  p.width = p.height = 1024;
   p.camera.position = {0, -3, 2};
   p.camera.target = {0, 0, 0};
   p.algorithm = Algorithm::kRayTracing;
@@ -217,42 +220,145 @@ TEST(RenderClient, StopWhileTheServerTakesNothingLeavesWithZero) {
   for (const protocol::Message& m : encoded.messages) work += protocol::format(m);
   protocol::BlockList all{1, {}};
   for (uint32_t b = 0; b < block_grid(p).block_count(); ++b) all.blocks.push_back(b);
-  work += protocol::format(protocol::make_init(p)) +
-          protocol::format(protocol::make_render({1, p})) +
-          protocol::format(protocol::make_assign(all));
+  return work + protocol::format(protocol::make_init(p)) +
+         protocol::format(protocol::make_render({1, p})) +
+         protocol::format(protocol::make_assign(all));
+}
 
+// A server that hands a client a_large_frame() and then, through a small
+// receive window, reads nothing until `reading` is set, then everything,
+// parsing it, until the client closes (or is said to have left, or 20 s
+// pass).
+struct StalledServer {
   asio::io_context io;
-  tcp::acceptor acceptor(io);
-  acceptor.open(tcp::v4());
-  acceptor.set_option(asio::socket_base::receive_buffer_size(4096));  // a small window
-  acceptor.bind(tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
-  acceptor.listen();
-  std::atomic<bool> client_left{false};
-  std::thread server([&] {
+  tcp::acceptor acceptor{io};
+  std::thread thread;
+  std::atomic<bool> reading{false}, client_left{false}, blocks_arrived{false};
+  // The thread's until it ends:
+  protocol::MessageParser parser;
+  int blocks = 0;
+  bool closed = false;  // the client closed its side
+
+  StalledServer() {
+    acceptor.open(tcp::v4());
+    acceptor.set_option(asio::socket_base::receive_buffer_size(4096));
+    acceptor.bind(tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+    acceptor.listen();
+    thread = std::thread([this] { serve(); });
+  }
+  ~StalledServer() {
+    client_left = true;
+    if (thread.joinable()) thread.join();
+  }
+  uint16_t port() const { return acceptor.local_endpoint().port(); }
+
+  void serve() {
     tcp::socket socket(io);
     acceptor.accept(socket);
     asio::streambuf hello;
     asio::read_until(socket, hello, '\n');
-    asio::write(socket, asio::buffer(work));
-    // Takes nothing more: its receive buffer fills, then the client's.
-    for (int i = 0; i < 2000 && !client_left; ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  });
+    asio::write(socket, asio::buffer(a_large_frame()));
+    std::array<char, 1 << 16> buffer;
+    for (int i = 0; i < 20000 && !client_left; ++i) {
+      int queued = 0;  // more than the client's replies to the scene: blocks
+      if (ioctl(socket.native_handle(), FIONREAD, &queued) == 0 && queued >= 2048)
+        blocks_arrived = true;
+      pollfd fd{socket.native_handle(), POLLIN, 0};
+      if (!reading || ::poll(&fd, 1, 1) <= 0) {
+        if (!reading) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      boost::system::error_code error;
+      const size_t n = socket.read_some(asio::buffer(buffer), error);
+      if (error) {
+        closed = error == asio::error::eof;
+        return;
+      }
+      parser.feed(std::string_view(buffer.data(), n));
+      while (std::optional<protocol::Message> m = parser.next())
+        blocks += m->code == protocol::Code::kBlock;
+    }
+  }
+};
+
+// The socket of this process connected to 127.0.0.1:`port` (the client
+// under test runs on a thread of this process); -1 if there is none.
+int socket_connected_to(uint16_t port) {
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd")) {
+    int fd = -1;
+    try {
+      fd = std::stoi(entry.path().filename().string());
+    } catch (const std::exception&) {
+      continue;
+    }
+    sockaddr_in peer{};
+    socklen_t size = sizeof peer;
+    if (getpeername(fd, reinterpret_cast<sockaddr*>(&peer), &size) == 0 &&
+        peer.sin_family == AF_INET && ntohs(peer.sin_port) == port)
+      return fd;
+  }
+  return -1;
+}
+
+// Runs a client against `server` and asks it to stop once the client cannot
+// write: blocks fill the server's window and the client's unsent bytes
+// (SIOCOUTQ) have stopped growing for 300 ms, so it waits in a write (its
+// send buffer at the most Linux allows; the frame is three times more).
+// `then` runs right after the stop. Expects the client gone within 5 s with
+// exit code 0.
+void stop_while_writing(StalledServer& server, const std::function<void()>& then = {}) {
   ClientOptions options;
-  options.port = acceptor.local_endpoint().port();
+  options.port = server.port();
   std::atomic<bool> stop{false};
   options.stop = &stop;
   std::ostringstream log;
   auto result = std::async(std::launch::async, [&] { return run_client(options, log); });
-  // The frame renders in well under a second; most of it cannot be sent.
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  for (int i = 0; i < 1000 && !server.blocks_arrived; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_TRUE(server.blocks_arrived) << "no blocks came";
+  const int client = socket_connected_to(server.port());
+  EXPECT_GE(client, 0);
+  int unsent = -1, steady_ms = 0;
+  for (int i = 0; i < 1000 && steady_ms < 300; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    int now = 0;
+    ioctl(client, SIOCOUTQ, &now);
+    steady_ms = now == unsent ? steady_ms + 10 : 0;
+    unsent = now;
+  }
+  EXPECT_GE(steady_ms, 300) << "the client's unsent bytes never stopped growing";
   stop = true;
+  if (then) then();
   const bool left = result.wait_for(std::chrono::seconds(5)) == std::future_status::ready;
   EXPECT_TRUE(left) << "the client did not see the stop while its write waited";
   EXPECT_EQ(result.get(), 0);
-  client_left = true;
-  server.join();
   EXPECT_NE(log.str().find("asked to stop"), std::string::npos) << log.str();
+}
+
+// A server that stopped reading (hung, or stopped with SIGSTOP) while the
+// client sends its blocks: the client's write cannot finish, and a stop
+// request must still end it, as SIGTERM would, rather than leave it blocked
+// until the server closes (20 s here; for ever where the server's kernel
+// answers the window probes).
+TEST(RenderClient, StopWhileTheServerTakesNothingLeavesWithZero) {
+  StalledServer server;
+  stop_while_writing(server);
+}
+
+// A server that takes the client's bytes again 0.3 s after the stop (a slow
+// link's window opening), when the client has seen the stop in its write
+// (it looks every 100 ms): the write still finishes, so the server gets whole
+// messages, blocks among them, and then the close.
+TEST(RenderClient, StopDuringAWriteLetsItFinishWhenTheServerReadsAgain) {
+  StalledServer server;
+  stop_while_writing(server, [&server] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    server.reading = true;
+  });
+  server.thread.join();  // it reads on to the close
+  EXPECT_GT(server.blocks, 0);
+  EXPECT_TRUE(server.closed);
+  EXPECT_EQ(server.parser.buffered(), 0u) << "a message was cut short";
 }
 
 TEST(RenderClient, KeepaliveIsSetAsAsked) {
