@@ -71,9 +71,9 @@
 #include "client/session/client_session.h"
 #include "core/adaptive/adaptive.h"
 #include "core/frame/frame_image.h"
+#include "core/frame/render_params.h"
 #include "core/image/image_io.h"
 #include "core/loader/scene_loader.h"
-#include "core/protocol/protocol.h"
 #include "core/render/render.h"
 #include "core/sampling/rng.h"
 #include "core/util/atomic_file.h"
@@ -486,7 +486,7 @@ bool parse_size(const std::string& text, uint32_t& w, uint32_t& h) {
     if (used != x) return false;
     const unsigned long height = std::stoul(text.substr(x + 1), &used);
     if (used != text.size() - x - 1 || width == 0 || height == 0) return false;
-    if (std::max(width, height) > protocol::kMaxImageSide) return false;  // not cut to 32 bits
+    if (std::max(width, height) > kMaxImageSide) return false;  // not cut to 32 bits
     w = static_cast<uint32_t>(width);
     h = static_cast<uint32_t>(height);
     return true;
@@ -1302,11 +1302,11 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("give exactly one of --reference REF.exr and --reference-spp N");
     if (!reference.empty()) o.reference_file = fs::path(reference);
     if (!size.empty() && !parse_size(size, o.width, o.height))
-      throw CLI::ValidationError("--size", "'" + size + "' is not WxH, sides 1.." +
-                                               std::to_string(protocol::kMaxImageSide));
+      throw CLI::ValidationError(
+          "--size", "'" + size + "' is not WxH, sides 1.." + std::to_string(kMaxImageSide));
     if (!parse_size(block, o.block_width, o.block_height))
-      throw CLI::ValidationError("--block", "'" + block + "' is not WxH, sides 1.." +
-                                                std::to_string(protocol::kMaxImageSide));
+      throw CLI::ValidationError(
+          "--block", "'" + block + "' is not WxH, sides 1.." + std::to_string(kMaxImageSide));
     if (const auto r = value_named<Roulette>(kRouletteNames, roulette)) {
       o.roulette = *r;
     } else {
@@ -1359,10 +1359,9 @@ int main(int argc, char** argv) {
     check_spp(o.fixed_spp, "--fixed-spp");
     check_spp(o.max_spp, "--max-spp");
     check_spp(o.equal_time_spp, "--equal-time-spp");
-    if (uint64_t{o.block_width} * o.block_height > protocol::kMaxBlockPixels)
+    if (uint64_t{o.block_width} * o.block_height > kMaxBlockPixels)
       throw CLI::ValidationError(
-          "--block",
-          "'" + block + "' exceeds " + std::to_string(protocol::kMaxBlockPixels) + " pixels");
+          "--block", "'" + block + "' exceeds " + std::to_string(kMaxBlockPixels) + " pixels");
   } catch (const CLI::ParseError& error) {
     return app.exit(error);
   }

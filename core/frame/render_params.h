@@ -83,14 +83,21 @@ inline constexpr std::array<std::pair<std::string_view, Roulette>, 2> kRouletteN
     {"thesis", Roulette::kThesis},
 }};
 
-// The most samples a pixel may take, whoever sets spp (command line, GUI,
-// settings file, a RENDER line).
+// Every limit below holds whoever sets the value (command line, GUI,
+// settings file, an INIT or RENDER line: 506 LIMIT).
+//
+// Images larger than this on a side are refused (keeps pixel counts in uint32).
+inline constexpr uint32_t kMaxImageSide = 32768;
+// Blocks of more pixels than this (4096 x 4096) are refused: a client holds
+// a block's per-pixel state, about 100 bytes a pixel when adaptive, so a
+// frame-sized block of 32768 x 32768 was a bad_alloc.
+inline constexpr uint64_t kMaxBlockPixels = uint64_t{1} << 24;
+// The most samples a pixel may take.
 inline constexpr uint32_t kMaxSpp = 1u << 20;
-// The deepest Whitted ray tree and the most scattering events of a path,
-// whoever sets them. A client holds a stack of D + 2 packets (whitted.h),
-// about 300 bytes each, so D is memory that a RENDER line asks for; and a
-// path in a closed white box ends only at B. 64 levels of mirrors of
-// reflection 0.9 still carry 0.1 % of the light.
+// The deepest Whitted ray tree and the most scattering events of a path. A client holds a stack of
+// D + 2 packets (whitted.h), about 300 bytes each, so D is memory that a RENDER line asks for; and
+// a path in a closed white box ends only at B. 64 levels of mirrors of reflection 0.9 still carry
+// 0.1 % of the light.
 inline constexpr uint32_t kMaxDepth = 64;
 inline constexpr uint32_t kMaxBounces = 1024;
 

@@ -206,13 +206,6 @@ class PayloadReader {
 // throw 501 BADLINE (line arguments) or 502 BADPAYLOAD, sizes beyond a limit
 // 506 LIMIT. Every text names the message, the field and the problem.
 
-// Images larger than this on a side are refused (keeps pixel counts in uint32).
-inline constexpr uint32_t kMaxImageSide = 32768;
-// Blocks of more pixels than this (4096 x 4096) are refused: a client holds
-// a block's per-pixel state, about 100 bytes a pixel when adaptive, so a
-// frame-sized block of 32768 x 32768 was a bad_alloc.
-inline constexpr uint64_t kMaxBlockPixels = uint64_t{1} << 24;
-
 Message make_ok(std::string_view text = {});
 // Throws unless m is OK (PeerError for a 5xx, else 503), as parse_* do.
 void expect_ok(const Message& m);

@@ -207,14 +207,12 @@ std::optional<ServerCommand> parse_server_command(int argc, char** argv, int& ex
     if (!parse_size(block, p.block_width, p.block_height)) {
       throw CLI::ValidationError("--block", "'" + block + "' is not WxH");
     }
-    if (std::max(p.width, p.height) > protocol::kMaxImageSide) {
-      throw CLI::ValidationError("--size",
-                                 "a side exceeds " + std::to_string(protocol::kMaxImageSide));
+    if (std::max(p.width, p.height) > kMaxImageSide) {
+      throw CLI::ValidationError("--size", "a side exceeds " + std::to_string(kMaxImageSide));
     }
-    if (uint64_t{p.block_width} * p.block_height > protocol::kMaxBlockPixels) {
+    if (uint64_t{p.block_width} * p.block_height > kMaxBlockPixels) {
       throw CLI::ValidationError(
-          "--block",
-          "'" + block + "' exceeds " + std::to_string(protocol::kMaxBlockPixels) + " pixels");
+          "--block", "'" + block + "' exceeds " + std::to_string(kMaxBlockPixels) + " pixels");
     }
     if (port != 0) command.port = static_cast<uint16_t>(port);
     if (!parse_size(window, command.window_width, command.window_height)) {

@@ -86,8 +86,8 @@ void clamp_settings(DisplaySettings& s) {
   p.spp = std::clamp(p.spp, 1u, kMaxSpp);
   p.block_width = std::clamp(p.block_width, 1u, std::max(1u, p.width));
   p.block_height = std::clamp(p.block_height, 1u, std::max(1u, p.height));
-  p.block_height = static_cast<uint32_t>(
-      std::min<uint64_t>(p.block_height, protocol::kMaxBlockPixels / p.block_width));
+  p.block_height =
+      static_cast<uint32_t>(std::min<uint64_t>(p.block_height, kMaxBlockPixels / p.block_width));
   p.confidence = std::clamp(p.confidence, 0.5, 0.999999);
   p.time_limit = std::clamp(p.time_limit, 0.0, 86400.0);
   p.target_error = std::clamp(p.target_error, 0.0, 1e6);

@@ -183,7 +183,7 @@ TEST(GuiSettings, ApplySettingParsesAndChecks) {
   s.render.width = s.render.height = 8192;
   apply_setting(s, "block", "8192x8192");
   EXPECT_EQ(s.render.block_width, 8192u);
-  EXPECT_EQ(uint64_t{s.render.block_width} * s.render.block_height, protocol::kMaxBlockPixels);
+  EXPECT_EQ(uint64_t{s.render.block_width} * s.render.block_height, kMaxBlockPixels);
 }
 
 TEST(GuiSettings, PreviewIsCheapAndKeepsTheRest) {

@@ -264,7 +264,7 @@ void check_camera_rays(const RenderParams& p) {
 void check_render_job(const protocol::RenderJob& job) {
   const RenderParams& p = job.params;
   for (uint32_t side : {p.width, p.height, p.block_width, p.block_height})
-    expect(side >= 1 && side <= protocol::kMaxImageSide, "render-range", "bad image size");
+    expect(side >= 1 && side <= kMaxImageSide, "render-range", "bad image size");
   expect(p.spp >= 1, "render-range", "spp 0 accepted");
   expect(p.confidence > 0 && p.confidence < 1 && std::isfinite(p.time_limit) && p.time_limit >= 0,
          "render-range", "ci or time-limit out of range");
@@ -426,7 +426,7 @@ class SessionModel {
   void on_init(const Message& m) {
     const protocol::InitInfo info = protocol::parse_init(m);
     for (uint32_t side : {info.width, info.height, info.block_width, info.block_height})
-      expect(side >= 1 && side <= protocol::kMaxImageSide, "init-range", "bad INIT size");
+      expect(side >= 1 && side <= kMaxImageSide, "init-range", "bad INIT size");
     grid_ = info.grid();
     finish_run();  // it renders from the scene INIT replaces (as the socket client drops it)
     try {
