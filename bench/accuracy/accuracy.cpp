@@ -77,6 +77,7 @@
 #include "core/render/render.h"
 #include "core/sampling/rng.h"
 #include "core/util/atomic_file.h"
+#include "core/util/size_text.h"
 
 #ifndef DTRACER_SOURCE_DIR
 #define DTRACER_SOURCE_DIR "."
@@ -476,24 +477,6 @@ struct Options {
   std::string python = "python3";
   fs::path plot_script = fs::path(DTRACER_SOURCE_DIR) / "bench" / "accuracy" / "plot_accuracy.py";
 };
-
-bool parse_size(const std::string& text, uint32_t& w, uint32_t& h) {
-  const auto x = text.find('x');
-  if (x == std::string::npos) return false;
-  try {
-    size_t used = 0;
-    const unsigned long width = std::stoul(text.substr(0, x), &used);
-    if (used != x) return false;
-    const unsigned long height = std::stoul(text.substr(x + 1), &used);
-    if (used != text.size() - x - 1 || width == 0 || height == 0) return false;
-    if (std::max(width, height) > kMaxImageSide) return false;  // not cut to 32 bits
-    w = static_cast<uint32_t>(width);
-    h = static_cast<uint32_t>(height);
-    return true;
-  } catch (const std::exception&) {
-    return false;
-  }
-}
 
 bool has_study(const Options& o, const std::string& s) {
   return std::find(o.studies.begin(), o.studies.end(), s) != o.studies.end();
@@ -1301,10 +1284,11 @@ int main(int argc, char** argv) {
     if (reference.empty() == (o.reference_spp == 0))
       throw CLI::ValidationError("give exactly one of --reference REF.exr and --reference-spp N");
     if (!reference.empty()) o.reference_file = fs::path(reference);
-    if (!size.empty() && !parse_size(size, o.width, o.height))
+    const auto fits = [](uint32_t w, uint32_t h) { return std::max(w, h) <= kMaxImageSide; };
+    if (!size.empty() && !(parse_size(size, o.width, o.height) && fits(o.width, o.height)))
       throw CLI::ValidationError(
           "--size", "'" + size + "' is not WxH, sides 1.." + std::to_string(kMaxImageSide));
-    if (!parse_size(block, o.block_width, o.block_height))
+    if (!(parse_size(block, o.block_width, o.block_height) && fits(o.block_width, o.block_height)))
       throw CLI::ValidationError(
           "--block", "'" + block + "' is not WxH, sides 1.." + std::to_string(kMaxImageSide));
     if (const auto r = value_named<Roulette>(kRouletteNames, roulette)) {

@@ -5,7 +5,8 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "core/protocol/protocol.h"
+#include "core/frame/render_params.h"
+#include "core/util/size_text.h"
 
 namespace dtracer {
 namespace {
@@ -13,13 +14,6 @@ namespace {
 bool parse_uint(const std::string& text, uint32_t& value) {
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
   return error == std::errc() && end == text.data() + text.size() && !text.empty();
-}
-
-// "WxH" -> two positive numbers.
-bool parse_size(const std::string& text, uint32_t& width, uint32_t& height) {
-  const size_t x = text.find('x');
-  return x != std::string::npos && parse_uint(text.substr(0, x), width) &&
-         parse_uint(text.substr(x + 1), height) && width > 0 && height > 0;
 }
 
 // The thesis's positional forms: [PORT] SCENE.3ds [CONFIG] [W H].

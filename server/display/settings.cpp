@@ -6,7 +6,7 @@
 #include <optional>
 #include <string>
 
-#include "core/protocol/protocol.h"
+#include "core/frame/render_params.h"
 #include "core/util/error.h"
 
 namespace dtracer {
