@@ -38,7 +38,8 @@ using protocol::Message;
 struct StopRequested {};
 
 // What a client leaving writes (its last results, an ERROR) waits at most
-// this long for the server to take it.
+// this long for the server to take it, and its goodbye as long for the
+// server to close.
 constexpr std::chrono::seconds kLastWords{1};
 
 std::string seconds_text(double seconds) {
@@ -462,7 +463,7 @@ Ending run_session(const ClientOptions& options, std::ostream& log, Backoff& bac
         link->flush_before(Clock::now() + kLastWords);  // the finished blocks still count
       } catch (const std::exception&) {
       }
-      link->close_gracefully(std::chrono::seconds(1));
+      link->close_gracefully(kLastWords);
     }
     return Ending::kStopped;
   } catch (const protocol::ProtocolError& error) {
