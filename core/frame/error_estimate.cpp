@@ -103,6 +103,27 @@ std::vector<float> variance_of_means(std::span<const PixelMoments> pixels, uint3
   return out;
 }
 
+std::vector<double> doubling_ratios(std::span<const PixelMoments> pixels, uint32_t width) {
+  constexpr double kLeast = 1.0 / 64.0, kMost = 1.0;
+  std::vector<double> out(pixels.size(), 1.0);
+  for (uint32_t i = 0; i < pixels.size(); ++i) {
+    double moved = 0.0, independent = 0.0;
+    const auto add = [&](uint32_t j) {
+      const PixelMoments& p = pixels[j];
+      if (p.count < kLeastSamplesForARate) return;
+      const Moves m = doubling_moves(p);
+      moved += m.d0;
+      independent += independent_variance_of_mean(p) * p.count / m.power;
+    };
+    if (width == 0)
+      add(i);
+    else
+      for_each_neighbour(width, pixels.size(), i, add);
+    if (independent > 0.0) out[i] = std::clamp(moved / independent, kLeast, kMost);
+  }
+  return out;
+}
+
 double estimated_rmse(std::span<const float> variance, std::span<const uint32_t> samples) {
   double sum = 0.0;
   size_t counted = 0;

@@ -64,6 +64,19 @@ double independent_variance_of_mean(const PixelMoments& p);
 // alone). A pixel of fewer than two samples has no estimate: 0.
 std::vector<float> variance_of_means(std::span<const PixelMoments> pixels, uint32_t width);
 
+// How much faster than independent samples each pixel's error has been
+// falling, for the time-limited allocation: over the pixel's 3x3
+// neighbourhood in a block of `width` pixels a row (0: the pixel alone), the sum of the last
+// doubling moves |M(P/2) - M(P)|^2 against the sum of what independent
+// samples would move, sigma^2 / P (its expectation for them). One pixel's
+// move is a single noisy draw, hence the pooling. Held to [1/64, 1]: a
+// scrambled net never converges slower than independent samples, so above 1
+// is noise, and a neighbourhood whose moves were tiny by chance keeps some
+// share. 1 where no neighbour has kLeastSamplesForARate samples, whose halves
+// are nets of 16.
+inline constexpr uint32_t kLeastSamplesForARate = 32;
+std::vector<double> doubling_ratios(std::span<const PixelMoments> pixels, uint32_t width);
+
 // The frame's estimated RMSE: the root of the mean variance over the pixels
 // that have an estimate (at least two samples). NaN when none has.
 double estimated_rmse(std::span<const float> variance, std::span<const uint32_t> samples);

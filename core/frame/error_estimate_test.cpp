@@ -127,5 +127,85 @@ TEST(ErrorEstimate, MatchesTheMeasuredErrorOfIndependentSamples) {
   }
 }
 
+// 32 red samples: 0, 2 alternating (mean 1), then 0.25, 2.25 alternating
+// (mean 1.25), so M(16) = 1, M(32) = 1.125, the last move d0 = 1/64. Their
+// deviations from 1.125 square to 32.5 in all, sigma^2 = 32.5 / 31, over
+// P = 32: what independent samples would move. Ratio 31 / 65.
+PixelMoments slowing() {
+  std::vector<glm::vec3> samples;
+  for (int i = 0; i < 16; ++i) samples.push_back({i % 2 == 0 ? 0.0f : 2.0f, 0, 0});
+  for (int i = 0; i < 16; ++i) samples.push_back({i % 2 == 0 ? 0.25f : 2.25f, 0, 0});
+  return moments_of(samples);
+}
+
+// 0, 2 alternating for all 32: M(16) = M(32), no move, sigma^2 / P = 1 / 31.
+PixelMoments settled() {
+  std::vector<glm::vec3> samples;
+  for (int i = 0; i < 32; ++i) samples.push_back({i % 2 == 0 ? 0.0f : 2.0f, 0, 0});
+  return moments_of(samples);
+}
+
+TEST(DoublingRatios, ByHandForOnePixel) {
+  EXPECT_NEAR(doubling_ratios(std::vector{slowing()}, 0)[0], 31.0 / 65.0, 1e-12);
+  // No move: held to 1/64, so the pixel keeps an eighth of its deviation.
+  EXPECT_DOUBLE_EQ(doubling_ratios(std::vector{settled()}, 0)[0], 1.0 / 64.0);
+  // 16 samples of 0 then 16 of 2: M(16) = 0, M(32) = 1, d0 = 1 against
+  // sigma^2 / P = (32 / 31) / 32: ratio 31, above independent samples: 1.
+  std::vector<glm::vec3> jump(16, glm::vec3(0.0f));
+  jump.resize(32, glm::vec3(2.0f, 0, 0));
+  EXPECT_DOUBLE_EQ(doubling_ratios(std::vector{moments_of(jump)}, 0)[0], 1.0);
+}
+
+// A 3x1 block: slowing, one of 31 samples (too few to count), settled. The
+// middle pixel pools both others: moves 1/64 + 0 against 32.5/992 + 32/992,
+// 31/129. Each end pools itself and the middle. A pixel with no neighbour of
+// 32 samples has no rate to judge: 1.
+TEST(DoublingRatios, PooledOverTheNeighbourhoodFromThirtyTwoSamples) {
+  std::vector<glm::vec3> few(kLeastSamplesForARate - 1, glm::vec3(1.0f));
+  few[0] = glm::vec3(9.0f);
+  const std::vector<PixelMoments> row = {slowing(), moments_of(few), settled()};
+  const std::vector<double> r = doubling_ratios(row, 3);
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_NEAR(r[0], 31.0 / 65.0, 1e-12);
+  EXPECT_NEAR(r[1], 31.0 / 129.0, 1e-12);
+  EXPECT_DOUBLE_EQ(r[2], 1.0 / 64.0);
+  EXPECT_DOUBLE_EQ(doubling_ratios(std::vector{moments_of(few)}, 0)[0], 1.0);
+}
+
+// The base-2 radical inverse of i: i's bits mirrored about the point.
+float van_der_corput(uint32_t i) {
+  uint32_t reversed = 0;
+  for (int b = 0; b < 32; ++b, i >>= 1) reversed = (reversed << 1) | (i & 1);
+  return float(std::ldexp(double(reversed), -32));
+}
+
+// What the allocation relies on: independent samples read about 1 (their
+// expected move is sigma^2 / P; the hold at 1 and the chi-square spread of
+// nine pixels' moves take the mean below it), nested strata of a smooth
+// integrand (a randomly shifted van der Corput sequence, whose every
+// power-of-two prefix is stratified) read at the floor.
+TEST(DoublingRatios, IndependentSamplesReadAboutOneStratifiedOnesFar) {
+  std::mt19937_64 rng(11);
+  std::exponential_distribution<float> radiance(1.0f);
+  std::uniform_real_distribution<float> shift(0.0f, 1.0f);
+  const uint32_t width = 16, n = 256;
+  std::vector<PixelMoments> independent(width * width), stratified(width * width);
+  for (size_t p = 0; p < independent.size(); ++p) {
+    const float u = shift(rng);
+    for (uint32_t s = 0; s < n; ++s) {
+      independent[p].add({radiance(rng), radiance(rng), radiance(rng)});
+      const float x = std::fmod(van_der_corput(s) + u, 1.0f);
+      stratified[p].add({x, x, x});
+    }
+  }
+  const auto mean = [](const std::vector<double>& v) {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return sum / double(v.size());
+  };
+  EXPECT_GT(mean(doubling_ratios(independent, width)), 0.7);
+  EXPECT_LT(mean(doubling_ratios(stratified, width)), 0.05);
+}
+
 }  // namespace
 }  // namespace dtracer

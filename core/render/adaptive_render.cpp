@@ -230,10 +230,14 @@ std::vector<uint32_t> AdaptiveRenderer::sharing_pixels(const BlockState& state) 
 // The pixels of every block not yet complete share the round's rays
 // (allocate_samples; see sharing_pixels). A pixel's deviation is the larger,
 // per channel, of its own sample variance and its neighbourhood's (its own
-// from a few samples may be 0 by chance); its cost is its block's rays per
-// sample so far. A round spends half the rays left, so rounds shrink towards
-// the limit and the one it cuts is short, and at most as many as were traced
-// so far, so that no round commits the frame on statistics much younger than
+// from a few samples may be 0 by chance), scaled by how much faster than
+// independent samples its error has been falling (doubling_ratios): the
+// allocation's rule assumes an error of s^2 / n, and the Owen-scrambled
+// pixels fall faster, the light's outline faster than a noisy wall, so by
+// s alone the outline took the most samples for little error
+// (docs/accuracy.md, section 4). Its cost is its block's rays per sample so far. A round spends
+// half the rays left, so rounds shrink towards the limit and the one it cuts is short, and at most
+// as many as were traced so far, so that no round commits the frame on statistics much younger than
 // itself; but at least two samples per pixel sharing, so that judging stays a
 // small part of a round.
 void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of_time,
@@ -248,10 +252,12 @@ void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of
     const double cost = state.samples > 0 ? double(state.rays) / double(state.samples) : 1.0;
     const BlockPixels block{state.pixels, state.block.width};
     sharing.emplace_back(index, sharing_pixels(state));
+    const std::vector<double> rate = doubling_ratios(state.moments, state.block.width);
     for (uint32_t i : sharing.back().second) {
       const PixelEstimate& p = state.pixels[i];
       const glm::dvec3 v = glm::max(sample_variance(p), neighbourhood_variance(block, i));
-      pixels.push_back({std::sqrt(v.x + v.y + v.z), std::max(cost, 1.0), p.count, params_.spp});
+      pixels.push_back(
+          {std::sqrt((v.x + v.y + v.z) * rate[i]), std::max(cost, 1.0), p.count, params_.spp});
       cost_sum += pixels.back().cost;
     }
   }
