@@ -68,9 +68,9 @@ for s in $scenes; do
   done
 done
 
-python3 - "$out" "$refs" "$scenes" "$limits" "$fixed" <<'EOF'
+python3 - "$out" "$refs" "$clients" "$scenes" "$limits" "$fixed" <<'EOF'
 import glob, math, os, re, subprocess, sys
-out, refs, scenes, limits, fixed = sys.argv[1], sys.argv[2], *[a.split() for a in sys.argv[3:]]
+out, refs, clients, scenes, limits, fixed = *sys.argv[1:4], *[a.split() for a in sys.argv[4:]]
 import mitsuba as mi
 mi.set_variant("scalar_rgb")
 import numpy as np
@@ -86,8 +86,9 @@ def mse_of(ref_a, ref_b, images):  # one image_mse.py run: the references are re
 def spp(image):
     return float(np.array(mi.Bitmap(image))[..., 3].mean())
 
-print("| scene | asked as | limit s | frame s | mean spp | RMSE | fixed RMSE at equal time | **RMSE / fixed's** |")
-print("|---|---|---:|---:|---:|---:|---:|---:|")
+print("| clients | scene | asked as | limit s | frame s | mean spp | RMSE | fixed RMSE at equal time "
+      "| **RMSE / fixed's** |")
+print("|---:|---|---|---:|---:|---:|---:|---:|---:|")
 for s in scenes:
     d = os.path.join(out, s)
     a, b = (os.path.join(refs, f"{s}-dt-ref-{h}.exr") for h in "ab")
@@ -110,7 +111,7 @@ for s in scenes:
             rmse = [math.sqrt(mse[im]) for im in images]
             ratios = [r / fixed_at(x) for r, x in zip(rmse, seconds)]
             mean = lambda v: sum(v) / len(v)
-            print(f"| {s} | {name} ({len(images)} frame{'s' if len(images) > 1 else ''}) | {t} "
+            print(f"| {clients} | {s} | {name} ({len(images)} frame{'s' if len(images) > 1 else ''}) | {t} "
                   f"| {mean(seconds):.2f} | {mean([spp(im) for im in images]):.1f} | {mean(rmse):.5f} "
                   f"| {mean([fixed_at(x) for x in seconds]):.5f} | **{mean(ratios):.3f}** |")
 EOF
