@@ -555,9 +555,9 @@ Reference load_or_render_reference(const Options& o, const Loaded& s) {
 }
 
 const std::vector<std::string> kFixedColumns = {
-    "scene", "width", "height", "threads", "repeat", "spp", "avg_spp", "wall_s", "cpu_s",
-    "rmse", "rmse_raw", "p99", "p999", "max_err", "hot_share", "display_rmse", "display_p999",
-    "ref_noise"};
+    "scene",     "width",        "height",       "threads",   "repeat", "spp",  "avg_spp",
+    "wall_s",    "cpu_s",        "rmse",         "rmse_raw",  "p99",    "p999", "max_err",
+    "hot_share", "display_rmse", "display_p999", "ref_noise", "rays"};
 const std::vector<std::string> kAdaptiveColumns = {
     "scene", "width", "height", "threads", "repeat", "method", "max_spp", "ci", "stop_range", "pilot",
     "avg_spp", "median_spp", "frac_at_max", "frac_at_min", "wall_s", "cpu_s", "rounds",
@@ -610,16 +610,17 @@ void put_error_columns(std::map<std::string, std::string>& row, const ErrorStats
 std::map<std::string, std::string> fixed_row(const Options& o, uint32_t spp, const Frame& f,
                                              const ErrorStats& e, const Reference& ref) {
   std::map<std::string, std::string> row{
-          {"scene", o.name},
-          {"width", std::to_string(o.width)},
-          {"height", std::to_string(o.height)},
-          {"threads", std::to_string(o.threads)},
-          {"repeat", std::to_string(o.repeat)},
-          {"spp", std::to_string(spp)},
-          {"avg_spp", num(double(f.samples) / (double(o.width) * o.height))},
-          {"wall_s", num(f.wall)},
-          {"cpu_s", num(f.cpu)},
-          {"ref_noise", num(std::sqrt(ref.noise_ms))}};
+      {"scene", o.name},
+      {"width", std::to_string(o.width)},
+      {"height", std::to_string(o.height)},
+      {"threads", std::to_string(o.threads)},
+      {"repeat", std::to_string(o.repeat)},
+      {"spp", std::to_string(spp)},
+      {"avg_spp", num(double(f.samples) / (double(o.width) * o.height))},
+      {"wall_s", num(f.wall)},
+      {"cpu_s", num(f.cpu)},
+      {"ref_noise", num(std::sqrt(ref.noise_ms))},
+      {"rays", std::to_string(f.rays)}};
   put_error_columns(row, e);
   return row;
 }
@@ -651,16 +652,19 @@ void study_fixed(const Options& o, const Loaded& s, const Reference& ref) {
   }
 }
 
-// The fixed curve of DIR as (spp, wall, cpu, rmse), sorted by spp.
+// The fixed curve of DIR as (spp, wall, cpu, rmse, rays), sorted by spp;
+// rays 0 in a curve written before they were counted.
 struct FixedPoint {
-  double spp, wall, cpu, rmse;
+  double spp, wall, cpu, rmse, rays;
 };
 std::vector<FixedPoint> fixed_curve(const Options& o) {
   std::vector<FixedPoint> curve;
   for (const auto& row : read_csv(o.out / "accuracy_fixed.csv")) {
     if (row.at("scene") != o.name) continue;
+    const auto rays = row.find("rays");
     curve.push_back({std::stod(row.at("spp")), std::stod(row.at("wall_s")),
-                     std::stod(row.at("cpu_s")), std::stod(row.at("rmse"))});
+                     std::stod(row.at("cpu_s")), std::stod(row.at("rmse")),
+                     rays != row.end() && !rays->second.empty() ? std::stod(rays->second) : 0.0});
   }
   std::sort(curve.begin(), curve.end(),
             [](const FixedPoint& a, const FixedPoint& b) { return a.spp < b.spp; });
@@ -1088,11 +1092,18 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
   }
   const auto at_cpu = column_pairs(curve, &FixedPoint::cpu, &FixedPoint::rmse);
   const auto at_wall = column_pairs(curve, &FixedPoint::wall, &FixedPoint::rmse);
-  CsvTable table(o.out / "accuracy_time_limit.csv",
-                 {"scene", "threads", "time_limit", "mode", "max_spp", "wall_s", "cpu_s", "avg_spp",
-                  "min_spp", "max_spp_taken", "rmse", "estimated_rmse", "fixed_rmse_at_cpu",
-                  "ratio_at_cpu", "fixed_rmse_at_wall", "ratio_at_wall"},
-                 {"scene", "threads", "time_limit", "mode", "max_spp"});
+  // Equal rays: the work itself, which the host's drifting speed (between
+  // the fixed curve's hour and this frame's) does not move; it leaves out
+  // the cost of judging and allocating, which equal CPU counts.
+  const bool counted_rays =
+      std::all_of(curve.begin(), curve.end(), [](const FixedPoint& p) { return p.rays > 0; });
+  const auto at_rays = column_pairs(curve, &FixedPoint::rays, &FixedPoint::rmse);
+  CsvTable table(
+      o.out / "accuracy_time_limit.csv",
+      {"scene", "threads", "time_limit", "mode", "max_spp", "wall_s", "cpu_s", "avg_spp", "min_spp",
+       "max_spp_taken", "rmse", "estimated_rmse", "fixed_rmse_at_cpu", "ratio_at_cpu",
+       "fixed_rmse_at_wall", "ratio_at_wall", "rays", "fixed_rmse_at_rays", "ratio_at_rays"},
+      {"scene", "threads", "time_limit", "mode", "max_spp"});
   const uint32_t max_spp = *std::max_element(o.max_spp.begin(), o.max_spp.end());
   std::vector<std::string> modes = o.methods;
   modes.push_back("off");  // fixed sampling cut by the clock
@@ -1109,13 +1120,16 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
       const double avg_spp = double(f.samples) / double(f.image.samples().size());
       const double fixed_cpu = interpolate_loglog(at_cpu, f.cpu);
       const double fixed_wall = interpolate_loglog(at_wall, f.wall);
+      const double fixed_rays =
+          counted_rays ? interpolate_loglog(at_rays, double(f.rays)) : std::nan("");
       save_maps(o, "time-limit-" + mode + "-" + num(limit, 3) + "s-t" + std::to_string(o.threads),
                 f, e);
       std::cerr << "time limit " << num(limit, 3) << " s, " << mode << ": " << num(f.wall, 4)
                 << " s wall, " << num(f.cpu, 4) << " s CPU, avg " << num(avg_spp, 4) << " spp ("
                 << *least << ".." << *most << "), RMSE " << num(e.rmse, 5)
                 << ", fixed at equal CPU " << num(fixed_cpu, 5) << " (ratio "
-                << num(e.rmse / fixed_cpu, 3) << ")\n";
+                << num(e.rmse / fixed_cpu, 3) << "), at equal rays " << num(fixed_rays, 5)
+                << " (ratio " << num(e.rmse / fixed_rays, 3) << ")\n";
       table.put({{"scene", o.name},
                  {"threads", std::to_string(o.threads)},
                  {"time_limit", num(limit)},
@@ -1131,7 +1145,10 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
                  {"fixed_rmse_at_cpu", num(fixed_cpu)},
                  {"ratio_at_cpu", num(e.rmse / fixed_cpu)},
                  {"fixed_rmse_at_wall", num(fixed_wall)},
-                 {"ratio_at_wall", num(e.rmse / fixed_wall)}});
+                 {"ratio_at_wall", num(e.rmse / fixed_wall)},
+                 {"rays", std::to_string(f.rays)},
+                 {"fixed_rmse_at_rays", num(fixed_rays)},
+                 {"ratio_at_rays", num(e.rmse / fixed_rays)}});
     }
   }
 }

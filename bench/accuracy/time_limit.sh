@@ -11,7 +11,10 @@
 # pixel: default 1048576, dtracer_server's under a time limit) and fixed
 # sampling cut by the same clock, at LIMITS1 seconds with one client and
 # LIMITS2 with two. The table compares each with fixed sampling run to its
-# end at the same CPU time (the fixed curve, log-log between its points).
+# end at the same CPU time (the fixed curve, log-log between its points) and,
+# beside it, at the same rays traced, which the host's drifting speed does
+# not move (cut fixed / fixed at equal CPU, about 1 on a steady host, shows
+# how far it drifted).
 # BUILD (default build) holds dtracer_accuracy.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -32,7 +35,8 @@ for s in $scenes; do
   if ! compgen -G "$d/reference-*-variance.exr" >/dev/null; then
     acc --threads 2 --study fixed --fixed-spp 1
   fi
-  if ! grep -q "^$s,[0-9]*,[0-9]*,1,[0-9]*,1024," "$d/accuracy_fixed.csv" 2>/dev/null; then
+  # (a curve cached before its rays were counted, the last column, is run again)
+  if ! grep -Eq "^$s,[0-9]+,[0-9]+,1,[0-9]+,1024,.*,[0-9]+$" "$d/accuracy_fixed.csv" 2>/dev/null; then
     acc --threads 1 --study fixed --fixed-spp 4,8,16,32,64,128,256,512,1024
   fi
   acc --threads 1 --study time-limit --methods interval --max-spp "$max_spp" --time-limits "$limits1"
@@ -43,8 +47,9 @@ python3 - "$out" $scenes <<'EOF'
 import csv, os, sys
 out, scenes = sys.argv[1], sys.argv[2:]
 print("| scene | clients | limit s | wall s | CPU s | interval spp (min..max) | interval RMSE "
-      "| cut fixed RMSE | fixed RMSE at equal CPU | **interval / fixed** | cut fixed / fixed |")
-print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|")
+      "| cut fixed RMSE | fixed RMSE at equal CPU | **interval / fixed** | cut fixed / fixed "
+      "| interval / fixed, equal rays |")
+print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|")
 for s in scenes:
     rows = list(csv.DictReader(open(os.path.join(out, s, "accuracy_time_limit.csv"))))
     runs = {(r["threads"], float(r["time_limit"]), r["mode"]): r for r in rows}
@@ -55,5 +60,6 @@ for s in scenes:
         print(f"| {s} | {threads} | {limit:g} | {float(a['wall_s']):.2f} | {float(a['cpu_s']):.2f} "
               f"| {float(a['avg_spp']):.1f} ({a['min_spp']}..{a['max_spp_taken']}) "
               f"| {float(a['rmse']):.5f} | {float(f['rmse']):.5f} | {float(a['fixed_rmse_at_cpu']):.5f} "
-              f"| **{float(a['ratio_at_cpu']):.3f}** | {float(f['ratio_at_cpu']):.3f} |")
+              f"| **{float(a['ratio_at_cpu']):.3f}** | {float(f['ratio_at_cpu']):.3f} "
+              f"| {float(a.get('ratio_at_rays') or 'nan'):.3f} |")
 EOF

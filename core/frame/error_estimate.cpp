@@ -105,21 +105,28 @@ std::vector<float> variance_of_means(std::span<const PixelMoments> pixels, uint3
 
 std::vector<double> doubling_ratios(std::span<const PixelMoments> pixels, uint32_t width) {
   constexpr double kLeast = 1.0 / 64.0, kMost = 1.0;
+  // Each pixel's last move and what independent samples would move, once.
+  std::vector<double> moved(pixels.size(), 0.0), independent(pixels.size(), 0.0);
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    const PixelMoments& p = pixels[i];
+    if (p.count < kLeastSamplesForARate) continue;
+    const Moves m = doubling_moves(p);
+    const double spread = p.sum_sq_at_power - squared_length(p.at_power[2]) / m.power;
+    moved[i] = m.d0;
+    independent[i] = std::max(0.0, spread / (m.power - 1.0)) / m.power;
+  }
   std::vector<double> out(pixels.size(), 1.0);
   for (uint32_t i = 0; i < pixels.size(); ++i) {
-    double moved = 0.0, independent = 0.0;
+    double moved_sum = 0.0, independent_sum = 0.0;
     const auto add = [&](uint32_t j) {
-      const PixelMoments& p = pixels[j];
-      if (p.count < kLeastSamplesForARate) return;
-      const Moves m = doubling_moves(p);
-      moved += m.d0;
-      independent += independent_variance_of_mean(p) * p.count / m.power;
+      moved_sum += moved[j];
+      independent_sum += independent[j];
     };
     if (width == 0)
       add(i);
     else
       for_each_neighbour(width, pixels.size(), i, add);
-    if (independent > 0.0) out[i] = std::clamp(moved / independent, kLeast, kMost);
+    if (independent_sum > 0.0) out[i] = std::clamp(moved_sum / independent_sum, kLeast, kMost);
   }
   return out;
 }

@@ -44,6 +44,7 @@ struct PixelMoments {
   double sum_sq = 0.0;  // of |L|^2, summed over the channels
   // The sums when the count last reached P/4, P/2 and P, the powers of two.
   std::array<glm::dvec3, 3> at_power{};
+  double sum_sq_at_power = 0.0;  // sum_sq when the count last reached P
   uint32_t count = 0;
 
   void add(const glm::vec3& radiance) {
@@ -51,7 +52,10 @@ struct PixelMoments {
     sum += l;
     sum_sq += l.x * l.x + l.y * l.y + l.z * l.z;
     ++count;
-    if ((count & (count - 1)) == 0) at_power = {at_power[1], at_power[2], sum};
+    if ((count & (count - 1)) == 0) {
+      at_power = {at_power[1], at_power[2], sum};
+      sum_sq_at_power = sum_sq;
+    }
   }
 };
 
@@ -66,14 +70,17 @@ std::vector<float> variance_of_means(std::span<const PixelMoments> pixels, uint3
 
 // How much faster than independent samples each pixel's error has been
 // falling, for the time-limited allocation: over the pixel's 3x3
-// neighbourhood in a block of `width` pixels a row (0: the pixel alone), the sum of the last
-// doubling moves |M(P/2) - M(P)|^2 against the sum of what independent
-// samples would move, sigma^2 / P (its expectation for them). One pixel's
-// move is a single noisy draw, hence the pooling. Held to [1/64, 1]: a
-// scrambled net never converges slower than independent samples, so above 1
-// is noise, and a neighbourhood whose moves were tiny by chance keeps some
-// share. 1 where no neighbour has kLeastSamplesForARate samples, whose halves
-// are nets of 16.
+// neighbourhood in a block of `width` pixels a row (0: the pixel alone), the
+// sum of the last doubling moves |M(P/2) - M(P)|^2 against the sum of what
+// independent samples would move, sigma^2 / P (its expectation for them),
+// sigma^2 from the same first P samples, so that a firefly past P moves
+// neither. One pixel's move is a single noisy draw, hence the pooling; a
+// ratio of sums, it reads the rate of the neighbourhood's noisiest pixels.
+// Held to [1/64, 1]: a scrambled net converges no slower than independent
+// samples beyond a constant, so above 1 is taken as noise, and a
+// neighbourhood whose moves were tiny by chance keeps some share. 1 where no
+// pixel of the neighbourhood has kLeastSamplesForARate samples (whose halves
+// are nets of 16) or none of them varies.
 inline constexpr uint32_t kLeastSamplesForARate = 32;
 std::vector<double> doubling_ratios(std::span<const PixelMoments> pixels, uint32_t width);
 

@@ -156,6 +156,16 @@ TEST(DoublingRatios, ByHandForOnePixel) {
   EXPECT_DOUBLE_EQ(doubling_ratios(std::vector{moments_of(jump)}, 0)[0], 1.0);
 }
 
+// Past P = 32 the rate stays that of the first 32 samples: 16 more, one of
+// them a firefly, move neither the last doubling nor the sigma^2 it is
+// judged against, until the count reaches 64.
+TEST(DoublingRatios, SamplesPastThePowerOfTwoWaitForTheNext) {
+  PixelMoments p = slowing();
+  for (int i = 0; i < 16; ++i) p.add({i == 3 ? 100.0f : 1.0f, 0, 0});
+  ASSERT_EQ(p.count, 48u);
+  EXPECT_NEAR(doubling_ratios(std::vector{p}, 0)[0], 31.0 / 65.0, 1e-12);
+}
+
 // A 3x1 block: slowing, one of 31 samples (too few to count), settled. The
 // middle pixel pools both others: moves 1/64 + 0 against 32.5/992 + 32/992,
 // 31/129. Each end pools itself and the middle. A pixel with no neighbour of
@@ -182,8 +192,9 @@ float van_der_corput(uint32_t i) {
 // What the allocation relies on: independent samples read about 1 (their
 // expected move is sigma^2 / P; the hold at 1 and the chi-square spread of
 // nine pixels' moves take the mean below it), nested strata of a smooth
-// integrand (a randomly shifted van der Corput sequence, whose every
-// power-of-two prefix is stratified) read at the floor.
+// integrand (a shifted van der Corput sequence, whose every power-of-two
+// prefix is stratified: its last move is 1/512, a ratio of 0.012) read at
+// the floor.
 TEST(DoublingRatios, IndependentSamplesReadAboutOneStratifiedOnesFar) {
   std::mt19937_64 rng(11);
   std::exponential_distribution<float> radiance(1.0f);
@@ -204,7 +215,7 @@ TEST(DoublingRatios, IndependentSamplesReadAboutOneStratifiedOnesFar) {
     return sum / double(v.size());
   };
   EXPECT_GT(mean(doubling_ratios(independent, width)), 0.7);
-  EXPECT_LT(mean(doubling_ratios(stratified, width)), 0.05);
+  EXPECT_LT(mean(doubling_ratios(stratified, width)), 0.02);
 }
 
 }  // namespace

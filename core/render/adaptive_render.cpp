@@ -233,13 +233,14 @@ std::vector<uint32_t> AdaptiveRenderer::sharing_pixels(const BlockState& state) 
 // from a few samples may be 0 by chance), scaled by how much faster than
 // independent samples its error has been falling (doubling_ratios): the
 // allocation's rule assumes an error of s^2 / n, and the Owen-scrambled
-// pixels fall faster, the light's outline faster than a noisy wall, so by
-// s alone the outline took the most samples for little error
-// (docs/accuracy.md, section 4). Its cost is its block's rays per sample so far. A round spends
-// half the rays left, so rounds shrink towards the limit and the one it cuts is short, and at most
-// as many as were traced so far, so that no round commits the frame on statistics much younger than
-// itself; but at least two samples per pixel sharing, so that judging stays a
-// small part of a round.
+// pixels fall faster, the light's outline faster than a noisy wall, so by s
+// alone the outline took the most samples for little error
+// (docs/accuracy.md, section 4). Its cost is its block's rays per sample so
+// far. A round spends half the rays left, so rounds shrink towards the limit
+// and the one it cuts is short, and at most as many as were traced so far,
+// so that no round commits the frame on statistics much younger than itself;
+// but at least two samples per pixel sharing, so that judging stays a small
+// part of a round.
 void AdaptiveRenderer::allocated_round(double rays_left, const OutOfTime& out_of_time,
                                        RoundResult& result) {
   std::vector<AllocationPixel> pixels;
