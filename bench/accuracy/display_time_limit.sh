@@ -15,7 +15,12 @@
 # is the server's "frame k in T s"; RMSE is against the 2048-spp references
 # of bench/peer/peer_compare.py (out/peer/refs, their own variance taken
 # out: bench/peer/image_mse.py, which needs Mitsuba: bench/peer/install-peer.sh).
-# BUILD (default build) holds dtracer_server.
+# BUILD (default build) holds dtracer_server. TABLE_ONLY=1 prints the table
+# again from OUT without rendering. The host's speed can drift between the
+# fixed frames and the others (two cores shared with other machines): the
+# column "speed" is each frame's samples/s over the fixed frames' median, so
+# a row whose frame ran slow shows it (a time-limited frame's samples cost a
+# few per cent more than a fixed frame's, its pixels being the harder ones).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-out/display-time-limit}
@@ -38,6 +43,7 @@ server() {  # server LOG ARGS...: runs dtracer_server, its log in LOG
 }
 
 for s in $scenes; do
+  [[ -z ${TABLE_ONLY:-} ]] || break
   [[ -f $refs/$s-dt-ref-a.exr ]] || {
     echo "display_time_limit.sh: no $refs/$s-dt-ref-a.exr (run bench/peer/peer_compare.py first)" >&2
     exit 2
@@ -83,12 +89,16 @@ def mse_of(ref_a, ref_b, images):  # one image_mse.py run: the references are re
                           capture_output=True, text=True, check=True).stdout
     return {m.group(1): float(m.group(2)) for m in re.finditer(r"^(.+): MSE ([0-9.e+-]+)", text, re.M)}
 
+def speed(log):  # the last samples/s the log reports (a sequence's: over all its frames)
+    rates = re.findall(r"([0-9.e+]+) samples/s", open(log).read())
+    return float(rates[-1]) if rates else float("nan")
+
 def spp(image):
     return float(np.array(mi.Bitmap(image))[..., 3].mean())
 
-print("| clients | scene | asked as | limit s | frame s | mean spp | RMSE | fixed RMSE at equal time "
-      "| **RMSE / fixed's** |")
-print("|---:|---|---|---:|---:|---:|---:|---:|---:|")
+print("| clients | scene | asked as | limit s | frame s | mean spp | speed | RMSE "
+      "| fixed RMSE at equal time | **RMSE / fixed's** |")
+print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|")
 for s in scenes:
     d = os.path.join(out, s)
     a, b = (os.path.join(refs, f"{s}-dt-ref-{h}.exr") for h in "ab")
@@ -100,18 +110,20 @@ for s in scenes:
         i = max(1, min(len(pts) - 1, sum(1 for x, _ in pts if x < math.log(t))))
         (x0, y0), (x1, y1) = pts[i - 1], pts[i]
         return math.exp(y0 + (y1 - y0) * (math.log(t) - x0) / (x1 - x0))
+    fixed_speed = sorted(speed(f"{d}/fixed-{n}.log") for n in fixed)[len(fixed) // 2]
     for t in limits:
-        runs = [("headless", [f"{d}/headless-{t}.exr"], frame_seconds(f"{d}/headless-{t}.log"))]
+        runs = [("headless", [f"{d}/headless-{t}.exr"], f"{d}/headless-{t}.log")]
         frames = sorted(glob.glob(f"{d}/realtime-{t}-*.exr"))
-        runs.append(("realtime", frames, frame_seconds(f"{d}/realtime-{t}.log")))
+        runs.append(("realtime", frames, f"{d}/realtime-{t}.log"))
         if os.path.exists(f"{d}/display-{t}.exr"):
-            runs.append(("display", [f"{d}/display-{t}.exr"], frame_seconds(f"{d}/display-{t}.log")))
-        for name, images, seconds in runs:
-            seconds = seconds[: len(images)]
+            runs.append(("display", [f"{d}/display-{t}.exr"], f"{d}/display-{t}.log"))
+        for name, images, log in runs:
+            seconds = frame_seconds(log)[: len(images)]
             rmse = [math.sqrt(mse[im]) for im in images]
             ratios = [r / fixed_at(x) for r, x in zip(rmse, seconds)]
             mean = lambda v: sum(v) / len(v)
             print(f"| {clients} | {s} | {name} ({len(images)} frame{'s' if len(images) > 1 else ''}) | {t} "
-                  f"| {mean(seconds):.2f} | {mean([spp(im) for im in images]):.1f} | {mean(rmse):.5f} "
+                  f"| {mean(seconds):.2f} | {mean([spp(im) for im in images]):.1f} "
+                  f"| {speed(log) / fixed_speed:.2f} | {mean(rmse):.5f} "
                   f"| {mean([fixed_at(x) for x in seconds]):.5f} | **{mean(ratios):.3f}** |")
 EOF

@@ -36,8 +36,20 @@ std::string clock_text(double seconds) {
 // second, from whichever thread reports), a plain line per frame otherwise.
 class Progress {
  public:
-  Progress(size_t frames, RenderServer& server)
-      : frames_(frames), server_(server), tty_(isatty(STDERR_FILENO) == 1), start_(Clock::now()) {}
+  // frames 0: real time, whose count is not known in advance; the sequence
+  // lasts path_seconds of wall time, so that is what its ETA counts down.
+  Progress(size_t frames, RenderServer& server, double path_seconds = 0.0)
+      : frames_(frames),
+        path_seconds_(path_seconds),
+        server_(server),
+        tty_(isatty(STDERR_FILENO) == 1),
+        start_(Clock::now()) {}
+
+  // A real-time sequence's line, redrawn in place, ends when the sequence
+  // does (a counted one ends at its last frame).
+  ~Progress() {
+    if (tty_ && frames_ == 0 && frames_done_ > 0) std::cerr << "\n";
+  }
 
   // Called on the main thread; block_done runs on the network thread under
   // the server's frame lock, so it must not ask the server anything.
@@ -69,10 +81,10 @@ class Progress {
       draw();
       if (frames_done_ == frames_) std::cerr << "\n";
     } else {
-      std::cerr << "dtracer_server: frame " << frame.index << " (" << frames_done_ << "/"
-                << frames_ << ") in " << seconds << " s, " << clients_ << " client(s), "
-                << rate() << " samples/s, estimated RMSE " << rmse_text() << ", ETA "
-                << clock_text(eta()) << "\n";
+      std::cerr << "dtracer_server: frame " << frame.index << " (" << count_text() << ") in "
+                << seconds << " s, " << clients_ << " client(s), " << rate()
+                << " samples/s, estimated RMSE " << rmse_text() << ", ETA " << clock_text(eta())
+                << "\n";
     }
   }
 
@@ -91,7 +103,11 @@ class Progress {
     text << std::setprecision(4) << std::sqrt(variance_sum_ / double(estimated_pixels_));
     return text.str();
   }
+  std::string count_text() const {
+    return std::to_string(frames_done_) + (frames_ > 0 ? "/" + std::to_string(frames_) : "");
+  }
   double eta() const {
+    if (frames_ == 0) return path_seconds_ - seconds_since(start_);
     const size_t rendered = frames_done_ - skipped_;
     if (rendered == 0) return 0.0;
     return seconds_since(start_) / rendered * double(frames_ - frames_done_);
@@ -99,15 +115,14 @@ class Progress {
   void draw() {
     last_draw_ = Clock::now();
     std::ostringstream line;
-    line << "\r[frames " << frames_done_;
-    if (frames_ > 0) line << "/" << frames_;  // real time: not known in advance
-    line << "] [blocks " << blocks_done_ << "/"
-         << blocks_total_ << "] [clients " << clients_ << "] [RMSE~ " << rmse_text() << "] "
+    line << "\r[frames " << count_text() << "] [blocks " << blocks_done_ << "/" << blocks_total_
+         << "] [clients " << clients_ << "] [RMSE~ " << rmse_text() << "] "
          << static_cast<uint64_t>(rate()) << " samples/s  ETA " << clock_text(eta()) << "   ";
     std::cerr << line.str() << std::flush;
   }
 
-  const size_t frames_;
+  const size_t frames_;  // 0: real time
+  const double path_seconds_;
   RenderServer& server_;
   const bool tty_;
   const Clock::time_point start_;
@@ -256,7 +271,7 @@ int run_headless(const ServerCommand& command, RenderServer& server, const Rende
   if (command.mode == ServerCommand::Mode::kRealtime) {
     // Real time: each frame shows the path at the wall-clock time it starts,
     // so a slow farm skips through the path rather than falling behind.
-    Progress progress(0, server);
+    Progress progress(0, server, path.end() - path.start());
     FrameWriter writer(params.range);
     const auto start = Clock::now();
     uint32_t index = 0;

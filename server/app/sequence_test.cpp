@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <regex>
 
 #include "core/util/error.h"
 
@@ -10,6 +11,20 @@ namespace dtracer {
 namespace {
 
 namespace fs = std::filesystem;
+
+struct Run {
+  int status;
+  std::string output;
+};
+
+// Runs a shell command to its end, with what it printed.
+Run run(const std::string& command) {
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string output;
+  char buffer[4096];
+  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
+  return {pclose(pipe), output};
+}
 
 CameraPath three_points() {
   CameraPath path;
@@ -59,11 +74,8 @@ TEST(Sequence, HeadlessAnimationIsWrittenAndResumed) {
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(fs::exists(dir / ("f_000" + std::to_string(i) + ".exr")));
   const auto kept = fs::last_write_time(dir / "f_0000.exr");
   fs::remove(dir / "f_0001.exr");
-  FILE* pipe = popen((command + " --resume").c_str(), "r");
-  std::string output;
-  char buffer[4096];
-  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
-  EXPECT_EQ(pclose(pipe), 0) << output;
+  const auto [status, output] = run(command + " --resume");
+  EXPECT_EQ(status, 0) << output;
   EXPECT_TRUE(fs::exists(dir / "f_0001.exr"));
   EXPECT_EQ(fs::last_write_time(dir / "f_0000.exr"), kept);
   EXPECT_NE(output.find("2 of 3 frame(s) already on disk"), std::string::npos) << output;
@@ -86,12 +98,35 @@ TEST(Sequence, AFrameThatCannotBeWrittenStopsTheSequence) {
                               scenes + "whitted.cfg 40 30 --headless --local-clients 1 --path " +
                               (dir / "cam.txt").string() + " --mode animation --fps 4 -o " +
                               (dir / "blocker" / "f_%04d.bmp").string() + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  char buffer[4096];
-  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
-  EXPECT_NE(pclose(pipe), 0) << output;
+  const auto [status, output] = run(command);
+  EXPECT_NE(status, 0) << output;
   EXPECT_NE(output.find((dir / "blocker").string()), std::string::npos) << output;
+  fs::remove_all(dir);
+}
+
+// Real time: the frame count is not known in advance, so each frame's line
+// counts the frames so far alone, and the ETA is what is left of the path's
+// wall time (here 1 s, so never more than 00:00:01), not a count of frames
+// still to come (which had wrapped around to nonsense).
+TEST(Sequence, RealTimeProgressCountsFramesAndThePathsTimeLeft) {
+  const fs::path dir = fs::temp_directory_path() / ("dtracer_seq_rt_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "cam.txt") << "0 0 -6.5 2.2 0 0 0.7 40\n1 3 -5 2.5 0 0 0.7 40\n";
+  const std::string scenes = std::string(DTRACER_SOURCE_DIR) + "/scenes/whitted/";
+  const auto [status, output] =
+      run(std::string(DTRACER_SERVER_EXE) + " " + scenes + "whitted.3ds " + scenes +
+          "whitted.cfg 40 30 --headless --local-clients 1 --path " + (dir / "cam.txt").string() +
+          " --mode realtime -o " + (dir / "f_%04d.bmp").string() + " 2>&1");
+  ASSERT_EQ(status, 0) << output;
+  const std::regex line(R"(frame (\d+) \((\d+)\) in .*, ETA (\d+):(\d+):(\d+))");
+  int lines = 0;
+  for (std::sregex_iterator m(output.begin(), output.end(), line), end; m != end; ++m, ++lines) {
+    EXPECT_EQ(std::stoi((*m)[2]), std::stoi((*m)[1]) + 1) << m->str();
+    const int left = std::stoi((*m)[3]) * 3600 + std::stoi((*m)[4]) * 60 + std::stoi((*m)[5]);
+    EXPECT_LE(left, 1) << m->str();
+  }
+  EXPECT_GT(lines, 0) << output;
+  EXPECT_EQ(output.find("/0)"), std::string::npos) << output;
   fs::remove_all(dir);
 }
 
