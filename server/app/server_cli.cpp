@@ -1,7 +1,6 @@
 #include "server/app/server_cli.h"
 
 #include <CLI/CLI.hpp>
-#include <charconv>
 #include <cmath>
 #include <cstdlib>
 
@@ -10,11 +9,6 @@
 
 namespace dtracer {
 namespace {
-
-bool parse_uint(const std::string& text, uint32_t& value) {
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  return error == std::errc() && end == text.data() + text.size() && !text.empty();
-}
 
 // The thesis's positional forms: [PORT] SCENE.3ds [CONFIG] [W H].
 void interpret_positionals(const std::vector<std::string>& words, ServerCommand& command) {
