@@ -35,11 +35,18 @@ constexpr double kMostRatio = 8.0;   // MSE ~ n^-3
 
 }  // namespace
 
-double independent_variance_of_mean(const PixelMoments& p) {
-  if (p.count < 2) return 0.0;
-  const double n = p.count;
-  const double spread = p.sum_sq - squared_length(p.sum) / n;
+namespace {
+
+// sigma^2 / n of n >= 2 samples whose sums are `sum` and `sum_sq`.
+double variance_of_mean(const glm::dvec3& sum, double sum_sq, double n) {
+  const double spread = sum_sq - squared_length(sum) / n;
   return std::max(0.0, spread / (n - 1.0) / n);
+}
+
+}  // namespace
+
+double independent_variance_of_mean(const PixelMoments& p) {
+  return p.count < 2 ? 0.0 : variance_of_mean(p.sum, p.sum_sq, p.count);
 }
 
 namespace {
@@ -111,9 +118,8 @@ std::vector<double> doubling_ratios(std::span<const PixelMoments> pixels, uint32
     const PixelMoments& p = pixels[i];
     if (p.count < kLeastSamplesForARate) continue;
     const Moves m = doubling_moves(p);
-    const double spread = p.sum_sq_at_power - squared_length(p.at_power[2]) / m.power;
     moved[i] = m.d0;
-    independent[i] = std::max(0.0, spread / (m.power - 1.0)) / m.power;
+    independent[i] = variance_of_mean(p.at_power[2], p.sum_sq_at_power, m.power);
   }
   std::vector<double> out(pixels.size(), 1.0);
   for (uint32_t i = 0; i < pixels.size(); ++i) {
