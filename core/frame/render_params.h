@@ -94,10 +94,11 @@ inline constexpr uint32_t kMaxImageSide = 32768;
 inline constexpr uint64_t kMaxBlockPixels = uint64_t{1} << 24;
 // The most samples a pixel may take.
 inline constexpr uint32_t kMaxSpp = 1u << 20;
-// The deepest Whitted ray tree and the most scattering events of a path. A client holds a stack of
-// D + 2 packets (whitted.h), about 300 bytes each, so D is memory that a RENDER line asks for; and
-// a path in a closed white box ends only at B. 64 levels of mirrors of reflection 0.9 still carry
-// 0.1 % of the light.
+// The deepest Whitted ray tree and the most scattering events of a path. A
+// client holds a stack of D + 2 packets (whitted.h), about 300 bytes each, so
+// D is memory that a RENDER line asks for; and a path in a closed white box
+// ends only at B. 64 levels of mirrors of reflection 0.9 still carry 0.1 % of
+// the light.
 inline constexpr uint32_t kMaxDepth = 64;
 inline constexpr uint32_t kMaxBounces = 1024;
 
