@@ -8,6 +8,7 @@
 
 #include "core/frame/render_params.h"
 #include "core/util/error.h"
+#include "core/util/size_text.h"
 
 namespace dtracer {
 namespace {
@@ -28,11 +29,12 @@ T parse(std::string_view name, std::string_view text) {
 }
 
 void parse_block_size(std::string_view text, RenderParams& params) {
-  const size_t x = text.find('x');
-  if (x == std::string_view::npos)
-    throw InputError("block: '" + std::string(text) + "' is not WxH");
-  params.block_width = parse<uint32_t>("block", text.substr(0, x));
-  params.block_height = parse<uint32_t>("block", text.substr(x + 1));
+  uint32_t width = 0, height = 0;
+  if (!parse_size(text, width, height)) {
+    throw InputError("block: '" + std::string(text) + "' is not WxH (two positive whole numbers)");
+  }
+  params.block_width = width;
+  params.block_height = height;
 }
 
 bool parse_switch(std::string_view name, std::string_view text) {

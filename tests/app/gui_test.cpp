@@ -174,6 +174,11 @@ TEST(GuiSettings, ApplySettingParsesAndChecks) {
   EXPECT_THROW(apply_setting(s, "spp", "many"), InputError);
   EXPECT_THROW(apply_setting(s, "algorithm", "raster"), InputError);
   EXPECT_THROW(apply_setting(s, "target_error", "small"), InputError);
+  for (const char* bad : {"0x8", "16x0", "16", "16x", "x8", "-1x8", "16x8x2"}) {
+    EXPECT_THROW(apply_setting(s, "block", bad), InputError) << bad;
+  }
+  EXPECT_EQ(s.render.block_width, 16u);  // a refused value leaves the block as it was
+  EXPECT_EQ(s.render.block_height, 8u);
   apply_setting(s, "target_error", "-1");  // held to the range RENDER accepts
   EXPECT_EQ(s.render.target_error, 0.0);
   apply_setting(s, "depth", "1000");
