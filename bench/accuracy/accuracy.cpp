@@ -37,7 +37,8 @@
 //   time-limit  frames of each --methods (and fixed sampling) cut at each of
 //               --time-limits seconds, against fixed sampling run to its end at the
 //               same CPU time on the fixed study's curve (accuracy_time_limit.csv;
-//               not in the default).
+//               not in the default). --ray-clock R runs each client's clock on
+//               its rays traced, R a second: frames no host's speed changes.
 //   estimate    the frames' own error estimate against the measured RMSE, for
 //               fixed --fixed-spp, each --methods x --max-spp and interval runs
 //               to each --target-error (not in the default; accuracy_estimate.csv).
@@ -129,8 +130,11 @@ uint64_t total_samples(const FrameImage& image) {
 // A frame as `threads` clients render it: each thread runs the client's
 // session for its interleaved share; for snr/contrast the threads meet once
 // every share awaits its minima, which come from all the PILOTs, as the
-// server's MINIMA does.
-Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
+// server's MINIMA does. A time limit runs on the wall clock, or with
+// `rays_per_second` > 0 on each client's rays traced (a frame the host's
+// speed and load do not change).
+Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads,
+                   double rays_per_second = 0.0) {
   const BlockGrid grid = block_grid(p);
   threads = std::clamp(threads, 1u, grid.block_count());
   Frame out(p.width, p.height);
@@ -151,13 +155,17 @@ Frame render_frame(const Loaded& s, const RenderParams& p, uint32_t threads) {
   std::vector<uint64_t> checks(threads, 0);
   const double cpu0 = cpu_seconds();
   const auto start = Clock::now();
-  FrameHooks hooks;  // a time limit counts from here, as a client's from its RENDER
-  hooks.seconds_left = [&start, limit = p.time_limit] {
-    return limit - std::chrono::duration<double>(Clock::now() - start).count();
-  };
   std::vector<FrameRun> runs;  // made here: start() notes the frame in the session
   runs.reserve(threads);
   for (uint32_t rank = 0; rank < threads; ++rank) {
+    FrameHooks hooks;  // a time limit counts from here, as a client's from its RENDER
+    hooks.seconds_left = [&start, &runs, rank, rays_per_second, limit = p.time_limit] {
+      if (rays_per_second > 0.0) {  // asked on the rank's own thread
+        const TraceStats& traced = runs[rank].stats();
+        return limit - double(traced.rays + traced.shadow_rays) / rays_per_second;
+      }
+      return limit - std::chrono::duration<double>(Clock::now() - start).count();
+    };
     runs.push_back(s.session->start({0, p}, sink, hooks));
     runs.back().assign(grid.interleaved_share(threads, rank));
   }
@@ -473,6 +481,7 @@ struct Options {
   std::vector<uint32_t> equal_time_spp;  // default: the largest --max-spp
   std::vector<double> target_errors;     // estimate study: interval runs to these targets
   std::vector<double> time_limits{1.0, 3.0, 10.0};  // time-limit study: seconds per frame
+  double ray_clock = 0.0;  // time-limit study: rays per second of a client's clock (0: wall clock)
   bool plot = true;
   std::string python = "python3";
   fs::path plot_script = fs::path(DTRACER_SOURCE_DIR) / "bench" / "accuracy" / "plot_accuracy.py";
@@ -1113,7 +1122,7 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
       p.spp = max_spp;
       p.pilot = *pilot_method_from_name(mode);
       p.time_limit = limit;
-      const Frame f = render_frame(s, p, o.threads);
+      const Frame f = render_frame(s, p, o.threads, o.ray_clock);
       const ErrorStats e = error_against(f.image, ref);
       const auto [least, most] =
           std::minmax_element(f.image.samples().begin(), f.image.samples().end());
@@ -1289,6 +1298,10 @@ int main(int argc, char** argv) {
                  "of these RMSE targets (comma-separated)");
   app.add_option("--time-limits", time_limits,
                  "time-limit study: seconds per frame (comma-separated; default 1,3,10)");
+  app.add_option("--ray-clock", o.ray_clock,
+                 "time-limit study: a client's clock counts its rays traced, R a second, not "
+                 "the wall clock (the same frames on any host; compare them at equal rays)")
+      ->check(CLI::PositiveNumber);
   app.add_flag("!--no-plot", o.plot, "do not run the plot script");
   app.add_option("--python", o.python, "python interpreter for the plot script");
   app.add_option("--plot-script", o.plot_script, "path of plot_accuracy.py");
