@@ -36,8 +36,8 @@
 //               percentile and max of the per-pixel error.
 //   time-limit  frames of each --methods (and fixed sampling) cut at each of
 //               --time-limits seconds, against fixed sampling run to its end at the
-//               same CPU time on the fixed study's curve (accuracy_time_limit.csv;
-//               not in the default). --ray-clock R runs each client's clock on
+//               same CPU time on the fixed study's curve and a fixed frame of as
+//               many rays (accuracy_time_limit.csv; not in the default). --ray-clock R runs each client's clock on
 //               its rays traced, R a second: frames no host's speed changes.
 //   estimate    the frames' own error estimate against the measured RMSE, for
 //               fixed --fixed-spp, each --methods x --max-spp and interval runs
@@ -1092,7 +1092,8 @@ void study_estimate(const Options& o, const Loaded& s, const Reference& ref) {
 // --methods at the largest --max-spp, and fixed sampling cut by the same
 // clock (--psm off --time-limit T), against fixed sampling run to its end at
 // the same time: the fixed study's curve in DIR, interpolated log-log at the
-// time-limited frame's CPU time (and, beside it, its wall time).
+// time-limited frame's CPU time (and, beside it, its wall time and its rays);
+// and against a fixed frame rendered with as many rays.
 void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
   const std::vector<FixedPoint> curve = fixed_curve(o);
   if (curve.size() < 2) {
@@ -1107,12 +1108,41 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
   const bool counted_rays =
       std::all_of(curve.begin(), curve.end(), [](const FixedPoint& p) { return p.rays > 0; });
   const auto at_rays = column_pairs(curve, &FixedPoint::rays, &FixedPoint::rmse);
-  CsvTable table(
-      o.out / "accuracy_time_limit.csv",
-      {"scene", "threads", "time_limit", "mode", "max_spp", "wall_s", "cpu_s", "avg_spp", "min_spp",
-       "max_spp_taken", "rmse", "estimated_rmse", "fixed_rmse_at_cpu", "ratio_at_cpu",
-       "fixed_rmse_at_wall", "ratio_at_wall", "rays", "fixed_rmse_at_rays", "ratio_at_rays"},
-      {"scene", "threads", "time_limit", "mode", "max_spp"});
+  const auto spp_at_rays = column_pairs(curve, &FixedPoint::rays, &FixedPoint::spp);
+  // The fixed frame a user would render in the same time: as many rays, at
+  // whatever spp that is. The curve's points are powers of two, whose nets
+  // are whole in every pixel; between them a real frame's error lies above
+  // the log-log line (§2.8), so the curve is the stricter mark.
+  auto fixed_frame_of_equal_rays = [&](const Frame& f) {
+    RenderParams p = base_params(o, s.scene());
+    p.spp = std::max<uint32_t>(
+        1, static_cast<uint32_t>(std::lround(interpolate_loglog(spp_at_rays, double(f.rays)))));
+    return std::pair{p.spp, error_against(render_fixed(s, p, o.threads).image, ref).rmse};
+  };
+  CsvTable table(o.out / "accuracy_time_limit.csv",
+                 {"scene",
+                  "threads",
+                  "time_limit",
+                  "mode",
+                  "max_spp",
+                  "wall_s",
+                  "cpu_s",
+                  "avg_spp",
+                  "min_spp",
+                  "max_spp_taken",
+                  "rmse",
+                  "estimated_rmse",
+                  "fixed_rmse_at_cpu",
+                  "ratio_at_cpu",
+                  "fixed_rmse_at_wall",
+                  "ratio_at_wall",
+                  "rays",
+                  "fixed_rmse_at_rays",
+                  "ratio_at_rays",
+                  "frame_fixed_spp",
+                  "frame_fixed_rmse",
+                  "ratio_to_frame"},
+                 {"scene", "threads", "time_limit", "mode", "max_spp"});
   const uint32_t max_spp = *std::max_element(o.max_spp.begin(), o.max_spp.end());
   std::vector<std::string> modes = o.methods;
   modes.push_back("off");  // fixed sampling cut by the clock
@@ -1133,12 +1163,20 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
           counted_rays ? interpolate_loglog(at_rays, double(f.rays)) : std::nan("");
       save_maps(o, "time-limit-" + mode + "-" + num(limit, 3) + "s-t" + std::to_string(o.threads),
                 f, e);
+      const auto [frame_spp, frame_rmse] = counted_rays && mode != "off"
+                                               ? fixed_frame_of_equal_rays(f)
+                                               : std::pair{0u, std::nan("")};
       std::cerr << "time limit " << num(limit, 3) << " s, " << mode << ": " << num(f.wall, 4)
                 << " s wall, " << num(f.cpu, 4) << " s CPU, avg " << num(avg_spp, 4) << " spp ("
                 << *least << ".." << *most << "), RMSE " << num(e.rmse, 5)
                 << ", fixed at equal CPU " << num(fixed_cpu, 5) << " (ratio "
                 << num(e.rmse / fixed_cpu, 3) << "), at equal rays " << num(fixed_rays, 5)
-                << " (ratio " << num(e.rmse / fixed_rays, 3) << ")\n";
+                << " (ratio " << num(e.rmse / fixed_rays, 3) << ")";
+      if (frame_spp > 0) {
+        std::cerr << ", a fixed frame of " << frame_spp << " spp " << num(frame_rmse, 5)
+                  << " (ratio " << num(e.rmse / frame_rmse, 3) << ")";
+      }
+      std::cerr << "\n";
       table.put({{"scene", o.name},
                  {"threads", std::to_string(o.threads)},
                  {"time_limit", num(limit)},
@@ -1157,7 +1195,10 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
                  {"ratio_at_wall", num(e.rmse / fixed_wall)},
                  {"rays", std::to_string(f.rays)},
                  {"fixed_rmse_at_rays", num(fixed_rays)},
-                 {"ratio_at_rays", num(e.rmse / fixed_rays)}});
+                 {"ratio_at_rays", num(e.rmse / fixed_rays)},
+                 {"frame_fixed_spp", frame_spp > 0 ? std::to_string(frame_spp) : ""},
+                 {"frame_fixed_rmse", num(frame_rmse)},
+                 {"ratio_to_frame", num(e.rmse / frame_rmse)}});
     }
   }
 }

@@ -14,7 +14,8 @@
 # end at the same CPU time (the fixed curve, log-log between its points) and,
 # beside it, at the same rays traced, which the host's drifting speed does
 # not move (cut fixed / fixed at equal CPU, about 1 on a steady host, shows
-# how far it drifted).
+# how far it drifted); last, against a fixed frame rendered with the same
+# rays, at whatever spp that is (the curve's points are powers of two).
 # BUILD (default build) holds dtracer_accuracy.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -48,8 +49,8 @@ import csv, os, sys
 out, scenes = sys.argv[1], sys.argv[2:]
 print("| scene | clients | limit s | wall s | CPU s | interval spp (min..max) | interval RMSE "
       "| cut fixed RMSE | fixed RMSE at equal CPU | **interval / fixed** | cut fixed / fixed "
-      "| interval / fixed, equal rays |")
-print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|")
+      "| interval / fixed, equal rays | interval / a fixed frame of equal rays (its spp) |")
+print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|")
 for s in scenes:
     rows = list(csv.DictReader(open(os.path.join(out, s, "accuracy_time_limit.csv"))))
     runs = {(r["threads"], float(r["time_limit"]), r["mode"]): r for r in rows}
@@ -61,5 +62,6 @@ for s in scenes:
               f"| {float(a['avg_spp']):.1f} ({a['min_spp']}..{a['max_spp_taken']}) "
               f"| {float(a['rmse']):.5f} | {float(f['rmse']):.5f} | {float(a['fixed_rmse_at_cpu']):.5f} "
               f"| **{float(a['ratio_at_cpu']):.3f}** | {float(f['ratio_at_cpu']):.3f} "
-              f"| {float(a.get('ratio_at_rays') or 'nan'):.3f} |")
+              f"| {float(a.get('ratio_at_rays') or 'nan'):.3f} "
+              f"| {float(a.get('ratio_to_frame') or 'nan'):.3f} ({a.get('frame_fixed_spp') or '-'}) |")
 EOF
