@@ -37,8 +37,9 @@
 //   time-limit  frames of each --methods (and fixed sampling) cut at each of
 //               --time-limits seconds, against fixed sampling run to its end at the
 //               same CPU time on the fixed study's curve and a fixed frame of as
-//               many rays (accuracy_time_limit.csv; not in the default). --ray-clock R runs each client's clock on
-//               its rays traced, R a second: frames no host's speed changes.
+//               many rays (accuracy_time_limit.csv; not in the default). With
+//               --ray-clock R each client's clock runs on its rays traced, R a
+//               second: frames that no host's speed changes.
 //   estimate    the frames' own error estimate against the measured RMSE, for
 //               fixed --fixed-spp, each --methods x --max-spp and interval runs
 //               to each --target-error (not in the default; accuracy_estimate.csv).
@@ -581,6 +582,11 @@ const std::vector<std::string> kEqualColumns = {
     "fixed_rmse", "fixed_p999", "fixed_max", "fixed_display_rmse", "fixed_display_p999",
     "rmse_ratio", "ratio_at_cpu", "ratio_at_wall", "run_id", "adaptive_rays", "rays_fixed_spp",
     "rays_fixed_rmse", "ratio_at_rays"};
+const std::vector<std::string> kTimeLimitColumns = {
+    "scene", "threads", "time_limit", "mode", "max_spp", "wall_s", "cpu_s", "avg_spp", "min_spp",
+    "max_spp_taken", "rmse", "estimated_rmse", "fixed_rmse_at_cpu", "ratio_at_cpu",
+    "fixed_rmse_at_wall", "ratio_at_wall", "rays", "fixed_rmse_at_rays", "ratio_at_rays",
+    "frame_fixed_spp", "frame_fixed_rmse", "ratio_to_frame"};
 const std::vector<std::string> kTimeColumns = {
     "scene", "method", "max_spp", "ci", "stop_range", "avg_spp", "wall_s", "cpu_s", "rmse",
     "fixed_rmse_at_wall", "ratio_wall", "fixed_rmse_at_cpu", "ratio_cpu", "fixed_rmse_at_spp",
@@ -1119,29 +1125,7 @@ void study_time_limit(const Options& o, const Loaded& s, const Reference& ref) {
         1, static_cast<uint32_t>(std::lround(interpolate_loglog(spp_at_rays, double(f.rays)))));
     return std::pair{p.spp, error_against(render_fixed(s, p, o.threads).image, ref).rmse};
   };
-  CsvTable table(o.out / "accuracy_time_limit.csv",
-                 {"scene",
-                  "threads",
-                  "time_limit",
-                  "mode",
-                  "max_spp",
-                  "wall_s",
-                  "cpu_s",
-                  "avg_spp",
-                  "min_spp",
-                  "max_spp_taken",
-                  "rmse",
-                  "estimated_rmse",
-                  "fixed_rmse_at_cpu",
-                  "ratio_at_cpu",
-                  "fixed_rmse_at_wall",
-                  "ratio_at_wall",
-                  "rays",
-                  "fixed_rmse_at_rays",
-                  "ratio_at_rays",
-                  "frame_fixed_spp",
-                  "frame_fixed_rmse",
-                  "ratio_to_frame"},
+  CsvTable table(o.out / "accuracy_time_limit.csv", kTimeLimitColumns,
                  {"scene", "threads", "time_limit", "mode", "max_spp"});
   const uint32_t max_spp = *std::max_element(o.max_spp.begin(), o.max_spp.end());
   std::vector<std::string> modes = o.methods;
