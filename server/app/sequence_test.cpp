@@ -6,25 +6,12 @@
 #include <regex>
 
 #include "core/util/error.h"
+#include "tests/support/command.h"
 
 namespace dtracer {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct Run {
-  int status;
-  std::string output;
-};
-
-// Runs a shell command to its end, with what it printed.
-Run run(const std::string& command) {
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  char buffer[4096];
-  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
-  return {pclose(pipe), output};
-}
 
 CameraPath three_points() {
   CameraPath path;
@@ -74,7 +61,7 @@ TEST(Sequence, HeadlessAnimationIsWrittenAndResumed) {
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(fs::exists(dir / ("f_000" + std::to_string(i) + ".exr")));
   const auto kept = fs::last_write_time(dir / "f_0000.exr");
   fs::remove(dir / "f_0001.exr");
-  const auto [status, output] = run(command + " --resume");
+  const auto [status, output] = test::run_command(command + " --resume");
   EXPECT_EQ(status, 0) << output;
   EXPECT_TRUE(fs::exists(dir / "f_0001.exr"));
   EXPECT_EQ(fs::last_write_time(dir / "f_0000.exr"), kept);
@@ -98,7 +85,7 @@ TEST(Sequence, AFrameThatCannotBeWrittenStopsTheSequence) {
                               scenes + "whitted.cfg 40 30 --headless --local-clients 1 --path " +
                               (dir / "cam.txt").string() + " --mode animation --fps 4 -o " +
                               (dir / "blocker" / "f_%04d.bmp").string() + " 2>&1";
-  const auto [status, output] = run(command);
+  const auto [status, output] = test::run_command(command);
   EXPECT_NE(status, 0) << output;
   EXPECT_NE(output.find((dir / "blocker").string()), std::string::npos) << output;
   fs::remove_all(dir);
@@ -113,10 +100,10 @@ TEST(Sequence, RealTimeProgressCountsFramesAndThePathsTimeLeft) {
   fs::create_directories(dir);
   std::ofstream(dir / "cam.txt") << "0 0 -6.5 2.2 0 0 0.7 40\n1 3 -5 2.5 0 0 0.7 40\n";
   const std::string scenes = std::string(DTRACER_SOURCE_DIR) + "/scenes/whitted/";
-  const auto [status, output] =
-      run(std::string(DTRACER_SERVER_EXE) + " " + scenes + "whitted.3ds " + scenes +
-          "whitted.cfg 40 30 --headless --local-clients 1 --path " + (dir / "cam.txt").string() +
-          " --mode realtime -o " + (dir / "f_%04d.bmp").string() + " 2>&1");
+  const auto [status, output] = test::run_command(
+      std::string(DTRACER_SERVER_EXE) + " " + scenes + "whitted.3ds " + scenes +
+      "whitted.cfg 40 30 --headless --local-clients 1 --path " + (dir / "cam.txt").string() +
+      " --mode realtime -o " + (dir / "f_%04d.bmp").string() + " 2>&1");
   ASSERT_EQ(status, 0) << output;
   const std::regex line(R"(frame (\d+) \((\d+)\) in .*, ETA (\d+):(\d+):(\d+))");
   int lines = 0;

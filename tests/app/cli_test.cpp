@@ -1,7 +1,6 @@
 // The command line is a contract: these run the real binaries.
-#include <gtest/gtest.h>
-
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -21,6 +20,7 @@
 #include "core/image/image_io.h"
 #include "core/util/asio.h"
 #include "server/app/server_cli.h"
+#include "tests/support/command.h"
 #include "tests/support/shared_data.h"
 
 namespace dtracer {
@@ -34,13 +34,8 @@ struct Outcome {
 };
 
 Outcome run(const std::string& arguments) {
-  const std::string command =
-      std::string(DTRACER_SERVER_EXE) + " " + arguments + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  char buffer[4096];
-  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
-  const int status = pclose(pipe);
+  const auto [status, output] =
+      test::run_command(std::string(DTRACER_SERVER_EXE) + " " + arguments + " 2>&1");
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
 }
 
@@ -182,11 +177,8 @@ TEST(Cli, EveryBinaryHasHelp) {
   const Outcome server = run("--help");
   EXPECT_EQ(server.exit_code, 0);
   EXPECT_NE(server.output.find("--local-clients"), std::string::npos);
-  FILE* pipe = popen((std::string(DTRACER_CLIENT_EXE) + " --help 2>&1").c_str(), "r");
-  std::string output;
-  char buffer[4096];
-  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
-  EXPECT_EQ(pclose(pipe), 0);
+  const auto [status, output] = test::run_command(std::string(DTRACER_CLIENT_EXE) + " --help 2>&1");
+  EXPECT_EQ(status, 0);
   EXPECT_NE(output.find("HOST"), std::string::npos);
 }
 

@@ -33,6 +33,7 @@
 #include "server/display/script.h"
 #include "server/display/settings.h"
 #include "server/display/timing.h"
+#include "tests/support/command.h"
 
 namespace dtracer {
 namespace {
@@ -543,13 +544,7 @@ bool on_path(const std::string& program) {
 
 bool server_has_display_flags() {
   const std::string command = std::string(shell_quoted(DTRACER_SERVER_EXE)) + " --help 2>&1";
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe) return false;
-  std::string help;
-  char buffer[4096];
-  while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) help.append(buffer, n);
-  ::pclose(pipe);
-  return help.find("--gui-script") != std::string::npos;
+  return test::run_command(command).output.find("--gui-script") != std::string::npos;
 }
 
 // Runs the display server with `args`, under Xvfb when there is one; its

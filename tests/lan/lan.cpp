@@ -16,6 +16,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "tests/support/command.h"
+
 extern char** environ;
 
 namespace dtracer::test {
@@ -28,19 +30,11 @@ namespace fs = std::filesystem;
 // its owner is still alive.
 const std::string kPrefix = "dtlan-";
 
-struct Outcome {
-  int status = -1;
-  std::string output;  // stdout and stderr
-};
+using Outcome = CommandOutput;  // output: stdout and stderr
 
 // Our own commands only (names and addresses we made), so a shell line is safe.
 Outcome run(const std::string& command) {
-  Outcome out;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return out;
-  char buffer[4096];
-  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) out.output.append(buffer, n);
-  out.status = pclose(pipe);
+  Outcome out = run_command(command + " 2>&1");
   while (!out.output.empty() && std::isspace(static_cast<unsigned char>(out.output.back()))) {
     out.output.pop_back();
   }
