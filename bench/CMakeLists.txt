@@ -2,7 +2,8 @@
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(dtracer_bench speed/render_bench.cpp)
-  target_link_libraries(dtracer_bench PRIVATE dtracer::render dtracer::loader benchmark::benchmark)
+  target_link_libraries(dtracer_bench PRIVATE dtracer::render dtracer::loader dtracer::image
+                                              benchmark::benchmark)
   target_compile_definitions(dtracer_bench PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}")
 endif()

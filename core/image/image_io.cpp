@@ -30,8 +30,7 @@ uint8_t display_value(float radiance, float range) {
 
 std::vector<uint8_t> display_rgb8(const FrameImage& frame, float range) {
   std::vector<uint8_t> out(frame.rgb().size());
-  std::transform(frame.rgb().begin(), frame.rgb().end(), out.begin(),
-                 [range](float v) { return display_value(v, range); });
+  srgb8_table().display_codes(frame.rgb().data(), out.size(), range, out.data());
   return out;
 }
 

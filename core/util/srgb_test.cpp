@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 namespace dtracer {
 namespace {
@@ -55,6 +56,36 @@ TEST(Srgb8Code, NanEncodesAsZeroAsTheCurveDoes) {
   EXPECT_EQ(srgb8_code(display_fraction(nan, 1.0f)), 0);
   EXPECT_EQ(srgb8_code(display_fraction(std::numeric_limits<float>::infinity(), 1.0f)), 255);
   EXPECT_EQ(srgb8_code(display_fraction(-1.0f, 1.0f)), 0);
+}
+
+// The batch form against the curve value by value, over radiances of every
+// kind (negative, -0, NaN, infinite, above the range) and ranges that make
+// the division inexact, in runs that do not fill display_codes' last one.
+TEST(Srgb8Code, DisplayCodesEqualTheCurveValueByValue) {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<uint32_t> any_bits;
+  std::uniform_real_distribution<float> radiance(-0.5f, 6.0f);
+  std::vector<float> values = {0.0f,
+                               -0.0f,
+                               1.0f,
+                               std::numeric_limits<float>::infinity(),
+                               -std::numeric_limits<float>::infinity(),
+                               std::numeric_limits<float>::quiet_NaN(),
+                               -std::numeric_limits<float>::quiet_NaN()};
+  for (const float t : srgb8_table().thresholds()) {
+    if (std::isfinite(t)) values.insert(values.end(), {next_down(t), t, next_up(t)});
+  }
+  while (values.size() < 1000) {
+    values.push_back(values.size() % 3 ? radiance(rng) : std::bit_cast<float>(any_bits(rng)));
+  }
+  for (const float range : {1.0f, 0.37f, 4.0f, 2.9e-3f}) {
+    std::vector<uint8_t> codes(values.size(), 77);
+    srgb8_table().display_codes(values.data(), values.size(), range, codes.data());
+    for (size_t i = 0; i < values.size(); ++i) {
+      ASSERT_EQ(codes[i], srgb8_by_curve(display_fraction(values[i], range)))
+          << "radiance " << values[i] << " range " << range;
+    }
+  }
 }
 
 // Every float in [0, 1] (about 1.07e9 of them; tens of seconds), so off by
