@@ -9,6 +9,8 @@
 #include <cstring>
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
+#include <limits>
+#include <span>
 #include <stdexcept>
 #include <system_error>
 
@@ -792,6 +794,32 @@ uint32_t parse_block_index(const std::string& token, const std::string& word,
   return block;
 }
 
+// The index of the first value that is not finite and >= 0 (NaN, an
+// infinity, a negative; -0 passes, as -0 >= 0), or values.size(). Tested on
+// the bits (a finite non-negative float's are at most FLT_MAX's), so that a
+// run's check has no branch and vectorizes: a 640x480 frame's radiances,
+// which the server checks every frame, took about 1 ms value by value.
+size_t first_invalid(std::span<const float> values) {
+  constexpr uint32_t kMaxBits = std::bit_cast<uint32_t>(std::numeric_limits<float>::max());
+  constexpr uint32_t kNegativeZeroBits = std::bit_cast<uint32_t>(-0.0f);
+  const auto invalid = [](float v) {
+    const uint32_t bits = std::bit_cast<uint32_t>(v);
+    return static_cast<uint32_t>(bits > kMaxBits) &
+           static_cast<uint32_t>(bits != kNegativeZeroBits);
+  };
+  constexpr size_t kRun = 64;
+  for (size_t start = 0; start < values.size(); start += kRun) {
+    const size_t end = std::min(values.size(), start + kRun);
+    uint32_t any = 0;
+    for (size_t i = start; i < end; ++i) any |= invalid(values[i]);
+    if (any == 0) continue;
+    for (size_t i = start; i < end; ++i) {
+      if (invalid(values[i])) return i;
+    }
+  }
+  return values.size();
+}
+
 }  // namespace
 
 BlockResult parse_block(const Message& m, const BlockGrid& grid) {
@@ -814,21 +842,20 @@ BlockResult parse_block(const Message& m, const BlockGrid& grid) {
   PayloadReader reader(m.payload, what);
   result.rgb.resize(3 * pixels);
   reader.f32s(result.rgb);
-  for (size_t i = 0; i < result.rgb.size(); ++i) {
-    const float v = result.rgb[i];
-    if (!(std::isfinite(v) && v >= 0))
-      bad_payload(what + ": radiance " + float_text(v) + " of pixel " + std::to_string(i / 3) +
-                  " channel " + std::to_string(i % 3) + " is not finite and >= 0");
-  }
+  if (const size_t i = first_invalid(result.rgb); i < result.rgb.size())
+    bad_payload(what + ": radiance " + float_text(result.rgb[i]) + " of pixel " +
+                std::to_string(i / 3) + " channel " + std::to_string(i % 3) +
+                " is not finite and >= 0");
   result.samples.assign(pixels, spp);
   if (layout.counts) reader.u32s(result.samples);
   result.variance.assign(pixels, 0.0f);
-  if (layout.variances) reader.f32s(result.variance);
+  if (!layout.variances) return result;  // all 0: nothing to check
+  reader.f32s(result.variance);
+  if (const size_t i = first_invalid(result.variance); i < pixels)
+    bad_payload(what + ": variance " + float_text(result.variance[i]) + " of pixel " +
+                std::to_string(i) + " is not finite and >= 0");
   for (size_t i = 0; i < pixels; ++i) {
     const float v = result.variance[i];
-    if (!(std::isfinite(v) && v >= 0))
-      bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
-                  " is not finite and >= 0");
     if (v > 0 && result.samples[i] < 2)
       bad_payload(what + ": variance " + float_text(v) + " of pixel " + std::to_string(i) +
                   " from " + std::to_string(result.samples[i]) +

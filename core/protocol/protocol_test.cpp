@@ -772,6 +772,35 @@ TEST(ProtocolErrors, BadBlocks) {
   EXPECT_EQ(parse_block(make_block(bad), grid), bad);
 }
 
+// The radiance check runs over runs of values: a bad value is found in any
+// run and at any place in it, the first one is named, and the edges of the
+// valid range (-0, FLT_MAX) pass while the smallest negative float does not.
+TEST(ProtocolErrors, BadRadianceAnywhereInALargeBlock) {
+  const BlockGrid grid(16, 16, 16, 16);  // one block of 256 pixels, 768 values
+  BlockResult good;
+  good.frame = 1;
+  good.rgb.assign(768, 0.25f);
+  good.rgb[5] = -0.0f;
+  good.rgb[6] = std::numeric_limits<float>::max();
+  good.samples.assign(256, 1);
+  good.variance.assign(256, 0.0f);
+  EXPECT_EQ(parse_block(make_block(good), grid), good);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  const float tiny_negative = -std::numeric_limits<float>::denorm_min();
+  for (const size_t at : {size_t{63}, size_t{64}, size_t{700}, size_t{767}}) {
+    for (const float value : {nan, inf, -inf, tiny_negative}) {
+      BlockResult bad = good;
+      bad.rgb[at] = value;
+      if (at + 1 < bad.rgb.size()) bad.rgb[at + 1] = nan;  // a later bad value is not the one named
+      const Message m = make_block(bad);
+      expect_protocol_error([&] { parse_block(m, grid); }, Code::kBadPayload,
+                            "of pixel " + std::to_string(at / 3) + " channel " +
+                                std::to_string(at % 3) + " is not finite");
+    }
+  }
+}
+
 TEST(ProtocolErrors, SceneIds) {
   const std::string id(64, '0');
   EXPECT_EQ(parse_scene(make_scene(id)), id);
