@@ -2,10 +2,16 @@
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(dtracer_bench speed/render_bench.cpp)
-  target_link_libraries(dtracer_bench PRIVATE dtracer::render dtracer::loader dtracer::image
-                                              benchmark::benchmark)
+  target_link_libraries(dtracer_bench PRIVATE dtracer::render dtracer::loader benchmark::benchmark)
   target_compile_definitions(dtracer_bench PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}")
+  # The server's work per frame: blocks parsed and assembled, the BMP's bytes.
+  add_executable(dtracer_server_frame_bench speed/server_frame_bench.cpp)
+  target_link_libraries(dtracer_server_frame_bench PRIVATE dtracer::render dtracer::loader
+                                                           dtracer::protocol dtracer::image
+                                                           benchmark::benchmark)
+  target_compile_definitions(dtracer_server_frame_bench
+                             PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 # The vector math libraries compared (docs/performance.md): only where SLEEF
 # is installed (Debian libsleef-dev); the kernel itself uses Highway alone.

@@ -13,8 +13,6 @@
 #include <map>
 #include <type_traits>
 
-#include "core/frame/frame_image.h"
-#include "core/image/image_io.h"
 #include "core/loader/scene_loader.h"
 #include "core/render/render.h"
 #include "core/sampling/pixel_sampler.h"
@@ -216,23 +214,7 @@ void BM_SampleDraws(benchmark::State& state) {
 BENCHMARK_TEMPLATE(BM_SampleDraws, PixelSampler)->ArgName("run_bits")->Arg(0)->Arg(4);
 BENCHMARK_TEMPLATE(BM_SampleDraws, SampleRng);
 
-// The server's conversion of a frame to a BMP's bytes (clamp, sRGB curve, 8
-// bits: display_rgb8) on a rendered Whitted 640x480 frame, 921,600 values;
-// a sequence's writing thread does it once a frame.
-void BM_DisplayRgb8Whitted640x480(benchmark::State& state) {
-  LoadedScene& s = scene_named("whitted");
-  const RenderParams p = frame_params(s.scene, 640, 480, Algorithm::kRayTracing, 1);
-  const BlockGrid grid = block_grid(p);
-  FrameImage frame(p.width, p.height);
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    frame.set_block(grid.block(b), render_block(s.scene, *s.trace, grid.block(b), p, nullptr));
-  }
-  for (auto _ : state) benchmark::DoNotOptimize(display_rgb8(frame, 1.0f));
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(frame.rgb().size()));
-}
-
 BENCHMARK(BM_PrimaryPackets)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_DisplayRgb8Whitted640x480)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WhittedFrame640x480)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PathTraceCornell320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
 BENCHMARK(BM_PathTraceGlossy320x240x64)->Unit(benchmark::kSecond)->Iterations(1);
