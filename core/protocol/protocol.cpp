@@ -797,8 +797,9 @@ uint32_t parse_block_index(const std::string& token, const std::string& word,
 // The index of the first value that is not finite and >= 0 (NaN, an
 // infinity, a negative; -0 passes, as -0 >= 0), or values.size(). Tested on
 // the bits (a finite non-negative float's are at most FLT_MAX's), so that a
-// run's check has no branch and vectorizes: a 640x480 frame's radiances,
-// which the server checks every frame, took about 1 ms value by value.
+// run's check has no branch and vectorizes: value by value, it was half of
+// the server's time to parse a 640x480 frame's blocks
+// (BM_ParseAndAssembleWhitted640x480, docs/performance.md).
 size_t first_invalid(std::span<const float> values) {
   constexpr uint32_t kMaxBits = std::bit_cast<uint32_t>(std::numeric_limits<float>::max());
   constexpr uint32_t kNegativeZeroBits = std::bit_cast<uint32_t>(-0.0f);

@@ -88,8 +88,8 @@ class Srgb8Table {
   // The codes of clamp(L / range) for n values: code(display_fraction(L,
   // range)) each. In two passes over a run of values, so that the division
   // and the clamp of the first vectorize and only the table reads of the
-  // second stay scalar: 2-3x faster than code() value by value (a 640x480
-  // frame's BMP, 921,600 values, in about 1.5 ms instead of 4).
+  // second stay scalar: about half the time of code() value by value
+  // (BM_DisplayRgb8Whitted640x480, docs/performance.md).
   void display_codes(const float* radiance, size_t n, float range, uint8_t* out) const {
     constexpr size_t kRun = 256;
     uint32_t bits[kRun];
