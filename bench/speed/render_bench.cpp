@@ -10,10 +10,9 @@
 #include <algorithm>
 #include <filesystem>
 #include <limits>
-#include <map>
 #include <type_traits>
 
-#include "core/loader/scene_loader.h"
+#include "bench/speed/bench_scene.h"
 #include "core/render/render.h"
 #include "core/sampling/pixel_sampler.h"
 #include "core/sampling/rng.h"
@@ -22,42 +21,10 @@
 namespace dtracer {
 namespace {
 
-struct LoadedScene {
-  Scene scene;
-  EmbreeDevice device;
-  std::unique_ptr<TraceScene> trace;
-};
-
-// A model and its config (none if `config` is empty), loaded once.
-LoadedScene& scene_at(const std::filesystem::path& model, const std::filesystem::path& config) {
-  static std::map<std::filesystem::path, std::unique_ptr<LoadedScene>> cache;
-  auto& slot = cache[model];
-  if (!slot) {
-    slot = std::make_unique<LoadedScene>();
-    LoadReport report;
-    slot->scene = load_scene(model, config.empty() ? nullptr : &config, report);
-    slot->trace = std::make_unique<TraceScene>(slot->device, slot->scene);
-  }
-  return *slot;
-}
-
-LoadedScene& scene_named(const std::string& name) {
-  const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes" / name;
-  return scene_at(dir / (name + ".3ds"), dir / (name + ".cfg"));
-}
-
-RenderParams frame_params(const Scene& scene, uint32_t w, uint32_t h, Algorithm algorithm,
-                          uint32_t spp) {
-  RenderParams p;
-  p.width = w;
-  p.height = h;
-  p.algorithm = algorithm;
-  p.spp = spp;
-  p.depth = 5;
-  p.bounces = 5;
-  p.camera = initial_camera(scene, w, h);
-  return p;
-}
+using bench::frame_params;
+using bench::LoadedScene;
+using bench::scene_at;
+using bench::scene_named;
 
 // The thread's CPU time: the machine is shared (other builds, other
 // clients), and a render descheduled for a while has not worked for it.

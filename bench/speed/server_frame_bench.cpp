@@ -2,14 +2,12 @@
 // cases, on the blocks of a rendered Whitted 640x480 frame at 1 spp (the
 // animation of docs/performance.md, 300 blocks, 921,600 radiances):
 //   build/dtracer_server_frame_bench
-// Times are the thread's CPU time (the machine is shared).
+// Times are the process's CPU time (the machine is shared).
 #include <benchmark/benchmark.h>
 
-#include <filesystem>
-
+#include "bench/speed/bench_scene.h"
 #include "core/frame/frame_image.h"
 #include "core/image/image_io.h"
-#include "core/loader/scene_loader.h"
 #include "core/protocol/protocol.h"
 #include "core/render/render.h"
 
@@ -24,22 +22,12 @@ struct WhittedFrame {
 
 const WhittedFrame& whitted_frame() {
   static const WhittedFrame frame = [] {
-    const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes/whitted";
-    const std::filesystem::path config = dir / "whitted.cfg";
-    LoadReport report;
-    const Scene scene = load_scene(dir / "whitted.3ds", &config, report);
-    EmbreeDevice device;
-    const TraceScene trace(device, scene);
+    const bench::LoadedScene& s = bench::scene_named("whitted");
     WhittedFrame f;
-    f.params.width = 640;
-    f.params.height = 480;
-    f.params.algorithm = Algorithm::kRayTracing;
-    f.params.spp = 1;
-    f.params.depth = 5;
-    f.params.camera = initial_camera(scene, 640, 480);
+    f.params = bench::frame_params(s.scene, 640, 480, Algorithm::kRayTracing, 1);
     const BlockGrid grid = block_grid(f.params);
     for (uint32_t b = 0; b < grid.block_count(); ++b) {
-      const BlockRadiance pixels = render_block(scene, trace, grid.block(b), f.params);
+      const BlockRadiance pixels = render_block(s.scene, *s.trace, grid.block(b), f.params);
       f.image.set_block(grid.block(b), pixels);
       f.blocks.push_back(protocol::make_block({1, b, pixels.rgb, pixels.samples, pixels.variance}));
     }
