@@ -1,8 +1,12 @@
 // dtracer_server: loads the scene, serves it to clients, and (headless)
 // renders one frame or a camera-path sequence to the -o files.
 #include <chrono>
+#include <condition_variable>
 #include <iostream>
+#include <mutex>
 #include <optional>
+#include <stop_token>
+#include <thread>
 
 #include "core/image/image_io.h"
 #include "core/loader/scene_loader.h"
@@ -26,12 +30,36 @@ bool wait_for_clients(RenderServer& server, const ServerCommand& command,
             << ", waiting for " << wanted << " client(s)\n";
   while (!server.wait_for_ready_clients(wanted, std::chrono::milliseconds(200))) {
     if (local && command.remote_clients == 0 && local->exited() > 0) {
-      std::cerr << "dtracer_server: a local client exited before it received the scene\n";
+      std::cerr << "dtracer_server: a local client exited before it received the scene: "
+                << local->exits() << "\n";
       return false;
     }
   }
   return true;
 }
+
+// With local clients only, nobody else is coming: once every one of them
+// has exited (a crash, an OOM kill) the frame would wait for ever, so the
+// server stops, saying what became of them. Polled, as wait_for_clients does.
+class LocalClientWatch {
+ public:
+  LocalClientWatch(RenderServer& server, LocalClients& local)
+      : thread_([&server, &local, this](std::stop_token stop) {
+          std::unique_lock<std::mutex> lock(mutex_);
+          while (
+              !wake_.wait_for(lock, stop, std::chrono::milliseconds(200), [] { return false; })) {
+            if (stop.stop_requested()) return;
+            if (local.exited() < local.count()) continue;
+            return server.stop("every local client exited (" + local.exits() +
+                               "); no client is left to render the frame");
+          }
+        }) {}
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable_any wake_;  // woken only by the jthread's stop request
+  std::jthread thread_;               // last: stopped and joined before the rest goes
+};
 
 void describe_scene(const Scene& scene, const CameraView& camera, std::ostream& out) {
   out << scene.vertices.size() << " vertices, " << scene.faces.size() << " faces, "
@@ -96,6 +124,8 @@ int run(const ServerCommand& command) {
                   command.token);
   }
   if (!wait_for_clients(server, command, local)) return 1;
+  std::optional<LocalClientWatch> watch;  // after the server: stopped before its QUIT
+  if (local && command.remote_clients == 0) watch.emplace(server, *local);
 
   return run_headless(command, server, params);
 }
@@ -111,9 +141,10 @@ int main(int argc, char** argv) {
     return dtracer::run(*command);
   } catch (const dtracer::ServerStopped& stopped) {
     // The clients were told QUIT and have been waited for; the frames are
-    // not finished, which the exit status says as a shell would (128 + signal).
+    // not finished, which the exit status says as a shell would (128 + signal),
+    // or 1 when no signal stopped it (every local client had exited).
     std::cerr << "dtracer_server: " << stopped.what() << "\n";
-    return 128 + stopped.signal();
+    return stopped.signal() > 0 ? 128 + stopped.signal() : 1;
   } catch (const std::exception& error) {
     std::cerr << "dtracer_server: " << error.what() << "\n";
     return 1;

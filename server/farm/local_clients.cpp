@@ -34,17 +34,36 @@ LocalClients::LocalClients(const std::filesystem::path& client_exe, uint16_t por
     }
     children_.push_back(pid);
     reaped_.push_back(false);
+    status_.push_back(0);
   }
 }
 
 size_t LocalClients::exited() {
   size_t count = 0;
   for (size_t i = 0; i < children_.size(); ++i) {
-    int status = 0;
-    if (!reaped_[i] && waitpid(children_[i], &status, WNOHANG) == children_[i]) reaped_[i] = true;
+    if (!reaped_[i] && waitpid(children_[i], &status_[i], WNOHANG) == children_[i]) {
+      reaped_[i] = true;
+    }
     count += reaped_[i] ? 1 : 0;
   }
   return count;
+}
+
+std::string LocalClients::exits() const {
+  std::string text;
+  for (size_t i = 0; i < children_.size(); ++i) {
+    if (!reaped_[i]) continue;
+    if (!text.empty()) text += "; ";
+    text += "local client " + std::to_string(i + 1) + " (pid " + std::to_string(children_[i]) + ")";
+    const int status = status_[i];
+    if (WIFSIGNALED(status)) {
+      text += " was killed by signal " + std::to_string(WTERMSIG(status)) + " (" +
+              strsignal(WTERMSIG(status)) + ")";
+    } else {
+      text += " exited with status " + std::to_string(WEXITSTATUS(status));
+    }
+  }
+  return text;
 }
 
 LocalClients::~LocalClients() {

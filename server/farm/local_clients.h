@@ -22,8 +22,12 @@ class LocalClients {
 
   pid_t pid(size_t i) const { return children_.at(i); }
 
+  size_t count() const { return children_.size(); }
   // How many have exited (crashed, refused, or done).
   size_t exited();
+  // How each one that exited ended, e.g. "local client 2 (pid 81) was killed
+  // by signal 9 (Killed)"; "; " between them.
+  std::string exits() const;
 
   // The dtracer_client beside the running executable.
   static std::filesystem::path default_client_exe();
@@ -31,6 +35,7 @@ class LocalClients {
  private:
   std::vector<pid_t> children_;
   std::vector<bool> reaped_;
+  std::vector<int> status_;  // waitpid's, once reaped
 };
 
 }  // namespace dtracer

@@ -297,6 +297,43 @@ TEST(Cli, SigtermTellsTheClientsQuitAndExits) {
   fs::remove_all(dir);
 }
 
+// The pid of a process whose parent is `parent` (its first child), or 0.
+pid_t child_of(pid_t parent) {
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    std::ifstream stat(entry.path() / "stat");
+    std::string pid, name, state;
+    pid_t ppid = 0;
+    // /proc/PID/stat: pid (comm) state ppid ...; dtracer's names hold no spaces.
+    if (stat >> pid >> name >> state >> ppid && ppid == parent) return std::stoi(pid);
+  }
+  return 0;
+}
+
+// Its only local client killed mid-frame, a headless server does not wait
+// for ever for another: it stops, says how the client ended, exits 1 and
+// writes no image.
+TEST(Cli, HeadlessServerStopsWhenEveryLocalClientIsGone) {
+  const fs::path dir = temp_dir();
+  const pid_t server =
+      spawn({DTRACER_SERVER_EXE, kScenes + "whitted/whitted.3ds", kScenes + "whitted/whitted.cfg",
+             "320", "240", "--block", "8x8", "--spp", "1024", "--psm", "off", "--headless", "-o",
+             (dir / "never.png").string(), "--local-clients", "1"},
+            dir / "server.log");
+  ASSERT_TRUE(wait_for_text(dir / "server.log", "has the scene", std::chrono::seconds(60)))
+      << contents(dir / "server.log");
+  const pid_t client = child_of(server);
+  ASSERT_GT(client, 0);
+  ::kill(client, SIGKILL);
+  EXPECT_EQ(wait_exit(server, std::chrono::seconds(30)), 1) << contents(dir / "server.log");
+  const std::string log = contents(dir / "server.log");
+  EXPECT_NE(log.find("every local client exited (local client 1 (pid " + std::to_string(client) +
+                     ") was killed by signal 9"),
+            std::string::npos)
+      << log;
+  EXPECT_FALSE(fs::exists(dir / "never.png"));
+  fs::remove_all(dir);
+}
+
 TEST(Cli, BadModelsFromOtherToolsGetAClearErrorAndNonZeroExit) {
   const std::optional<fs::path> bad = shared_data("real3ds/bad");
   if (!bad) GTEST_SKIP() << "the shared data is absent";
