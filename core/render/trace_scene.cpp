@@ -7,8 +7,9 @@
 
 namespace dtracer {
 
-EmbreeDevice::EmbreeDevice() {
-  device_ = rtcNewDevice("threads=1,set_affinity=0");
+EmbreeDevice::EmbreeDevice(const std::string& isa) {
+  const std::string config = "threads=1,set_affinity=0" + (isa.empty() ? "" : ",isa=" + isa);
+  device_ = rtcNewDevice(config.c_str());
   if (device_ == nullptr) {
     throw std::runtime_error("Embree: cannot create a device: " +
                              std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))));

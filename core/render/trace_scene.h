@@ -17,9 +17,13 @@ namespace dtracer {
 
 // One device per process is plenty; `threads=1` because a client is
 // single-threaded by design (the farm scales by clients, not threads).
+// Embree traces with the best kernels the CPU has (its AVX-512 ones where
+// there are, whose hits differ from the AVX2 ones' in the last bits: float
+// noise, measured in docs/performance.md); `isa` ("avx2", "avx512") names
+// others, for comparing them.
 class EmbreeDevice {
  public:
-  EmbreeDevice();
+  explicit EmbreeDevice(const std::string& isa = {});
   ~EmbreeDevice();
   EmbreeDevice(const EmbreeDevice&) = delete;
   EmbreeDevice& operator=(const EmbreeDevice&) = delete;
