@@ -4,8 +4,9 @@
 // node of a farm runs the same instructions on the same eight lanes whatever
 // its CPU (an AVX-512 node runs this AVX2 code too), and Highway's vector
 // math uses only correctly rounded operations (no approximate reciprocals,
-// which differ between Intel and AMD), so a pixel has the same bits wherever
-// it is rendered (docs/performance.md, "One target").
+// which differ between Intel and AMD), so the kernel's own arithmetic gives
+// the same bits on every node (Embree's traversal, which picks its kernels
+// by CPU, does not: docs/performance.md, "One target").
 //
 // SoA: a V3 is eight 3-vectors, x, y and z each a vector of eight lanes.
 #pragma once
