@@ -2,9 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <glm/geometric.hpp>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "core/loader/scene_loader.h"
 #include "core/render/ray_packet.h"
