@@ -10,6 +10,7 @@
 #include <string>
 
 #include "client/net/render_client.h"
+#include "core/util/cpu_features.h"
 
 namespace {
 
@@ -61,6 +62,19 @@ class LineWriter : public std::streambuf {
  private:
   std::string line_;
 };
+
+// Before every other static initializer: those of the kernel's files are
+// built for x86-64-v3 and may already use its instructions. An older CPU
+// gets one line and exit status 1 instead of SIGILL.
+__attribute__((constructor(101))) void refuse_a_cpu_without_the_kernels_target() {
+  const std::string error = dtracer::kernel_cpu_error(dtracer::missing_kernel_features());
+  if (error.empty()) return;
+  const std::string line = "dtracer_client: " + error + "\n";
+  if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
+    // nowhere to report it; the exit status still says it
+  }
+  ::_exit(1);
+}
 
 }  // namespace
 

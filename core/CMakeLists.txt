@@ -1,10 +1,12 @@
 # The layers under the processes, in dependency order (each folder's header
 # comments say what it holds; docs/architecture.md has the map).
 
-# util: errors, the sRGB curve, atomic file writes, TCP keepalive, SHA-256, the Asio include.
-dtracer_layer(util util/atomic_file.cpp util/keepalive.cpp util/sha256.cpp)
+# util: errors, the sRGB curve, atomic file writes, TCP keepalive, SHA-256, the Asio include,
+# the CPU check for the kernel's target.
+dtracer_layer(util util/atomic_file.cpp util/cpu_features.cpp util/keepalive.cpp util/sha256.cpp)
 target_link_libraries(dtracer_util PUBLIC OpenSSL::Crypto)
-dtracer_add_tests(util/keepalive_test.cpp util/sha256_test.cpp util/srgb_test.cpp)
+dtracer_add_tests(util/cpu_features_test.cpp util/keepalive_test.cpp util/sha256_test.cpp
+                  util/srgb_test.cpp)
 
 # scene: the flat arrays the thesis ships, cameras and camera paths, validation.
 dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)

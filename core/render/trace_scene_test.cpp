@@ -77,9 +77,10 @@ TEST(TraceScene, RaysAtTheSeamsOfAClosedMeshStayIn) {
         const std::vector<glm::vec3> aims = aims_at_seams(scene, origin);
         const uint64_t out = escapes(trace, origin, aims);
         // The coarse meshes' seams are few and long: none may leak there.
-        if (subdivisions <= 1)
+        if (subdivisions <= 1) {
           EXPECT_EQ(out, 0u) << "subdivisions " << subdivisions << ", radius " << radius
                              << ", origin " << k;
+        }
         rays += aims.size();
         escaped += out;
       }
