@@ -6,4 +6,5 @@ dtracer_add_tests(app/cli_test.cpp app/gui_test.cpp
                   scenes/real3ds_test.cpp scenes/real3ds_render_test.cpp
                   scenes/reference_scenes_test.cpp scenes/unbiased_test.cpp scenes/error_estimate_test.cpp
                   scenes/scene_contract_test.cpp scenes/shipping_test.cpp
+                  scenes/embree_kernels_test.cpp
                   fuzz/fuzz_smoke_test.cpp fuzz/fuzz_targets.cpp)

@@ -2,17 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
-#include <cmath>
-#include <filesystem>
 #include <glm/geometric.hpp>
 #include <random>
-#include <string>
-#include <vector>
 
-#include "core/loader/scene_loader.h"
 #include "core/render/ray_packet.h"
-#include "core/render/render.h"
 #include "tests/support/test_scenes.h"
 
 namespace dtracer {
@@ -116,85 +109,6 @@ TEST(TraceScene, RaysIntoTheCornersOfAClosedBoxNeverEscape) {
     if (k % 4 == 2) origin.z = hi.z - 1e-4f;
     const std::vector<glm::vec3> aims = aims_at_seams(scene, origin);
     EXPECT_EQ(escapes(trace, origin, aims), 0u) << "origin " << k;
-  }
-}
-
-// Every block of a frame of a repo scene, as one client renders it.
-std::vector<BlockRadiance> render_frame(const EmbreeDevice& device, const std::string& name,
-                                        const RenderParams& shape) {
-  const std::filesystem::path dir = std::filesystem::path(DTRACER_SOURCE_DIR) / "scenes" / name;
-  const std::filesystem::path config = dir / (name + ".cfg");
-  LoadReport report;
-  const Scene scene = load_scene(dir / (name + ".3ds"), &config, report);
-  const TraceScene trace(device, scene);
-  RenderParams params = shape;
-  params.camera = initial_camera(scene, params.width, params.height);
-  const BlockGrid grid(params.width, params.height, params.block_width, params.block_height);
-  std::vector<BlockRadiance> blocks;
-  for (uint32_t b = 0; b < grid.block_count(); ++b) {
-    blocks.push_back(render_block(scene, trace, grid.block(b), params));
-  }
-  return blocks;
-}
-
-// Embree traces with its AVX-512 kernels where the CPU has them and with
-// its AVX2 ones elsewhere, and their hits differ in the last bits, so a farm
-// that mixes such nodes renders a frame whose blocks differ from one node's
-// by that much. This keeps it float noise: a Whitted pixel within 1e-5 of
-// itself, a path-traced one within a tenth of its standard error (where a
-// path takes another turn; a bit's difference elsewhere), the frame's mean
-// within 1e-6 (measured: docs/performance.md, "One target"). Only a CPU with
-// both kernels can run it.
-TEST(TraceScene, Avx512AndAvx2KernelsRenderTheSameImageWithinFloatNoise) {
-  // Embree's AVX-512 kernels need all five.
-  if (!(__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-        __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512bw") &&
-        __builtin_cpu_supports("avx512vl"))) {
-    GTEST_SKIP() << "no AVX-512: Embree has one kernel here";
-  }
-  const EmbreeDevice native, avx2("avx2");
-  struct Case {
-    std::string scene;
-    Algorithm algorithm;
-    uint32_t spp;
-  };
-  for (const Case& c :
-       {Case{"whitted", Algorithm::kRayTracing, 1}, Case{"cornell", Algorithm::kPathTracing, 16},
-        Case{"furnace", Algorithm::kPathTracing, 16}}) {
-    RenderParams shape;
-    shape.width = 96;
-    shape.height = 64;
-    shape.block_width = shape.block_height = 16;
-    shape.algorithm = c.algorithm;
-    shape.spp = c.spp;
-    const std::vector<BlockRadiance> a = render_frame(native, c.scene, shape);
-    const std::vector<BlockRadiance> b = render_frame(avx2, c.scene, shape);
-    ASSERT_EQ(a.size(), b.size());
-    double sum_a = 0.0, sum_b = 0.0, worst_sigmas = 0.0;
-    size_t unequal = 0;
-    for (size_t k = 0; k < a.size(); ++k) {
-      ASSERT_EQ(a[k].samples, b[k].samples) << c.scene;
-      for (size_t p = 0; p < a[k].samples.size(); ++p) {
-        double difference = 0.0, size = 0.0;
-        for (int i = 0; i < 3; ++i) {
-          difference += std::abs(a[k].rgb[3 * p + i] - b[k].rgb[3 * p + i]);
-          size += std::abs(a[k].rgb[3 * p + i]);
-          sum_a += a[k].rgb[3 * p + i];
-          sum_b += b[k].rgb[3 * p + i];
-        }
-        unequal += difference > 0.0 ? 1 : 0;
-        if (difference <= 1e-5 * size) continue;
-        const double variance = c.spp > 1 ? std::max(a[k].variance[p], b[k].variance[p]) : 0.0;
-        ASSERT_GT(variance, 0.0) << c.scene << " block " << k << " pixel " << p << ": "
-                                 << difference << " apart, without noise";
-        worst_sigmas = std::max(worst_sigmas, difference / std::sqrt(variance));
-      }
-    }
-    EXPECT_LE(worst_sigmas, 0.1) << c.scene;
-    EXPECT_NEAR(sum_a, sum_b, 1e-6 * sum_a) << c.scene;
-    // If no pixel differed the two devices ran the same kernels: then this
-    // test would check nothing, and the comment above would be wrong.
-    EXPECT_GT(unequal, 0u) << c.scene << ": the two kernels gave the same bits";
   }
 }
 
