@@ -9,7 +9,6 @@ constexpr std::string_view kKernelFeatures[] = {"avx",  "avx2", "bmi",   "bmi2",
 
 // __builtin_cpu_supports takes only a literal, hence one line a name.
 bool this_cpu_has(std::string_view feature) {
-  __builtin_cpu_init();  // may run before any constructor (see client/main.cpp)
   if (feature == "avx") return __builtin_cpu_supports("avx");
   if (feature == "avx2") return __builtin_cpu_supports("avx2");
   if (feature == "bmi") return __builtin_cpu_supports("bmi");
@@ -32,6 +31,7 @@ std::vector<std::string> missing_kernel_features(bool (*has)(std::string_view fe
 }
 
 std::vector<std::string> missing_kernel_features() {
+  __builtin_cpu_init();  // may run before any constructor (see client/main.cpp)
   return missing_kernel_features(&this_cpu_has);
 }
 

@@ -33,18 +33,16 @@ LocalClients::LocalClients(const std::filesystem::path& client_exe, uint16_t por
       throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(error));
     }
     children_.push_back(pid);
-    reaped_.push_back(false);
-    status_.push_back(0);
+    status_.emplace_back();
   }
 }
 
 size_t LocalClients::exited() {
   size_t count = 0;
   for (size_t i = 0; i < children_.size(); ++i) {
-    if (!reaped_[i] && waitpid(children_[i], &status_[i], WNOHANG) == children_[i]) {
-      reaped_[i] = true;
-    }
-    count += reaped_[i] ? 1 : 0;
+    int status = 0;
+    if (!status_[i] && waitpid(children_[i], &status, WNOHANG) == children_[i]) status_[i] = status;
+    count += status_[i] ? 1 : 0;
   }
   return count;
 }
@@ -52,10 +50,10 @@ size_t LocalClients::exited() {
 std::string LocalClients::exits() const {
   std::string text;
   for (size_t i = 0; i < children_.size(); ++i) {
-    if (!reaped_[i]) continue;
+    if (!status_[i]) continue;
     if (!text.empty()) text += "; ";
     text += "local client " + std::to_string(i + 1) + " (pid " + std::to_string(children_[i]) + ")";
-    const int status = status_[i];
+    const int status = *status_[i];
     if (WIFSIGNALED(status)) {
       text += " was killed by signal " + std::to_string(WTERMSIG(status)) + " (" +
               strsignal(WTERMSIG(status)) + ")";
@@ -70,7 +68,7 @@ LocalClients::~LocalClients() {
   using Clock = std::chrono::steady_clock;
   const auto deadline = Clock::now() + std::chrono::seconds(5);
   for (size_t i = 0; i < children_.size(); ++i) {
-    if (reaped_[i]) continue;
+    if (status_[i]) continue;
     const pid_t pid = children_[i];
     int status = 0;
     while (waitpid(pid, &status, WNOHANG) == 0) {

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,8 +35,7 @@ class LocalClients {
 
  private:
   std::vector<pid_t> children_;
-  std::vector<bool> reaped_;
-  std::vector<int> status_;  // waitpid's, once reaped
+  std::vector<std::optional<int>> status_;  // waitpid's, once reaped
 };
 
 }  // namespace dtracer
