@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 2000; ++i) {
       // a camera ray to a random back-wall point at height z..z+50
       glm::vec3 target(420 + 100 * U(rng), -560, z - 25 + 50 * U(rng));
-      RayPacket8 cam;
+      RayPacket cam;
       cam.set(0, eye, target - eye);
       cam.intersect(trace.handle(), false, stats);
       if (!cam.hit(0)) continue;
@@ -48,12 +48,12 @@ int main(int argc, char** argv) {
         glm::vec3 wi = glm::normalize(to_light);
         if (glm::dot(wi, hit.normal) <= 0 || -glm::dot(wi, p.normal) <= 0) continue;
         ++total;
-        RayPacket8 s;
+        RayPacket s;
         s.set(0, origin, to_light, end);
         s.occluded(trace.handle(), false, stats);
         if (!s.blocked(0)) continue;
         ++blocked;
-        RayPacket8 c;
+        RayPacket c;
         c.set(0, origin, to_light, end);
         c.intersect(trace.handle(), false, stats);
         if (c.hit(0) && lights.emits(c.face(0)))
@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
         // measured along the light's normal (a scale-aware end)
         const float cos_l = -glm::dot(wi, p.normal);
         const float len = glm::length(to_light);
-        RayPacket8 f;
+        RayPacket f;
         f.set(0, origin, to_light, 1.0f - 4.0f * p.offset / (len * cos_l));
         f.occluded(trace.handle(), false, stats);
         if (!f.blocked(0)) ++unblocked_fixed;

@@ -64,7 +64,7 @@ double replay_seconds(LoadedScene& s, const std::vector<RecordedPacket>& recorde
     chunk.assign(recorded.begin() + first,
                  recorded.begin() + std::min(recorded.size(), first + kChunk));
     const double start = cpu_seconds();
-    for (RecordedPacket& packet : chunk) RayPacket8::replay(s.trace->handle(), packet);
+    for (RecordedPacket& packet : chunk) RayPacket::replay(s.trace->handle(), packet);
     seconds += cpu_seconds() - start;
   }
   return seconds;
@@ -141,7 +141,7 @@ void BM_PrimaryPackets(benchmark::State& state) {
       std::vector<PixelSamples> work;
       for (uint32_t i = 0; i < block.pixel_count(); ++i) work.push_back({i, 0, 1});
       for_each_camera_packet(block, work, 0, camera, [&](const CameraPacket& c) {
-        RayPacket8 packet;
+        RayPacket packet;
         for (int lane = 0; lane < c.count; ++lane) packet.set(lane, c.origin, c.direction[lane]);
         packet.intersect(s.trace->handle(), true, stats);
         benchmark::DoNotOptimize(packet.hit(0));

@@ -20,7 +20,7 @@ using namespace simd;
 // x stays within (0, 1) however many calls: every function is on its fast path.
 template <class F>
 void run(benchmark::State& state, F f) {
-  F8 x = hn::Iota(DF(), 0.05f) * splat(0.1f);
+  Floats x = hn::Iota(DF(), 0.05f) * splat(0.1f);
   for (auto _ : state) {
     x = abs(f(x)) * splat(0.5f) + splat(0.01f);
     benchmark::DoNotOptimize(x.raw);
@@ -28,25 +28,33 @@ void run(benchmark::State& state, F f) {
   state.SetItemsProcessed(state.iterations() * kLanes);
 }
 
-F8 sleef(__m256 v) { return F8{v}; }
+Floats sleef(__m256 v) {
+  return Floats{v};
+}
 
-void BM_ExpHighway(benchmark::State& s) { run(s, [](F8 x) { return hn::Exp(DF(), -x); }); }
+void BM_ExpHighway(benchmark::State& s) {
+  run(s, [](Floats x) { return hn::Exp(DF(), -x); });
+}
 void BM_ExpSleef(benchmark::State& s) {
-  run(s, [](F8 x) { return sleef(Sleef_expf8_u10avx2((-x).raw)); });
+  run(s, [](Floats x) { return sleef(Sleef_expf8_u10avx2((-x).raw)); });
 }
-void BM_Log1pHighway(benchmark::State& s) { run(s, [](F8 x) { return hn::Log1p(DF(), -x); }); }
+void BM_Log1pHighway(benchmark::State& s) {
+  run(s, [](Floats x) { return hn::Log1p(DF(), -x); });
+}
 void BM_Log1pSleef(benchmark::State& s) {
-  run(s, [](F8 x) { return sleef(Sleef_log1pf8_u10avx2((-x).raw)); });
+  run(s, [](Floats x) { return sleef(Sleef_log1pf8_u10avx2((-x).raw)); });
 }
-void BM_Expm1Highway(benchmark::State& s) { run(s, [](F8 x) { return hn::Expm1(DF(), -x); }); }
+void BM_Expm1Highway(benchmark::State& s) {
+  run(s, [](Floats x) { return hn::Expm1(DF(), -x); });
+}
 void BM_Expm1Sleef(benchmark::State& s) {
-  run(s, [](F8 x) { return sleef(Sleef_expm1f8_u10avx2((-x).raw)); });
+  run(s, [](Floats x) { return sleef(Sleef_expm1f8_u10avx2((-x).raw)); });
 }
 void BM_SinCosHighway(benchmark::State& s) {
-  run(s, [](F8 x) { return hn::Sin(DF(), x) + hn::Cos(DF(), x); });
+  run(s, [](Floats x) { return hn::Sin(DF(), x) + hn::Cos(DF(), x); });
 }
 void BM_SinCosSleef(benchmark::State& s) {
-  run(s, [](F8 x) {
+  run(s, [](Floats x) {
     const Sleef___m256_2 r = Sleef_sincosf8_u10avx2(x.raw);
     return sleef(r.x) + sleef(r.y);
   });

@@ -49,7 +49,7 @@ AreaLights::AreaLights(const Scene& scene) {
 }
 
 LightPoint AreaLights::sample(uint32_t light, glm::vec2 u) const {
-  const LightPoints8 p =
+  const LightPointsLanes p =
       sample_area_lights(tables(), simd::hn::Set(simd::DI(), static_cast<int32_t>(light)),
                          simd::splat(u.x), simd::splat(u.y));
   return {simd::lane(p.point, 0), simd::lane(p.normal, 0), simd::lane(p.radiance, 0),
@@ -58,7 +58,7 @@ LightPoint AreaLights::sample(uint32_t light, glm::vec2 u) const {
 
 float shadow_ray_end(const glm::vec3& to_light, const LightPoint& point, float cos_light) {
   using namespace simd;
-  const F8 distance = sqrt(splat(glm::dot(to_light, to_light)));
+  const Floats distance = sqrt(splat(glm::dot(to_light, to_light)));
   return lane(shadow_ray_end(distance, splat(point.offset), splat(cos_light)), 0);
 }
 

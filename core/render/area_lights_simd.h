@@ -12,27 +12,27 @@
 namespace dtracer {
 
 // LightPoint for eight lanes, with the area of each lane's light.
-struct LightPoints8 {
+struct LightPointsLanes {
   simd::V3 point, normal, radiance;
-  simd::F8 offset, area;
+  simd::Floats offset, area;
 };
 
 // A uniform point on light[i] for each lane: ux picks the triangle by area
 // and, rescaled, places the point with uy. Every lane gets a point (a lane
 // that needs none can pass light 0).
-inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I8 light,
-                                       simd::F8 ux, simd::F8 uy) {
+inline LightPointsLanes sample_area_lights(const AreaLights::Tables& tables, simd::Ints light,
+                                           simd::Floats ux, simd::Floats uy) {
   using namespace simd;
   const DI di;
-  const CdfSample8 pick = sample_cdf(tables.by_area, light, ux);
-  const I8 slot = lookup(tables.first_slot, light) + pick.index;
+  const CdfSampleLanes pick = sample_cdf(tables.by_area, light, ux);
+  const Ints slot = lookup(tables.first_slot, light) + pick.index;
   // Each lane's slot, its sixteen floats read as columns.
-  F8 field[AreaLights::kSlotFloats];
+  Floats field[AreaLights::kSlotFloats];
   load_columns<AreaLights::kSlotFloats / 4>(tables.slots,
                                             slot * hn::Set(di, AreaLights::kSlotFloats), 0, field);
   const auto field3 = [&](int k) { return V3{field[k], field[k + 1], field[k + 2]}; };
   const V3 bary = sample_uniform_triangle(pick.remapped_u, uy);
-  LightPoints8 out;
+  LightPointsLanes out;
   out.point = field3(0) * bary.x + field3(3) * bary.y + field3(6) * bary.z;
   out.normal = field3(9);
   out.radiance = field3(12);
@@ -44,7 +44,8 @@ inline LightPoints8 sample_area_lights(const AreaLights::Tables& tables, simd::I
 // A light's area density 1 / area as seen from a point at squared distance
 // `distance2`, the light's surface at `cos_light` to the line between: the
 // density in solid angle, d^2 / (A cos).
-inline simd::F8 solid_angle_pdf(simd::F8 distance2, simd::F8 area, simd::F8 cos_light) {
+inline simd::Floats solid_angle_pdf(simd::Floats distance2, simd::Floats area,
+                                    simd::Floats cos_light) {
   return distance2 / (area * cos_light);
 }
 
@@ -54,9 +55,10 @@ inline simd::F8 solid_angle_pdf(simd::F8 distance2, simd::F8 area, simd::F8 cos_
 // the distance from the light's plane, which shrinks with the cosine at the
 // light. Seen edge-on, a fixed fraction of the length would end on the far
 // side of the plane.
-inline simd::F8 shadow_ray_end(simd::F8 distance, simd::F8 offset, simd::F8 cos_light) {
+inline simd::Floats shadow_ray_end(simd::Floats distance, simd::Floats offset,
+                                   simd::Floats cos_light) {
   using namespace simd;
-  const F8 margin = splat(4.0f) * offset / (distance * max(cos_light, splat(1e-6f)));
+  const Floats margin = splat(4.0f) * offset / (distance * max(cos_light, splat(1e-6f)));
   return max(zero(), min(splat(kShadowRayEnd), splat(1.0f) - margin));
 }
 

@@ -15,9 +15,9 @@ void aim_camera_packet(CameraPacket& packet, const SampleSequence& sequence,
   alignas(32) PixelSampler::Batch<float> jitter_x, jitter_y;
   PixelSampler::first_pairs(sequence, x, y, packet.sample, packet.sampler, jitter_x, jitter_y);
   const DI di;
-  const F8 image_x =
+  const Floats image_x =
       hn::ConvertTo(DF(), hn::BitCast(di, hn::LoadU(DU(), x.data()))) + load(jitter_x.data());
-  const F8 image_y =
+  const Floats image_y =
       hn::ConvertTo(DF(), hn::BitCast(di, hn::LoadU(DU(), y.data()))) + load(jitter_y.data());
   const CameraRays::Basis& b = camera.basis();
   const V3 direction = (splat(b.forward) + (image_x - splat(b.half_width)) * splat(b.right_step)) +

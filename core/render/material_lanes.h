@@ -17,21 +17,21 @@ namespace dtracer {
 
 struct MaterialLanes {
   simd::V3 kd, ks;  // kd with its texel where the material has a map
-  simd::F8 exponent, reflection, refraction;
-  simd::F8 ior;  // 1 where nothing refracts
+  simd::Floats exponent, reflection, refraction;
+  simd::Floats ior;  // 1 where nothing refracts
 };
 
-// The materials `material` (SurfaceHits8::material) of faces `face` hit at
+// The materials `material` (SurfaceHitsLanes::material) of faces `face` hit at
 // barycentrics (u, v), on `lanes`; the other lanes get black,
 // non-reflecting, non-refracting rows (they may hold any valid index).
 inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& table,
-                                      const FaceTable& faces, simd::I8 face, simd::I8 material,
-                                      simd::F8 u, simd::F8 v, simd::M8 lanes) {
+                                      const FaceTable& faces, simd::Ints face, simd::Ints material,
+                                      simd::Floats u, simd::Floats v, simd::Mask lanes) {
   using namespace simd;
-  const I8 row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
+  const Ints row = hn::Mul(material, hn::Set(DI(), MaterialTable::kRowFloats));
   // Each lane's row read as columns: the first eight floats always, the
   // rest only where some material refracts or has a map.
-  F8 columns[MaterialTable::kRowFloats];
+  Floats columns[MaterialTable::kRowFloats];
   load_columns<2>(table.rows(), row, 0, columns);
   if (table.any_refractive() || table.any_textured()) {
     load_columns<1>(table.rows(), row, 8, columns + 8);
@@ -48,15 +48,15 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
   m.ior = table.any_refractive() ? select(lanes, column(MaterialTable::kIor), splat(1.0f))
                                  : splat(1.0f);
   if (!table.any_textured()) return m;
-  const M8 textured = hn::And(lanes, hn::Ge(column(MaterialTable::kTexture), zero()));
+  const Mask textured = hn::And(lanes, hn::Ge(column(MaterialTable::kTexture), zero()));
   if (!simd::any(textured) || faces.corner_rows() == nullptr) return m;
   // The texture coordinates interpolated as make_surface_hits interpolates
   // the point, then each textured lane's map (sample_textures).
-  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), textured), face);
-  F8 corner[8];  // floats 8 to 15 of each lane's corner row
+  const Ints f = hn::IfThenElseZero(hn::RebindMask(DI(), textured), face);
+  Floats corner[8];  // floats 8 to 15 of each lane's corner row
   load_columns<2>(faces.corner_rows(), hn::Mul(f, hn::Set(DI(), FaceTable::kRowFloats)), 8, corner);
   const auto st = [&](int c, int k) { return corner[FaceTable::kTexcoords - 8 + 2 * c + k]; };
-  const F8 w = splat(1.0f) - u - v;
+  const Floats w = splat(1.0f) - u - v;
   bool looks_up[kLanes];
   store_mask(textured, looks_up);
   alignas(32) int32_t materials[kLanes];

@@ -20,14 +20,14 @@ namespace {
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
 
 // The lanes whose scatterings + `more` are at most `limit` (B).
-M8 lanes_within(U8 scatterings, uint32_t more, uint32_t limit) {
+Mask lanes_within(Uints scatterings, uint32_t more, uint32_t limit) {
   const DU du;
   return hn::RebindMask(DF(), hn::Not(hn::Gt(scatterings + hn::Set(du, more), hn::Set(du, limit))));
 }
 
 // The Phong part's share of each event's energy: (1-r-t) kd, (1-r-t) ks, r, t.
-EventWeights8 event_weights(const V3& kd, const V3& ks, F8 reflection, F8 refraction) {
-  const F8 phong = max(zero(), splat(1.0f) - reflection - refraction);
+EventWeightsLanes event_weights(const V3& kd, const V3& ks, Floats reflection, Floats refraction) {
+  const Floats phong = max(zero(), splat(1.0f) - reflection - refraction);
   return {{phong * kd,
            phong * ks,
            {reflection, reflection, reflection},
@@ -43,37 +43,37 @@ struct PathTracer::Paths {
   // event chose `direction`, for weighing an emitter it hits against that
   // emitter's shadow ray. Infinite where no shadow ray competes (camera,
   // mirror and transmission rays; a ray through the surface): full weight.
-  F8 scatter_pdf;
+  Floats scatter_pdf;
   // The hit the last event happened at (point and shading normal), where a
   // light picked among many was picked: its probability enters the MIS weight.
   V3 last_point, last_normal;
   V3 radiance;                        // the estimate so far
-  U8 scatterings = hn::Zero(DU());    // events so far: the camera ray has had none
-  M8 active;                          // the paths still going
+  Uints scatterings = hn::Zero(DU());  // events so far: the camera ray has had none
+  Mask active;                         // the paths still going
   PixelSamplerLanes::State sampler;
 };
 
 // Where the active paths landed on scattering surfaces (SurfaceHit, eight lanes).
 struct PathTracer::Hits {
   V3 point, side, normal;
-  F8 offset, ior;
-  M8 front_side, on_surface;
-  PhongParams8 phong;  // kd and ks scaled by (1 - r - t), as in weights
-  EventWeights8 weights;
-  EventProbabilities8 probabilities;
+  Floats offset, ior;
+  Mask front_side, on_surface;
+  PhongParamsLanes phong;  // kd and ks scaled by (1 - r - t), as in weights
+  EventWeightsLanes weights;
+  EventProbabilitiesLanes probabilities;
 };
 
 // The pair that picks each lane's next event and, rescaled, its direction.
 struct PathTracer::EventPair {
-  F8 u, v;
+  Floats u, v;
 };
 
 // One light point per lane (an area light's sample or a point light), picked
 // with probability `selected`.
 struct PathTracer::LightSamples {
   V3 point, normal, radiance;  // radiance: a point light's intensity
-  F8 offset, area, selected;   // a point light has no offset and no area
-  M8 is_area, taken;
+  Floats offset, area, selected;  // a point light has no offset and no area
+  Mask is_area, taken;
 };
 
 PathTracer::PathTracer(const Scene& scene, const TraceScene& trace, uint32_t bounces,
@@ -117,39 +117,39 @@ void PathTracer::trace(const CameraPacket& camera, PacketRadiance& radiance) con
 // whether any path stands on a scattering surface.
 bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   if (!simd::any(paths.active)) return false;
-  RayPacket8 packet;
-  RayPacket8Lanes::set(packet, paths.active, paths.origin, paths.direction, splat(kInfinity));
+  RayPacket packet;
+  RayPacketLanes::set(packet, paths.active, paths.origin, paths.direction, splat(kInfinity));
   packet.intersect(trace_.handle(), coherent, stats_);
   paths.active = no_lanes();
-  const M8 on = RayPacket8Lanes::hit(packet);
+  const Mask on = RayPacketLanes::hit(packet);
   if (!simd::any(on)) return false;
-  const I8 f = hn::IfThenElseZero(
+  const Ints f = hn::IfThenElseZero(
       hn::RebindMask(DI(), on),
-      hn::LoadU(DI(), reinterpret_cast<const int32_t*>(RayPacket8Lanes::faces(packet))));
-  const F8 u = select_zero(on, RayPacket8Lanes::u(packet));
-  const F8 v = select_zero(on, RayPacket8Lanes::v(packet));
-  const SurfaceHits8 h = make_surface_hits(trace_.faces(), f, u, v, paths.direction, on);
+      hn::LoadU(DI(), reinterpret_cast<const int32_t*>(RayPacketLanes::faces(packet))));
+  const Floats u = select_zero(on, RayPacketLanes::u(packet));
+  const Floats v = select_zero(on, RayPacketLanes::v(packet));
+  const SurfaceHitsLanes h = make_surface_hits(trace_.faces(), f, u, v, paths.direction, on);
   // Emitters end their paths (lights reflect nothing); a lane on one seen
   // from the front adds its L_e.
-  M8 surface = on;
+  Mask surface = on;
   const AreaLights::Tables lights = lights_.tables();
   if (lights.light_of_face != nullptr) {
-    const I8 light = h.light;
-    const M8 emitter = hn::And(on, hn::RebindMask(DF(), hn::Gt(light, hn::Set(DI(), -1))));
+    const Ints light = h.light;
+    const Mask emitter = hn::And(on, hn::RebindMask(DF(), hn::Gt(light, hn::Set(DI(), -1))));
     surface = hn::AndNot(emitter, on);
-    const M8 lit = hn::And(emitter, h.front_side);
+    const Mask lit = hn::And(emitter, h.front_side);
     if (simd::any(lit)) {
       // The MIS weight against the shadow ray the last hit sent to a point on
       // the same light; full weight where no shadow ray competed.
-      const I8 index_of_light = hn::Max(light, hn::Zero(DI()));
+      const Ints index_of_light = hn::Max(light, hn::Zero(DI()));
       const V3 emitted = load_rows3(lights.face_radiance, hn::Mul(f, hn::Set(DI(), 3)));
-      F8 weight = splat(1.0f);
-      const M8 weighed = hn::AndNot(hn::IsInf(paths.scatter_pdf), lit);
+      Floats weight = splat(1.0f);
+      const Mask weighed = hn::AndNot(hn::IsInf(paths.scatter_pdf), lit);
       if (simd::any(weighed)) {
         const V3 to_light = h.point - paths.origin;
-        const F8 cos_light = -dot(paths.direction, h.geometric_normal);
+        const Floats cos_light = -dot(paths.direction, h.geometric_normal);
         // The chance the last hit's light selection had of picking this light.
-        F8 selected = splat(1.0f);
+        Floats selected = splat(1.0f);
         if (!selection_.samples_every_light()) {
           bool weighs[kLanes];
           store_mask(weighed, weighs);
@@ -166,7 +166,7 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
           }
           selected = hn::Load(DF(), probability);
         }
-        const F8 light_pdf =
+        const Floats light_pdf =
             selected * solid_angle_pdf(dot(to_light, to_light),
                                        hn::GatherIndex(DF(), lights.area, index_of_light),
                                        cos_light);
@@ -195,9 +195,9 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
   if (roulette_ == Roulette::kThesis) {
     hits.probabilities = event_probabilities(hits.weights);
   } else {
-    const M8 sure = lanes_within(paths.scatterings, 1, kRouletteStart);
-    const F8 survival = select(sure, splat(1.0f),
-                               max_component(paths.throughput) * scattering_albedo(hits.weights));
+    const Mask sure = lanes_within(paths.scatterings, 1, kRouletteStart);
+    const Floats survival = select(
+        sure, splat(1.0f), max_component(paths.throughput) * scattering_albedo(hits.weights));
     hits.probabilities = scattering_probabilities(hits.weights, survival);
   }
   return true;
@@ -210,8 +210,8 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
 // ray that may find the same light. Draws the next event's pair too, in the
 // pass of the last light sample's (their hash chains overlap).
 void PathTracer::add_direct_light(Paths& paths, const Hits& hits, EventPair& event) const {
-  const M8 diffusely = hn::Not(hn::And(is_black(hits.weights.w[0]), is_black(hits.weights.w[1])));
-  const M8 taken =
+  const Mask diffusely = hn::Not(hn::And(is_black(hits.weights.w[0]), is_black(hits.weights.w[1])));
+  const Mask taken =
       hn::And(hn::And(hits.on_surface, diffusely), lanes_within(paths.scatterings, 1, bounces_));
   const AreaLights::Tables tables = lights_.tables();
   const uint32_t area_count = selection_.area_light_count();
@@ -222,7 +222,7 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits, EventPair& eve
     store3(hits.point, point);
     store3(hits.normal, normal);
     alignas(32) int32_t light[kLanes] = {};
-    F8 u, v;
+    Floats u, v;
     PixelSamplerLanes::two_uniform2(paths.sampler, taken, hits.on_surface, u, v, event.u, event.v);
     alignas(32) float ux[kLanes], selected[kLanes] = {};
     hn::Store(u, DF(), ux);
@@ -245,9 +245,9 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits, EventPair& eve
         load3(position),    zero3(), load3(intensity), zero(), zero(), hn::Load(DF(), selected),
         load_mask(is_area), taken};
     if (simd::any(samples.is_area)) {
-      const LightPoints8 p =
+      const LightPointsLanes p =
           sample_area_lights(tables, hn::Load(DI(), light), hn::Load(DF(), ux), v);
-      const M8 area = samples.is_area;
+      const Mask area = samples.is_area;
       samples.point = select(area, p.point, samples.point);
       samples.normal = select_zero(area, p.normal);
       samples.radiance = select(area, p.radiance, samples.radiance);
@@ -260,14 +260,14 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits, EventPair& eve
   if (area_count == 0)
     PixelSamplerLanes::uniform2(paths.sampler, hits.on_surface, event.u, event.v);
   for (uint32_t light = 0; light < area_count; ++light) {
-    F8 u, v;
+    Floats u, v;
     if (light + 1 < area_count) {
       PixelSamplerLanes::uniform2(paths.sampler, taken, u, v);
     } else {
       PixelSamplerLanes::two_uniform2(paths.sampler, taken, hits.on_surface, u, v, event.u,
                                       event.v);
     }
-    const LightPoints8 p =
+    const LightPointsLanes p =
         sample_area_lights(tables, hn::Set(DI(), static_cast<int32_t>(light)), u, v);
     add_light_samples(
         paths, hits,
@@ -286,42 +286,45 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits, EventPair& eve
 // (scatterings + 2 <= B); a point light has no area, so no path can hit it
 // and it stands alone.
 void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSamples& s) const {
-  const M8 taken = s.taken;
+  const Mask taken = s.taken;
   if (!simd::any(taken)) return;
-  const M8 is_area = s.is_area;
+  const Mask is_area = s.is_area;
   const V3 origin = hits.point + hits.side * hits.offset;
   const V3 to_light = s.point - origin;
-  const F8 distance2 = dot(to_light, to_light);
-  const F8 distance = sqrt(distance2);
+  const Floats distance2 = dot(to_light, to_light);
+  const Floats distance = sqrt(distance2);
   const V3 wi = to_light / distance;
-  const F8 cos_surface = dot(wi, hits.normal);
-  const F8 cos_light = -dot(wi, s.normal);  // front side only
-  M8 valid =
+  const Floats cos_surface = dot(wi, hits.normal);
+  const Floats cos_light = -dot(wi, s.normal);  // front side only
+  Mask valid =
       hn::And(taken, hn::And(hn::Gt(cos_surface, zero()), hn::Gt(dot(wi, hits.side), zero())));
   valid = hn::And(valid, hn::Or(hn::Not(is_area), hn::Gt(cos_light, zero())));
-  const F8 selected = s.selected;
-  const F8 light_pdf = selected * solid_angle_pdf(distance2, s.area, cos_light);
-  const PhongLobes8 f = phong_lobes(hits.phong, hits.normal, wi, -paths.direction);
-  const F8 diffuse_pdf = hits.probabilities.p[static_cast<size_t>(Event::kDiffuse)] * f.diffuse_pdf;
-  const F8 glossy_pdf = hits.probabilities.p[static_cast<size_t>(Event::kGlossy)] * f.glossy_pdf;
-  const M8 mis = hn::And(is_area, lanes_within(paths.scatterings, 2, bounces_));
+  const Floats selected = s.selected;
+  const Floats light_pdf = selected * solid_angle_pdf(distance2, s.area, cos_light);
+  const PhongLobesLanes f = phong_lobes(hits.phong, hits.normal, wi, -paths.direction);
+  const Floats diffuse_pdf =
+      hits.probabilities.p[static_cast<size_t>(Event::kDiffuse)] * f.diffuse_pdf;
+  const Floats glossy_pdf =
+      hits.probabilities.p[static_cast<size_t>(Event::kGlossy)] * f.glossy_pdf;
+  const Mask mis = hn::And(is_area, lanes_within(paths.scatterings, 2, bounces_));
   const V3 brdf = select(mis,
                          f.diffuse * power_heuristic(light_pdf, diffuse_pdf) +
                              f.glossy * power_heuristic(light_pdf, glossy_pdf),
                          f.diffuse + f.glossy);
-  const F8 scale = select(is_area, cos_surface / light_pdf, cos_surface / (distance2 * selected));
+  const Floats scale =
+      select(is_area, cos_surface / light_pdf, cos_surface / (distance2 * selected));
   const V3 contribution = paths.throughput * brdf * s.radiance * scale;
   valid = hn::AndNot(is_black(contribution), valid);
   if (!simd::any(valid)) return;
   // A shadow ray spans origin to light point (t = 1) and stops short of it:
   // of an area light's own triangle by shadow_ray_end, of a point light by
   // kShadowRayEnd.
-  RayPacket8 shadow;
-  RayPacket8Lanes::set(
+  RayPacket shadow;
+  RayPacketLanes::set(
       shadow, valid, origin, to_light,
       select(is_area, shadow_ray_end(distance, s.offset, cos_light), splat(kShadowRayEnd)));
   shadow.occluded(trace_.handle(), false, stats_);
-  paths.radiance = paths.radiance + select_zero(RayPacket8Lanes::unblocked(shadow), contribution);
+  paths.radiance = paths.radiance + select_zero(RayPacketLanes::unblocked(shadow), contribution);
 }
 
 // Picks the next event (Russian roulette: absorption ends the path) and
@@ -332,21 +335,21 @@ void PathTracer::add_light_samples(Paths& paths, const Hits& hits, const LightSa
 void PathTracer::scatter(Paths& paths, const Hits& hits, const EventPair& event) const {
   // One pair picks the event and, rescaled, the direction: the directions of
   // each event stay stratified.
-  const F8 v = event.v;
-  const EventChoice8 choice = choose_event(hits.probabilities, event.u);
-  const F8 u = choice.remapped_u;
+  const Floats v = event.v;
+  const EventChoiceLanes choice = choose_event(hits.probabilities, event.u);
+  const Floats u = choice.remapped_u;
   const V3 wo = -paths.direction;
-  const M8 lobes_traced = lanes_within(paths.scatterings, 2, bounces_);
-  const M8 specular_traced = lanes_within(paths.scatterings, 1, bounces_);  // + 1 <= B
+  const Mask lobes_traced = lanes_within(paths.scatterings, 2, bounces_);
+  const Mask specular_traced = lanes_within(paths.scatterings, 1, bounces_);  // + 1 <= B
   const auto is = [&](Event e) {
     return hn::And(
         hits.on_surface,
         hn::RebindMask(DF(), hn::Eq(choice.event, hn::Set(DI(), static_cast<int32_t>(e)))));
   };
   V3 wi = zero3(), weight = zero3();
-  F8 pdf = paths.scatter_pdf;
-  const M8 diffuse = hn::And(is(Event::kDiffuse), lobes_traced);
-  const M8 glossy = hn::And(is(Event::kGlossy), lobes_traced);
+  Floats pdf = paths.scatter_pdf;
+  const Mask diffuse = hn::And(is(Event::kDiffuse), lobes_traced);
+  const Mask glossy = hn::And(is(Event::kGlossy), lobes_traced);
   const bool any_diffuse = simd::any(diffuse), any_glossy = simd::any(glossy);
   // A packet with both kinds draws both at once (the same bits, one sine,
   // cosine and basis).
@@ -361,7 +364,7 @@ void PathTracer::scatter(Paths& paths, const Hits& hits, const EventPair& event)
     pdf = select(diffuse, choice.probability * phong_diffuse_pdf(hits.normal, d), pdf);
   }
   if (any_glossy) {
-    const F8 n = hits.phong.exponent;
+    const Floats n = hits.phong.exponent;
     const V3 g = any_diffuse ? either : sample_phong_glossy(n, hits.normal, wo, u, v);
     wi = select(glossy, g, wi);
     weight = select(glossy,
@@ -370,15 +373,15 @@ void PathTracer::scatter(Paths& paths, const Hits& hits, const EventPair& event)
                     weight);
     pdf = select(glossy, choice.probability * phong_glossy_pdf(n, hits.normal, g, wo), pdf);
   }
-  const M8 mirror = hn::And(is(Event::kMirror), specular_traced);
-  const M8 transmission = hn::And(is(Event::kTransmission), specular_traced);
-  const M8 specular = hn::Or(mirror, transmission);
+  const Mask mirror = hn::And(is(Event::kMirror), specular_traced);
+  const Mask transmission = hn::And(is(Event::kTransmission), specular_traced);
+  const Mask specular = hn::Or(mirror, transmission);
   if (simd::any(specular)) {
     // Snell's law about the normal on the incoming side; total internal
     // reflection reflects.
-    const F8 eta = select(hits.front_side, splat(1.0f) / hits.ior, hits.ior);
-    const Refraction8 t = refraction(paths.direction, hits.normal, eta);
-    const M8 refracts = hn::And(transmission, t.refracts);
+    const Floats eta = select(hits.front_side, splat(1.0f) / hits.ior, hits.ior);
+    const RefractionLanes t = refraction(paths.direction, hits.normal, eta);
+    const Mask refracts = hn::And(transmission, t.refracts);
     const V3 r = mirror_direction(hits.normal, wo);
     wi = select(specular, select(refracts, t.direction, r), wi);
     weight = select(mirror, hits.weights.w[static_cast<size_t>(Event::kMirror)], weight);
@@ -386,9 +389,9 @@ void PathTracer::scatter(Paths& paths, const Hits& hits, const EventPair& event)
         select(transmission, hits.weights.w[static_cast<size_t>(Event::kTransmission)], weight);
     pdf = select(specular, splat(kInfinity), pdf);
   }
-  const M8 alive = hn::AndNot(is_black(weight), hits.on_surface);
+  const Mask alive = hn::AndNot(is_black(weight), hits.on_surface);
   // Through the surface no shadow ray went: whatever emitter it meets counts fully.
-  const F8 toward_side = dot(wi, hits.side);
+  const Floats toward_side = dot(wi, hits.side);
   pdf = select(hn::Le(toward_side, zero()), splat(kInfinity), pdf);
   const V3 leave_side = select(hn::Ge(toward_side, zero()), hits.side, -hits.side);
   paths.throughput =

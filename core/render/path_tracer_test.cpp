@@ -241,7 +241,7 @@ TEST(PathTracer, ShadowRaysToALightSeenEdgeOnAreNotBlockedByTheLight) {
   int tested = 0, blocked = 0;
   for (float below : {40.0f, 10.0f, 1.0f, 0.1f}) {
     for (int i = 0; i < 400; ++i) {
-      RayPacket8 shadow;
+      RayPacket shadow;
       for (int lane = 0; lane < kPacketWidth; ++lane) {
         const glm::vec3 origin{0.0f, -280.0f, h - below};  // a back-wall point, in front of it
         const LightPoint point = trace.area_lights().sample(0, rng.uniform2());

@@ -14,18 +14,18 @@ namespace hn = simd::hn;
 simd::V3 splat(const glm::vec3& v) {
   return simd::splat(v);
 }
-simd::F8 splat(float v) {
+simd::Floats splat(float v) {
   return simd::splat(v);
 }
-PhongParams8 splat(const PhongParams& p) {
+PhongParamsLanes splat(const PhongParams& p) {
   return {splat(p.kd), splat(p.ks), splat(p.exponent)};
 }
-EventWeights8 splat(const EventWeights& w) {
-  EventWeights8 out;
+EventWeightsLanes splat(const EventWeights& w) {
+  EventWeightsLanes out;
   for (size_t e = 0; e < kScatterEvents; ++e) out.w[e] = splat(w[e]);
   return out;
 }
-EventProbabilities lane0(const EventProbabilities8& p) {
+EventProbabilities lane0(const EventProbabilitiesLanes& p) {
   EventProbabilities out;
   for (size_t e = 0; e <= kScatterEvents; ++e) out[e] = simd::lane(p.p[e], 0);
   return out;
@@ -43,7 +43,7 @@ float phong_one_minus_cos_alpha(const glm::vec3& normal, const glm::vec3& wi, co
 
 PhongLobes phong_lobes(const PhongParams& p, const glm::vec3& normal, const glm::vec3& wi,
                        const glm::vec3& wo) {
-  const PhongLobes8 f = phong_lobes(splat(p), splat(normal), splat(wi), splat(wo));
+  const PhongLobesLanes f = phong_lobes(splat(p), splat(normal), splat(wi), splat(wo));
   return {simd::lane(f.diffuse, 0), simd::lane(f.glossy, 0), simd::lane(f.diffuse_pdf, 0),
           simd::lane(f.glossy_pdf, 0)};
 }
@@ -106,9 +106,9 @@ EventProbabilities scattering_probabilities(const EventWeights& weights, float s
 }
 
 EventChoice choose_event(const EventProbabilities& p, float u) {
-  EventProbabilities8 p8;
+  EventProbabilitiesLanes p8;
   for (size_t e = 0; e <= kScatterEvents; ++e) p8.p[e] = simd::splat(p[e]);
-  const EventChoice8 c = choose_event(p8, simd::splat(u));
+  const EventChoiceLanes c = choose_event(p8, simd::splat(u));
   return {static_cast<Event>(hn::ExtractLane(c.event, 0)), simd::lane(c.probability, 0),
           simd::lane(c.remapped_u, 0)};
 }

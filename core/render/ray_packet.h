@@ -30,9 +30,9 @@ struct TraceStats {
   std::vector<RecordedPacket>* record = nullptr;
 };
 
-class RayPacket8 {
+class RayPacket {
  public:
-  RayPacket8() {
+  RayPacket() {
     for (int lane = 0; lane < kPacketWidth; ++lane) {
       valid_[lane] = 0;
       ray_hit_.ray.tnear[lane] = 0.0f;
@@ -101,7 +101,7 @@ class RayPacket8 {
   bool blocked(int lane) const { return ray_hit_.ray.tfar[lane] < 0.0f; }
 
  private:
-  friend struct RayPacket8Lanes;  // fills and reads all eight lanes as vectors (ray_packet_simd.h)
+  friend struct RayPacketLanes;  // fills and reads all eight lanes as vectors (ray_packet_simd.h)
 
   uint64_t active_count() const {
     uint64_t n = 0;

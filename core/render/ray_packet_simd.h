@@ -1,4 +1,4 @@
-// RayPacket8 filled from and read into the kernel's vectors: Embree's
+// RayPacket filled from and read into the kernel's vectors: Embree's
 // packet is structure of arrays like them, so each coordinate is one store
 // and each result one load, with no per-lane copies between. Only for
 // translation units built for the kernel's target (core/render).
@@ -9,11 +9,11 @@
 
 namespace dtracer {
 
-struct RayPacket8Lanes {
+struct RayPacketLanes {
   // The rays origin + t direction, t in [0, tfar), on the lanes of `lanes`;
   // the other lanes are not traced.
-  static void set(RayPacket8& packet, simd::M8 lanes, const simd::V3& origin,
-                  const simd::V3& direction, simd::F8 tfar) {
+  static void set(RayPacket& packet, simd::Mask lanes, const simd::V3& origin,
+                  const simd::V3& direction, simd::Floats tfar) {
     using namespace simd;
     RTCRay8& r = packet.ray_hit_.ray;
     hn::Store(origin.x, DF(), r.org_x);
@@ -26,31 +26,31 @@ struct RayPacket8Lanes {
     hn::Store(hn::VecFromMask(DI(), hn::RebindMask(DI(), lanes)), DI(), packet.valid_);
   }
   // The lanes that were traced (set valid).
-  static simd::M8 traced(const RayPacket8& packet) {
+  static simd::Mask traced(const RayPacket& packet) {
     using namespace simd;
     return hn::RebindMask(DF(), hn::Ne(hn::Load(DI(), packet.valid_), hn::Zero(DI())));
   }
   // After intersect: the lanes that were traced and hit something.
-  static simd::M8 hit(const RayPacket8& packet) {
+  static simd::Mask hit(const RayPacket& packet) {
     using namespace simd;
-    const I8 geometry =
+    const Ints geometry =
         hn::Load(DI(), reinterpret_cast<const int32_t*>(packet.ray_hit_.hit.geomID));
-    const M8 hits = hn::RebindMask(
+    const Mask hits = hn::RebindMask(
         DF(), hn::Ne(geometry, hn::Set(DI(), static_cast<int32_t>(RTC_INVALID_GEOMETRY_ID))));
     return hn::And(traced(packet), hits);
   }
   // After occluded: the lanes that were traced and found nothing in the way
   // (Embree sets an occluded ray's tfar to -inf).
-  static simd::M8 unblocked(const RayPacket8& packet) {
+  static simd::Mask unblocked(const RayPacket& packet) {
     using namespace simd;
     return hn::AndNot(hn::Lt(hn::Load(DF(), packet.ray_hit_.ray.tfar), simd::zero()),
                       traced(packet));
   }
-  static const uint32_t* faces(const RayPacket8& packet) { return packet.ray_hit_.hit.primID; }
-  static simd::F8 u(const RayPacket8& packet) {
+  static const uint32_t* faces(const RayPacket& packet) { return packet.ray_hit_.hit.primID; }
+  static simd::Floats u(const RayPacket& packet) {
     return simd::hn::Load(simd::DF(), packet.ray_hit_.hit.u);
   }
-  static simd::F8 v(const RayPacket8& packet) {
+  static simd::Floats v(const RayPacket& packet) {
     return simd::hn::Load(simd::DF(), packet.ray_hit_.hit.v);
   }
 };

@@ -7,8 +7,9 @@ namespace dtracer {
 SurfaceHit make_surface_hit(const FaceTable& faces, uint32_t face, float u, float v,
                             const glm::vec3& ray_direction) {
   using namespace simd;
-  const SurfaceHits8 h = make_surface_hits(faces, hn::Set(DI(), static_cast<int32_t>(face)),
-                                           splat(u), splat(v), splat(ray_direction), all_lanes());
+  const SurfaceHitsLanes h =
+      make_surface_hits(faces, hn::Set(DI(), static_cast<int32_t>(face)), splat(u), splat(v),
+                        splat(ray_direction), all_lanes());
   SurfaceHit hit;
   hit.point = lane(h.point, 0);
   hit.geometric_normal = lane(h.geometric_normal, 0);

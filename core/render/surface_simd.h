@@ -10,29 +10,30 @@
 
 namespace dtracer {
 
-struct SurfaceHits8 {
+struct SurfaceHitsLanes {
   simd::V3 point, geometric_normal, side, normal;
-  simd::F8 offset;
-  simd::M8 front_side;
-  simd::I8 material, light;  // the face's (FaceTable); light -1 where none
+  simd::Floats offset;
+  simd::Mask front_side;
+  simd::Ints material, light;  // the face's (FaceTable); light -1 where none
 };
 
 // Lanes in `lanes` get the hit on face[lane]; the others are computed on
 // face 0 and mean nothing. Each lane's face row is read as columns
 // (load_columns, simd.h), its corner row too where the face is smooth.
-inline SurfaceHits8 make_surface_hits(const FaceTable& faces, simd::I8 face, simd::F8 u, simd::F8 v,
-                                      const simd::V3& ray_direction, simd::M8 lanes) {
+inline SurfaceHitsLanes make_surface_hits(const FaceTable& faces, simd::Ints face, simd::Floats u,
+                                          simd::Floats v, const simd::V3& ray_direction,
+                                          simd::Mask lanes) {
   using namespace simd;
   using F = FaceTable;
-  const I8 f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes), face);
-  const I8 row = hn::Mul(f, hn::Set(DI(), F::kRowFloats));
-  F8 column[F::kRowFloats];
+  const Ints f = hn::IfThenElseZero(hn::RebindMask(DI(), lanes), face);
+  const Ints row = hn::Mul(f, hn::Set(DI(), F::kRowFloats));
+  Floats column[F::kRowFloats];
   load_columns<F::kRowFloats / 4>(faces.rows(), row, 0, column);
   const auto column3 = [&](int32_t first) {
     return V3{column[first], column[first + 1], column[first + 2]};
   };
-  const F8 w = splat(1.0f) - u - v;
-  SurfaceHits8 hit;
+  const Floats w = splat(1.0f) - u - v;
+  SurfaceHitsLanes hit;
   hit.point =
       column3(F::kCorners) * w + column3(F::kCorners + 3) * u + column3(F::kCorners + 6) * v;
   hit.offset = column[F::kOffset];
@@ -44,15 +45,15 @@ inline SurfaceHits8 make_surface_hits(const FaceTable& faces, simd::I8 face, sim
   hit.side = facing;
   hit.normal = facing;
   if (!faces.any_smooth()) return hit;
-  const M8 smooth = hn::And(lanes, hn::Gt(column[F::kSmooth], zero()));
+  const Mask smooth = hn::And(lanes, hn::Gt(column[F::kSmooth], zero()));
   if (!simd::any(smooth)) return hit;
-  F8 corner[12];
+  Floats corner[12];
   load_columns<3>(faces.corner_rows(), row, F::kCornerNormals, corner);
   const auto corner3 = [&](int32_t first) {
     return V3{corner[first], corner[first + 1], corner[first + 2]};
   };
   const V3 interpolated = corner3(0) * w + corner3(3) * u + corner3(6) * v;
-  const F8 length = sqrt(dot(interpolated, interpolated));
+  const Floats length = sqrt(dot(interpolated, interpolated));
   const V3 shading = interpolated / length;
   const V3 turned = select(hn::Lt(dot(shading, facing), zero()), -shading, shading);
   hit.normal = select(hn::And(smooth, hn::Gt(length, zero())), turned, facing);
@@ -61,15 +62,16 @@ inline SurfaceHits8 make_surface_hits(const FaceTable& faces, simd::I8 face, sim
 
 // Snell's law about `normal` (unit, on the incoming side) with eta = n_from /
 // n_to: the refracted direction, on the lanes that do not reflect totally.
-struct Refraction8 {
+struct RefractionLanes {
   simd::V3 direction;
-  simd::M8 refracts;
+  simd::Mask refracts;
 };
 
-inline Refraction8 refraction(const simd::V3& direction, const simd::V3& normal, simd::F8 eta) {
+inline RefractionLanes refraction(const simd::V3& direction, const simd::V3& normal,
+                                  simd::Floats eta) {
   using namespace simd;
-  const F8 cos_i = -dot(direction, normal);
-  const F8 sin2_t = eta * eta * max(zero(), splat(1.0f) - cos_i * cos_i);
+  const Floats cos_i = -dot(direction, normal);
+  const Floats sin2_t = eta * eta * max(zero(), splat(1.0f) - cos_i * cos_i);
   return {normalize(eta * direction + (eta * cos_i - sqrt(splat(1.0f) - sin2_t)) * normal),
           hn::Lt(sin2_t, splat(1.0f))};
 }

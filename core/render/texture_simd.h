@@ -15,8 +15,8 @@ namespace dtracer {
 // rows prefetched first, then all lanes' texels are read back to back and the
 // misses overlap; the bilinear blend runs on the eight lanes at once, in the
 // scalar look-up's order of operations.
-inline simd::V3 sample_textures(const Texture* const* maps, simd::F8 s, simd::F8 t,
-                                simd::M8 lanes) {
+inline simd::V3 sample_textures(const Texture* const* maps, simd::Floats s, simd::Floats t,
+                                simd::Mask lanes) {
   using namespace simd;
   bool looks_up[kLanes];
   store_mask(lanes, looks_up);
@@ -59,8 +59,8 @@ inline simd::V3 sample_textures(const Texture* const* maps, simd::F8 s, simd::F8
     return V3{hn::Load(DF(), texel[c][0]), hn::Load(DF(), texel[c][1]),
               hn::Load(DF(), texel[c][2])};
   };
-  const F8 right = hn::Load(DF(), tx), bottom = hn::Load(DF(), ty);
-  const F8 left = splat(1.0f) - right, top = splat(1.0f) - bottom;
+  const Floats right = hn::Load(DF(), tx), bottom = hn::Load(DF(), ty);
+  const Floats left = splat(1.0f) - right, top = splat(1.0f) - bottom;
   const V3 upper = corner(0) * left + corner(1) * right;
   const V3 lower = corner(2) * left + corner(3) * right;
   return select(load_mask(reads), upper * top + lower * bottom, splat(glm::vec3(1.0f)));

@@ -35,7 +35,7 @@ uint64_t escapes(const TraceScene& trace, const glm::vec3& origin,
   uint64_t missed = 0;
   TraceStats stats;
   for (size_t first = 0; first < aims.size(); first += kPacketWidth) {
-    RayPacket8 packet;
+    RayPacket packet;
     for (size_t i = first; i < std::min(aims.size(), first + kPacketWidth); ++i)
       packet.set(static_cast<int>(i - first), origin, aims[i]);
     packet.intersect(trace.handle(), false, stats);

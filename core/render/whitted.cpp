@@ -18,7 +18,7 @@ using namespace simd;
 struct WhittedIntegrator::Rays {
   V3 origin, direction;  // direction unit
   V3 weight;             // the share of the camera sample's radiance this ray carries
-  M8 active;
+  Mask active;
   uint32_t depth = 0;
 };
 
@@ -28,22 +28,22 @@ namespace {
 // offset to the side the ray came from) on the lanes `shaded`, each adding
 // its Phong-lit share `weight` where the light is in view.
 void add_point_lights(const Scene& scene, RTCScene handle, bool coherent, TraceStats& stats,
-                      const V3& origin, const V3& n, const V3& wo, const PhongParams8& params,
-                      const V3& weight, M8 shaded, V3& radiance) {
+                      const V3& origin, const V3& n, const V3& wo, const PhongParamsLanes& params,
+                      const V3& weight, Mask shaded, V3& radiance) {
   for (const PointLight& light : scene.lights) {
     const V3 to_light = splat(light.position) - origin;
-    const M8 toward = hn::And(shaded, hn::Gt(dot(to_light, n), zero()));
+    const Mask toward = hn::And(shaded, hn::Gt(dot(to_light, n), zero()));
     if (!simd::any(toward)) continue;
-    RayPacket8 shadow;
-    RayPacket8Lanes::set(shadow, toward, origin, to_light, splat(kShadowRayEnd));
+    RayPacket shadow;
+    RayPacketLanes::set(shadow, toward, origin, to_light, splat(kShadowRayEnd));
     shadow.occluded(handle, coherent, stats);
-    const F8 distance2 = dot(to_light, to_light);
+    const Floats distance2 = dot(to_light, to_light);
     const V3 wi = to_light / sqrt(distance2);
-    const F8 cos_theta = dot(wi, n);
-    const PhongLobes8 f = phong_lobes(params, n, wi, wo);
+    const Floats cos_theta = dot(wi, n);
+    const PhongLobesLanes f = phong_lobes(params, n, wi, wo);
     const V3 add =
         weight * (f.diffuse + f.glossy) * splat(light.intensity) * (cos_theta / distance2);
-    radiance = select(RayPacket8Lanes::unblocked(shadow), radiance + add, radiance);
+    radiance = select(RayPacketLanes::unblocked(shadow), radiance + add, radiance);
   }
 }
 
@@ -81,19 +81,19 @@ void WhittedIntegrator::trace(const CameraPacket& camera, PacketRadiance& radian
 }
 
 void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
-  RayPacket8 packet;
-  RayPacket8Lanes::set(packet, rays.active, rays.origin, rays.direction,
-                       splat(std::numeric_limits<float>::infinity()));
+  RayPacket packet;
+  RayPacketLanes::set(packet, rays.active, rays.origin, rays.direction,
+                      splat(std::numeric_limits<float>::infinity()));
   packet.intersect(trace_.handle(), rays.depth == 0, stats_);
-  const M8 landed = RayPacket8Lanes::hit(packet);
+  const Mask landed = RayPacketLanes::hit(packet);
   if (!simd::any(landed)) return;
 
-  const I8 face = hn::IfThenElseZero(
+  const Ints face = hn::IfThenElseZero(
       hn::RebindMask(DI(), landed),
-      hn::LoadU(DI(), reinterpret_cast<const int32_t*>(RayPacket8Lanes::faces(packet))));
-  const F8 u = select_zero(landed, RayPacket8Lanes::u(packet));
-  const F8 v = select_zero(landed, RayPacket8Lanes::v(packet));
-  const SurfaceHits8 h = make_surface_hits(trace_.faces(), face, u, v, rays.direction, landed);
+      hn::LoadU(DI(), reinterpret_cast<const int32_t*>(RayPacketLanes::faces(packet))));
+  const Floats u = select_zero(landed, RayPacketLanes::u(packet));
+  const Floats v = select_zero(landed, RayPacketLanes::v(packet));
+  const SurfaceHitsLanes h = make_surface_hits(trace_.faces(), face, u, v, rays.direction, landed);
   const MaterialLanes m =
       gather_materials(scene_, trace_.materials(), trace_.faces(), face, h.material, u, v, landed);
   // Where the mirror ray and the shadow rays leave from.
@@ -108,10 +108,10 @@ void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
   if (rays.depth < depth_limit_) {
     V3 mirror_weight = rays.weight * m.reflection;
     if (trace_.materials().any_refractive()) {
-      const M8 refractive = hn::And(landed, hn::Gt(m.refraction, zero()));
+      const Mask refractive = hn::And(landed, hn::Gt(m.refraction, zero()));
       if (simd::any(refractive)) {
-        const F8 eta = select(h.front_side, splat(1.0f) / m.ior, m.ior);
-        const Refraction8 t = refraction(rays.direction, h.normal, eta);
+        const Floats eta = select(h.front_side, splat(1.0f) / m.ior, m.ior);
+        const RefractionLanes t = refraction(rays.direction, h.normal, eta);
         refracted.active = hn::And(refractive, t.refracts);
         refracted.origin = h.point + (-h.side) * h.offset;
         refracted.direction = t.direction;
@@ -128,7 +128,7 @@ void WhittedIntegrator::trace_packet(const Rays& rays, Radiance& radiance) {
   }
 
   const V3 weight = rays.weight * (splat(1.0f) - m.reflection - m.refraction);
-  const M8 shaded =
+  const Mask shaded =
       hn::AndNot(hn::Or(is_black(weight), hn::And(is_black(m.kd), is_black(m.ks))), landed);
   if (!scene_.lights.empty() && simd::any(shaded)) {
     add_point_lights(scene_, trace_.handle(), rays.depth == 0, stats_, above, h.normal,

@@ -32,7 +32,7 @@ DiscreteCdf::DiscreteCdf(const std::vector<std::vector<float>>& distributions) {
 }
 
 DiscreteCdf::Sample DiscreteCdf::sample(uint32_t distribution, float u) const {
-  const CdfSample8 s = sample_cdf(
+  const CdfSampleLanes s = sample_cdf(
       table(), simd::hn::Set(simd::DI(), static_cast<int32_t>(distribution)), simd::splat(u));
   return {static_cast<uint32_t>(simd::hn::ExtractLane(s.index, 0)), simd::lane(s.pmf, 0),
           simd::lane(s.remapped_u, 0)};

@@ -9,34 +9,35 @@
 
 namespace dtracer {
 
-struct CdfSample8 {
-  simd::I8 index;  // within the lane's distribution
-  simd::F8 pmf, remapped_u;
+struct CdfSampleLanes {
+  simd::Ints index;  // within the lane's distribution
+  simd::Floats pmf, remapped_u;
 };
 
 // The interval of lane i's distribution that holds u[i], found by a
 // branchless binary search over the table (gathers): the last entry <= u
 // starts it, so an empty interval is never picked. Lanes whose
 // distributions have fewer entries finish early and keep their answer.
-inline CdfSample8 sample_cdf(const DiscreteCdf::Table& table, simd::I8 distribution, simd::F8 u) {
+inline CdfSampleLanes sample_cdf(const DiscreteCdf::Table& table, simd::Ints distribution,
+                                 simd::Floats u) {
   using namespace simd;
   constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
   const DI di;
   u = min(max(u, zero()), splat(kOneMinusEpsilon));
-  const I8 begin = lookup(table.begin, distribution);
+  const Ints begin = lookup(table.begin, distribution);
   // The answer lies in [first, first + candidates) and cdf[first] <= u.
-  I8 first = begin;
-  I8 candidates = lookup(table.size, distribution);
-  const I8 one = hn::Set(di, 1);
+  Ints first = begin;
+  Ints candidates = lookup(table.size, distribution);
+  const Ints one = hn::Set(di, 1);
   while (!hn::AllFalse(di, hn::Gt(candidates, one))) {
-    const I8 half = hn::ShiftRight<1>(candidates);
-    const M8 above = hn::Le(hn::GatherIndex(DF(), table.cdf, first + half), u);
+    const Ints half = hn::ShiftRight<1>(candidates);
+    const Mask above = hn::Le(hn::GatherIndex(DF(), table.cdf, first + half), u);
     first = hn::IfThenElse(hn::RebindMask(di, above), first + half, first);
     candidates = candidates - half;
   }
-  F8 low, high;
+  Floats low, high;
   load_pairs(table.cdf, first, low, high);
-  const F8 width = high - low;
+  const Floats width = high - low;
   return {first - begin, width, min((u - low) / width, splat(kOneMinusEpsilon))};
 }
 

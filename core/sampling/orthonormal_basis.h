@@ -14,7 +14,7 @@ struct OrthonormalBasis {
   // Duff et al. 2017, "Building an Orthonormal Basis, Revisited": branchless
   // and continuous except across z = 0, with no precision loss near n = -z
   // (Frisvad's 2012 version breaks down there). `normal` must be unit length.
-  // One lane of OrthonormalBasis8 (warps_simd.h), the kernel's basis.
+  // One lane of OrthonormalBasisLanes (warps_simd.h), the kernel's basis.
   explicit OrthonormalBasis(const glm::vec3& normal);
 
   glm::vec3 to_local(const glm::vec3& v) const {

@@ -32,17 +32,17 @@ U64 mix_bits(U64 v) {
 }
 
 // Eight 64-bit hashes (lanes 0-3, 4-7) as their low and high 32-bit halves.
-U8 low_words(U64 lanes03, U64 lanes47) {
+Uints low_words(U64 lanes03, U64 lanes47) {
   return hn::ConcatEven(DU(), hn::BitCast(DU(), lanes47), hn::BitCast(DU(), lanes03));
 }
-U8 high_words(U64 lanes03, U64 lanes47) {
+Uints high_words(U64 lanes03, U64 lanes47) {
   return hn::ConcatOdd(DU(), hn::BitCast(DU(), lanes47), hn::BitCast(DU(), lanes03));
 }
 
 // The bytes of each word in reverse order, then the bits of each byte
 // reversed by two nibble look-ups (a nibble's reversal moves it to the other
 // half of its byte).
-U8 reverse_bits(U8 v) {
+Uints reverse_bits(Uints v) {
   const hn::FixedTag<uint8_t, 32> d8;
   alignas(32) static constexpr uint8_t kByteSwap[32] = {3, 2,  1,  0,  7,  6, 5,  4,  11, 10, 9,
                                                         8, 15, 14, 13, 12, 3, 2,  1,  0,  7,  6,
@@ -68,7 +68,7 @@ U8 reverse_bits(U8 v) {
 // itself and the bits below it (Laine-Karras; the constants are Vegdahl's
 // 2021 improvement). On bit-reversed values that is Owen's nested uniform
 // scramble: a digit's flip depends on the digits before it.
-U8 laine_karras_permutation(U8 v, U8 seed) {
+Uints laine_karras_permutation(Uints v, Uints seed) {
   const DU du;
   v = hn::Xor(v, v * hn::Set(du, 0x3d20adeau));
   v = v + seed;
@@ -82,8 +82,8 @@ U8 laine_karras_permutation(U8 v, U8 seed) {
 // reversed value is the XOR of the index bits k whose positions are
 // supersets of j's. That sum over supersets takes one shift, mask and XOR
 // per bit of the position (five).
-U8 reversed_sobol_dimension1(U8 index) {
-  const auto fold = [](U8 y, int shift, uint32_t mask) {
+Uints reversed_sobol_dimension1(Uints index) {
+  const auto fold = [](Uints y, int shift, uint32_t mask) {
     return hn::Xor(y, hn::And(hn::ShiftRightSame(y, shift), hn::Set(DU(), mask)));
   };
   index = fold(index, 1, 0x55555555u);
@@ -94,12 +94,12 @@ U8 reversed_sobol_dimension1(U8 index) {
 }
 
 // 24 bits as a [0, 1) float (exact: below 2^24, the int conversion rounds nothing).
-F8 to_unit(U8 v) {
+Floats to_unit(Uints v) {
   return hn::ConvertTo(DF(), hn::BitCast(DI(), hn::ShiftRight<8>(v))) * splat(0x1p-24f);
 }
 
 // A multiplicative hash of v: its high bits depend on all of v's.
-U8 round_hash(U8 v, uint32_t multiplier) {
+Uints round_hash(Uints v, uint32_t multiplier) {
   v = v * hn::Set(DU(), multiplier);
   return hn::Xor(v, hn::ShiftRight<15>(v)) * hn::Set(DU(), 0x2c1b3c6du);
 }
@@ -112,15 +112,15 @@ U8 round_hash(U8 v, uint32_t multiplier) {
 // (on four bits, samples 2i and 2i+1 were in the same half of a pair 56 % of
 // the time instead of 47 %), every bit of the key moves every run's order:
 // tested in pixel_sampler_test.cpp.
-U8 keyed_permutation(U8 i, int bits, U8 key) {
+Uints keyed_permutation(Uints i, int bits, Uints key) {
   static constexpr uint32_t kRound[6] = {0x9e3779b9u, 0x85ebca6bu, 0xc2b2ae35u,
                                          0x27d4eb2fu, 0x165667b1u, 0xd3a2646du};
   int low_bits = bits / 2, high_bits = bits - low_bits;
   if (low_bits == 0) return hn::Xor(i, hn::ShiftRight<31>(round_hash(key, kRound[0])));
   for (const uint32_t round : kRound) {
-    const U8 low = hn::And(i, hn::Set(DU(), (1u << low_bits) - 1u));
-    U8 high = hn::ShiftRightSame(i, low_bits);
-    const U8 x = round_hash(hn::Xor(low, key), round);
+    const Uints low = hn::And(i, hn::Set(DU(), (1u << low_bits) - 1u));
+    Uints high = hn::ShiftRightSame(i, low_bits);
+    const Uints x = round_hash(hn::Xor(low, key), round);
     high = hn::Xor(high, hn::ShiftRightSame(x, 32 - high_bits));
     i = hn::Or(hn::ShiftLeftSame(low, high_bits), high);  // the halves swap places
     std::swap(low_bits, high_bits);
@@ -132,19 +132,19 @@ U8 keyed_permutation(U8 i, int bits, U8 key) {
 // The place of a sample (given bit-reversed) in one dimension pair's order:
 // Burley's nested shuffle, then, within its aligned run of 2^shuffle_bits
 // (SampleSequence), a permutation of the run hashed from the run's number.
-U8 shuffled_index(U8 reversed_index, U8 shuffle_seed, uint32_t shuffle_bits) {
-  const U8 nested = reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
+Uints shuffled_index(Uints reversed_index, Uints shuffle_seed, uint32_t shuffle_bits) {
+  const Uints nested = reverse_bits(laine_karras_permutation(reversed_index, shuffle_seed));
   if (shuffle_bits == 0) return nested;
   const int bits = static_cast<int>(shuffle_bits);
-  const U8 mask = hn::Set(DU(), (1u << bits) - 1u);
-  const U8 sample = reverse_bits(reversed_index);
-  const U8 run_key =
+  const Uints mask = hn::Set(DU(), (1u << bits) - 1u);
+  const Uints sample = reverse_bits(reversed_index);
+  const Uints run_key =
       hn::Xor(shuffle_seed, hn::ShiftRightSame(sample, bits) * hn::Set(DU(), 0x9e3779b9u));
   return hn::Or(hn::AndNot(mask, nested), keyed_permutation(hn::And(sample, mask), bits, run_key));
 }
 
 // Owen's scramble of a Sobol value given bit-reversed.
-F8 owen_scrambled(U8 reversed_value, U8 seed) {
+Floats owen_scrambled(Uints reversed_value, Uints seed) {
   return to_unit(reverse_bits(laine_karras_permutation(reversed_value, seed)));
 }
 
@@ -166,8 +166,8 @@ namespace {
 //
 // One pair of each lane of `draws`, whose draw hashes `key` (lanes 0-3,
 // 4-7) at `dimension`; the other lanes get (0, 0).
-void draw_pair(U64 key03, U64 key47, U8 dimension, U8 reversed_index, uint32_t shuffle_bits,
-               M8 draws, F8& u, F8& v) {
+void draw_pair(U64 key03, U64 key47, Uints dimension, Uints reversed_index, uint32_t shuffle_bits,
+               Mask draws, Floats& u, Floats& v) {
   const DU du;
   const DU64 d64;
   const hn::FixedTag<uint32_t, 4> half;
@@ -175,14 +175,14 @@ void draw_pair(U64 key03, U64 key47, U8 dimension, U8 reversed_index, uint32_t s
   if (!simd::any(draws)) return;
   const U64 hash03 = mix_bits(key03);
   const U64 hash47 = mix_bits(key47);
-  const M8 stratified = hn::RebindMask(
+  const Mask stratified = hn::RebindMask(
       DF(), hn::Lt(hn::BitCast(DI(), dimension),
                    hn::Set(DI(), static_cast<int32_t>(PixelSampler::kStratifiedDraws))));
   if (simd::any(hn::And(draws, stratified))) {
-    const U8 shuffle_seed = low_words(hash03, hash47);
-    const U8 x_seed = high_words(hash03, hash47);
-    const U8 y_seed = x_seed * hn::Set(du, 0x9e3779b9u) + hn::Set(du, 0x7f4a7c15u);
-    const U8 index = shuffled_index(reversed_index, shuffle_seed, shuffle_bits);
+    const Uints shuffle_seed = low_words(hash03, hash47);
+    const Uints x_seed = high_words(hash03, hash47);
+    const Uints y_seed = x_seed * hn::Set(du, 0x9e3779b9u) + hn::Set(du, 0x7f4a7c15u);
+    const Uints index = shuffled_index(reversed_index, shuffle_seed, shuffle_bits);
     u = owen_scrambled(index, x_seed);
     v = owen_scrambled(reversed_sobol_dimension1(index), y_seed);
   }
@@ -200,11 +200,11 @@ void draw_pair(U64 key03, U64 key47, U8 dimension, U8 reversed_index, uint32_t s
 
 // The drawing lanes' keys and dimensions, one draw on: the mask widened to
 // 64 bits (sign extension) selects the key's golden step.
-void advance(U64& key03, U64& key47, U8& dimension, M8 draws) {
+void advance(U64& key03, U64& key47, Uints& dimension, Mask draws) {
   const hn::FixedTag<int64_t, 4> di64;
   const hn::FixedTag<int32_t, 4> half_di;
   const DU64 d64;
-  const I8 drawing = hn::VecFromMask(DI(), hn::RebindMask(DI(), draws));
+  const Ints drawing = hn::VecFromMask(DI(), hn::RebindMask(DI(), draws));
   const U64 golden = hn::Set(d64, PixelSamplerLanes::kGolden);
   const auto step = [&](auto half_mask) {
     return hn::And(hn::BitCast(d64, hn::PromoteTo(di64, half_mask)), golden);
@@ -218,14 +218,14 @@ void advance(U64& key03, U64& key47, U8& dimension, M8 draws) {
 
 // Both pairs' keys are known before either is hashed, so the two hash chains
 // run side by side (each alone is bound by its latency).
-void PixelSamplerLanes::two_uniform2(State& s, M8 first, M8 second, F8& u1, F8& v1, F8& u2,
-                                     F8& v2) {
+void PixelSamplerLanes::two_uniform2(State& s, Mask first, Mask second, Floats& u1, Floats& v1,
+                                     Floats& u2, Floats& v2) {
   const DU64 d64;
-  const U8 reversed_index = hn::Load(DU(), s.reversed_index);
+  const Uints reversed_index = hn::Load(DU(), s.reversed_index);
   U64 key03 = hn::Load(d64, s.draw_key), key47 = hn::Load(d64, s.draw_key + 4);
-  U8 dimension = hn::Load(DU(), s.dimension);
+  Uints dimension = hn::Load(DU(), s.dimension);
   const U64 first03 = key03, first47 = key47;
-  const U8 first_dimension = dimension;
+  const Uints first_dimension = dimension;
   advance(key03, key47, dimension, first);
   draw_pair(first03, first47, first_dimension, reversed_index, s.shuffle_bits, first, u1, v1);
   draw_pair(key03, key47, dimension, reversed_index, s.shuffle_bits, second, u2, v2);
@@ -235,15 +235,15 @@ void PixelSamplerLanes::two_uniform2(State& s, M8 first, M8 second, F8& u1, F8& 
   hn::Store(dimension, DU(), s.dimension);
 }
 
-void PixelSamplerLanes::uniform2(State& s, M8 draws, F8& u, F8& v) {
-  F8 none_u, none_v;
+void PixelSamplerLanes::uniform2(State& s, Mask draws, Floats& u, Floats& v) {
+  Floats none_u, none_v;
   two_uniform2(s, draws, no_lanes(), u, v, none_u, none_v);
 }
 
 glm::vec2 PixelSampler::uniform2() {
   PixelSamplerLanes::State s;
   PixelSamplerLanes::set_lane(s, 0, *this);
-  F8 u, v;
+  Floats u, v;
   PixelSamplerLanes::uniform2(s, hn::FirstN(DF(), 1), u, v);
   dimension_ = s.dimension[0];
   return {lane(u, 0), lane(v, 0)};
@@ -254,7 +254,7 @@ void PixelSampler::first_pairs(const SampleSequence& sequence, const Batch<uint3
                                Batch<PixelSampler>& samplers, Batch<float>& u, Batch<float>& v) {
   for (int i = 0; i < kBatch; ++i) samplers[i] = PixelSampler(sequence, x[i], y[i], sample[i]);
   PixelSamplerLanes::State s = PixelSamplerLanes::load(samplers);
-  F8 first_u, first_v;
+  Floats first_u, first_v;
   PixelSamplerLanes::uniform2(s, all_lanes(), first_u, first_v);
   hn::StoreU(first_u, DF(), u.data());
   hn::StoreU(first_v, DF(), v.data());

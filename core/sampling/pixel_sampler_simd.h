@@ -40,11 +40,11 @@ struct PixelSamplerLanes {
   }
   // The next pair of each lane of `draws`, which then moves to its next
   // dimension; the other lanes get (0, 0) and stay.
-  static void uniform2(State& s, simd::M8 draws, simd::F8& u, simd::F8& v);
+  static void uniform2(State& s, simd::Mask draws, simd::Floats& u, simd::Floats& v);
   // Two such pairs in a row, in one pass: what uniform2 with `first`, then
   // with `second`, gives.
-  static void two_uniform2(State& s, simd::M8 first, simd::M8 second, simd::F8& u1, simd::F8& v1,
-                           simd::F8& u2, simd::F8& v2);
+  static void two_uniform2(State& s, simd::Mask first, simd::Mask second, simd::Floats& u1,
+                           simd::Floats& v1, simd::Floats& u2, simd::Floats& v2);
 };
 
 }  // namespace dtracer

@@ -27,48 +27,48 @@ inline constexpr int kLanes = 8;
 using DF = hn::FixedTag<float, kLanes>;
 using DI = hn::FixedTag<int32_t, kLanes>;
 using DU = hn::FixedTag<uint32_t, kLanes>;
-using F8 = hn::Vec<DF>;
-using I8 = hn::Vec<DI>;
-using U8 = hn::Vec<DU>;
-using M8 = hn::Mask<DF>;
+using Floats = hn::Vec<DF>;
+using Ints = hn::Vec<DI>;
+using Uints = hn::Vec<DU>;
+using Mask = hn::Mask<DF>;
 
-inline F8 splat(float v) {
+inline Floats splat(float v) {
   return hn::Set(DF(), v);
 }
-inline F8 zero() {
+inline Floats zero() {
   return hn::Zero(DF());
 }
-inline F8 load(const float* p) {
+inline Floats load(const float* p) {
   return hn::LoadU(DF(), p);
 }
-inline void store(F8 v, float* p) {
+inline void store(Floats v, float* p) {
   hn::StoreU(v, DF(), p);
 }
-inline float lane(F8 v, int i) {
+inline float lane(Floats v, int i) {
   return hn::ExtractLane(v, static_cast<size_t>(i));
 }
-inline M8 no_lanes() {
+inline Mask no_lanes() {
   return hn::FirstN(DF(), 0);
 }
-inline M8 all_lanes() {
+inline Mask all_lanes() {
   return hn::FirstN(DF(), kLanes);
 }
-inline F8 select(M8 m, F8 yes, F8 no) {
+inline Floats select(Mask m, Floats yes, Floats no) {
   return hn::IfThenElse(m, yes, no);
 }
-inline F8 select_zero(M8 m, F8 yes) {
+inline Floats select_zero(Mask m, Floats yes) {
   return hn::IfThenElseZero(m, yes);
 }
-inline bool any(M8 m) {
+inline bool any(Mask m) {
   return !hn::AllFalse(DF(), m);
 }
 // Lane i of a mask as a bool array.
-inline void store_mask(M8 m, bool* out) {
+inline void store_mask(Mask m, bool* out) {
   alignas(32) int32_t bits[kLanes];
   hn::Store(hn::VecFromMask(DI(), hn::RebindMask(DI(), m)), DI(), bits);
   for (int i = 0; i < kLanes; ++i) out[i] = bits[i] != 0;
 }
-inline M8 load_mask(const bool* in) {
+inline Mask load_mask(const bool* in) {
   alignas(32) int32_t bits[kLanes];
   for (int i = 0; i < kLanes; ++i) bits[i] = in[i] ? -1 : 0;
   return hn::RebindMask(DF(), hn::MaskFromVec(hn::Load(DI(), bits)));
@@ -77,27 +77,27 @@ inline M8 load_mask(const bool* in) {
 // IEEE operations only (Highway's + - * / and these): each is correctly
 // rounded, so the order written is the order computed (the build has
 // -ffp-contract=off; no fused forms here).
-inline F8 operator-(F8 a) {
+inline Floats operator-(Floats a) {
   return hn::Neg(a);
 }
-inline F8 min(F8 a, F8 b) {
+inline Floats min(Floats a, Floats b) {
   return hn::Min(a, b);
 }
-inline F8 max(F8 a, F8 b) {
+inline Floats max(Floats a, Floats b) {
   return hn::Max(a, b);
 }
-inline F8 abs(F8 a) {
+inline Floats abs(Floats a) {
   return hn::Abs(a);
 }
-inline F8 sqrt(F8 a) {
+inline Floats sqrt(Floats a) {
   return hn::Sqrt(a);
 }
-inline F8 floor(F8 a) {
+inline Floats floor(Floats a) {
   return hn::Floor(a);
 }
 
 struct V3 {
-  F8 x, y, z;
+  Floats x, y, z;
 };
 
 inline V3 splat(const glm::vec3& v) {
@@ -118,37 +118,37 @@ inline V3 operator-(const V3& a) {
 inline V3 operator*(const V3& a, const V3& b) {
   return {a.x * b.x, a.y * b.y, a.z * b.z};
 }
-inline V3 operator*(const V3& a, F8 s) {
+inline V3 operator*(const V3& a, Floats s) {
   return {a.x * s, a.y * s, a.z * s};
 }
-inline V3 operator*(F8 s, const V3& a) {
+inline V3 operator*(Floats s, const V3& a) {
   return {s * a.x, s * a.y, s * a.z};
 }
-inline V3 operator/(const V3& a, F8 s) {
+inline V3 operator/(const V3& a, Floats s) {
   return {a.x / s, a.y / s, a.z / s};
 }
 // glm's order: x*x + y*y + z*z, left to right.
-inline F8 dot(const V3& a, const V3& b) {
+inline Floats dot(const V3& a, const V3& b) {
   return a.x * b.x + a.y * b.y + a.z * b.z;
 }
 inline V3 normalize(const V3& a) {
   return a * (splat(1.0f) / sqrt(dot(a, a)));
 }
-inline V3 select(M8 m, const V3& yes, const V3& no) {
+inline V3 select(Mask m, const V3& yes, const V3& no) {
   return {select(m, yes.x, no.x), select(m, yes.y, no.y), select(m, yes.z, no.z)};
 }
-inline V3 select_zero(M8 m, const V3& yes) {
+inline V3 select_zero(Mask m, const V3& yes) {
   return {select_zero(m, yes.x), select_zero(m, yes.y), select_zero(m, yes.z)};
 }
-inline F8 max_component(const V3& a) {
+inline Floats max_component(const V3& a) {
   return max(max(a.x, a.y), a.z);
 }
 // max(x, y, z, 0): the brightest channel of a colour.
-inline F8 max_channel(const V3& a) {
+inline Floats max_channel(const V3& a) {
   return max(max_component(a), zero());
 }
-inline M8 is_black(const V3& c) {
-  const F8 z = zero();
+inline Mask is_black(const V3& c) {
+  const Floats z = zero();
   return hn::And(hn::And(hn::Le(c.x, z), hn::Le(c.y, z)), hn::Le(c.z, z));
 }
 inline glm::vec3 lane(const V3& v, int i) {
@@ -163,15 +163,15 @@ inline glm::vec3 lane(const V3& v, int i) {
 namespace rows_detail {
 
 // Four rows per 128-bit half (lanes 0-3 below, 4-7 above) into four columns.
-inline void transpose_halves(const __m256 (&r)[4], F8* columns, int count) {
+inline void transpose_halves(const __m256 (&r)[4], Floats* columns, int count) {
   const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
   const __m256 t1 = _mm256_unpackhi_ps(r[0], r[1]);  // r0[2] r1[2] r0[3] r1[3]
   const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]);
   const __m256 t3 = _mm256_unpackhi_ps(r[2], r[3]);
-  columns[0] = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
-  columns[1] = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
-  columns[2] = F8{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0))};
-  if (count > 3) columns[3] = F8{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2))};
+  columns[0] = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
+  columns[1] = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
+  columns[2] = Floats{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0))};
+  if (count > 3) columns[3] = Floats{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2))};
 }
 
 }  // namespace rows_detail
@@ -179,7 +179,7 @@ inline void transpose_halves(const __m256 (&r)[4], F8* columns, int count) {
 // Floats [first, first + 4 kHalves) of each lane's row into columns[0, 4
 // kHalves); each row needs them readable.
 template <int kHalves>
-inline void load_columns(const float* base, I8 offset, int32_t first, F8* columns) {
+inline void load_columns(const float* base, Ints offset, int32_t first, Floats* columns) {
   alignas(32) int32_t at[kLanes];
   hn::Store(offset, DI(), at);
   for (int h = 0; h < kHalves; ++h) {
@@ -195,7 +195,7 @@ inline void load_columns(const float* base, I8 offset, int32_t first, F8* column
 
 // Three floats per row (a table of glm::vec3 or glm::uvec3, lane i's at
 // base + offset[i]): masked loads, which read nothing past the third float.
-inline V3 load_rows3(const float* base, I8 offset) {
+inline V3 load_rows3(const float* base, Ints offset) {
   alignas(32) int32_t at[kLanes];
   hn::Store(offset, DI(), at);
   const __m128i first3 = _mm_setr_epi32(-1, -1, -1, 0);
@@ -204,7 +204,7 @@ inline V3 load_rows3(const float* base, I8 offset) {
     r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_maskload_ps(base + at[k], first3)),
                                 _mm_maskload_ps(base + at[k + 4], first3), 1);
   }
-  F8 columns[3];
+  Floats columns[3];
   rows_detail::transpose_halves(r, columns, 3);
   return {columns[0], columns[1], columns[2]};
 }
@@ -213,7 +213,7 @@ inline V3 load_rows3(const float* base, I8 offset) {
 // asks for the same entry (a per-light table in a loop over the lights), a
 // gather otherwise.
 template <class T>
-inline hn::Vec<hn::FixedTag<T, kLanes>> lookup(const T* table, I8 index) {
+inline hn::Vec<hn::FixedTag<T, kLanes>> lookup(const T* table, Ints index) {
   const hn::FixedTag<T, kLanes> d;
   const int32_t first = hn::GetLane(index);
   if (hn::AllTrue(DI(), hn::Eq(index, hn::Set(DI(), first)))) return hn::Set(d, table[first]);
@@ -222,7 +222,7 @@ inline hn::Vec<hn::FixedTag<T, kLanes>> lookup(const T* table, I8 index) {
 
 // Floats offset[i] and offset[i] + 1 of a table for each lane, as two
 // vectors: a 64-bit load per lane and a transpose.
-inline void load_pairs(const float* base, I8 offset, F8& first, F8& second) {
+inline void load_pairs(const float* base, Ints offset, Floats& first, Floats& second) {
   alignas(32) int32_t at[kLanes];
   hn::Store(offset, DI(), at);
   __m256 r[4];
@@ -236,8 +236,8 @@ inline void load_pairs(const float* base, I8 offset, F8& first, F8& second) {
   }
   const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
   const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]);
-  first = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
-  second = F8{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
+  first = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
+  second = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
 }
 
 // Eight glm::vec3 in and out of SoA form.

@@ -17,7 +17,7 @@ using warp_constants::kPi;
 }  // namespace
 
 glm::vec2 sample_concentric_disk(glm::vec2 u) {
-  simd::F8 x, y;
+  simd::Floats x, y;
   sample_concentric_disk(simd::splat(u.x), simd::splat(u.y), x, y);
   return {simd::lane(x, 0), simd::lane(y, 0)};
 }
@@ -72,7 +72,7 @@ float power_heuristic(float own, float other) {
 
 // One lane of the eight-lane basis (warps_simd.h).
 OrthonormalBasis::OrthonormalBasis(const glm::vec3& normal) {
-  const OrthonormalBasis8 basis(simd::splat(normal));
+  const OrthonormalBasisLanes basis(simd::splat(normal));
   s = simd::lane(basis.s, 0);
   t = simd::lane(basis.t, 0);
   n = simd::lane(basis.n, 0);

@@ -23,87 +23,89 @@ inline constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
 // is r (cos phi, sin phi), or the centre. The warps are split around their
 // sine and cosine so that a packet drawing two kinds of direction takes one
 // of each for both (sample_phong_diffuse_or_glossy, phong_simd.h).
-struct DiskPolar8 {
-  simd::F8 r, phi;
-  simd::M8 centre;
+struct DiskPolarLanes {
+  simd::Floats r, phi;
+  simd::Mask centre;
 };
 
-inline DiskPolar8 concentric_disk_polar(simd::F8 ux, simd::F8 uy) {
+inline DiskPolarLanes concentric_disk_polar(simd::Floats ux, simd::Floats uy) {
   using namespace simd;
   using warp_constants::kPi;
-  const F8 px = splat(2.0f) * ux - splat(1.0f), py = splat(2.0f) * uy - splat(1.0f);
-  const M8 wide = hn::Gt(abs(px), abs(py));
+  const Floats px = splat(2.0f) * ux - splat(1.0f), py = splat(2.0f) * uy - splat(1.0f);
+  const Mask wide = hn::Gt(abs(px), abs(py));
   return {select(wide, px, py),
           select(wide, splat(0.25f * kPi) * (py / px),
                  splat(0.5f * kPi) - splat(0.25f * kPi) * (px / py)),
           hn::And(hn::Eq(px, zero()), hn::Eq(py, zero()))};
 }
 
-inline void concentric_disk_point(const DiskPolar8& p, simd::F8 cos_phi, simd::F8 sin_phi,
-                                  simd::F8& x, simd::F8& y) {
+inline void concentric_disk_point(const DiskPolarLanes& p, simd::Floats cos_phi,
+                                  simd::Floats sin_phi, simd::Floats& x, simd::Floats& y) {
   using namespace simd;
   x = select(p.centre, zero(), p.r * cos_phi);
   y = select(p.centre, zero(), p.r * sin_phi);
 }
 
-inline void sample_concentric_disk(simd::F8 ux, simd::F8 uy, simd::F8& x, simd::F8& y) {
+inline void sample_concentric_disk(simd::Floats ux, simd::Floats uy, simd::Floats& x,
+                                   simd::Floats& y) {
   using namespace simd;
-  const DiskPolar8 p = concentric_disk_polar(ux, uy);
+  const DiskPolarLanes p = concentric_disk_polar(ux, uy);
   concentric_disk_point(p, hn::Cos(DF(), p.phi), hn::Sin(DF(), p.phi), x, y);
 }
 
 // Malley's method: the disk point lifted onto the hemisphere.
-inline simd::V3 cosine_hemisphere_above(simd::F8 x, simd::F8 y) {
+inline simd::V3 cosine_hemisphere_above(simd::Floats x, simd::Floats y) {
   using namespace simd;
   return {x, y, sqrt(max(zero(), splat(1.0f) - x * x - y * y))};
 }
 
-inline simd::V3 sample_cosine_hemisphere(simd::F8 ux, simd::F8 uy) {
-  simd::F8 x, y;
+inline simd::V3 sample_cosine_hemisphere(simd::Floats ux, simd::Floats uy) {
+  simd::Floats x, y;
   sample_concentric_disk(ux, uy, x, y);
   return cosine_hemisphere_above(x, y);
 }
 
-inline simd::F8 cosine_hemisphere_pdf(simd::F8 cos_theta) {
+inline simd::Floats cosine_hemisphere_pdf(simd::Floats cos_theta) {
   using namespace simd;
   return select_zero(hn::Gt(cos_theta, zero()), cos_theta * splat(warp_constants::kInvPi));
 }
 
 // cos(alpha)^n = exp(n log1p(-(1 - cos))); 0 outside the lobe (and for NaN), 1 at n = 0.
-inline simd::F8 cos_power(simd::F8 one_minus_cos, simd::F8 n) {
+inline simd::Floats cos_power(simd::Floats one_minus_cos, simd::Floats n) {
   using namespace simd;
-  const M8 inside = hn::Lt(one_minus_cos, splat(1.0f));
-  const F8 power = hn::Exp(DF(), n * hn::Log1p(DF(), -max(one_minus_cos, zero())));
+  const Mask inside = hn::Lt(one_minus_cos, splat(1.0f));
+  const Floats power = hn::Exp(DF(), n * hn::Log1p(DF(), -max(one_minus_cos, zero())));
   return select_zero(inside, select(hn::Eq(n, zero()), splat(1.0f), power));
 }
 
 // The Phong lobe about +z, pdf (n+1)/(2 pi) cos^n(alpha), in the 1 - cos
 // form; in polar form, the direction is (sin_alpha (cos phi, sin phi), cos_alpha).
-struct LobePolar8 {
-  simd::F8 sin_alpha, phi, cos_alpha;
+struct LobePolarLanes {
+  simd::Floats sin_alpha, phi, cos_alpha;
 };
 
-inline LobePolar8 phong_lobe_polar(simd::F8 ux, simd::F8 uy, simd::F8 n) {
+inline LobePolarLanes phong_lobe_polar(simd::Floats ux, simd::Floats uy, simd::Floats n) {
   using namespace simd;
   using namespace warp_constants;
   n = max(n, zero());
-  const F8 log_cos = hn::Log1p(DF(), -min(ux, splat(kOneMinusEpsilon))) / (n + splat(1.0f));
-  const F8 one_minus_cos = -hn::Expm1(DF(), log_cos);
+  const Floats log_cos = hn::Log1p(DF(), -min(ux, splat(kOneMinusEpsilon))) / (n + splat(1.0f));
+  const Floats one_minus_cos = -hn::Expm1(DF(), log_cos);
   return {sqrt(one_minus_cos * (splat(2.0f) - one_minus_cos)), splat(2.0f * kPi) * uy,
           splat(1.0f) - one_minus_cos};
 }
 
-inline simd::V3 phong_lobe_direction(const LobePolar8& p, simd::F8 cos_phi, simd::F8 sin_phi) {
+inline simd::V3 phong_lobe_direction(const LobePolarLanes& p, simd::Floats cos_phi,
+                                     simd::Floats sin_phi) {
   return {p.sin_alpha * cos_phi, p.sin_alpha * sin_phi, p.cos_alpha};
 }
 
-inline simd::V3 sample_phong_lobe(simd::F8 ux, simd::F8 uy, simd::F8 n) {
+inline simd::V3 sample_phong_lobe(simd::Floats ux, simd::Floats uy, simd::Floats n) {
   using namespace simd;
-  const LobePolar8 p = phong_lobe_polar(ux, uy, n);
+  const LobePolarLanes p = phong_lobe_polar(ux, uy, n);
   return phong_lobe_direction(p, hn::Cos(DF(), p.phi), hn::Sin(DF(), p.phi));
 }
 
-inline simd::F8 phong_lobe_pdf_1mcos(simd::F8 one_minus_cos_alpha, simd::F8 n) {
+inline simd::Floats phong_lobe_pdf_1mcos(simd::Floats one_minus_cos_alpha, simd::Floats n) {
   using namespace simd;
   n = max(n, zero());
   return (n + splat(1.0f)) * splat(warp_constants::kInv2Pi) * cos_power(one_minus_cos_alpha, n);
@@ -111,32 +113,32 @@ inline simd::F8 phong_lobe_pdf_1mcos(simd::F8 one_minus_cos_alpha, simd::F8 n) {
 
 // Heitz's uniform triangle map: barycentrics (b0, b1, b2), b2 clamped at 0
 // against the rounding of 1 - b0 - b1.
-inline simd::V3 sample_uniform_triangle(simd::F8 ux, simd::F8 uy) {
+inline simd::V3 sample_uniform_triangle(simd::Floats ux, simd::Floats uy) {
   using namespace simd;
-  const M8 below = hn::Lt(ux, uy);
-  const F8 half_x = splat(0.5f) * ux, half_y = splat(0.5f) * uy;
-  const F8 b0 = select(below, half_x, ux - half_y);
-  const F8 b1 = select(below, uy - half_x, half_y);
+  const Mask below = hn::Lt(ux, uy);
+  const Floats half_x = splat(0.5f) * ux, half_y = splat(0.5f) * uy;
+  const Floats b0 = select(below, half_x, ux - half_y);
+  const Floats b1 = select(below, uy - half_x, half_y);
   return {b0, b1, max(zero(), splat(1.0f) - b0 - b1)};
 }
 
 // Veach's power heuristic: 1 for an infinite `own`, 0 for own <= 0 or NaN.
-inline simd::F8 power_heuristic(simd::F8 own, simd::F8 other) {
+inline simd::Floats power_heuristic(simd::Floats own, simd::Floats other) {
   using namespace simd;
-  const F8 ratio = other / own;
-  const F8 w = splat(1.0f) / (splat(1.0f) + ratio * ratio);
-  const M8 infinite = hn::Eq(own, splat(std::numeric_limits<float>::infinity()));
+  const Floats ratio = other / own;
+  const Floats w = splat(1.0f) / (splat(1.0f) + ratio * ratio);
+  const Mask infinite = hn::Eq(own, splat(std::numeric_limits<float>::infinity()));
   return select(infinite, splat(1.0f), select_zero(hn::Gt(own, zero()), w));
 }
 
 // OrthonormalBasis (orthonormal_basis.h) around eight unit normals: local to world.
-struct OrthonormalBasis8 {
+struct OrthonormalBasisLanes {
   simd::V3 s, t, n;
-  explicit OrthonormalBasis8(const simd::V3& normal) : n(normal) {
+  explicit OrthonormalBasisLanes(const simd::V3& normal) : n(normal) {
     using namespace simd;
-    const F8 sign = hn::CopySign(splat(1.0f), n.z);
-    const F8 a = splat(-1.0f) / (sign + n.z);
-    const F8 b = n.x * n.y * a;
+    const Floats sign = hn::CopySign(splat(1.0f), n.z);
+    const Floats a = splat(-1.0f) / (sign + n.z);
+    const Floats b = n.x * n.y * a;
     s = {splat(1.0f) + sign * n.x * n.x * a, sign * b, -sign * n.x};
     t = {b, sign + n.y * n.y * a, -n.y};
   }
