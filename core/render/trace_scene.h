@@ -23,7 +23,8 @@ namespace dtracer {
 // others, for comparing them.
 class EmbreeDevice {
  public:
-  explicit EmbreeDevice(const std::string& isa = {});
+  EmbreeDevice() : EmbreeDevice(std::string{}) {}
+  explicit EmbreeDevice(const std::string& isa);
   ~EmbreeDevice();
   EmbreeDevice(const EmbreeDevice&) = delete;
   EmbreeDevice& operator=(const EmbreeDevice&) = delete;
