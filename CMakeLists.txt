@@ -59,12 +59,16 @@ find_path(HWY_INCLUDE_DIR hwy/highway.h)
 if(NOT HWY_INCLUDE_DIR)
   message(FATAL_ERROR "Google Highway's headers are missing: install libhwy-dev (scripts/install-deps.sh)")
 endif()
-# The kernel's one SIMD target (core/sampling/simd.h): core/render and
-# core/sampling are compiled for AVX2 + FMA (x86-64-v3) with static dispatch and
-# no FMA contraction, so every node runs the same instructions and gets the same
-# bits (docs/performance.md, "The kernel's vectors"). (x86-64-v3 has no
-# AES/PCLMUL, which Highway's SSE4 detection would ask for.)
+# The kernel's SIMD targets (core/sampling/simd.h): core/render and
+# core/sampling are compiled with static dispatch and no FMA contraction, once
+# for AVX2 + FMA (x86-64-v3) with eight lanes, and, with DTRACER_AVX512, once
+# more for AVX-512 (x86-64-v4) with sixteen: dtracer_client_avx512, which
+# dtracer_client hands over to on a CPU that has AVX-512. A path's numbers are
+# the same bits in both (docs/performance.md, "The kernel's vectors").
+# (x86-64-v3 has no AES/PCLMUL, which Highway's SSE4 detection would ask for.)
 set(DTRACER_KERNEL_OPTIONS -march=x86-64-v3 -ffp-contract=off -DHWY_DISABLE_PCLMUL_AES)
+set(DTRACER_KERNEL_AVX512_OPTIONS -march=x86-64-v4 -ffp-contract=off -DHWY_DISABLE_PCLMUL_AES)
+option(DTRACER_AVX512 "Also build the sixteen-lane AVX-512 kernel (dtracer_client_avx512)" ON)
 if(DTRACER_SERVER)
   find_package(assimp REQUIRED)
   # Debian 12's OpenImageIOConfig.cmake names OpenCV and PyImath paths that its
@@ -92,6 +96,16 @@ set_property(GLOBAL PROPERTY DTRACER_TEST_SOURCES)
 function(dtracer_add_tests)
   foreach(source ${ARGN})
     set_property(GLOBAL APPEND PROPERTY DTRACER_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${source})
+  endforeach()
+endfunction()
+# Tests of the kernel in-process, which run once on each of its widths: in
+# dtracer_tests (eight lanes) and in dtracer_kernel_tests_avx512 (sixteen).
+set_property(GLOBAL PROPERTY DTRACER_KERNEL_TEST_SOURCES)
+function(dtracer_add_kernel_tests)
+  dtracer_add_tests(${ARGN})
+  foreach(source ${ARGN})
+    set_property(GLOBAL APPEND PROPERTY DTRACER_KERNEL_TEST_SOURCES
+                 ${CMAKE_CURRENT_SOURCE_DIR}/${source})
   endforeach()
 endfunction()
 # dtracer_layer(NAME sources...): library dtracer_NAME, alias dtracer::NAME.
@@ -123,11 +137,27 @@ if(DTRACER_TESTS AND DTRACER_SERVER)
     DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}"
     DTRACER_CLIENT_EXE="$<TARGET_FILE:dtracer_client>"
+    DTRACER_AVX512_CLIENT_BUILT=$<BOOL:${DTRACER_AVX512}>
     DTRACER_SERVER_EXE="$<TARGET_FILE:dtracer_server>")
   add_dependencies(dtracer_tests dtracer_server dtracer_client)
   include(GoogleTest)
   gtest_discover_tests(dtracer_tests WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                        DISCOVERY_TIMEOUT 60)
+  if(DTRACER_AVX512)
+    # One ctest entry, skipped (exit 77) on a CPU without AVX-512, where the
+    # binary cannot even list its tests.
+    get_property(kernel_test_sources GLOBAL PROPERTY DTRACER_KERNEL_TEST_SOURCES)
+    add_executable(dtracer_kernel_tests_avx512 ${kernel_test_sources}
+                                               tests/support/avx512_guard.cpp)
+    target_link_libraries(dtracer_kernel_tests_avx512 PRIVATE dtracer::client_session_avx512
+                          dtracer::loader dtracer::image GTest::gtest GTest::gtest_main)
+    target_compile_definitions(dtracer_kernel_tests_avx512 PRIVATE
+      DTRACER_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+      DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}")
+    add_test(NAME KernelAvx512.AllKernelTests COMMAND dtracer_kernel_tests_avx512 --gtest_brief=1
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(KernelAvx512.AllKernelTests PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
 endif()
 
 # libFuzzer targets (tests/fuzz/*_fuzz.cpp), built only with clang:

@@ -1,10 +1,18 @@
 # speed: render throughput (Google Benchmark) and the farm's load-balance simulation.
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
-  add_executable(dtracer_bench speed/render_bench.cpp)
-  target_link_libraries(dtracer_bench PRIVATE dtracer::render dtracer::loader benchmark::benchmark)
-  target_compile_definitions(dtracer_bench PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                                DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}")
+  # Once a kernel width: dtracer_bench (eight lanes), dtracer_bench_avx512 (sixteen).
+  set(widths "")
+  if(DTRACER_AVX512)
+    list(APPEND widths _avx512)
+  endif()
+  foreach(suffix "" ${widths})
+    add_executable(dtracer_bench${suffix} speed/render_bench.cpp)
+    target_link_libraries(dtracer_bench${suffix} PRIVATE dtracer::render${suffix} dtracer::loader
+                                                         benchmark::benchmark)
+    target_compile_definitions(dtracer_bench${suffix} PRIVATE
+      DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DTRACER_SHARED_DIR="${DTRACER_SHARED_DIR}")
+  endforeach()
   # The server's work per frame: blocks parsed and assembled, the BMP's bytes.
   add_executable(dtracer_server_frame_bench speed/server_frame_bench.cpp)
   target_link_libraries(dtracer_server_frame_bench PRIVATE dtracer::render dtracer::loader

@@ -4,10 +4,13 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <iostream>
 #include <streambuf>
 #include <string>
+#include <string_view>
 
 #include "client/net/render_client.h"
 #include "core/util/cpu_features.h"
@@ -63,17 +66,69 @@ class LineWriter : public std::streambuf {
   std::string line_;
 };
 
-// Before every other static initializer: those of the kernel's files are
-// built for x86-64-v3 and may already use its instructions. An older CPU
-// gets one line and exit status 1 instead of SIGILL.
-__attribute__((constructor(101))) void refuse_a_cpu_without_the_kernels_target() {
-  const std::string error = dtracer::kernel_cpu_error(dtracer::missing_kernel_features());
-  if (error.empty()) return;
-  const std::string line = "dtracer_client: " + error + "\n";
+// The kernel this executable holds (CMakeLists.txt builds it twice) and its
+// name.
+#if DTRACER_KERNEL_LANES == 16
+constexpr dtracer::KernelTarget kKernel = dtracer::KernelTarget::kAvx512;
+#else
+constexpr dtracer::KernelTarget kKernel = dtracer::KernelTarget::kAvx2;
+#endif
+constexpr const char* kAvx512Client = "dtracer_client_avx512";
+
+void print_line(const std::string& text) {
+  const std::string line = text + "\n";
   if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
     // nowhere to report it; the exit status still says it
   }
-  ::_exit(1);
+}
+
+// The sixteen-lane client beside this executable.
+std::string avx512_client_path() {
+  char self[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n <= 0) return {};
+  std::string path(self, static_cast<size_t>(n));
+  return path.substr(0, path.rfind('/') + 1) + kAvx512Client;
+}
+
+// The eight-lane client hands over to the sixteen-lane one where the CPU
+// has AVX-512 (1.1-1.4x the paths a second, the same pixels:
+// docs/performance.md), unless DTRACER_KERNEL=avx2 says otherwise.
+void run_the_widest_kernel(char** argv) {
+  const char* choice = std::getenv("DTRACER_KERNEL");
+  const std::string_view wanted = choice != nullptr ? choice : "";
+  if (wanted != "" && wanted != "avx2" && wanted != "avx512") {
+    print_line("dtracer_client: DTRACER_KERNEL=" + std::string(wanted) +
+               ": expected avx2 (eight lanes) or avx512 (sixteen)");
+    ::_exit(1);
+  }
+  if (wanted == "avx2") return;
+  const bool has_avx512 = dtracer::missing_kernel_features(dtracer::KernelTarget::kAvx512).empty();
+  if (wanted == "" && !has_avx512) return;
+  const std::string path = avx512_client_path();
+  ::execv(path.c_str(), argv);
+  if (wanted == "avx512") {
+    print_line("dtracer_client: DTRACER_KERNEL=avx512, but " + path +
+               " cannot run: " + std::strerror(errno));
+    ::_exit(1);
+  }
+  // Not installed beside this one: the eight-lane kernel renders the same pixels.
+}
+
+// Before every other static initializer: those of the kernel's files are
+// built for its target and may already use its instructions. A CPU without
+// it gets one line and exit status 1 instead of SIGILL. (glibc passes
+// constructors the program's arguments.)
+__attribute__((constructor(101))) void check_the_cpu_and_pick_the_kernel(int, char** argv, char**) {
+  const std::string error =
+      dtracer::kernel_cpu_error(kKernel, dtracer::missing_kernel_features(kKernel));
+  if (!error.empty()) {
+    print_line(
+        std::string(kKernel == dtracer::KernelTarget::kAvx512 ? kAvx512Client : "dtracer_client") +
+        ": " + error);
+    ::_exit(1);
+  }
+  if (kKernel == dtracer::KernelTarget::kAvx2) run_the_widest_kernel(argv);
 }
 
 }  // namespace
@@ -96,6 +151,13 @@ int main(int argc, char** argv) {
       "SIGTERM/SIGINT: stops at the next packet boundary, closes the connection, exits 0.\n"
       "Exit status: 0 after QUIT or a stop signal, 1 on any failure (with --retry: only "
       "when the server refuses the HELLO, 504/505)."};
+  app.footer(std::string("Render kernel: ") +
+             (kKernel == dtracer::KernelTarget::kAvx512
+                  ? "sixteen lanes, AVX-512 (dtracer_client_avx512)."
+                  : "eight lanes, AVX2 (dtracer_client).") +
+             " On a CPU with AVX-512, dtracer_client runs dtracer_client_avx512 from beside it "
+             "(faster, the same pixels); DTRACER_KERNEL=avx2 keeps the eight-lane kernel, "
+             "DTRACER_KERNEL=avx512 insists on the sixteen-lane one.");
   app.add_option("host", options.host, "server address")->required();
   app.add_option("port", options.port, "server port")->required()->check(CLI::Range(1, 65535));
   app.add_option("--token", options.token, "shared token (default: $DTRACER_TOKEN)");

@@ -13,12 +13,6 @@ dtracer_layer(scene scene/camera_path.cpp scene/scene_validate.cpp)
 target_link_libraries(dtracer_scene PUBLIC dtracer::util glm::glm)
 dtracer_add_tests(scene/camera_path_test.cpp)
 
-# sampling: per-(seed, pixel, sample) numbers, warps with their pdfs, discrete CDFs.
-dtracer_layer(sampling sampling/pixel_sampler.cpp sampling/warps.cpp sampling/discrete_cdf.cpp)
-target_link_libraries(dtracer_sampling PUBLIC glm::glm)
-target_compile_options(dtracer_sampling PRIVATE ${DTRACER_KERNEL_OPTIONS})
-dtracer_add_tests(sampling/pixel_sampler_test.cpp sampling/rng_test.cpp sampling/warps_test.cpp)
-
 # frame: what one frame is: its parameters, its block grid, block pixels, the assembled image,
 # the error estimate.
 dtracer_layer(frame frame/frame_image.cpp frame/error_estimate.cpp)
@@ -29,7 +23,8 @@ dtracer_add_tests(frame/block_grid_test.cpp frame/error_estimate_test.cpp)
 # time-limited allocation.
 dtracer_layer(adaptive adaptive/adaptive.cpp adaptive/allocation.cpp)
 target_link_libraries(dtracer_adaptive PUBLIC dtracer::frame Boost::headers)
-dtracer_add_tests(adaptive/adaptive_test.cpp adaptive/allocation_test.cpp)
+dtracer_add_tests(adaptive/allocation_test.cpp)
+dtracer_add_kernel_tests(adaptive/adaptive_test.cpp)  # AdaptiveRenderer on the kernel
 
 # protocol: the sans-IO line/payload codec, typed messages, payload packing
 # (zstd), scene <-> messages.
@@ -38,18 +33,40 @@ target_link_libraries(dtracer_protocol PUBLIC dtracer::frame PRIVATE PkgConfig::
 dtracer_add_tests(protocol/protocol_test.cpp protocol/payload_packing_test.cpp
                   protocol/scene_codec_test.cpp)
 
-# render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
-# tracing) and the adaptive block renderer.
-dtracer_layer(render render/trace_scene.cpp render/phong.cpp render/area_lights.cpp render/light_selection.cpp
-              render/material_table.cpp render/face_table.cpp render/surface.cpp render/texture.cpp render/whitted.cpp
-              render/path_tracer.cpp render/render.cpp render/adaptive_render.cpp render/camera_packets.cpp)
-target_link_libraries(dtracer_render PUBLIC dtracer::sampling dtracer::frame dtracer::adaptive
-                                            embree)
-target_compile_options(dtracer_render PRIVATE ${DTRACER_KERNEL_OPTIONS})
-dtracer_add_tests(render/phong_test.cpp render/texture_test.cpp render/material_table_test.cpp
-                  render/whitted_test.cpp render/path_tracer_test.cpp render/light_selection_test.cpp
-                  render/surface_test.cpp render/trace_scene_test.cpp
-                  render/camera_packets_test.cpp render/render_test.cpp)
+# The kernel's layers, built once a width (CMakeLists.txt, DTRACER_AVX512):
+# dtracer_sampling and dtracer_render with eight lanes (x86-64-v3),
+# dtracer_sampling_avx512 and dtracer_render_avx512 with sixteen (x86-64-v4).
+# DTRACER_KERNEL_LANES is public: whatever includes the kernel's headers is
+# built for one width.
+function(dtracer_kernel_layers suffix lanes options)
+  # sampling: per-(seed, pixel, sample) numbers, warps with their pdfs, discrete CDFs.
+  dtracer_layer(sampling${suffix} sampling/pixel_sampler.cpp sampling/warps.cpp
+                sampling/discrete_cdf.cpp)
+  target_link_libraries(dtracer_sampling${suffix} PUBLIC glm::glm)
+  target_compile_definitions(dtracer_sampling${suffix} PUBLIC DTRACER_KERNEL_LANES=${lanes})
+  target_compile_options(dtracer_sampling${suffix} PRIVATE ${options})
+
+  # render: the kernel (Embree scene, packets, Phong, lights, Whitted, path
+  # tracing) and the adaptive block renderer.
+  dtracer_layer(render${suffix} render/trace_scene.cpp render/phong.cpp render/area_lights.cpp
+                render/light_selection.cpp render/material_table.cpp render/face_table.cpp
+                render/surface.cpp render/texture.cpp render/whitted.cpp render/path_tracer.cpp
+                render/render.cpp render/adaptive_render.cpp render/camera_packets.cpp)
+  target_link_libraries(dtracer_render${suffix} PUBLIC dtracer::sampling${suffix} dtracer::frame
+                                                       dtracer::adaptive embree)
+  target_compile_options(dtracer_render${suffix} PRIVATE ${options})
+endfunction()
+
+dtracer_kernel_layers("" 8 "${DTRACER_KERNEL_OPTIONS}")
+if(DTRACER_AVX512)
+  dtracer_kernel_layers(_avx512 16 "${DTRACER_KERNEL_AVX512_OPTIONS}")
+endif()
+dtracer_add_kernel_tests(sampling/pixel_sampler_test.cpp sampling/rng_test.cpp sampling/warps_test.cpp
+                         render/phong_test.cpp render/texture_test.cpp render/material_table_test.cpp
+                         render/whitted_test.cpp render/path_tracer_test.cpp
+                         render/light_selection_test.cpp render/surface_test.cpp
+                         render/trace_scene_test.cpp render/camera_packets_test.cpp
+                         render/render_test.cpp)
 
 if(DTRACER_SERVER)
   # image: frames as EXR / PNG / BMP files through OpenImageIO.

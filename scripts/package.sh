@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the Debian packages into build-package/:
-#   dtracer-client_VERSION_ARCH.deb  a render node: dtracer_client, dtracer-client@.service
+#   dtracer-client_VERSION_ARCH.deb  a render node: dtracer_client (and dtracer_client_avx512,
+#                                    which it runs on an AVX-512 CPU), dtracer-client@.service
 #   dtracer-server_VERSION_ARCH.deb  the display server
 # Depends are computed from the linked libraries (dpkg-shlibdeps).
 #   scripts/package.sh          # both (after scripts/install-deps.sh server)
@@ -9,8 +10,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  client) options=(-DDTRACER_SERVER=OFF) targets=(dtracer_client) ;;
-  all) options=(-DDTRACER_SERVER=ON) targets=(dtracer_client dtracer_server) ;;
+  client) options=(-DDTRACER_SERVER=OFF) targets=(dtracer_client dtracer_client_avx512) ;;
+  all) options=(-DDTRACER_SERVER=ON) targets=(dtracer_client dtracer_client_avx512 dtracer_server) ;;
   *) echo "usage: $0 [client|all]" >&2; exit 2 ;;
 esac
 # Only the programs: no tests or benchmarks built for `cpack`.

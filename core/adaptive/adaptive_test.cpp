@@ -390,13 +390,16 @@ TEST(AdaptiveRenderer, TheStopRangeDecidesTheSamplesAndTheDisplayRangeDoesNot) {
 }
 
 // A clock that runs out after `packets` questions: the renderer asks before
-// each packet of eight samples, so it stops within one packet's work, except
-// that a block's first round is taken whole: every pixel gets a sample.
+// each packet of kPacketWidth samples, so it stops within one packet's work,
+// except that a block's first round is taken whole: every pixel gets a
+// sample. The counts are of eight-sample packets' worth, the same samples in
+// either kernel width.
 TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
   Fixture f(PilotMethod::kOff);
   f.params.time_limit = 3600.0;  // there is a limit; the clock below decides when it is reached
   const BlockGrid grid(40, 30, 10, 10);
-  for (const int packets : {1, 50, 400}) {
+  for (const int eights : {1, 50, 400}) {
+    const int packets = std::max(1, eights * 8 / kPacketWidth);
     int asked = 0;
     const AdaptiveRenderer::OutOfTime out_of_time = [&] { return ++asked > packets; };
     AdaptiveRenderer renderer(f.scene, *f.trace, f.params);
@@ -415,8 +418,8 @@ TEST(AdaptiveRenderer, TimeLimitStopsWithinOnePacketAndEveryBlockIsReturned) {
       for (float v : r.rgb) ASSERT_TRUE(std::isfinite(v));
     }
     // The 1200 pixels' first samples, then up to `packets` packets in all,
-    // no more: each holds 8 samples, or 4 at the end of a 10 x 10 block's
-    // pixel list.
+    // no more: each holds kPacketWidth samples, or 4 at the end of a 10 x 10
+    // block's pixel list.
     const uint64_t first = 1200;
     EXPECT_LE(samples, std::max(first, uint64_t(packets) * kPacketWidth));
     EXPECT_GE(samples, std::max(first, uint64_t(packets) * kPacketWidth / 2));

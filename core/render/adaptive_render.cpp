@@ -66,7 +66,7 @@ void AdaptiveRenderer::remove_block(uint32_t block_index) {
 // Under a time limit the pilot goes one sample per pixel per round, so that
 // a cut leaves every block within one sample of the others. Without one it
 // goes in a single round: packets of one pixel's samples, which Embree
-// traces faster than packets across eight pixels (a few per cent of the frame).
+// traces faster than packets across pixels (a few per cent of the frame).
 uint32_t AdaptiveRenderer::pilot_round_end(uint32_t pilot_taken) const {
   return params_.time_limit > 0.0 ? pilot_taken + 1 : pilot_;
 }

@@ -1,6 +1,6 @@
 // Area lights as the path tracer sees them: which faces emit what, and how
 // to pick a uniform point on a light (triangle by area, then uniform in it).
-// The path tracer picks eight points at once, each lane on its own light
+// The path tracer picks a packet's points at once, each lane on its own light
 // (area_lights_simd.h, the one implementation: sample() here runs it on one
 // lane).
 #pragma once
@@ -54,7 +54,7 @@ class AreaLights {
   // The area-weighted centre of its faces.
   glm::vec3 centroid(uint32_t light) const { return lights_[light].centroid; }
 
-  // What the eight-lane sampler reads. Every light's faces sit in one list
+  // What the packet-wide sampler reads. Every light's faces sit in one list
   // of slots, light l's from first_slot[l] in the order of its CDF (the
   // table's distribution l), each slot kSlotFloats floats: the triangle's
   // corners a, b, c, its normal, its L_e and its rounding scale. A hit's

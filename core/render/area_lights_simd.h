@@ -1,4 +1,4 @@
-// AreaLights::sample for eight lanes at once, each lane on its own light:
+// AreaLights::sample for a packet's lanes at once, each lane on its own light:
 // the one implementation (AreaLights::sample runs it on one lane). Only for
 // translation units built for the kernel's target (core/render).
 #pragma once
@@ -11,7 +11,7 @@
 
 namespace dtracer {
 
-// LightPoint for eight lanes, with the area of each lane's light.
+// LightPoint for a packet's lanes, with the area of each lane's light.
 struct LightPointsLanes {
   simd::V3 point, normal, radiance;
   simd::Floats offset, area;

@@ -12,7 +12,7 @@ void aim_camera_packet(CameraPacket& packet, const SampleSequence& sequence,
                        const CameraRays& camera, const PixelSampler::Batch<uint32_t>& x,
                        const PixelSampler::Batch<uint32_t>& y) {
   using namespace simd;
-  alignas(32) PixelSampler::Batch<float> jitter_x, jitter_y;
+  alignas(simd::kVectorBytes) PixelSampler::Batch<float> jitter_x, jitter_y;
   PixelSampler::first_pairs(sequence, x, y, packet.sample, packet.sampler, jitter_x, jitter_y);
   const DI di;
   const Floats image_x =

@@ -1,6 +1,7 @@
 // The block loop, written once for every integrator: a block's camera
-// samples (pixels row-major, samples inner), eight at a time, as the coherent
-// packets Embree traces fastest.
+// samples (pixels row-major, samples inner), a packet (kPacketWidth: eight
+// or sixteen, the kernel's lanes) at a time, as the coherent packets Embree
+// traces fastest.
 #pragma once
 
 #include <array>

@@ -1,5 +1,5 @@
 // The scene's triangles as rows of floats, one 64-byte line a face, for the
-// eight-lane hit (make_surface_hits, surface_simd.h): a hit reads its face's
+// packet-wide hit (make_surface_hits, surface_simd.h): a hit reads its face's
 // corners, normal, rounding scale, smooth flag, material and light with one
 // row load per lane, instead of waiting on the face's vertex indices and then
 // on its vertices, and gathering the rest from four more arrays. Built once per

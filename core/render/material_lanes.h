@@ -1,4 +1,4 @@
-// A hit's material for the eight lanes of a packet at once, read from the
+// A hit's material for the lanes of a packet at once, read from the
 // MaterialTable by each face's material index: what both integrators shade
 // with. A feature no material of the scene has costs no load (textures,
 // refraction). Only for translation units built for the kernel's target.
@@ -59,7 +59,7 @@ inline MaterialLanes gather_materials(const Scene& scene, const MaterialTable& t
   const Floats w = splat(1.0f) - u - v;
   bool looks_up[kLanes];
   store_mask(textured, looks_up);
-  alignas(32) int32_t materials[kLanes];
+  alignas(simd::kVectorBytes) int32_t materials[kLanes];
   hn::Store(material, DI(), materials);
   const Texture* maps[kLanes] = {};
   for (int lane = 0; lane < kLanes; ++lane) {

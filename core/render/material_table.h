@@ -1,5 +1,5 @@
 // The scene's materials as one table of floats, for gathering a hit's
-// material for the eight lanes of a packet at once by material index
+// material for the lanes of a packet at once by material index
 // (path_tracer.cpp). Built once per scene with the TraceScene.
 #pragma once
 

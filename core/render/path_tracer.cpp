@@ -53,7 +53,7 @@ struct PathTracer::Paths {
   PixelSamplerLanes::State sampler;
 };
 
-// Where the active paths landed on scattering surfaces (SurfaceHit, eight lanes).
+// Where the active paths landed on scattering surfaces (SurfaceHit, a packet's lanes).
 struct PathTracer::Hits {
   V3 point, side, normal;
   Floats offset, ior;
@@ -153,12 +153,12 @@ bool PathTracer::intersect(Paths& paths, bool coherent, Hits& hits) const {
         if (!selection_.samples_every_light()) {
           bool weighs[kLanes];
           store_mask(weighed, weighs);
-          alignas(32) int32_t index[kLanes];
+          alignas(simd::kVectorBytes) int32_t index[kLanes];
           hn::Store(index_of_light, DI(), index);
           glm::vec3 point[kLanes], normal[kLanes];
           store3(paths.last_point, point);
           store3(paths.last_normal, normal);
-          alignas(32) float probability[kLanes] = {};
+          alignas(simd::kVectorBytes) float probability[kLanes] = {};
           for (int lane = 0; lane < kLanes; ++lane) {
             if (!weighs[lane]) continue;
             probability[lane] = selection_.probability(point[lane], normal[lane],
@@ -221,10 +221,10 @@ void PathTracer::add_direct_light(Paths& paths, const Hits& hits, EventPair& eve
     glm::vec3 point[kLanes], normal[kLanes], position[kLanes] = {}, intensity[kLanes] = {};
     store3(hits.point, point);
     store3(hits.normal, normal);
-    alignas(32) int32_t light[kLanes] = {};
+    alignas(simd::kVectorBytes) int32_t light[kLanes] = {};
     Floats u, v;
     PixelSamplerLanes::two_uniform2(paths.sampler, taken, hits.on_surface, u, v, event.u, event.v);
-    alignas(32) float ux[kLanes], selected[kLanes] = {};
+    alignas(simd::kVectorBytes) float ux[kLanes], selected[kLanes] = {};
     hn::Store(u, DF(), ux);
     bool is_area[kLanes] = {};
     for (int lane = 0; lane < kLanes; ++lane) {

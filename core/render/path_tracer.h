@@ -7,7 +7,8 @@
 // heuristic, each Phong part against the light separately) weighs the two,
 // so a small light in a sharp lobe is found by the lobe, a large one by
 // its shadow ray, and each is counted once in expectation.
-// Eight paths advance together so every ray is traced in an Embree packet.
+// A packet's paths (kPacketWidth) advance together so every ray is traced
+// in an Embree packet.
 #pragma once
 
 #include <cstdint>
@@ -36,9 +37,9 @@ class PathTracer {
   // Adds each camera sample's radiance estimate to radiance[lane].
   void trace(const CameraPacket& packet, PacketRadiance& radiance) const;
 
-  // The packet's eight paths and where they stand, in structure-of-arrays
+  // The packet's paths and where they stand, in structure-of-arrays
   // form (path_tracer.cpp): every step past the ray casts is done for all
-  // eight lanes at once in the kernel's vectors (core/sampling/simd.h).
+  // lanes at once in the kernel's vectors (core/sampling/simd.h).
   struct Paths;
   struct Hits;
   struct LightSamples;

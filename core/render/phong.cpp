@@ -9,7 +9,7 @@
 namespace dtracer {
 namespace {
 
-// The scalar functions are the eight-lane ones (phong_simd.h) on one lane.
+// The scalar functions are the packet-wide ones (phong_simd.h) on one lane.
 namespace hn = simd::hn;
 simd::V3 splat(const glm::vec3& v) {
   return simd::splat(v);

@@ -1,5 +1,5 @@
 // The Phong BRDF, its sampling routines and the event choice of phong.h for
-// eight lanes at once: the one implementation (phong.h's functions run it on
+// a packet's lanes at once: the one implementation (phong.h's functions run it on
 // one lane). Only for translation units built for the kernel's target.
 #pragma once
 
@@ -104,7 +104,7 @@ inline simd::Floats phong_glossy_weight(simd::Floats exponent, simd::Floats cos_
                      (n + splat(2.0f)) / (n + splat(1.0f)) * cos_theta_i);
 }
 
-// EventWeights and EventProbabilities of eight lanes, indexed by Event.
+// EventWeights and EventProbabilities of a packet's lanes, indexed by Event.
 struct EventWeightsLanes {
   simd::V3 w[kScatterEvents];
 };

@@ -1,5 +1,6 @@
-// Eight rays in Embree's SoA layout with their valid mask: the unit every
-// integrator traces in (closest hit) or tests for occlusion (shadow rays).
+// A packet's rays (kPacketWidth: eight or sixteen) in Embree's SoA layout
+// with their valid mask: the unit every integrator traces in (closest hit)
+// or tests for occlusion (shadow rays).
 #pragma once
 
 #include <embree3/rtcore.h>
@@ -7,16 +8,42 @@
 #include <algorithm>
 #include <glm/vec3.hpp>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "core/render/camera_packets.h"
 
 namespace dtracer {
 
+// Embree's packet types and calls of the kernel's width. Sixteen lanes trace
+// their bounces and shadow rays as one packet too: split into two packets of
+// eight (a one-off build, Zen 5) they were no faster (cornell 3.1-3.3 s
+// against 2.6-3.0 s, glossy 1.09-1.26 s against 1.00-1.13 s).
+namespace embree_packet {
+static_assert(kPacketWidth == 8 || kPacketWidth == 16);
+using RayHit = std::conditional_t<kPacketWidth == 8, RTCRayHit8, RTCRayHit16>;
+using Ray = std::conditional_t<kPacketWidth == 8, RTCRay8, RTCRay16>;
+inline void intersect(const int* valid, RTCScene scene, RTCIntersectContext* context,
+                      RTCRayHit8* ray_hit) {
+  rtcIntersect8(valid, scene, context, ray_hit);
+}
+inline void intersect(const int* valid, RTCScene scene, RTCIntersectContext* context,
+                      RTCRayHit16* ray_hit) {
+  rtcIntersect16(valid, scene, context, ray_hit);
+}
+inline void occluded(const int* valid, RTCScene scene, RTCIntersectContext* context, RTCRay8* ray) {
+  rtcOccluded8(valid, scene, context, ray);
+}
+inline void occluded(const int* valid, RTCScene scene, RTCIntersectContext* context,
+                     RTCRay16* ray) {
+  rtcOccluded16(valid, scene, context, ray);
+}
+}  // namespace embree_packet
+
 // A traced packet exactly as Embree saw it, kept by the benchmark to trace
 // the same rays again with nothing else done (the throughput ceiling).
 struct RecordedPacket {
-  RTCRayHit8 ray_hit;
+  embree_packet::RayHit ray_hit;
   int valid[kPacketWidth];
   bool coherent;
   bool shadow;
@@ -26,7 +53,7 @@ struct RecordedPacket {
 struct TraceStats {
   uint64_t rays = 0;         // closest-hit rays
   uint64_t shadow_rays = 0;  // occlusion rays
-  uint64_t packets = 0;      // rtcIntersect8 and rtcOccluded8 calls
+  uint64_t packets = 0;      // rtcIntersect and rtcOccluded calls (8 or 16 wide)
   std::vector<RecordedPacket>* record = nullptr;
 };
 
@@ -47,7 +74,7 @@ class RayPacket {
   // `direction` need not be unit: t is measured in its lengths.
   void set(int lane, const glm::vec3& origin, const glm::vec3& direction,
            float tfar = std::numeric_limits<float>::infinity()) {
-    RTCRay8& r = ray_hit_.ray;
+    embree_packet::Ray& r = ray_hit_.ray;
     r.org_x[lane] = origin.x;
     r.org_y[lane] = origin.y;
     r.org_z[lane] = origin.z;
@@ -72,7 +99,7 @@ class RayPacket {
     ++stats.packets;
     if (stats.record) stats.record->push_back(recorded(coherent, false));
     RTCIntersectContext context = make_context(coherent);
-    rtcIntersect8(valid_, scene, &context, &ray_hit_);
+    embree_packet::intersect(valid_, scene, &context, &ray_hit_);
   }
   bool hit(int lane) const { return ray_hit_.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID; }
   uint32_t face(int lane) const { return ray_hit_.hit.primID[lane]; }
@@ -85,23 +112,23 @@ class RayPacket {
     ++stats.packets;
     if (stats.record) stats.record->push_back(recorded(coherent, true));
     RTCIntersectContext context = make_context(coherent);
-    rtcOccluded8(valid_, scene, &context, &ray_hit_.ray);
+    embree_packet::occluded(valid_, scene, &context, &ray_hit_.ray);
   }
 
   // Traces a recorded packet again, as it was traced the first time.
   static void replay(RTCScene scene, RecordedPacket& packet) {
     RTCIntersectContext context = make_context(packet.coherent);
     if (packet.shadow) {
-      rtcOccluded8(packet.valid, scene, &context, &packet.ray_hit.ray);
+      embree_packet::occluded(packet.valid, scene, &context, &packet.ray_hit.ray);
     } else {
-      rtcIntersect8(packet.valid, scene, &context, &packet.ray_hit);
+      embree_packet::intersect(packet.valid, scene, &context, &packet.ray_hit);
     }
   }
   // Embree marks an occluded ray by setting its tfar to -inf.
   bool blocked(int lane) const { return ray_hit_.ray.tfar[lane] < 0.0f; }
 
  private:
-  friend struct RayPacketLanes;  // fills and reads all eight lanes as vectors (ray_packet_simd.h)
+  friend struct RayPacketLanes;  // fills and reads all lanes as vectors (ray_packet_simd.h)
 
   uint64_t active_count() const {
     uint64_t n = 0;
@@ -124,8 +151,8 @@ class RayPacket {
     return context;
   }
 
-  alignas(32) RTCRayHit8 ray_hit_;
-  alignas(32) int valid_[kPacketWidth];
+  alignas(4 * kPacketWidth) embree_packet::RayHit ray_hit_;
+  alignas(4 * kPacketWidth) int valid_[kPacketWidth];
 };
 
 }  // namespace dtracer

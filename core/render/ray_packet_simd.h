@@ -15,7 +15,7 @@ struct RayPacketLanes {
   static void set(RayPacket& packet, simd::Mask lanes, const simd::V3& origin,
                   const simd::V3& direction, simd::Floats tfar) {
     using namespace simd;
-    RTCRay8& r = packet.ray_hit_.ray;
+    embree_packet::Ray& r = packet.ray_hit_.ray;
     hn::Store(origin.x, DF(), r.org_x);
     hn::Store(origin.y, DF(), r.org_y);
     hn::Store(origin.z, DF(), r.org_z);

@@ -1,4 +1,4 @@
-// make_surface_hit (surface.h) for the eight lanes of a traced packet at once:
+// make_surface_hit (surface.h) for the lanes of a traced packet at once:
 // the one implementation (make_surface_hit runs it on one lane). The
 // triangles are read from the FaceTable (face_table.h), a row per lane. Only
 // for translation units built for the kernel's target.

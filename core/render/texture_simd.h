@@ -1,4 +1,4 @@
-// sample_texture for the eight lanes of a packet, each lane in its own map:
+// sample_texture for the lanes of a packet, each lane in its own map:
 // the one implementation (sample_texture runs it on one lane). Only for
 // translation units built for the kernel's target.
 #pragma once
@@ -13,19 +13,19 @@ namespace dtracer {
 // lanes get white. The texels are mostly cache misses (a scene's maps are
 // megabytes, hit incoherently), so every lane's footprint is found and its
 // rows prefetched first, then all lanes' texels are read back to back and the
-// misses overlap; the bilinear blend runs on the eight lanes at once, in the
+// misses overlap; the bilinear blend runs on all lanes at once, in the
 // scalar look-up's order of operations.
 inline simd::V3 sample_textures(const Texture* const* maps, simd::Floats s, simd::Floats t,
                                 simd::Mask lanes) {
   using namespace simd;
   bool looks_up[kLanes];
   store_mask(lanes, looks_up);
-  alignas(32) float sl[kLanes], tl[kLanes];
+  alignas(simd::kVectorBytes) float sl[kLanes], tl[kLanes];
   hn::Store(s, DF(), sl);
   hn::Store(t, DF(), tl);
   TexelFootprint at[kLanes];
   bool reads[kLanes] = {};
-  alignas(32) float tx[kLanes] = {}, ty[kLanes] = {};
+  alignas(simd::kVectorBytes) float tx[kLanes] = {}, ty[kLanes] = {};
   for (int lane = 0; lane < kLanes; ++lane) {
     if (!looks_up[lane]) continue;
     const Texture& map = *maps[lane];
@@ -43,7 +43,7 @@ inline simd::V3 sample_textures(const Texture* const* maps, simd::Floats s, simd
     }
   }
   // [corner][channel][lane], corners as in TexelFootprint.
-  alignas(32) float texel[4][3][kLanes] = {};
+  alignas(simd::kVectorBytes) float texel[4][3][kLanes] = {};
   for (int lane = 0; lane < kLanes; ++lane) {
     if (!reads[lane]) continue;
     const Texture& map = *maps[lane];

@@ -22,9 +22,9 @@ class WhittedIntegrator {
   // Adds each camera sample's radiance to radiance[lane].
   void trace(const CameraPacket& packet, PacketRadiance& radiance);
 
-  // Up to eight rays of one depth, each in the lane of the camera sample it
+  // Up to kPacketWidth rays of one depth, each in the lane of the camera sample it
   // adds to, in structure-of-arrays form (whitted.cpp): every step past the
-  // ray casts is done for all eight lanes at once in the kernel's vectors.
+  // ray casts is done for all lanes at once in the kernel's vectors.
   struct Rays;
   struct Radiance;
 

@@ -1,7 +1,7 @@
 // Picks an index with probability proportional to its weight, e.g. a
 // triangle of an area light by its area, so that a uniform point on the
 // chosen triangle is uniform over the whole light. One table holds several
-// such distributions end to end (one per area light), so that eight lanes
+// such distributions end to end (one per area light), so that a packet's lanes
 // can each pick from their own in one vector search (discrete_cdf_simd.h,
 // the one implementation: sample() here runs it on one lane).
 #pragma once

@@ -1,4 +1,4 @@
-// DiscreteCdf::sample for eight lanes at once, each lane from its own
+// DiscreteCdf::sample for a packet's lanes at once, each lane from its own
 // distribution of the table: the one implementation (DiscreteCdf::sample
 // runs it on one lane). Only for translation units built for the kernel's
 // target (core/sampling, core/render).

@@ -1,5 +1,6 @@
 #include "core/sampling/pixel_sampler.h"
 
+#include <array>
 #include <utility>
 
 #include "core/sampling/pixel_sampler_simd.h"
@@ -8,12 +9,15 @@ namespace dtracer {
 namespace {
 
 using namespace simd;
-using DU64 = hn::FixedTag<uint64_t, 4>;
+// The 64-bit hashes run on two vectors of half the lanes each.
+using DU64 = hn::FixedTag<uint64_t, kLanes / 2>;
 using U64 = hn::Vec<DU64>;
 
-// The low 64 bits of a * b: lo*lo + (hi*lo + lo*hi) << 32.
+// The low 64 bits of a * b: one instruction on AVX-512 (DQ), on AVX2
+// lo*lo + (hi*lo + lo*hi) << 32.
 U64 multiply(U64 a, uint64_t b) {
   const DU64 d;
+  if constexpr (HWY_TARGET == HWY_AVX3) return hn::Mul(a, hn::Set(d, b));
   const DU du;
   const U64 vb = hn::Set(d, b);
   const auto low_halves = [&](U64 x) { return hn::BitCast(du, x); };
@@ -31,37 +35,42 @@ U64 mix_bits(U64 v) {
   return hn::Xor(v, hn::ShiftRight<31>(v));
 }
 
-// Eight 64-bit hashes (lanes 0-3, 4-7) as their low and high 32-bit halves.
-Uints low_words(U64 lanes03, U64 lanes47) {
-  return hn::ConcatEven(DU(), hn::BitCast(DU(), lanes47), hn::BitCast(DU(), lanes03));
+// kLanes 64-bit hashes (the lower half of the lanes, the upper half) as
+// their low and high 32-bit words.
+Uints low_words(U64 lanes_low, U64 lanes_high) {
+  return hn::ConcatEven(DU(), hn::BitCast(DU(), lanes_high), hn::BitCast(DU(), lanes_low));
 }
-Uints high_words(U64 lanes03, U64 lanes47) {
-  return hn::ConcatOdd(DU(), hn::BitCast(DU(), lanes47), hn::BitCast(DU(), lanes03));
+Uints high_words(U64 lanes_low, U64 lanes_high) {
+  return hn::ConcatOdd(DU(), hn::BitCast(DU(), lanes_high), hn::BitCast(DU(), lanes_low));
 }
 
 // The bytes of each word in reverse order, then the bits of each byte
 // reversed by two nibble look-ups (a nibble's reversal moves it to the other
 // half of its byte).
 Uints reverse_bits(Uints v) {
-  const hn::FixedTag<uint8_t, 32> d8;
-  alignas(32) static constexpr uint8_t kByteSwap[32] = {3, 2,  1,  0,  7,  6, 5,  4,  11, 10, 9,
-                                                        8, 15, 14, 13, 12, 3, 2,  1,  0,  7,  6,
-                                                        5, 4,  11, 10, 9,  8, 15, 14, 13, 12};
+  const hn::FixedTag<uint8_t, kVectorBytes> d8;
+  // Each table is one 16-byte pattern per 128-bit block (TableLookupBytes
+  // looks up within blocks).
+  static constexpr auto per_block = [](const std::array<uint8_t, 16>& pattern) {
+    std::array<uint8_t, kVectorBytes> table{};
+    for (size_t i = 0; i < table.size(); ++i) table[i] = pattern[i % 16];
+    return table;
+  };
+  alignas(kVectorBytes) static constexpr std::array<uint8_t, kVectorBytes> kByteSwap =
+      per_block({3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12});
   // Nibble n reversed, in the high half (from the low nibble) or the low half.
-  alignas(32) static constexpr uint8_t kToHigh[32] = {
-      0x00, 0x80, 0x40, 0xc0, 0x20, 0xa0, 0x60, 0xe0, 0x10, 0x90, 0x50,
-      0xd0, 0x30, 0xb0, 0x70, 0xf0, 0x00, 0x80, 0x40, 0xc0, 0x20, 0xa0,
-      0x60, 0xe0, 0x10, 0x90, 0x50, 0xd0, 0x30, 0xb0, 0x70, 0xf0};
-  alignas(32) static constexpr uint8_t kToLow[32] = {
-      0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
-      0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf};
-  const auto bytes = hn::TableLookupBytes(hn::BitCast(d8, v), hn::Load(d8, kByteSwap));
+  alignas(kVectorBytes) static constexpr std::array<uint8_t, kVectorBytes> kToHigh =
+      per_block({0x00, 0x80, 0x40, 0xc0, 0x20, 0xa0, 0x60, 0xe0, 0x10, 0x90, 0x50, 0xd0, 0x30, 0xb0,
+                 0x70, 0xf0});
+  alignas(kVectorBytes) static constexpr std::array<uint8_t, kVectorBytes> kToLow =
+      per_block({0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf});
+  const auto bytes = hn::TableLookupBytes(hn::BitCast(d8, v), hn::Load(d8, kByteSwap.data()));
   const auto nibble = hn::Set(d8, uint8_t{0x0f});
   const auto low = hn::And(bytes, nibble);
   const auto high = hn::BitCast(
       d8, hn::And(hn::ShiftRight<4>(hn::BitCast(DU(), bytes)), hn::Set(DU(), 0x0f0f0f0fu)));
-  return hn::BitCast(DU(), hn::Or(hn::TableLookupBytes(hn::Load(d8, kToHigh), low),
-                                  hn::TableLookupBytes(hn::Load(d8, kToLow), high)));
+  return hn::BitCast(DU(), hn::Or(hn::TableLookupBytes(hn::Load(d8, kToHigh.data()), low),
+                                  hn::TableLookupBytes(hn::Load(d8, kToLow.data()), high)));
 }
 
 // A random permutation of 32-bit words in which each bit depends only on
@@ -164,35 +173,35 @@ namespace {
 // net; then shuffled_index's permutation within runs) and each axis's
 // scramble; past them, a second hash with the sample index gives the pair.
 //
-// One pair of each lane of `draws`, whose draw hashes `key` (lanes 0-3,
-// 4-7) at `dimension`; the other lanes get (0, 0).
-void draw_pair(U64 key03, U64 key47, Uints dimension, Uints reversed_index, uint32_t shuffle_bits,
-               Mask draws, Floats& u, Floats& v) {
+// One pair of each lane of `draws`, whose draw hashes `key` (two halves of
+// the lanes) at `dimension`; the other lanes get (0, 0).
+void draw_pair(U64 key_low, U64 key_high, Uints dimension, Uints reversed_index,
+               uint32_t shuffle_bits, Mask draws, Floats& u, Floats& v) {
   const DU du;
   const DU64 d64;
-  const hn::FixedTag<uint32_t, 4> half;
+  const hn::FixedTag<uint32_t, kLanes / 2> half;
   u = v = zero();
   if (!simd::any(draws)) return;
-  const U64 hash03 = mix_bits(key03);
-  const U64 hash47 = mix_bits(key47);
+  const U64 hash_low = mix_bits(key_low);
+  const U64 hash_high = mix_bits(key_high);
   const Mask stratified = hn::RebindMask(
       DF(), hn::Lt(hn::BitCast(DI(), dimension),
                    hn::Set(DI(), static_cast<int32_t>(PixelSampler::kStratifiedDraws))));
   if (simd::any(hn::And(draws, stratified))) {
-    const Uints shuffle_seed = low_words(hash03, hash47);
-    const Uints x_seed = high_words(hash03, hash47);
+    const Uints shuffle_seed = low_words(hash_low, hash_high);
+    const Uints x_seed = high_words(hash_low, hash_high);
     const Uints y_seed = x_seed * hn::Set(du, 0x9e3779b9u) + hn::Set(du, 0x7f4a7c15u);
     const Uints index = shuffled_index(reversed_index, shuffle_seed, shuffle_bits);
     u = owen_scrambled(index, x_seed);
     v = owen_scrambled(reversed_sobol_dimension1(index), y_seed);
   }
   if (simd::any(hn::AndNot(stratified, draws))) {
-    const U64 independent03 =
-        mix_bits(hn::Xor(hash03, hn::PromoteTo(d64, hn::LowerHalf(half, reversed_index))));
-    const U64 independent47 =
-        mix_bits(hn::Xor(hash47, hn::PromoteTo(d64, hn::UpperHalf(half, reversed_index))));
-    u = select(stratified, u, to_unit(low_words(independent03, independent47)));
-    v = select(stratified, v, to_unit(high_words(independent03, independent47)));
+    const U64 independent_low =
+        mix_bits(hn::Xor(hash_low, hn::PromoteTo(d64, hn::LowerHalf(half, reversed_index))));
+    const U64 independent_high =
+        mix_bits(hn::Xor(hash_high, hn::PromoteTo(d64, hn::UpperHalf(half, reversed_index))));
+    u = select(stratified, u, to_unit(low_words(independent_low, independent_high)));
+    v = select(stratified, v, to_unit(high_words(independent_low, independent_high)));
   }
   u = select_zero(draws, u);
   v = select_zero(draws, v);
@@ -200,17 +209,17 @@ void draw_pair(U64 key03, U64 key47, Uints dimension, Uints reversed_index, uint
 
 // The drawing lanes' keys and dimensions, one draw on: the mask widened to
 // 64 bits (sign extension) selects the key's golden step.
-void advance(U64& key03, U64& key47, Uints& dimension, Mask draws) {
-  const hn::FixedTag<int64_t, 4> di64;
-  const hn::FixedTag<int32_t, 4> half_di;
+void advance(U64& key_low, U64& key_high, Uints& dimension, Mask draws) {
+  const hn::FixedTag<int64_t, kLanes / 2> di64;
+  const hn::FixedTag<int32_t, kLanes / 2> half_di;
   const DU64 d64;
   const Ints drawing = hn::VecFromMask(DI(), hn::RebindMask(DI(), draws));
   const U64 golden = hn::Set(d64, PixelSamplerLanes::kGolden);
   const auto step = [&](auto half_mask) {
     return hn::And(hn::BitCast(d64, hn::PromoteTo(di64, half_mask)), golden);
   };
-  key03 = key03 + step(hn::LowerHalf(half_di, drawing));
-  key47 = key47 + step(hn::UpperHalf(half_di, drawing));
+  key_low = key_low + step(hn::LowerHalf(half_di, drawing));
+  key_high = key_high + step(hn::UpperHalf(half_di, drawing));
   dimension = hn::IfThenElse(hn::RebindMask(DU(), draws), dimension + hn::Set(DU(), 1u), dimension);
 }
 
@@ -222,16 +231,16 @@ void PixelSamplerLanes::two_uniform2(State& s, Mask first, Mask second, Floats& 
                                      Floats& u2, Floats& v2) {
   const DU64 d64;
   const Uints reversed_index = hn::Load(DU(), s.reversed_index);
-  U64 key03 = hn::Load(d64, s.draw_key), key47 = hn::Load(d64, s.draw_key + 4);
+  U64 key_low = hn::Load(d64, s.draw_key), key_high = hn::Load(d64, s.draw_key + kLanes / 2);
   Uints dimension = hn::Load(DU(), s.dimension);
-  const U64 first03 = key03, first47 = key47;
+  const U64 first_low = key_low, first_high = key_high;
   const Uints first_dimension = dimension;
-  advance(key03, key47, dimension, first);
-  draw_pair(first03, first47, first_dimension, reversed_index, s.shuffle_bits, first, u1, v1);
-  draw_pair(key03, key47, dimension, reversed_index, s.shuffle_bits, second, u2, v2);
-  advance(key03, key47, dimension, second);
-  hn::Store(key03, d64, s.draw_key);
-  hn::Store(key47, d64, s.draw_key + 4);
+  advance(key_low, key_high, dimension, first);
+  draw_pair(first_low, first_high, first_dimension, reversed_index, s.shuffle_bits, first, u1, v1);
+  draw_pair(key_low, key_high, dimension, reversed_index, s.shuffle_bits, second, u2, v2);
+  advance(key_low, key_high, dimension, second);
+  hn::Store(key_low, d64, s.draw_key);
+  hn::Store(key_high, d64, s.draw_key + kLanes / 2);
   hn::Store(dimension, DU(), s.dimension);
 }
 

@@ -68,12 +68,13 @@ class PixelSampler {
         reversed_index_(reverse_bits(sample_index)),
         shuffle_bits_(sequence.shuffle_bits) {}
 
-  // Eight samples' camera pair at once: samplers[i] and (u[i], v[i]) are bit
+  // A packet's samples' camera pairs at once (one a kernel lane, so eight or
+  // sixteen: DTRACER_KERNEL_LANES): samplers[i] and (u[i], v[i]) are bit
   // for bit what PixelSampler(sequence, x[i], y[i], sample[i]) and its
   // first uniform2() give, drawn in vectors (pixel_sampler_simd.h): at 1 spp
   // every pixel draws this, and one sample at a time it cost about a tenth
   // of a Whitted frame (docs/performance.md).
-  static constexpr int kBatch = 8;
+  static constexpr int kBatch = DTRACER_KERNEL_LANES;
   template <class T>
   using Batch = std::array<T, kBatch>;
   static void first_pairs(const SampleSequence& sequence, const Batch<uint32_t>& x,
@@ -87,7 +88,7 @@ class PixelSampler {
   float uniform() { return uniform2().x; }
 
  private:
-  friend struct PixelSamplerLanes;  // the draws, eight lanes at once
+  friend struct PixelSamplerLanes;  // the draws, a packet's lanes at once
 
   static uint64_t pixel_key(uint64_t frame_seed, uint32_t pixel_x, uint32_t pixel_y) {
     return mix_bits(frame_seed ^ mix_bits((uint64_t{pixel_y} << 32) | pixel_x));

@@ -1,7 +1,7 @@
-// PixelSampler's draws for eight samplers at once, in the kernel's vectors:
+// PixelSampler's draws for kLanes samplers at once, in the kernel's vectors:
 // the one implementation (PixelSampler::uniform2 and first_pairs run it, on
-// one lane and on eight). The 64-bit hashes take three 32-bit multiplies
-// each (AVX2 has no 64-bit one), so the per-draw key is kept as a running
+// one lane and on all). The 64-bit hashes take three 32-bit multiplies
+// each on AVX2 (which has no 64-bit one), so the per-draw key is kept as a running
 // sum and a pass computes only the kind of pair (stratified or independent)
 // some lane of it draws. Only for translation units built for the kernel's
 // target (core/sampling, core/render).
@@ -15,13 +15,13 @@
 namespace dtracer {
 
 struct PixelSamplerLanes {
-  // Eight samplers as structure of arrays.
+  // kLanes samplers as structure of arrays.
   struct State {
     // What the next draw d hashes: pixel key + d x golden ratio (mod 2^64),
     // advanced by one addition per draw instead of a multiply.
-    alignas(32) uint64_t draw_key[simd::kLanes];
-    alignas(32) uint32_t reversed_index[simd::kLanes];
-    alignas(32) uint32_t dimension[simd::kLanes];
+    alignas(simd::kVectorBytes) uint64_t draw_key[simd::kLanes];
+    alignas(simd::kVectorBytes) uint32_t reversed_index[simd::kLanes];
+    alignas(simd::kVectorBytes) uint32_t dimension[simd::kLanes];
     uint32_t shuffle_bits = 0;  // the frame's, the same in every lane
   };
   static constexpr uint64_t kGolden = 0x9e3779b97f4a7c15ull;

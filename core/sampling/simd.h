@@ -1,14 +1,16 @@
-// The kernel's vectors: eight float lanes (one per path of a packet) through
-// Google Highway, compiled for one fixed target, AVX2 with FMA (x86-64-v3,
-// set for the whole build in CMakeLists.txt), with static dispatch. Every
-// node of a farm runs the same instructions on the same eight lanes whatever
-// its CPU (an AVX-512 node runs this AVX2 code too), and Highway's vector
-// math uses only correctly rounded operations (no approximate reciprocals,
-// which differ between Intel and AMD), so the kernel's own arithmetic gives
-// the same bits on every node (Embree's traversal, which picks its kernels
-// by CPU, does not: docs/performance.md, "One target").
+// The kernel's vectors: one float lane per path of a packet, through Google
+// Highway with static dispatch, in one of two builds of the same source
+// (CMakeLists.txt, DTRACER_KERNEL_LANES): eight lanes of AVX2 + FMA
+// (x86-64-v3: dtracer_client) or sixteen of AVX-512 (x86-64-v4:
+// dtracer_client_avx512, which dtracer_client hands over to on a CPU that has
+// it). The lanes never meet (no sums across them) and Highway's vector math
+// uses only correctly rounded operations, the same ones in both builds (no
+// approximate reciprocals, which differ between Intel and AMD; no FMA
+// contraction), so a path's numbers are the same bits in either width on
+// every node (Embree's traversal, which picks its kernels by CPU, is the
+// exception: docs/performance.md, "The kernel's vectors").
 //
-// SoA: a V3 is eight 3-vectors, x, y and z each a vector of eight lanes.
+// SoA: a V3 holds kLanes 3-vectors, x, y and z each a vector of kLanes floats.
 #pragma once
 
 #include <hwy/highway.h>
@@ -16,14 +18,20 @@
 #include <cstdint>
 #include <glm/vec3.hpp>
 
-static_assert(HWY_STATIC_TARGET == HWY_AVX2,
-              "the kernel is built for AVX2 + FMA only (x86-64-v3, see CMakeLists.txt)");
+#ifndef DTRACER_KERNEL_LANES
+#error "the kernel's width comes from the build (DTRACER_KERNEL_LANES, see CMakeLists.txt)"
+#endif
+static_assert((DTRACER_KERNEL_LANES == 8 && HWY_STATIC_TARGET == HWY_AVX2) ||
+                  (DTRACER_KERNEL_LANES == 16 && HWY_STATIC_TARGET == HWY_AVX3),
+              "eight lanes are built for x86-64-v3 (AVX2), sixteen for x86-64-v4 (AVX-512)");
 
 namespace dtracer::simd {
 
 namespace hn = hwy::HWY_NAMESPACE;
 
-inline constexpr int kLanes = 8;
+inline constexpr int kLanes = DTRACER_KERNEL_LANES;
+// The alignment of a vector's worth of 32-bit lanes in memory (hn::Load).
+inline constexpr int kVectorBytes = 4 * kLanes;
 using DF = hn::FixedTag<float, kLanes>;
 using DI = hn::FixedTag<int32_t, kLanes>;
 using DU = hn::FixedTag<uint32_t, kLanes>;
@@ -64,12 +72,12 @@ inline bool any(Mask m) {
 }
 // Lane i of a mask as a bool array.
 inline void store_mask(Mask m, bool* out) {
-  alignas(32) int32_t bits[kLanes];
+  alignas(kVectorBytes) int32_t bits[kLanes];
   hn::Store(hn::VecFromMask(DI(), hn::RebindMask(DI(), m)), DI(), bits);
   for (int i = 0; i < kLanes; ++i) out[i] = bits[i] != 0;
 }
 inline Mask load_mask(const bool* in) {
-  alignas(32) int32_t bits[kLanes];
+  alignas(kVectorBytes) int32_t bits[kLanes];
   for (int i = 0; i < kLanes; ++i) bits[i] = in[i] ? -1 : 0;
   return hn::RebindMask(DF(), hn::MaskFromVec(hn::Load(DI(), bits)));
 }
@@ -159,19 +167,81 @@ inline glm::vec3 lane(const V3& v, int i) {
 // (in floats) and column k of the result holds float k of each lane's row.
 // One load per row half and a transpose in registers cost a fraction of a
 // gather per column (Zen 3 splits a gather into a load per lane plus its
-// bookkeeping), and the values are the same bits.
+// bookkeeping), and the values are the same bits. Eight lanes at a time (the
+// AVX2 transposes); sixteen lanes join two such halves.
 namespace rows_detail {
 
+using DH = hn::FixedTag<float, 8>;
+using FH = hn::Vec<DH>;
+
 // Four rows per 128-bit half (lanes 0-3 below, 4-7 above) into four columns.
-inline void transpose_halves(const __m256 (&r)[4], Floats* columns, int count) {
+inline void transpose_halves(const __m256 (&r)[4], FH* columns, int count) {
   const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
   const __m256 t1 = _mm256_unpackhi_ps(r[0], r[1]);  // r0[2] r1[2] r0[3] r1[3]
   const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]);
   const __m256 t3 = _mm256_unpackhi_ps(r[2], r[3]);
-  columns[0] = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
-  columns[1] = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
-  columns[2] = Floats{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0))};
-  if (count > 3) columns[3] = Floats{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2))};
+  columns[0] = FH{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
+  columns[1] = FH{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
+  columns[2] = FH{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0))};
+  if (count > 3) columns[3] = FH{_mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2))};
+}
+
+template <int kHalves>
+inline void load_columns8(const float* base, const int32_t* at, int32_t first, FH* columns) {
+  for (int h = 0; h < kHalves; ++h) {
+    __m256 r[4];
+    for (int k = 0; k < 4; ++k) {
+      const float* low = base + at[k] + first + 4 * h;
+      const float* high = base + at[k + 4] + first + 4 * h;
+      r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(low)), _mm_loadu_ps(high), 1);
+    }
+    transpose_halves(r, columns + 4 * h, 4);
+  }
+}
+
+// Masked loads, which read nothing past the third float.
+inline void load_rows3_8(const float* base, const int32_t* at, FH* columns) {
+  const __m128i first3 = _mm_setr_epi32(-1, -1, -1, 0);
+  __m256 r[4];
+  for (int k = 0; k < 4; ++k) {
+    r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_maskload_ps(base + at[k], first3)),
+                                _mm_maskload_ps(base + at[k + 4], first3), 1);
+  }
+  transpose_halves(r, columns, 3);
+}
+
+// A 64-bit load per lane and a transpose.
+inline void load_pairs8(const float* base, const int32_t* at, FH& first, FH& second) {
+  __m256 r[4];
+  for (int k = 0; k < 4; ++k) {
+    // __m128i may alias the floats, so the 64-bit loads are well defined.
+    const __m128 low =
+        _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(base + at[k])));
+    const __m128 high =
+        _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(base + at[k + 4])));
+    r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(low), high, 1);
+  }
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]);
+  first = FH{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
+  second = FH{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
+}
+
+// Columns of `count` floats each, from a loader of eight lanes' rows.
+template <int kCount, class LoadEight>
+inline void load_lanes(Ints offset, Floats* columns, LoadEight load_eight) {
+  alignas(kVectorBytes) int32_t at[kLanes];
+  hn::Store(offset, DI(), at);
+  if constexpr (kLanes == 8) {
+    FH c[kCount];
+    load_eight(at, c);
+    for (int k = 0; k < kCount; ++k) columns[k] = c[k];
+  } else {
+    FH low[kCount], high[kCount];
+    load_eight(at, low);
+    load_eight(at + 8, high);
+    for (int k = 0; k < kCount; ++k) columns[k] = hn::Combine(DF(), high[k], low[k]);
+  }
 }
 
 }  // namespace rows_detail
@@ -180,32 +250,18 @@ inline void transpose_halves(const __m256 (&r)[4], Floats* columns, int count) {
 // kHalves); each row needs them readable.
 template <int kHalves>
 inline void load_columns(const float* base, Ints offset, int32_t first, Floats* columns) {
-  alignas(32) int32_t at[kLanes];
-  hn::Store(offset, DI(), at);
-  for (int h = 0; h < kHalves; ++h) {
-    __m256 r[4];
-    for (int k = 0; k < 4; ++k) {
-      const float* low = base + at[k] + first + 4 * h;
-      const float* high = base + at[k + 4] + first + 4 * h;
-      r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(low)), _mm_loadu_ps(high), 1);
-    }
-    rows_detail::transpose_halves(r, columns + 4 * h, 4);
-  }
+  rows_detail::load_lanes<4 * kHalves>(offset, columns, [&](const int32_t* at, rows_detail::FH* c) {
+    rows_detail::load_columns8<kHalves>(base, at, first, c);
+  });
 }
 
 // Three floats per row (a table of glm::vec3 or glm::uvec3, lane i's at
-// base + offset[i]): masked loads, which read nothing past the third float.
+// base + offset[i]).
 inline V3 load_rows3(const float* base, Ints offset) {
-  alignas(32) int32_t at[kLanes];
-  hn::Store(offset, DI(), at);
-  const __m128i first3 = _mm_setr_epi32(-1, -1, -1, 0);
-  __m256 r[4];
-  for (int k = 0; k < 4; ++k) {
-    r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_maskload_ps(base + at[k], first3)),
-                                _mm_maskload_ps(base + at[k + 4], first3), 1);
-  }
   Floats columns[3];
-  rows_detail::transpose_halves(r, columns, 3);
+  rows_detail::load_lanes<3>(offset, columns, [&](const int32_t* at, rows_detail::FH* c) {
+    rows_detail::load_rows3_8(base, at, c);
+  });
   return {columns[0], columns[1], columns[2]};
 }
 
@@ -220,29 +276,19 @@ inline hn::Vec<hn::FixedTag<T, kLanes>> lookup(const T* table, Ints index) {
   return hn::GatherIndex(d, table, index);
 }
 
-// Floats offset[i] and offset[i] + 1 of a table for each lane, as two
-// vectors: a 64-bit load per lane and a transpose.
+// Floats offset[i] and offset[i] + 1 of a table for each lane, as two vectors.
 inline void load_pairs(const float* base, Ints offset, Floats& first, Floats& second) {
-  alignas(32) int32_t at[kLanes];
-  hn::Store(offset, DI(), at);
-  __m256 r[4];
-  for (int k = 0; k < 4; ++k) {
-    // __m128i may alias the floats, so the 64-bit loads are well defined.
-    const __m128 low =
-        _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(base + at[k])));
-    const __m128 high =
-        _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(base + at[k + 4])));
-    r[k] = _mm256_insertf128_ps(_mm256_castps128_ps256(low), high, 1);
-  }
-  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]);  // r0[0] r1[0] r0[1] r1[1]
-  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]);
-  first = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0))};
-  second = Floats{_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2))};
+  Floats columns[2];
+  rows_detail::load_lanes<2>(offset, columns, [&](const int32_t* at, rows_detail::FH* c) {
+    rows_detail::load_pairs8(base, at, c[0], c[1]);
+  });
+  first = columns[0];
+  second = columns[1];
 }
 
-// Eight glm::vec3 in and out of SoA form.
+// kLanes glm::vec3 in and out of SoA form.
 inline V3 load3(const glm::vec3* v) {
-  alignas(32) float x[kLanes], y[kLanes], z[kLanes];
+  alignas(kVectorBytes) float x[kLanes], y[kLanes], z[kLanes];
   for (int i = 0; i < kLanes; ++i) {
     x[i] = v[i].x;
     y[i] = v[i].y;
@@ -251,7 +297,7 @@ inline V3 load3(const glm::vec3* v) {
   return {hn::Load(DF(), x), hn::Load(DF(), y), hn::Load(DF(), z)};
 }
 inline void store3(const V3& v, glm::vec3* out) {
-  alignas(32) float x[kLanes], y[kLanes], z[kLanes];
+  alignas(kVectorBytes) float x[kLanes], y[kLanes], z[kLanes];
   hn::Store(v.x, DF(), x);
   hn::Store(v.y, DF(), y);
   hn::Store(v.z, DF(), z);

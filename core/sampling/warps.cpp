@@ -70,7 +70,7 @@ float power_heuristic(float own, float other) {
   return simd::lane(power_heuristic(simd::splat(own), simd::splat(other)), 0);
 }
 
-// One lane of the eight-lane basis (warps_simd.h).
+// One lane of the packet-wide basis (warps_simd.h).
 OrthonormalBasis::OrthonormalBasis(const glm::vec3& normal) {
   const OrthonormalBasisLanes basis(simd::splat(normal));
   s = simd::lane(basis.s, 0);

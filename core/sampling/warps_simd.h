@@ -1,4 +1,4 @@
-// The warps of warps.h for eight lanes at once: the one implementation (the
+// The warps of warps.h for a packet's lanes at once: the one implementation (the
 // scalar functions of warps.h run it on one lane). Only for translation
 // units built for the kernel's target (core/sampling, core/render).
 #pragma once
@@ -131,7 +131,7 @@ inline simd::Floats power_heuristic(simd::Floats own, simd::Floats other) {
   return select(infinite, splat(1.0f), select_zero(hn::Gt(own, zero()), w));
 }
 
-// OrthonormalBasis (orthonormal_basis.h) around eight unit normals: local to world.
+// OrthonormalBasis (orthonormal_basis.h) around a packet's unit normals: local to world.
 struct OrthonormalBasisLanes {
   simd::V3 s, t, n;
   explicit OrthonormalBasisLanes(const simd::V3& normal) : n(normal) {
