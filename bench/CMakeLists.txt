@@ -1,11 +1,12 @@
 # speed: render throughput (Google Benchmark) and the farm's load-balance simulation.
+# The kernel's widths beside the eight-lane one (core/CMakeLists.txt).
+set(widths "")
+if(DTRACER_AVX512)
+  list(APPEND widths _avx512)
+endif()
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
   # Once a kernel width: dtracer_bench (eight lanes), dtracer_bench_avx512 (sixteen).
-  set(widths "")
-  if(DTRACER_AVX512)
-    list(APPEND widths _avx512)
-  endif()
   foreach(suffix "" ${widths})
     add_executable(dtracer_bench${suffix} speed/render_bench.cpp)
     target_link_libraries(dtracer_bench${suffix} PRIVATE dtracer::render${suffix} dtracer::loader
@@ -33,11 +34,16 @@ endif()
 add_executable(dtracer_load_balance speed/load_balance.cpp)
 target_link_libraries(dtracer_load_balance PRIVATE dtracer::render dtracer::loader)
 
-# accuracy: the speed/accuracy trade of fixed and adaptive sampling.
-add_executable(dtracer_accuracy accuracy/accuracy.cpp)
-target_link_libraries(dtracer_accuracy PRIVATE dtracer::client_session dtracer::loader
-                                               dtracer::image CLI11::CLI11)
-target_compile_definitions(dtracer_accuracy PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# accuracy: the speed/accuracy trade of fixed and adaptive sampling, once a
+# kernel width like the client (dtracer_accuracy runs dtracer_accuracy_avx512
+# on a CPU with AVX-512).
+foreach(suffix "" ${widths})
+  add_executable(dtracer_accuracy${suffix} accuracy/accuracy.cpp)
+  target_link_libraries(dtracer_accuracy${suffix} PRIVATE dtracer::client_session${suffix}
+                                                          dtracer::loader dtracer::image CLI11::CLI11)
+  target_compile_definitions(dtracer_accuracy${suffix}
+                             PRIVATE DTRACER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endforeach()
 add_executable(dtracer_fireflies accuracy/fireflies.cpp)
 target_link_libraries(dtracer_fireflies PRIVATE dtracer::image CLI11::CLI11)
 

@@ -4,13 +4,10 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
-#include <cerrno>
 #include <cstdlib>
-#include <cstring>
 #include <iostream>
 #include <streambuf>
 #include <string>
-#include <string_view>
 
 #include "client/net/render_client.h"
 #include "core/util/cpu_features.h"
@@ -66,69 +63,10 @@ class LineWriter : public std::streambuf {
   std::string line_;
 };
 
-// The kernel this executable holds (CMakeLists.txt builds it twice) and its
-// name.
-#if DTRACER_KERNEL_LANES == 16
-constexpr dtracer::KernelTarget kKernel = dtracer::KernelTarget::kAvx512;
-#else
-constexpr dtracer::KernelTarget kKernel = dtracer::KernelTarget::kAvx2;
-#endif
-constexpr const char* kAvx512Client = "dtracer_client_avx512";
-
-void print_line(const std::string& text) {
-  const std::string line = text + "\n";
-  if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
-    // nowhere to report it; the exit status still says it
-  }
-}
-
-// The sixteen-lane client beside this executable.
-std::string avx512_client_path() {
-  char self[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", self, sizeof self - 1);
-  if (n <= 0) return {};
-  std::string path(self, static_cast<size_t>(n));
-  return path.substr(0, path.rfind('/') + 1) + kAvx512Client;
-}
-
-// The eight-lane client hands over to the sixteen-lane one where the CPU
-// has AVX-512 (1.1-1.4x the paths a second, the same pixels:
-// docs/performance.md), unless DTRACER_KERNEL=avx2 says otherwise.
-void run_the_widest_kernel(char** argv) {
-  const char* choice = std::getenv("DTRACER_KERNEL");
-  const std::string_view wanted = choice != nullptr ? choice : "";
-  if (wanted != "" && wanted != "avx2" && wanted != "avx512") {
-    print_line("dtracer_client: DTRACER_KERNEL=" + std::string(wanted) +
-               ": expected avx2 (eight lanes) or avx512 (sixteen)");
-    ::_exit(1);
-  }
-  if (wanted == "avx2") return;
-  const bool has_avx512 = dtracer::missing_kernel_features(dtracer::KernelTarget::kAvx512).empty();
-  if (wanted == "" && !has_avx512) return;
-  const std::string path = avx512_client_path();
-  ::execv(path.c_str(), argv);
-  if (wanted == "avx512") {
-    print_line("dtracer_client: DTRACER_KERNEL=avx512, but " + path +
-               " cannot run: " + std::strerror(errno));
-    ::_exit(1);
-  }
-  // Not installed beside this one: the eight-lane kernel renders the same pixels.
-}
-
-// Before every other static initializer: those of the kernel's files are
-// built for its target and may already use its instructions. A CPU without
-// it gets one line and exit status 1 instead of SIGILL. (glibc passes
-// constructors the program's arguments.)
+// The CPU check and the choice of the kernel's width, before every other
+// static initializer (glibc passes constructors the program's arguments).
 __attribute__((constructor(101))) void check_the_cpu_and_pick_the_kernel(int, char** argv, char**) {
-  const std::string error =
-      dtracer::kernel_cpu_error(kKernel, dtracer::missing_kernel_features(kKernel));
-  if (!error.empty()) {
-    print_line(
-        std::string(kKernel == dtracer::KernelTarget::kAvx512 ? kAvx512Client : "dtracer_client") +
-        ": " + error);
-    ::_exit(1);
-  }
-  if (kKernel == dtracer::KernelTarget::kAvx2) run_the_widest_kernel(argv);
+  dtracer::run_the_widest_kernel(dtracer::kBuiltKernel, "dtracer_client", argv);
 }
 
 }  // namespace
@@ -152,7 +90,7 @@ int main(int argc, char** argv) {
       "Exit status: 0 after QUIT or a stop signal, 1 on any failure (with --retry: only "
       "when the server refuses the HELLO, 504/505)."};
   app.footer(std::string("Render kernel: ") +
-             (kKernel == dtracer::KernelTarget::kAvx512
+             (dtracer::kBuiltKernel == dtracer::KernelTarget::kAvx512
                   ? "sixteen lanes, AVX-512 (dtracer_client_avx512)."
                   : "eight lanes, AVX2 (dtracer_client).") +
              " On a CPU with AVX-512, dtracer_client runs dtracer_client_avx512 from beside it "

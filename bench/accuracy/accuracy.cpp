@@ -79,6 +79,7 @@
 #include "core/render/render.h"
 #include "core/sampling/rng.h"
 #include "core/util/atomic_file.h"
+#include "core/util/cpu_features.h"
 #include "core/util/size_text.h"
 
 #ifndef DTRACER_SOURCE_DIR
@@ -1266,6 +1267,12 @@ std::vector<T> parse_list(const std::string& text) {
   }
   if (out.empty()) throw CLI::ValidationError("empty list");
   return out;
+}
+
+// The CPU check and the kernel's width, as dtracer_client picks them: the
+// eight-lane build runs dtracer_accuracy_avx512 on a CPU with AVX-512.
+__attribute__((constructor(101))) void check_the_cpu_and_pick_the_kernel(int, char** argv, char**) {
+  run_the_widest_kernel(kBuiltKernel, "dtracer_accuracy", argv);
 }
 
 }  // namespace

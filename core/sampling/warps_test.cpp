@@ -393,11 +393,14 @@ TEST(PowerHeuristic, WeightsSumToOneAndHandleTheLimits) {
   EXPECT_EQ(power_heuristic(5.0f, inf), 0.0f);
 }
 
-// The kernel's math is built for one target (core/sampling/simd.h), so its
-// bits must not depend on the CPU that runs it (an AVX2 or AVX-512 node of
-// one farm). A digest of the warps' outputs over a fixed grid of inputs,
-// pinned here: a node whose CPU gave different bits fails this test. (A
-// deliberate change of the math changes it too; then pin the new digest.)
+// The kernel's math is the same correctly rounded operations in both its
+// widths (core/sampling/simd.h), so its bits must depend neither on the CPU
+// that runs it (an AVX2 or AVX-512 node of one farm) nor on the width. A
+// digest of the warps' outputs over a fixed grid of inputs, pinned here and
+// checked by both test binaries (eight lanes, and sixteen in
+// dtracer_kernel_tests_avx512): a CPU or a width that gave different bits
+// fails this test. (A deliberate change of the math changes it too; then pin
+// the new digest.)
 TEST(KernelMath, GivesThePinnedBitsOnThisCpu) {
   uint64_t digest = 1469598103934665603ull;  // FNV-1a
   const auto add = [&](float v) {

@@ -1,5 +1,10 @@
 #include "core/util/cpu_features.h"
 
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 #include <span>
 
 namespace dtracer {
@@ -64,6 +69,56 @@ std::string kernel_cpu_error(KernelTarget target, const std::vector<std::string>
   return "this CPU lacks " + names +
          ": the render kernel needs an x86-64-v3 CPU (AVX2, FMA, BMI2: Intel Haswell, AMD "
          "Zen or later)";
+}
+
+namespace {
+
+// Runs before main, so no iostreams: one write(2).
+void print_line(const std::string& text) {
+  const std::string line = text + "\n";
+  if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
+    // nowhere to report it; the exit status still says it
+  }
+}
+
+// `name` beside this process's executable.
+std::string beside_this_executable(std::string_view name) {
+  char self[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n <= 0) return {};
+  const std::string path(self, static_cast<size_t>(n));
+  return path.substr(0, path.rfind('/') + 1) + std::string(name);
+}
+
+}  // namespace
+
+void run_the_widest_kernel(KernelTarget built, std::string_view program, char** argv) {
+  const std::string name =
+      std::string(program) + (built == KernelTarget::kAvx512 ? "_avx512" : "");
+  const std::string error = kernel_cpu_error(built, missing_kernel_features(built));
+  if (!error.empty()) {
+    print_line(name + ": " + error);
+    ::_exit(1);
+  }
+  if (built == KernelTarget::kAvx512) return;
+  const char* choice = std::getenv("DTRACER_KERNEL");
+  const std::string_view wanted = choice != nullptr ? choice : "";
+  if (wanted != "" && wanted != "avx2" && wanted != "avx512") {
+    print_line(name + ": DTRACER_KERNEL=" + std::string(wanted) +
+               ": expected avx2 (eight lanes) or avx512 (sixteen)");
+    ::_exit(1);
+  }
+  if (wanted == "avx2") return;
+  const bool has_avx512 = missing_kernel_features(KernelTarget::kAvx512).empty();
+  if (wanted == "" && !has_avx512) return;
+  const std::string wide = beside_this_executable(std::string(program) + "_avx512");
+  ::execv(wide.c_str(), argv);
+  if (wanted == "avx512") {
+    print_line(name + ": DTRACER_KERNEL=avx512, but " + wide + " cannot run: " +
+               std::strerror(errno));
+    ::_exit(1);
+  }
+  // Not installed beside this one: the eight-lane kernel renders the same pixels.
 }
 
 }  // namespace dtracer

@@ -27,4 +27,21 @@ std::vector<std::string> missing_kernel_features(KernelTarget target);
 // "" when nothing is missing, else the one-line error to print.
 std::string kernel_cpu_error(KernelTarget target, const std::vector<std::string>& missing);
 
+// The width of the kernel the including program is built with.
+#ifdef DTRACER_KERNEL_LANES
+inline constexpr KernelTarget kBuiltKernel =
+    DTRACER_KERNEL_LANES == 16 ? KernelTarget::kAvx512 : KernelTarget::kAvx2;
+#endif
+
+// The first step of a program built once a kernel width (`program` is the
+// eight-lane build's name, `program`_avx512 the sixteen-lane one's), called
+// from a constructor of priority 101, before the kernel's files' own static
+// initializers can run an instruction the CPU lacks. On a CPU without
+// `built`'s target: one line on stderr and exit status 1. The eight-lane build
+// then hands over (execv, with `argv`) to `program`_avx512 from beside its
+// own executable where the CPU has AVX-512 (faster, the same pixels), unless
+// DTRACER_KERNEL=avx2; DTRACER_KERNEL=avx512 insists (exit 1 where it cannot
+// run). Returns when this executable is the one to run.
+void run_the_widest_kernel(KernelTarget built, std::string_view program, char** argv);
+
 }  // namespace dtracer
