@@ -2,7 +2,7 @@
 # Builds the whole suite with AddressSanitizer and UBSan (Debug, -O1) into
 # build-sanitize/ and runs it: any memory error, leak or undefined behaviour
 # in the tests or in the server and client processes they start fails it.
-# Not part of CI (a clean sanitized build and run take about 15 minutes on 2
+# Not part of CI (a clean sanitized build and run take about 20 minutes on 2
 # cores, on top of the suite): run it before submitting.
 set -euo pipefail
 cd "$(dirname "$0")/.."
