@@ -93,8 +93,7 @@ std::string beside_this_executable(std::string_view name) {
 }  // namespace
 
 void run_the_widest_kernel(KernelTarget built, std::string_view program, char** argv) {
-  const std::string name =
-      std::string(program) + (built == KernelTarget::kAvx512 ? "_avx512" : "");
+  const std::string name = std::string(program) + (built == KernelTarget::kAvx512 ? "_avx512" : "");
   const std::string error = kernel_cpu_error(built, missing_kernel_features(built));
   if (!error.empty()) {
     print_line(name + ": " + error);
@@ -114,8 +113,8 @@ void run_the_widest_kernel(KernelTarget built, std::string_view program, char** 
   const std::string wide = beside_this_executable(std::string(program) + "_avx512");
   ::execv(wide.c_str(), argv);
   if (wanted == "avx512") {
-    print_line(name + ": DTRACER_KERNEL=avx512, but " + wide + " cannot run: " +
-               std::strerror(errno));
+    print_line(name + ": DTRACER_KERNEL=avx512, but " + wide +
+               " cannot run: " + std::strerror(errno));
     ::_exit(1);
   }
   // Not installed beside this one: the eight-lane kernel renders the same pixels.
