@@ -233,9 +233,11 @@ inline void load_lanes(Ints offset, Floats* columns, LoadEight load_eight) {
   alignas(kVectorBytes) int32_t at[kLanes];
   hn::Store(offset, DI(), at);
   if constexpr (kLanes == 8) {
-    FH c[kCount];
-    load_eight(at, c);
-    for (int k = 0; k < kCount; ++k) columns[k] = c[k];
+    // Straight into the columns (FH is Floats here). Through an array of
+    // their own, the face table's sixteen columns were copied by way of the
+    // stack, and the larger code moved the link-time inliner's choices: the
+    // path tracer's own code took 6-9 % longer (docs/performance.md).
+    load_eight(at, columns);
   } else {
     FH low[kCount], high[kCount];
     load_eight(at, low);
